@@ -1,0 +1,10 @@
+"""geograsp: analysis and geometric-approach control of internal forces in power grasps.
+
+Pipeline: scene → model → linearize → analysis → synthesis → simulate → record.
+"""
+
+from geograsp.errors import GeograspError, InputError, RobotError, SceneError, SolverError
+
+__version__ = "0.1.0"
+
+__all__ = ["GeograspError", "InputError", "RobotError", "SceneError", "SolverError", "__version__"]

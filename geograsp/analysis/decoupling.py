@@ -1,0 +1,111 @@
+r"""Decoupling subspaces: the paper's construction (section 7) and the general V* test.
+
+Section 7: with :math:`L = M_o^{-1} G K G^T`,
+:math:`\mathcal{Y} = \langle L^T \mid \operatorname{im}\Gamma_{uc}\rangle^\perp` (the largest
+L-invariant subspace in :math:`\ker\Gamma_{uc}^T`), :math:`\mathcal{X} = (M_o^{-1}GKJ)^{-1}
+\mathcal{Y}` and
+
+.. math:: \mathcal{S} = \mathcal{X} \times \mathcal{Y} \times \mathcal{X} \times \mathcal{Y}
+   \subseteq \ker E_{uc}
+
+in the state order ``[δq, δu, q̇, u̇]``. Under H1–H2, S is an :math:`(A, B_\tau)`-controlled
+invariant (Theorem 1).
+
+General test (beyond H2): :math:`\mathcal{V}^* = \mathcal{V}^*(A, \operatorname{im}B_\tau,
+\ker E_{uc})` and its reachable subspace :math:`\mathcal{R}_{\mathcal{V}^*}`. Every reachable
+internal force can be commanded without moving the object iff
+:math:`E_{ti}\mathcal{R}_{\mathcal{V}^*} = \operatorname{im}E_{ti}`; stably iff the fixed
+internal eigenvalues of :math:`\mathcal{V}^*` (on :math:`\mathcal{V}^*/\mathcal{R}_{\mathcal{V}^*}`)
+are stable with a margin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp import subspace as ss
+from geograsp.analysis.linear import LinearModel
+
+Array = np.ndarray
+
+
+def theorem1_subspace(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) -> Array:
+    """Orthonormal basis of the section-7 subspace ``S = X × Y × X × Y``."""
+    L = np.linalg.solve(lin.Mo, lin.G @ lin.K @ lin.G.T)
+    d, nv = lin.d, lin.nv
+    if Gamma_uc.shape[1]:
+        Y = ss.complement(ss.reachable_subspace(L.T, Gamma_uc, rtol))
+    else:
+        Y = np.eye(d)
+    MGKJ = np.linalg.solve(lin.Mo, lin.G @ lin.K @ lin.J)
+    X = ss.inverse_image(MGKJ, Y, rtol) if Y.shape[1] < d else np.eye(nv)
+    kx, ky = X.shape[1], Y.shape[1]
+    sl = lin.slices()
+    S = np.zeros((lin.n, 2 * (kx + ky)))
+    S[sl["dq"], :kx] = X
+    S[sl["du"], kx : kx + ky] = Y
+    S[sl["qdot"], kx + ky : 2 * kx + ky] = X
+    S[sl["udot"], 2 * kx + ky :] = Y
+    return ss.orth(S, rtol) if S.shape[1] else S
+
+
+@dataclass(frozen=True)
+class VstarTest:
+    """Decoupled internal-force control beyond H2, through V*(A, im B_tau, ker E_uc).
+
+    Attributes:
+        Vstar: n × k orthonormal basis of V*.
+        R_Vstar: orthonormal basis of R_V*.
+        fixed_internal: eigenvalues on V*/R_V* (fixed for every decoupling feedback).
+        output_rank: ``dim E_ti R_V*``; ``target_rank``: ``dim im E_ti``.
+        solvable: ``E_ti R_V* = im E_ti`` (every reachable internal force is reachable decoupled).
+        stable: the fixed internal eigenvalues are stable with the margin.
+    """
+
+    Vstar: Array
+    R_Vstar: Array
+    fixed_internal: Array
+    output_rank: int
+    target_rank: int
+    solvable: bool
+    stable: bool
+
+
+def output_reachable_rank(E_ti: Array, R: Array, rtol: float = ss.RTOL) -> tuple[int, int, float]:
+    """``(dim E_ti R, dim im E_ti, gap)``: ranks relative to ``‖E_ti‖`` and the projector gap."""
+    scale = float(np.linalg.norm(E_ti, 2)) or 1.0
+    target = ss.orth(E_ti / scale, rtol)
+    got = ss.orth(E_ti @ R / scale, rtol) if R.shape[1] else np.zeros((E_ti.shape[0], 0))
+    gap = ss.subspace_distance(got, target) if target.shape[1] or got.shape[1] else 0.0
+    return got.shape[1], target.shape[1], gap
+
+
+def vstar_test(
+    lin: LinearModel,
+    E_uc: Array,
+    E_ti: Array,
+    rtol: float = ss.RTOL,
+    stab_rtol: float = ss.STAB_RTOL,
+) -> VstarTest:
+    """Run the general solvability test (see module docstring)."""
+    kerE = ss.kernel(E_uc, rtol) if np.any(E_uc) else np.eye(lin.n)
+    V = ss.max_controlled_invariant(lin.A, lin.B_tau, kerE, rtol)
+    fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol)
+    got, target, gap = output_reachable_rank(E_ti, fr.R, rtol)
+    scale = float(np.linalg.norm(lin.A, 2))
+    return VstarTest(
+        Vstar=V,
+        R_Vstar=fr.R,
+        fixed_internal=fr.internal_fixed,
+        output_rank=got,
+        target_rank=target,
+        solvable=bool(got == target and gap < 1e-6),
+        stable=ss.is_stable(fr.internal_fixed, scale, stab_rtol)
+        if fr.internal_fixed.size
+        else True,
+    )
+
+
+__all__ = ["VstarTest", "output_reachable_rank", "theorem1_subspace", "vstar_test"]

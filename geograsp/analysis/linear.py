@@ -1,0 +1,160 @@
+r"""The paper's linearized grasp model (eq. 1).
+
+State :math:`x = [\delta q\ (n_v),\ \delta u\ (d),\ \dot q\ (n_v),\ \dot u\ (d)]`, inputs
+:math:`\tau` (joint torques [N·m or N], departure from :math:`J^T t_o`) and :math:`w` (object
+wrench [N, N·m] in object-frame axes at the object origin). With
+:math:`S = [J\ \ -G^T]` and :math:`M = \mathrm{diag}(M_h, M_o)`:
+
+.. math::
+    A = \begin{bmatrix} 0 & I \\ -M^{-1} S^T K S & -M^{-1} S^T B S \end{bmatrix},\quad
+    B_\tau = \begin{bmatrix} 0 \\ 0 \\ M_h^{-1} \\ 0\end{bmatrix},\quad
+    B_w = \begin{bmatrix} 0 \\ 0 \\ 0 \\ M_o^{-1}\end{bmatrix},\quad
+    C_t = [KJ\ \ -KG^T\ \ BJ\ \ -BG^T].
+
+Contact forces :math:`t = C_t x` are the forces the links exert on the object, in contact-frame
+axes [N, N·m].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from geograsp.errors import InputError
+
+Array = np.ndarray
+
+
+def _mat(M: object, name: str, shape: tuple[int, int]) -> Array:
+    a = np.asarray(M, dtype=float)
+    if a.ndim != 2 or a.shape != shape:
+        raise InputError(f"{name}.shape", a.shape, f"{shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(name, "a matrix with NaN or inf", "finite entries")
+    a = a.copy()
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """Linearized grasp dynamics ``ẋ = A x + B_tau τ + B_w w``, ``t = C_t x``.
+
+    Attributes:
+        J: t × nv hand Jacobian (contact-frame rows, [m/rad] or [1]).
+        G: d × t grasp matrix (object-frame axes at the object origin).
+        K: t × t contact stiffness [N/m, N·m/rad], symmetric positive definite.
+        B: t × t contact damping [N·s/m], ``im B = im K``.
+        Mh: nv × nv robot inertia at q0 [kg, kg·m²].
+        Mo: d × d object spatial inertia at the object origin.
+        A, B_tau, B_w, C_t: the matrices of eq. (1) and of the contact-force output.
+        K_geo: optional (nv+d) × (nv+d) geometric stiffness added to ``Sᵀ K S`` (zero when
+            the paper's simplification is used).
+    """
+
+    J: Array
+    G: Array
+    K: Array
+    B: Array
+    Mh: Array
+    Mo: Array
+    A: Array = field(repr=False)
+    B_tau: Array = field(repr=False)
+    B_w: Array = field(repr=False)
+    C_t: Array = field(repr=False)
+    K_geo: Array = field(repr=False)
+
+    @property
+    def nv(self) -> int:
+        """Number of robot velocity coordinates."""
+        return int(self.J.shape[1])
+
+    @property
+    def d(self) -> int:
+        """Object dofs: 6 in space, 3 in a plane."""
+        return int(self.G.shape[0])
+
+    @property
+    def t(self) -> int:
+        """Number of contact-force components."""
+        return int(self.J.shape[0])
+
+    @property
+    def n(self) -> int:
+        """State dimension ``2 (nv + d)``."""
+        return 2 * (self.nv + self.d)
+
+    def slices(self) -> dict[str, slice]:
+        """Slices of the state vector: ``dq``, ``du``, ``qdot``, ``udot``."""
+        nv, d = self.nv, self.d
+        return {
+            "dq": slice(0, nv),
+            "du": slice(nv, nv + d),
+            "qdot": slice(nv + d, 2 * nv + d),
+            "udot": slice(2 * nv + d, 2 * (nv + d)),
+        }
+
+    @property
+    def S(self) -> Array:
+        """``[J  −Gᵀ]`` (t × (nv + d))."""
+        return np.hstack([self.J, -self.G.T])
+
+    @classmethod
+    def from_matrices(
+        cls,
+        J: object,
+        G: object,
+        K: object,
+        B: object,
+        Mh: object,
+        Mo: object,
+        K_geo: object | None = None,
+    ) -> LinearModel:
+        """Build eq. (1) from the grasp matrices (shapes checked, K symmetric positive definite).
+
+        Raises:
+            InputError: a shape mismatch, non-finite entries, or K not SPD.
+        """
+        Ja = np.asarray(J, dtype=float)
+        if Ja.ndim != 2:
+            raise InputError("J", f"array of shape {Ja.shape}", "a t × nv matrix")
+        t, nv = Ja.shape
+        Ga = np.asarray(G, dtype=float)
+        if Ga.ndim != 2 or Ga.shape[1] != t:
+            raise InputError("G.shape", Ga.shape, f"(d, {t})")
+        d = Ga.shape[0]
+        Jm = _mat(Ja, "J", (t, nv))
+        Gm = _mat(Ga, "G", (d, t))
+        Km = _mat(K, "K", (t, t))
+        Bm = _mat(B, "B", (t, t))
+        Mhm = _mat(Mh, "Mh", (nv, nv))
+        Mom = _mat(Mo, "Mo", (d, d))
+        for name, M in (("K", Km), ("Mh", Mhm), ("Mo", Mom)):
+            if M.size and np.linalg.norm(M - M.T) > 1e-9 * max(float(np.linalg.norm(M)), 1e-300):
+                raise InputError(name, "a non-symmetric matrix", "a symmetric matrix")
+            if M.size and np.min(np.linalg.eigvalsh((M + M.T) / 2)) <= 0:
+                raise InputError(
+                    name,
+                    f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}",
+                    "a positive definite matrix",
+                )
+        m = nv + d
+        Kg = np.zeros((m, m)) if K_geo is None else _mat(K_geo, "K_geo", (m, m))
+        S = np.hstack([Jm, -Gm.T])
+        Minv = np.linalg.inv(np.block([[Mhm, np.zeros((nv, d))], [np.zeros((d, nv)), Mom]]))
+        Lk = -Minv @ (S.T @ Km @ S + Kg)
+        Lb = -Minv @ (S.T @ Bm @ S)
+        A = np.block([[np.zeros((m, m)), np.eye(m)], [Lk, Lb]])
+        B_tau = np.zeros((2 * m, nv))
+        B_tau[m : m + nv] = Minv[:nv, :nv]
+        B_w = np.zeros((2 * m, d))
+        B_w[m + nv :] = Minv[nv:, nv:]
+        C_t = np.hstack([Km @ Jm, -Km @ Gm.T, Bm @ Jm, -Bm @ Gm.T])
+        arrays = {"A": A, "B_tau": B_tau, "B_w": B_w, "C_t": C_t, "K_geo": Kg}
+        for a in arrays.values():
+            a.setflags(write=False)
+        return cls(J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays)
+
+
+__all__ = ["LinearModel"]

@@ -1,0 +1,41 @@
+"""The one exception root of geograsp.
+
+Every user mistake raises a subclass of :class:`GeograspError` whose message is one line naming
+the field, the offending value and what was expected. The CLI prints that line and exits with
+code 2. Subclasses that describe bad values also derive from :class:`ValueError`, so
+``except ValueError`` keeps working for callers that do not know geograsp.
+"""
+
+from __future__ import annotations
+
+
+class GeograspError(Exception):
+    """Root of every error geograsp raises on purpose."""
+
+
+class InputError(GeograspError, ValueError):
+    """A value given by the user (scene file, CLI flag, API argument) is not acceptable."""
+
+    def __init__(self, field: str, value: object, expected: str) -> None:
+        self.field = field
+        self.value = value
+        self.expected = expected
+        shown = repr(value)
+        if len(shown) > 120:
+            shown = shown[:117] + "..."
+        super().__init__(f"{field}: got {shown}, expected {expected}")
+
+
+class SceneError(InputError):
+    """The scene file is malformed or inconsistent with the robot."""
+
+
+class RobotError(InputError):
+    """The robot description cannot be found or loaded."""
+
+
+class SolverError(GeograspError):
+    """A numerical problem (convex program, eigenvalue assignment) could not be solved."""
+
+
+__all__ = ["GeograspError", "InputError", "RobotError", "SceneError", "SolverError"]

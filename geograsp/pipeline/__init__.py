@@ -1,0 +1,1 @@
+"""Pipeline stage: case study, simulation, recording, batch and the command line."""

@@ -1,0 +1,54 @@
+"""The ``geograsp`` command line. Each subcommand calls plain library functions.
+
+User mistakes (any :class:`~geograsp.errors.GeograspError`) print one line on stderr and exit
+with code 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+from geograsp.errors import GeograspError
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from geograsp.pipeline.casestudy import format_case_study, run_case_study
+
+    print(format_case_study(run_case_study()))
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
+        self.exit(2, f"geograsp: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    p = _Parser(
+        prog="geograsp",
+        description="Analysis and control of internal forces in "
+        "robotic power grasps (geometric approach).",
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sp = sub.add_parser("paper", help="run the subspace core on the paper's case-study matrices")
+    sp.set_defaults(func=_cmd_paper)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse ``argv`` and run the subcommand; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except GeograspError as e:
+        print(f"geograsp: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

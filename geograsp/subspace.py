@@ -1,0 +1,950 @@
+r"""Basile–Marro / Wonham subspace algebra on numpy arrays.
+
+This module knows nothing about grasps. A *subspace* of :math:`\mathbb{R}^n` is represented by a
+basis matrix: an ``n × k`` array whose columns span it. Every function accepts any basis
+(orthonormal or not) and returns an orthonormal one; the zero subspace is ``n × 0`` (never a zero
+column). Input matrices are passed as themselves (``B`` is the input matrix, not its image).
+
+Rank decisions
+--------------
+Every rank decision is one SVD whose threshold is ``rtol`` times the scale of the operand that
+the decision is about: ``σ_max`` for a lone matrix, ``‖A‖₂`` when a subspace is mapped by ``A``
+(so the threshold does not shrink with the image of a nearly annihilated subspace). Before an
+iterative algorithm runs, ``A`` is divided by ``‖A‖₂`` and ``B`` is replaced by an orthonormal
+basis of its image, which leaves every controlled/conditioned invariant unchanged and makes the
+thresholds independent of units. The default :data:`RTOL` is ``1e-9``; each function takes
+``rtol`` to override it.
+
+Stability decisions use a margin: an eigenvalue is *stable* when ``Re λ < -margin`` with
+``margin = stab_rtol · ‖A‖₂`` (default :data:`STAB_RTOL` ``= 1e-8``), so a double zero computed
+as ``-2e-31`` is not taken as stable.
+
+Main objects (notation of Basile & Marro, *Controlled and Conditioned Invariants in Linear
+System Theory*, 1992):
+
+* ``reachable_subspace(A, B)`` :math:`= \langle A \mid \operatorname{im} B\rangle`;
+* ``max_controlled_invariant(A, B, K)`` :math:`= \mathcal{V}^*`, the largest
+  :math:`\mathcal{V} \subseteq \mathcal{K}` with :math:`A\mathcal{V} \subseteq \mathcal{V} +
+  \operatorname{im}B`;
+* ``min_conditioned_invariant(A, C, D)`` :math:`= \mathcal{S}^*`, the smallest
+  :math:`\mathcal{S} \supseteq \operatorname{im}D` with :math:`A(\mathcal{S}\cap\mathcal{C})
+  \subseteq \mathcal{S}`;
+* ``controllability_subspace(A, B, V)`` :math:`= \mathcal{R}_\mathcal{V} = \mathcal{V} \cap
+  \mathcal{S}^*(A, \mathcal{V}, \operatorname{im}B)`;
+* ``friend(A, B, V)``: a feedback ``F`` with :math:`(A+BF)\mathcal{V}\subseteq\mathcal{V}` that
+  assigns eigenvalues on :math:`\mathcal{R}_\mathcal{V}` and on the assignable part of
+  :math:`\mathcal{X}/\mathcal{V}`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal as ssig
+
+from geograsp.errors import InputError, SolverError
+
+Array = np.ndarray
+
+RTOL: float = 1e-9
+"""Default relative tolerance of rank decisions."""
+
+STAB_RTOL: float = 1e-8
+"""Default relative stability margin: stable means ``Re λ < -STAB_RTOL·‖A‖₂``."""
+
+
+# ----------------------------------------------------------------------------------------------
+# validation helpers
+
+
+def _as_matrix(M: object, name: str, rows: int | None = None, cols: int | None = None) -> Array:
+    """Return ``M`` as a finite 2-D float array, checking its shape."""
+    a = np.asarray(M, dtype=float)
+    if a.ndim == 1:
+        a = a.reshape(-1, 1) if rows is None or a.shape[0] == rows else a.reshape(1, -1)
+    if a.ndim != 2:
+        raise InputError(name, f"array of shape {a.shape}", "a 2-D matrix")
+    if rows is not None and a.shape[0] != rows:
+        raise InputError(f"{name}.shape", a.shape, f"{rows} rows")
+    if cols is not None and a.shape[1] != cols:
+        raise InputError(f"{name}.shape", a.shape, f"{cols} columns")
+    if not np.all(np.isfinite(a)):
+        raise InputError(name, "a matrix with NaN or inf entries", "finite entries")
+    return a
+
+
+def _square(A: object, name: str = "A") -> Array:
+    a = _as_matrix(A, name)
+    if a.shape[0] != a.shape[1]:
+        raise InputError(f"{name}.shape", a.shape, "a square matrix")
+    return a
+
+
+def _norm2(A: Array) -> float:
+    return float(np.linalg.norm(A, 2)) if A.size else 0.0
+
+
+def _normalized(A: Array) -> Array:
+    s = _norm2(A)
+    return A / s if s > 0 else A
+
+
+def _balance(A: Array) -> Array:
+    """Diagonal state scaling ``D`` (powers of two, exact) making ``D⁻¹ A D`` balanced.
+
+    Subspace algorithms are coordinate-free (sums, intersections, images, inverse images), so
+    they run on the balanced, normalized matrix and their results are mapped back by ``D``. This
+    is what makes a stiff mechanical system (stiffness 1e5 N/m, masses 0.05 kg, ``‖A‖`` ≈ 1e7
+    with unit blocks) give the same dimensions as its normalized version.
+    """
+    if A.size == 0:
+        return np.ones(A.shape[0])
+    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    return np.asarray(scale, dtype=float)
+
+
+class _Balanced:
+    """``A`` in balanced, normalized coordinates ``x = D x'``: ``a = D⁻¹ A D / ‖D⁻¹ A D‖``."""
+
+    def __init__(self, A: Array) -> None:
+        self.D = _balance(A)
+        Ab = A * (1.0 / self.D)[:, None] * self.D[None, :]
+        self.norm = _norm2(Ab) or 1.0
+        self.a = Ab / self.norm
+
+    def sub_in(self, V: Array, rtol: float) -> Array:
+        """Subspace ``D⁻¹ V`` (orthonormal)."""
+        return _orth_abs(orth(V / self.D[:, None], rtol) if V.shape[1] else V, rtol)
+
+    def mat_in(self, B: Array) -> Array:
+        """Input matrix ``D⁻¹ B``."""
+        return B / self.D[:, None]
+
+    def sub_out(self, V: Array, rtol: float) -> Array:
+        """Subspace ``D V`` (orthonormal) in the original coordinates."""
+        if V.shape[1] == 0:
+            return V
+        return orth(V * self.D[:, None], rtol)
+
+
+# ----------------------------------------------------------------------------------------------
+# building blocks
+
+
+def _orth_abs(M: Array, atol: float) -> Array:
+    """Orthonormal basis of ``im M`` keeping singular values above the absolute ``atol``."""
+    n = M.shape[0]
+    if M.shape[1] == 0 or n == 0:
+        return np.zeros((n, 0))
+    U, s, _ = np.linalg.svd(M, full_matrices=False)
+    r = int(np.sum(s > atol))
+    return U[:, :r].copy()
+
+
+def _kernel_abs(M: Array, atol: float) -> Array:
+    """Orthonormal basis of ``ker M`` with singular values ``≤ atol`` taken as zero."""
+    n = M.shape[1]
+    if M.shape[0] == 0 or n == 0:
+        return np.eye(n)
+    _, s, Vt = np.linalg.svd(M, full_matrices=True)
+    r = int(np.sum(s > atol))
+    return Vt[r:].T.copy()
+
+
+def orth(A: object, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of ``im A``; singular values ``≤ rtol·σ_max(A)`` count as zero."""
+    a = _as_matrix(A, "A")
+    if a.size == 0:
+        return np.zeros((a.shape[0], 0))
+    return _orth_abs(a, rtol * _norm2(a))
+
+
+def kernel(A: object, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of ``ker A``; singular values ``≤ rtol·σ_max(A)`` count as zero."""
+    a = _as_matrix(A, "A")
+    return _kernel_abs(a, rtol * _norm2(a))
+
+
+def _basis(V: object, name: str, n: int | None = None, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of the subspace spanned by the columns of ``V``."""
+    v = _as_matrix(V, name, rows=n)
+    return orth(v, rtol)
+
+
+def complement(V: object, n: int | None = None, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of the orthogonal complement ``V^⊥`` in ``R^n`` (``n`` = rows of V)."""
+    v = _basis(V, "V", n, rtol)
+    nn = v.shape[0]
+    if v.shape[1] == 0:
+        return np.eye(nn)
+    Q, _ = np.linalg.qr(v, mode="complete")
+    return Q[:, v.shape[1] :].copy()
+
+
+def subspace_sum(V: object, W: object, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of ``V + W``."""
+    v = _basis(V, "V", rtol=rtol)
+    w = _basis(W, "W", v.shape[0], rtol)
+    return _orth_abs(np.hstack([v, w]), rtol)
+
+
+def intersection(V: object, W: object, rtol: float = RTOL) -> Array:
+    r"""Orthonormal basis of ``V ∩ W`` :math:`= (V^\perp + W^\perp)^\perp`."""
+    v = _basis(V, "V", rtol=rtol)
+    w = _basis(W, "W", v.shape[0], rtol)
+    return _intersect(v, w, rtol)
+
+
+def _intersect(v: Array, w: Array, rtol: float) -> Array:
+    n = v.shape[0]
+    if v.shape[1] == 0 or w.shape[1] == 0:
+        return np.zeros((n, 0))
+    if v.shape[1] == n:
+        return w.copy()
+    if w.shape[1] == n:
+        return v.copy()
+    # x = v a with w_perp^T v a = 0
+    wp = complement(w, rtol=rtol)
+    a = _kernel_abs(wp.T @ v, rtol)
+    return _orth_abs(v @ a, rtol)
+
+
+def image(A: object, V: object, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of ``A V``; threshold ``rtol·‖A‖₂`` (V orthonormalized first)."""
+    a = _as_matrix(A, "A")
+    v = _basis(V, "V", a.shape[1], rtol)
+    return _orth_abs(a @ v, rtol * _norm2(a))
+
+
+def inverse_image(A: object, W: object, rtol: float = RTOL) -> Array:
+    r"""Orthonormal basis of :math:`A^{-1}W = \{x : Ax \in W\}` (``ker(W^⊥ᵀ A)``)."""
+    a = _as_matrix(A, "A")
+    w = _basis(W, "W", a.shape[0], rtol)
+    return _inverse_image(a, w, rtol, _norm2(a))
+
+
+def _inverse_image(a: Array, w: Array, rtol: float, scale: float) -> Array:
+    if w.shape[1] == a.shape[0]:
+        return np.eye(a.shape[1])
+    wp = complement(w, rtol=rtol)
+    return _kernel_abs(wp.T @ a, rtol * scale)
+
+
+def contains(V: object, W: object, rtol: float = 1e-7) -> bool:
+    """True when ``W ⊆ V``: ``‖(I − P_V) W‖₂ ≤ rtol`` with both bases orthonormal."""
+    v = _basis(V, "V")
+    w = _basis(W, "W", v.shape[0])
+    if w.shape[1] == 0:
+        return True
+    return bool(_norm2(w - v @ (v.T @ w)) <= rtol)
+
+
+def projector(V: object) -> Array:
+    """Orthogonal projector ``P_V = V Vᵀ`` onto ``im V`` (V orthonormalized first)."""
+    v = _basis(V, "V")
+    return v @ v.T
+
+
+def subspace_distance(V: object, W: object) -> float:
+    """Gap ``‖P_V − P_W‖₂`` between two subspaces of the same space (0: equal; 1: far)."""
+    v = _basis(V, "V")
+    w = _basis(W, "W", v.shape[0])
+    return _norm2(v @ v.T - w @ w.T)
+
+
+def _matrix_dim_check(A: Array, B: Array) -> None:
+    if B.shape[0] != A.shape[0]:
+        raise InputError("B.shape", B.shape, f"{A.shape[0]} rows to match A")
+
+
+# ----------------------------------------------------------------------------------------------
+# invariants
+
+
+def reachable_subspace(A: object, B: object, rtol: float = RTOL) -> Array:
+    r"""Reachable subspace :math:`\langle A \mid \operatorname{im} B\rangle`, the smallest
+    A-invariant subspace containing ``im B`` (iteration ``W ← im B + A W``)."""
+    A_ = _square(A)
+    bal = _Balanced(A_)
+    b = _as_matrix(B, "B", rows=A_.shape[0])
+    return bal.sub_out(_reachable(bal.a, orth(bal.mat_in(b), rtol), rtol), rtol)
+
+
+def _reachable(a: Array, b: Array, rtol: float) -> Array:
+    w = b
+    while True:
+        w_new = _orth_abs(np.hstack([b, a @ w]), rtol)
+        if w_new.shape[1] == w.shape[1]:
+            return w_new
+        w = w_new
+
+
+def max_invariant(A: object, K: object, rtol: float = RTOL) -> Array:
+    """Largest A-invariant subspace contained in ``im K``."""
+    a = _square(A)
+    return max_controlled_invariant(a, np.zeros((a.shape[0], 0)), K, rtol)
+
+
+def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{V}^*(A, \operatorname{im}B, \mathcal{K})`: the largest
+    :math:`(A,\operatorname{im}B)`-controlled invariant contained in :math:`\mathcal{K}`.
+
+    Algorithm (Basile–Marro 4.1-2): :math:`\mathcal{V}_0 = \mathcal{K}`,
+    :math:`\mathcal{V}_{i+1} = \mathcal{K} \cap A^{-1}(\mathcal{V}_i + \operatorname{im}B)`, which
+    decreases until its dimension stops changing (at most ``n`` steps).
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    bal = _Balanced(A_)
+    b = orth(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
+    k = bal.sub_in(_basis(K, "K", n, rtol), rtol)
+    return bal.sub_out(_vstar(bal.a, b, k, rtol), rtol)
+
+
+def _vstar(a: Array, b: Array, k: Array, rtol: float) -> Array:
+    v = k
+    while True:
+        pre = _inverse_image(a, _orth_abs(np.hstack([v, b]), rtol), rtol, 1.0)
+        v_new = _intersect(k, pre, rtol)
+        if v_new.shape[1] == v.shape[1]:
+            return v_new
+        v = v_new
+
+
+def min_conditioned_invariant(A: object, C: object, D: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{S}^*(A, \mathcal{C}, \operatorname{im}D)`: the smallest
+    :math:`(A, \mathcal{C})`-conditioned invariant containing ``im D``.
+
+    ``C`` is a basis of the conditioning subspace (e.g. the kernel of an output matrix).
+    Algorithm (Basile–Marro 4.1-1): :math:`\mathcal{S}_0 = \operatorname{im}D`,
+    :math:`\mathcal{S}_{i+1} = \operatorname{im}D + A(\mathcal{S}_i \cap \mathcal{C})`.
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    bal = _Balanced(A_)
+    c = bal.sub_in(_basis(C, "C", n, rtol), rtol)
+    d = bal.sub_in(_basis(D, "D", n, rtol), rtol)
+    return bal.sub_out(_sstar(bal.a, c, d, rtol), rtol)
+
+
+def _sstar(a: Array, c: Array, d: Array, rtol: float) -> Array:
+    s = d
+    while True:
+        s_new = _orth_abs(np.hstack([d, a @ _intersect(s, c, rtol)]), rtol)
+        if s_new.shape[1] == s.shape[1]:
+            return s_new
+        s = s_new
+
+
+def is_controlled_invariant(A: object, B: object, V: object, rtol: float = 1e-7) -> bool:
+    """True when ``A V ⊆ V + im B`` (checked with the normalized ``A``)."""
+    a = _normalized(_square(A))
+    n = a.shape[0]
+    b = orth(_as_matrix(B, "B", rows=n))
+    v = _basis(V, "V", n)
+    return contains(subspace_sum(v, b), a @ v, rtol) if v.shape[1] else True
+
+
+def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{R}_\mathcal{V}`: the reachable subspace on a controlled invariant
+    :math:`\mathcal{V}`, computed as :math:`\mathcal{V} \cap \mathcal{S}^*(A, \mathcal{V},
+    \operatorname{im}B)` (Basile–Marro Th. 4.1-6). Equals
+    :math:`\langle A+BF \mid \operatorname{im}B \cap \mathcal{V}\rangle` for every friend F.
+
+    Raises:
+        InputError: if ``V`` is not an ``(A, im B)``-controlled invariant.
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    bal = _Balanced(A_)
+    b = orth(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
+    v = bal.sub_in(_basis(V, "V", n, rtol), rtol)
+    _require_controlled_invariant(bal.a, b, v)
+    return bal.sub_out(_rv(bal.a, b, v, rtol), rtol)
+
+
+def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
+    return _intersect(v, _sstar(a, v, b, rtol), rtol)
+
+
+def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-7) -> None:
+    if v.shape[1] == 0:
+        return
+    vb = _orth_abs(np.hstack([v, b]), RTOL)
+    av = a @ v
+    res = _norm2(av - vb @ (vb.T @ av))
+    if res > tol:
+        raise InputError(
+            "V",
+            f"a subspace with ‖(I−P_(V+B)) A V‖ = {res:.2e}",
+            "an (A, im B)-controlled invariant (A V ⊆ V + im B)",
+        )
+
+
+def input_selection(B: object, V: object, rtol: float = RTOL) -> Array:
+    r"""Input selection ``U`` (orthonormal columns) with :math:`\operatorname{im}(BU) =
+    \operatorname{im}B \cap \mathcal{V}` and ``BU`` of full column rank."""
+    b = _as_matrix(B, "B")
+    v = _basis(V, "V", b.shape[0], rtol)
+    scale = _norm2(b)
+    if b.shape[1] == 0 or scale == 0:
+        return np.zeros((b.shape[1], 0))
+    vp = complement(v, rtol=rtol)
+    N = _kernel_abs(vp.T @ b, rtol * scale)
+    if N.shape[1] == 0:
+        return N
+    # drop directions of ker B: keep the row-space component of N
+    row = orth(b.T, rtol)
+    return _orth_abs(row @ (row.T @ N), rtol)
+
+
+# ----------------------------------------------------------------------------------------------
+# eigenvalue assignment
+
+
+def _sorted_eigs(M: Array) -> Array:
+    if M.size == 0:
+        return np.zeros(0, dtype=complex)
+    ev = np.linalg.eigvals(M)
+    return ev[np.lexsort((ev.imag, ev.real))]
+
+
+def spectrum_error(achieved: Array, requested: Sequence[complex] | Array) -> float:
+    """Largest relative distance between two spectra after optimal matching.
+
+    Each requested eigenvalue is matched to a distinct achieved one (assignment problem);
+    the error is ``max |λ_req − λ_ach| / max(1, |λ_req|)``.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    a = np.asarray(achieved, dtype=complex).ravel()
+    r = np.asarray(requested, dtype=complex).ravel()
+    if r.size == 0:
+        return 0.0
+    if a.size != r.size:
+        return float("inf")
+    cost = np.abs(a[:, None] - r[None, :])
+    i, j = linear_sum_assignment(cost)
+    return float(np.max(cost[i, j] / np.maximum(1.0, np.abs(r[j]))))
+
+
+def _conjugate_closed(p: Array) -> bool:
+    p = np.asarray(p, dtype=complex)
+    return spectrum_error(np.conj(p), p) < 1e-9
+
+
+def butterworth(n: int, omega: float) -> Array:
+    r"""``n`` well-damped eigenvalues on the circle of radius ``omega`` [rad/s].
+
+    The Butterworth pattern :math:`\omega\, e^{j(\pi/2 + \pi(2k+1)/(2n))}`: distinct, conjugate
+    closed, damping ratio ≥ ``sin(π/(2n))``; used as the default when no eigenvalues are given.
+    """
+    if n == 0:
+        return np.zeros(0, dtype=complex)
+    k = np.arange((n + 1) // 2)
+    upper = omega * np.exp(1j * (np.pi / 2 + np.pi * (2 * k + 1) / (2 * n)))
+    pairs = [x for x in upper if abs(x.imag) > 1e-12 * omega]
+    p = np.array([*pairs, *np.conj(pairs)] + ([complex(-omega)] if n % 2 else []), dtype=complex)
+    return np.asarray(p, dtype=complex)
+
+
+def _controllable_split(a: Array, b: Array, rtol: float) -> tuple[Array, Array]:
+    """Orthonormal bases (Rc, Ru) of the reachable subspace of (a, b) and its complement."""
+    rc = (
+        _reachable(_normalized(a), orth(b, rtol), rtol) if b.shape[1] else np.zeros((a.shape[0], 0))
+    )
+    return rc, complement(rc) if rc.shape[1] < a.shape[0] else np.zeros((a.shape[0], 0))
+
+
+def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
+    """Gain ``G`` with ``eig(A + B G) = poles`` for a controllable pair (A, B).
+
+    Uses scipy's robust Kautsky–Nichols–Van Dooren/Tits–Yang method on an orthonormal basis of
+    ``im B``; when a requested eigenvalue is repeated more often than ``rank B`` (which that
+    method cannot do), the pair is reduced to a single generic input column and the gain is
+    computed in the controller-Hessenberg (Krylov) form. The achieved spectrum is *not* assumed:
+    callers check it with :func:`spectrum_error`.
+
+    Raises:
+        InputError: wrong number of poles, or a list that is not closed under conjugation.
+        SolverError: the assignment failed numerically.
+    """
+    a = _square(A)
+    n = a.shape[0]
+    b = _as_matrix(B, "B", rows=n)
+    p = np.asarray(poles, dtype=complex).ravel()
+    if p.size != n:
+        raise InputError("poles", f"{p.size} eigenvalues", f"{n} (the size of the system)")
+    if n == 0:
+        return np.zeros((b.shape[1], 0))
+    if not _conjugate_closed(p):
+        raise InputError("poles", p.tolist(), "a list closed under complex conjugation")
+    Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
+    r = int(np.sum(sb > RTOL * sb[0])) if sb.size else 0
+    if r == 0:
+        raise SolverError("place: the input matrix is zero; no eigenvalue can be assigned")
+    Q = Ub[:, :r]
+    # scale for conditioning: time-normalize the problem
+    s = max(_norm2(a), float(np.max(np.abs(p))), 1e-300)
+    an, pn = a / s, p / s
+    mult = max(int(np.sum(np.abs(pn - x) < 1e-9)) for x in pn)
+    Kq: Array | None = None
+    if mult <= r and r < n and n > 6:
+        Kq = _place_sylvester(an, Q, pn)
+    if Kq is None and mult <= r and r < n:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # convergence is checked by the caller
+                # each YT sweep only improves robustness (every iterate assigns the poles):
+                # bound the sweeps so large systems stay near the cost of a few SVDs
+                res = ssig.place_poles(an, Q, pn, method="YT", maxiter=10, rtol=1e-6)
+            Kq = -np.asarray(res.gain_matrix)
+        except (ValueError, np.linalg.LinAlgError):
+            Kq = None
+    if Kq is None and r == n:
+        # fully actuated: A + Q Kq = diag-like real block form with the requested spectrum
+        Kq = Q.T @ (_real_block(pn) - an)
+    if Kq is None:
+        rng = np.random.default_rng(12345)
+        g = rng.standard_normal(r)
+        g /= np.linalg.norm(g)
+        kq1 = _place_single(an, Q @ g, pn)
+        Kq = np.outer(g, kq1)
+    # back to the original input coordinates: B = Ub_r diag(sb) Vbt_r
+    G = Vbt[:r].T @ np.diag(1.0 / sb[:r]) @ (Kq * s)
+    if not np.all(np.isfinite(G)):
+        raise SolverError("place: eigenvalue assignment produced a non-finite gain")
+    return np.asarray(G)
+
+
+def _place_sylvester(a: Array, q: Array, p: Array, tries: int = 3) -> Array | None:
+    """Sylvester-equation assignment (Bhattacharyya–de Souza): with ``Λ`` a real matrix of
+    spectrum ``p`` and a generic ``Gr``, solve ``a X − X Λ = −q Gr``; then
+    ``(a + q Gr X⁻¹) X = X Λ``. Costs two Schur forms, against the O(n²) small eigenproblems of
+    a robust YT sweep; used for large systems. ``None`` when X stays ill-conditioned."""
+    Lam = _real_block(p)
+    rng = np.random.default_rng(2024)
+    for _ in range(tries):
+        Gr = rng.standard_normal((q.shape[1], a.shape[0]))
+        X = sla.solve_sylvester(a, -Lam, -q @ Gr)
+        if np.linalg.cond(X) < 1e10:
+            return np.asarray(np.linalg.solve(X.T, Gr.T).T)
+    return None
+
+
+def _real_block(p: Array) -> Array:
+    """A real matrix with spectrum ``p`` (conjugate pairs as 2×2 rotation blocks)."""
+    n = p.size
+    M = np.zeros((n, n))
+    used = np.zeros(n, dtype=bool)
+    i = 0
+    order = np.argsort(-np.abs(p.imag))
+    for k in order:
+        if used[k]:
+            continue
+        used[k] = True
+        if abs(p[k].imag) > 1e-12 * max(1.0, abs(p[k])):
+            j = next(
+                jj
+                for jj in order
+                if not used[jj] and abs(p[jj] - np.conj(p[k])) < 1e-9 * max(1, abs(p[k]))
+            )
+            used[j] = True
+            M[i : i + 2, i : i + 2] = [[p[k].real, abs(p[k].imag)], [-abs(p[k].imag), p[k].real]]
+            i += 2
+        else:
+            M[i, i] = p[k].real
+            i += 1
+    return M
+
+
+def _place_single(a: Array, b: Array, p: Array) -> Array:
+    """Single-input assignment via an orthonormal Krylov (controller-Hessenberg) basis.
+
+    In the basis ``Q`` of the Krylov space of ``(a, b)`` (Arnoldi), ``H = Qᵀ a Q`` is upper
+    Hessenberg and ``Qᵀ b = β e₁``. The gain ``k`` with ``eig(H + β e₁ k) = p`` is the first row
+    of the polynomial ``p(H)`` solved against the sub-diagonal product (Ackermann in Hessenberg
+    form), which avoids the ill-conditioned controllability matrix.
+    """
+    n = a.shape[0]
+    Q = np.zeros((n, n))
+    H = np.zeros((n, n))
+    beta = np.linalg.norm(b)
+    Q[:, 0] = b / beta
+    for j in range(n):
+        w = a @ Q[:, j]
+        for i in range(j + 1):
+            H[i, j] = Q[:, i] @ w
+            w = w - H[i, j] * Q[:, i]
+        for i in range(j + 1):  # re-orthogonalize
+            c = Q[:, i] @ w
+            H[i, j] += c
+            w = w - c * Q[:, i]
+        if j + 1 < n:
+            h = np.linalg.norm(w)
+            if h < 1e-12:
+                raise SolverError("place: the pair is not controllable from the chosen input")
+            H[j + 1, j] = h
+            Q[:, j + 1] = w / h
+    # Ackermann: k = -e_nᵀ C⁻¹ p(H) in Hessenberg coordinates, with C upper triangular whose
+    # last row is (0, ..., 0, β Π h_{i+1,i}).
+    coeffs = np.real(np.poly(p))
+    P = np.zeros((n, n))
+    for c in coeffs:
+        P = P @ H + c * np.eye(n)
+    last = beta * np.prod(np.diag(H, -1)) if n > 1 else beta
+    k_h = -P[n - 1] / last
+    return np.asarray(k_h @ Q.T)
+
+
+@dataclass(frozen=True)
+class Friend:
+    r"""A friend ``F`` of a controlled invariant :math:`\mathcal{V}` and what it achieved.
+
+    Attributes:
+        F: the gain (m × n) with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
+        V: orthonormal basis of :math:`\mathcal{V}` (n × k).
+        R: orthonormal basis of :math:`\mathcal{R}_\mathcal{V}` (n × r).
+        internal_assigned: eigenvalues placed on :math:`\mathcal{R}_\mathcal{V}` (achieved).
+        internal_fixed: eigenvalues of :math:`(A+BF)` on :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}`
+            (the same for every friend; the invariant zeros when V = V*(ker C)).
+        external_assigned: eigenvalues placed on the assignable part of
+            :math:`\mathcal{X}/\mathcal{V}` (achieved).
+        external_fixed: eigenvalues on :math:`\mathcal{X}/\mathcal{V}` no friend can move.
+        invariance_residual: :math:`\|(I-P_\mathcal{V})(A+BF)V\|_2 / \|A\|_2`.
+        spectrum_error: largest relative miss of a requested eigenvalue (0 when none requested).
+        gain_norm: ``‖F‖₂``.
+    """
+
+    F: Array
+    V: Array
+    R: Array
+    internal_assigned: Array
+    internal_fixed: Array
+    external_assigned: Array
+    external_fixed: Array
+    invariance_residual: float
+    spectrum_error: float
+    gain_norm: float
+
+    @property
+    def eigenvalues(self) -> Array:
+        """The whole closed-loop spectrum of ``A + BF`` (sorted)."""
+        ev = np.concatenate(
+            [
+                self.internal_assigned,
+                self.internal_fixed,
+                self.external_assigned,
+                self.external_fixed,
+            ]
+        )
+        return ev[np.lexsort((ev.imag, ev.real))]
+
+    def check(self, rtol: float = 1e-8) -> bool:
+        """True when the invariance residual and the spectrum error are below ``rtol``
+        (spectrum error against ``1e3·rtol``, an eigenvalue assignment being less accurate)."""
+        return self.invariance_residual <= rtol and self.spectrum_error <= 1e3 * rtol
+
+
+def _default_poles(M: Array) -> Array:
+    """Default eigenvalues for a block with open-loop matrix ``M``: a Butterworth pattern whose
+    radius is the RMS modulus of the nonzero open-loop eigenvalues (the block's own time scale),
+    or ``‖M‖₂`` (1 if zero) when all open-loop eigenvalues vanish."""
+    n = M.shape[0]
+    ev = np.linalg.eigvals(M) if n else np.zeros(0)
+    mods = np.abs(ev)
+    nz = mods[mods > 1e-9 * max(_norm2(M), 1e-300)]
+    omega = float(np.sqrt(np.mean(nz**2))) if nz.size else (_norm2(M) or 1.0)
+    return butterworth(n, omega)
+
+
+def friend(
+    A: object,
+    B: object,
+    V: object,
+    internal: Sequence[complex] | Array | None = None,
+    external: Sequence[complex] | Array | None = None,
+    rtol: float = RTOL,
+) -> Friend:
+    r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
+
+    Construction: solve :math:`AV = VX - BU_0` in least squares and set :math:`F_0 = U_0 V^T`;
+    then place ``internal`` on :math:`\mathcal{R}_\mathcal{V}` through the inputs
+    :math:`\operatorname{im}B\cap\mathcal{V}` (which keep V invariant), and ``external`` on the
+    reachable part of the induced pair on :math:`\mathcal{X}/\mathcal{V}` with a gain that
+    vanishes on V. Eigenvalues on :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}` and the unreachable
+    part of :math:`\mathcal{X}/\mathcal{V}` are fixed and reported.
+
+    Args:
+        A: n × n state matrix.
+        B: n × m input matrix.
+        V: basis of an (A, im B)-controlled invariant.
+        internal: ``dim R_V`` eigenvalues for :math:`\mathcal{R}_\mathcal{V}`; default: a
+            Butterworth pattern at the block's own time scale (:func:`butterworth`).
+        external: eigenvalues for the assignable part of :math:`\mathcal{X}/\mathcal{V}`, same
+            default.
+        rtol: rank tolerance.
+
+    Raises:
+        InputError: V is not a controlled invariant, or a list has the wrong length.
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    B_ = _as_matrix(B, "B", rows=n)
+    bal = _Balanced(A_)
+    Ab = bal.a * bal.norm  # balanced, not normalized: eigenvalues are those of A
+    core = _friend_core(
+        Ab, bal.mat_in(B_), bal.sub_in(_basis(V, "V", n, rtol), rtol), internal, external, rtol
+    )
+    F = core.F / bal.D[None, :]
+    v = bal.sub_out(core.V, rtol)
+    resid = 0.0
+    if v.shape[1]:
+        AV = (A_ + B_ @ F) @ v
+        resid = _norm2(AV - v @ (v.T @ AV)) / (_norm2(A_) or 1.0)
+    return Friend(
+        F=F,
+        V=v,
+        R=bal.sub_out(core.R, rtol),
+        internal_assigned=core.internal_assigned,
+        internal_fixed=core.internal_fixed,
+        external_assigned=core.external_assigned,
+        external_fixed=core.external_fixed,
+        invariance_residual=resid,
+        spectrum_error=core.spectrum_error,
+        gain_norm=_norm2(F),
+    )
+
+
+def _friend_core(
+    a: Array,
+    b: Array,
+    v: Array,
+    internal: Sequence[complex] | Array | None,
+    external: Sequence[complex] | Array | None,
+    rtol: float,
+) -> Friend:
+    """:func:`friend` in (balanced) coordinates where the rank decisions are well posed."""
+    n = a.shape[0]
+    m = b.shape[1]
+    sa = _norm2(a) or 1.0
+    an = a / sa
+    bq = orth(b, rtol) if m else np.zeros((n, 0))
+    _require_controlled_invariant(an, bq, v)
+    # F0: A V = V X - B U0 (least squares, exact for a controlled invariant)
+    if v.shape[1] and m:
+        sol, *_ = np.linalg.lstsq(np.hstack([v, -b]), a @ v, rcond=None)
+        U0 = sol[v.shape[1] :]
+        F = U0 @ v.T
+    else:
+        F = np.zeros((m, n))
+    Acl = a + b @ F
+    R = _rv(an, bq, v, rtol)
+    # internal: assign on R_V through im B ∩ V
+    Usel = input_selection(b, v, rtol)
+    r = R.shape[1]
+    A_R = R.T @ Acl @ R
+    req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
+    if req_int is not None and req_int.size != r:
+        raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
+    if r:
+        p_int = req_int if req_int is not None else _default_poles(A_R)
+        B_R = R.T @ b @ Usel
+        Gr = place(A_R, B_R, p_int)
+        F = F + Usel @ Gr @ R.T
+        Acl = a + b @ F
+    # quotient V / R_V
+    W = (
+        _intersect(v, complement(R) if r else np.eye(n), rtol)
+        if v.shape[1] > r
+        else np.zeros((n, 0))
+    )
+    int_fixed = _sorted_eigs(W.T @ Acl @ W)
+    # external: X / V
+    Z = complement(v) if v.shape[1] < n else np.zeros((n, 0))
+    A_Z = Z.T @ Acl @ Z
+    B_Z = Z.T @ b
+    Rc, Ru = (
+        _controllable_split(A_Z, B_Z, rtol) if Z.shape[1] else (np.zeros((0, 0)), np.zeros((0, 0)))
+    )
+    nc = Rc.shape[1]
+    req_ext = np.asarray(external, dtype=complex).ravel() if external is not None else None
+    if req_ext is not None and req_ext.size != nc:
+        raise InputError(
+            "external", f"{req_ext.size} eigenvalues", f"{nc} (the assignable part of X/V)"
+        )
+    if nc:
+        A_c = Rc.T @ A_Z @ Rc
+        B_c = Rc.T @ B_Z
+        p_ext = req_ext if req_ext is not None else _default_poles(A_c)
+        Gc = place(A_c, B_c, p_ext)
+        F = F + Gc @ Rc.T @ Z.T
+        Acl = a + b @ F
+    A_Z = Z.T @ Acl @ Z
+    ext_assigned = _sorted_eigs(Rc.T @ A_Z @ Rc) if nc else np.zeros(0, dtype=complex)
+    ext_fixed = _sorted_eigs(Ru.T @ A_Z @ Ru) if Ru.size else np.zeros(0, dtype=complex)
+    int_assigned = _sorted_eigs(R.T @ Acl @ R) if r else np.zeros(0, dtype=complex)
+    err = 0.0
+    if r:
+        err = max(err, spectrum_error(int_assigned, p_int))
+    if nc:
+        err = max(err, spectrum_error(ext_assigned, p_ext))
+    resid = 0.0
+    if v.shape[1]:
+        AV = Acl @ v
+        resid = _norm2(AV - v @ (v.T @ AV)) / sa
+    return Friend(
+        F=F,
+        V=v,
+        R=R,
+        internal_assigned=int_assigned,
+        internal_fixed=int_fixed,
+        external_assigned=ext_assigned,
+        external_fixed=ext_fixed,
+        invariance_residual=resid,
+        spectrum_error=err,
+        gain_norm=_norm2(F),
+    )
+
+
+def internal_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r"""Fixed internal eigenvalues of a controlled invariant: the spectrum of :math:`A+BF` on
+    :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}` (independent of the friend F)."""
+    fr = friend(A, B, V, rtol=rtol)
+    return fr.internal_fixed
+
+
+def external_fixed_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r"""Eigenvalues on :math:`\mathcal{X}/\mathcal{V}` that no friend can move."""
+    return friend(A, B, V, rtol=rtol).external_fixed
+
+
+def invariant_zeros(A: object, B: object, C: object, rtol: float = RTOL) -> Array:
+    r"""Invariant zeros of (A, B, C): the fixed internal eigenvalues of
+    :math:`\mathcal{V}^*(A, \operatorname{im}B, \ker C)`."""
+    a = _square(A)
+    c = _as_matrix(C, "C", cols=a.shape[0])
+    vs = max_controlled_invariant(a, B, kernel(c, rtol) if c.shape[0] else np.eye(a.shape[0]), rtol)
+    return internal_eigenvalues(a, B, vs, rtol)
+
+
+def is_stable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> bool:
+    """True when every eigenvalue satisfies ``Re λ < −stab_rtol·scale`` (``scale``: ``‖A‖₂``)."""
+    e = np.asarray(eigs, dtype=complex)
+    return bool(np.all(e.real < -stab_rtol * max(scale, 1e-300)))
+
+
+def is_internally_stabilizable(
+    A: object, B: object, V: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
+) -> bool:
+    """True when the fixed internal eigenvalues of V are stable with a margin."""
+    a = _square(A)
+    return is_stable(internal_eigenvalues(a, B, V, rtol), _norm2(a), stab_rtol)
+
+
+def is_externally_stabilizable(
+    A: object, B: object, V: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
+) -> bool:
+    """True when the unassignable eigenvalues on X/V are stable with a margin."""
+    a = _square(A)
+    return is_stable(external_fixed_eigenvalues(a, B, V, rtol), _norm2(a), stab_rtol)
+
+
+def max_stabilizable_controlled_invariant(
+    A: object, B: object, K: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
+) -> Array:
+    r""":math:`\mathcal{V}_g`: the largest internally stabilizable controlled invariant in
+    :math:`\mathcal{K}`: :math:`\mathcal{R}_{\mathcal{V}^*}` plus the stable invariant subspace
+    of :math:`A+BF` on :math:`\mathcal{V}^*/\mathcal{R}_{\mathcal{V}^*}` (ordered Schur form)."""
+    a = _square(A)
+    vs = max_controlled_invariant(a, B, K, rtol)
+    fr = friend(a, B, vs, rtol=rtol)
+    n = a.shape[0]
+    b = _as_matrix(B, "B", rows=n)
+    R = fr.R
+    if vs.shape[1] == R.shape[1]:
+        return R
+    W = _intersect(vs, complement(R) if R.shape[1] else np.eye(n), rtol)
+    Aw = W.T @ (a + b @ fr.F) @ W
+    margin = stab_rtol * (_norm2(a) or 1.0)
+    T, Zs, k = sla.schur(Aw, output="real", sort=lambda x, y: x < -margin)
+    del T
+    return _orth_abs(np.hstack([R, W @ Zs[:, :k]]), rtol)
+
+
+@dataclass(frozen=True)
+class DecouplingTest:
+    """Disturbance decoupling by state feedback: ``ẋ = Ax + Bu + Dw``, output ``e = E x``.
+
+    Attributes:
+        solvable: im D ⊆ V*(A, im B, ker E) (decoupling without stability).
+        solvable_with_stability: also internally stable: ``V_m = V* ∩ S*(A, ker E, im B + im D)``
+            internally stabilizable and (A, B) stabilizable (Basile–Marro Th. 4.2-4).
+        Vstar: basis of V*.
+    """
+
+    solvable: bool
+    solvable_with_stability: bool
+    Vstar: Array
+
+
+def disturbance_decoupling(
+    A: object, B: object, D: object, E: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
+) -> DecouplingTest:
+    """Test the disturbance decoupling problem with and without internal stability."""
+    a = _square(A)
+    n = a.shape[0]
+    b = _as_matrix(B, "B", rows=n)
+    d = _as_matrix(D, "D", rows=n)
+    e = _as_matrix(E, "E", cols=n)
+    kerE = kernel(e, rtol) if e.shape[0] else np.eye(n)
+    vs = max_controlled_invariant(a, b, kerE, rtol)
+    ok = contains(vs, orth(d, rtol)) if d.shape[1] else True
+    if not ok:
+        return DecouplingTest(False, False, vs)
+    an = _normalized(a)
+    s1 = _sstar(an, kerE, _orth_abs(np.hstack([orth(b, rtol), orth(d, rtol)]), rtol), rtol)
+    vm = _intersect(vs, s1, rtol)
+    stab_int = is_internally_stabilizable(a, b, vm, rtol, stab_rtol) if vm.shape[1] else True
+    stab_ext = is_externally_stabilizable(a, b, np.zeros((n, 0)), rtol, stab_rtol)
+    return DecouplingTest(True, stab_int and stab_ext, vs)
+
+
+__all__ = [
+    "RTOL",
+    "STAB_RTOL",
+    "DecouplingTest",
+    "Friend",
+    "butterworth",
+    "complement",
+    "contains",
+    "controllability_subspace",
+    "disturbance_decoupling",
+    "external_fixed_eigenvalues",
+    "friend",
+    "image",
+    "input_selection",
+    "internal_eigenvalues",
+    "intersection",
+    "invariant_zeros",
+    "inverse_image",
+    "is_controlled_invariant",
+    "is_externally_stabilizable",
+    "is_internally_stabilizable",
+    "is_stable",
+    "kernel",
+    "max_controlled_invariant",
+    "max_invariant",
+    "max_stabilizable_controlled_invariant",
+    "min_conditioned_invariant",
+    "orth",
+    "place",
+    "projector",
+    "reachable_subspace",
+    "spectrum_error",
+    "subspace_distance",
+]

@@ -1,0 +1,319 @@
+"""Tests of the subspace core: properties over random systems, dualities, hand-derived cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from geograsp import subspace as ss
+from geograsp.errors import InputError
+
+# ------------------------------------------------------------------------------------------
+# random systems
+
+
+def _mechanical(seed: int, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A random mass-spring-damper chain-like system with few actuated dofs and a position
+    output kernel: (A, B, K-basis). ``scale`` multiplies stiffness and damping (SI-like)."""
+    rng = np.random.default_rng(seed)
+    dof = int(rng.integers(2, 7))
+    m_act = int(rng.integers(1, dof + 1))
+    p_out = int(rng.integers(1, dof + 1))
+    L = rng.standard_normal((dof + 1, dof))
+    Kst = scale * (L.T @ L + 0.1 * np.eye(dof))
+    Cd = 0.05 * Kst / scale * rng.uniform(0.5, 2) * np.sqrt(scale)
+    M = np.diag(rng.uniform(0.5, 2.0, dof)) / scale**0.25
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((dof, dof)), np.eye(dof)], [-Minv @ Kst, -Minv @ Cd]])
+    Bu = rng.standard_normal((dof, m_act))
+    B = np.vstack([np.zeros((dof, m_act)), Minv @ Bu])
+    E = np.hstack([rng.standard_normal((p_out, dof)), np.zeros((p_out, dof))])
+    return A, B, ss.kernel(E)
+
+
+def _generic(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 11))
+    m = int(rng.integers(0, 4))
+    k = int(rng.integers(0, n + 1))
+    A = rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-3, 3)
+    B = rng.standard_normal((n, m))
+    K = rng.standard_normal((n, k))
+    return A, B, ss.orth(K) if k else np.zeros((n, 0))
+
+
+systems = st.one_of(
+    st.builds(_mechanical, st.integers(0, 10_000), st.sampled_from([1.0, 1e3, 1e5])),
+    st.builds(_generic, st.integers(0, 10_000)),
+)
+
+
+def _inclusion_residual(V: np.ndarray, W: np.ndarray) -> float:
+    """‖(I − P_V) W‖ (V orthonormal)."""
+    if W.shape[1] == 0:
+        return 0.0
+    return float(np.linalg.norm(W - V @ (V.T @ W), 2))
+
+
+@settings(max_examples=60, deadline=None)
+@given(systems)
+def test_vstar_properties_and_duality(sys: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    A, B, K = sys
+    n = A.shape[0]
+    V = ss.max_controlled_invariant(A, B, K)
+    assert ss.contains(K, V)
+    An = A / np.linalg.norm(A, 2)
+    VB = ss.subspace_sum(V, B) if B.shape[1] else V
+    assert _inclusion_residual(VB, An @ V) < 1e-7
+    # maximality by duality: V*(A, B, K) = S*(Aᵀ, ker Bᵀ, K^⊥)^⊥
+    kerBT = ss.kernel(B.T) if B.shape[1] else np.eye(n)
+    Sd = ss.min_conditioned_invariant(A.T, kerBT, ss.complement(K))
+    assert ss.subspace_distance(V, ss.complement(Sd)) < 1e-6
+
+
+@settings(max_examples=60, deadline=None)
+@given(systems)
+def test_sstar_properties(sys: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    A, B, K = sys
+    D = B
+    C = K
+    S = ss.min_conditioned_invariant(A, C, D)
+    assert ss.contains(S, ss.orth(D)) if D.shape[1] else True
+    An = A / np.linalg.norm(A, 2)
+    assert _inclusion_residual(S, An @ ss.intersection(S, C)) < 1e-7
+
+
+@settings(max_examples=50, deadline=None)
+@given(systems)
+def test_friend_and_controllability_subspace(
+    sys: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> None:
+    A, B, K = sys
+    V = ss.max_controlled_invariant(A, B, K)
+    R = ss.controllability_subspace(A, B, V)
+    assert ss.contains(V, R)
+    fr = ss.friend(A, B, V)
+    assert fr.invariance_residual < 1e-9
+    # R_V = <A + BF | im B ∩ V> for the friend returned
+    if B.shape[1]:
+        U = ss.input_selection(B, V)
+        R2 = ss.reachable_subspace(A + B @ fr.F, B @ U) if U.shape[1] else np.zeros((A.shape[0], 0))
+        # the reference goes through A + BF, whose gain can reach 1e6 on SI-scaled systems
+        assert R2.shape[1] == R.shape[1]
+        assert ss.subspace_distance(R, R2) < 1e-4
+    # the whole spectrum is accounted for
+    ev = np.linalg.eigvals(A + B @ fr.F)
+    # eigenvalues of a non-normal closed loop are conditioned like sqrt(eps) at worst
+    assert ss.spectrum_error(ev, fr.eigenvalues) < 1e-4
+
+
+@settings(max_examples=40, deadline=None)
+@given(systems, st.integers(0, 1000))
+def test_friend_places_requested_spectrum(
+    sys: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int
+) -> None:
+    A, B, K = sys
+    V = ss.max_controlled_invariant(A, B, K)
+    probe = ss.friend(A, B, V)
+    rng = np.random.default_rng(seed)
+    # requested eigenvalues at the model's own time scale (its spectral radius)
+    scale = max(float(np.max(np.abs(np.linalg.eigvals(A)))), 1e-3 * np.linalg.norm(A, 2))
+    r, e = probe.R.shape[1], probe.external_assigned.size
+    # well-spread requested spectra (close real values would force huge, ill-conditioned gains)
+    internal = ss.butterworth(r, scale * rng.uniform(0.5, 2.0))
+    external = ss.butterworth(e, scale * rng.uniform(0.5, 2.0))
+    fr = ss.friend(A, B, V, internal=internal, external=external)
+    assert fr.invariance_residual < 1e-7
+    # the friend reports its own miss, and the miss is small for well-spread spectra
+    miss = max(
+        ss.spectrum_error(fr.internal_assigned, internal),
+        ss.spectrum_error(fr.external_assigned, external),
+    )
+    assert abs(miss - fr.spectrum_error) <= 1e-12 + 1e-6 * miss
+    # eigenvalue assignment through few inputs is intrinsically ill-conditioned for long
+    # lists (the single-input gain is unique); the miss must be reported, and small on small
+    # systems
+    if A.shape[0] <= 6:
+        assert miss < 1e-3
+        ev = np.linalg.eigvals(A + B @ fr.F)
+        want = np.concatenate([internal, external, fr.internal_fixed, fr.external_fixed])
+        assert ss.spectrum_error(ev, want) < 1e-3
+
+
+@settings(max_examples=60, deadline=None)
+@given(systems)
+def test_input_selection_definition(sys: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    A, B, K = sys
+    V = ss.max_controlled_invariant(A, B, K)
+    U = ss.input_selection(B, V)
+    if B.shape[1] == 0:
+        assert U.shape == (0, 0)
+        return
+    BU = B @ U
+    assert ss.contains(V, BU) if U.shape[1] else True
+    inter = ss.intersection(ss.orth(B), V)
+    assert (ss.orth(BU).shape[1] if U.shape[1] else 0) == inter.shape[1]
+    if U.shape[1]:
+        assert np.linalg.matrix_rank(BU) == U.shape[1]
+
+
+# ------------------------------------------------------------------------------------------
+# building blocks
+
+
+def test_zero_subspace_is_n_by_0() -> None:
+    assert ss.orth(np.zeros((4, 2))).shape == (4, 0)
+    assert ss.kernel(np.eye(3)).shape == (3, 0)
+    assert ss.intersection(np.eye(3)[:, :1], np.eye(3)[:, 1:]).shape == (3, 0)
+    assert ss.complement(np.eye(3)).shape == (3, 0)
+    assert ss.complement(np.zeros((3, 0))).shape == (3, 3)
+
+
+def test_sum_intersection_dimension_formula() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        n = int(rng.integers(2, 9))
+        V = rng.standard_normal((n, int(rng.integers(0, n + 1))))
+        W = rng.standard_normal((n, int(rng.integers(0, n + 1))))
+        dv = ss.orth(V).shape[1] if V.shape[1] else 0
+        dw = ss.orth(W).shape[1] if W.shape[1] else 0
+        dsum = ss.subspace_sum(V, W).shape[1]
+        dint = ss.intersection(V, W).shape[1]
+        assert dsum + dint == dv + dw
+
+
+def test_image_and_inverse_image_adjoint() -> None:
+    rng = np.random.default_rng(1)
+    A = rng.standard_normal((5, 3)) @ rng.standard_normal((3, 6))  # rank 3
+    W = rng.standard_normal((5, 2))
+    X = ss.inverse_image(A, W)
+    Wo = ss.orth(W)
+    AX = A @ X
+    assert np.linalg.norm(AX - Wo @ (Wo.T @ AX), 2) < 1e-12 * np.linalg.norm(A, 2)
+    # A⁻¹W ⊇ ker A and dim = dim ker A + dim (W ∩ im A)
+    assert X.shape[1] == ss.kernel(A).shape[1] + ss.intersection(W, ss.orth(A)).shape[1]
+    assert ss.subspace_distance(ss.image(A, np.eye(6)), ss.orth(A)) < 1e-12
+
+
+def test_subspace_distance_ignores_basis() -> None:
+    rng = np.random.default_rng(2)
+    V = rng.standard_normal((6, 3))
+    T = rng.standard_normal((3, 3))
+    assert ss.subspace_distance(V, V @ T) < 1e-12
+    assert abs(ss.subspace_distance(np.eye(3)[:, :1], np.eye(3)[:, 1:2]) - 1.0) < 1e-12
+
+
+def test_bad_input_messages() -> None:
+    with pytest.raises(InputError, match=r"A.shape: got \(2, 3\), expected a square matrix"):
+        ss.max_controlled_invariant(np.zeros((2, 3)), np.zeros((2, 1)), np.eye(2))
+    with pytest.raises(InputError, match="finite entries"):
+        ss.orth(np.array([[np.nan, 1.0]]))
+    with pytest.raises(InputError, match="controlled invariant"):
+        ss.friend(
+            np.array([[0, 1.0], [0, 0]]),
+            np.array([[0.0], [1.0]]),
+            np.array([[1.0], [0.0]]),
+            internal=[],
+        ) if False else ss.friend(
+            np.array([[0, 1.0], [1, 0]]), np.zeros((2, 0)), np.array([[1.0], [0.0]])
+        )
+    with pytest.raises(InputError, match="poles"):
+        ss.place(np.eye(2), np.eye(2)[:, :1], [-1.0])
+
+
+# ------------------------------------------------------------------------------------------
+# hand-derived cases
+
+
+def two_finger(
+    k: float, c: float, m: float, mo: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finger 1 → object ← finger 2 on a line, springs k [N/m] and dampers c [N·s/m].
+
+    State [q1, q2, u, q̇1, q̇2, u̇]; t1 = k(q1 − u) + c(q̇1 − u̇), t2 = k(u − q2) + c(u̇ − q̇2);
+    object force t1 − t2; output E: the object position u.
+    """
+    J = np.array([[1.0, 0.0], [0.0, -1.0]])
+    G = np.array([[1.0, -1.0]])
+    S = np.hstack([J, -G.T])
+    Minv = np.diag([1 / m, 1 / m, 1 / mo])
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Minv @ S.T @ (k * S), -Minv @ S.T @ (c * S)]])
+    B = np.vstack([np.zeros((3, 2)), Minv[:, :2]])
+    E = np.array([[0, 0, 1.0, 0, 0, 0]])
+    return A, B, E
+
+
+@pytest.mark.parametrize(
+    "k,c,m,mo", [(1.0, 1.0, 1.0, 1.0), (1e5, 50.0, 0.05, 0.2), (3.0, 0.5, 2.0, 1.0)]
+)
+def test_two_finger_squeeze(k: float, c: float, m: float, mo: float) -> None:
+    A, B, E = two_finger(k, c, m, mo)
+    V = ss.max_controlled_invariant(A, B, ss.kernel(E))
+    # V* = {u = 0, u̇ = 0, k (q1 + q2) + c (q̇1 + q̇2) = 0}
+    expected = ss.kernel(np.array([[0, 0, 1.0, 0, 0, 0], [0, 0, 0, 0, 0, 1.0], [k, k, 0, c, c, 0]]))
+    assert V.shape[1] == 3
+    assert ss.subspace_distance(V, expected) < 1e-8
+    R = ss.controllability_subspace(A, B, V)
+    squeeze = np.array([[1.0, -1, 0, 0, 0, 0], [0, 0, 0, 1, -1, 0]]).T
+    assert R.shape[1] == 2 and ss.subspace_distance(R, ss.orth(squeeze)) < 1e-8
+    z = ss.invariant_zeros(A, B, E)
+    assert z.shape == (1,)
+    assert abs(z[0] - (-k / c)) < 1e-6 * k / c
+    assert ss.is_internally_stabilizable(A, B, V)
+
+
+def test_chain_of_integrators() -> None:
+    n = 4
+    A = np.diag(np.ones(n - 1), 1)
+    B = np.eye(n)[:, -1:]
+    C = np.eye(n)[:1]
+    assert ss.reachable_subspace(A, B).shape[1] == n
+    assert ss.max_controlled_invariant(A, B, ss.kernel(C)).shape[1] == 0
+    assert ss.invariant_zeros(A, B, C).size == 0
+    # V* in ker of the first n-1 states: only 0; in ker x1 with B = all: ker x1 itself
+    assert ss.max_controlled_invariant(A, np.eye(n), ss.kernel(C)).shape[1] == n - 1
+    fr = ss.friend(A, B, np.zeros((n, 0)), external=[-1, -2, -3, -4])
+    assert ss.spectrum_error(np.linalg.eigvals(A + B @ fr.F), [-1, -2, -3, -4]) < 1e-8
+    # a double zero at 0 is not stable, whatever its rounding
+    assert not ss.is_stable(np.array([-2e-31, 0.0]), scale=1.0)
+
+
+def test_unstable_invariant_zero() -> None:
+    # G(s) = (s - 1) / ((s + 2)(s + 3)) in controllable canonical form
+    A = np.array([[0.0, 1.0], [-6.0, -5.0]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[-1.0, 1.0]])
+    z = ss.invariant_zeros(A, B, C)
+    assert z.shape == (1,) and abs(z[0] - 1.0) < 1e-9
+    V = ss.max_controlled_invariant(A, B, ss.kernel(C))
+    assert V.shape[1] == 1
+    assert not ss.is_internally_stabilizable(A, B, V)
+    assert ss.max_stabilizable_controlled_invariant(A, B, ss.kernel(C)).shape[1] == 0
+    dd = ss.disturbance_decoupling(A, B, V, C)
+    assert dd.solvable and not dd.solvable_with_stability
+
+
+def test_empty_and_full_subspaces() -> None:
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((5, 5))
+    B = rng.standard_normal((5, 2))
+    assert ss.max_controlled_invariant(A, B, np.zeros((5, 0))).shape == (5, 0)
+    assert ss.max_controlled_invariant(A, B, np.eye(5)).shape == (5, 5)
+    assert ss.min_conditioned_invariant(A, np.eye(5), np.zeros((5, 0))).shape == (5, 0)
+    assert ss.min_conditioned_invariant(A, np.zeros((5, 0)), B).shape == (5, 2)
+    assert ss.max_invariant(A, np.eye(5)).shape == (5, 5)
+    fr = ss.friend(A, B, np.eye(5))
+    assert fr.external_assigned.size == 0 and fr.invariance_residual == 0.0
+
+
+def test_scaled_mechanical_same_structure() -> None:
+    """The SI-scaled two-finger system gives the dimensions and zero of the normalized one."""
+    for scale in (1.0, 1e2, 1e4, 1e6):
+        A, B, E = two_finger(scale, 0.05 * scale, 0.05, 0.05)
+        V = ss.max_controlled_invariant(A, B, ss.kernel(E))
+        R = ss.controllability_subspace(A, B, V)
+        z = ss.invariant_zeros(A, B, E)
+        assert (V.shape[1], R.shape[1], z.size) == (3, 2, 1)
+        assert abs(z[0] + 20.0) < 1e-6 * 20
