@@ -21,6 +21,14 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_model(args: argparse.Namespace) -> int:
+    from geograsp.model import build_model, dumps, format_model, load_scene, model_to_json
+
+    gm = build_model(load_scene(args.scene))
+    print(dumps(model_to_json(gm)) if args.json else format_model(gm))
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"geograsp: error: {message}\n")
@@ -36,6 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sp = sub.add_parser("paper", help="run the subspace core on the paper's case-study matrices")
     sp.set_defaults(func=_cmd_paper)
+    sm = sub.add_parser("model", help="build the grasp model and linearization of a scene")
+    sm.add_argument("scene", help="scene YAML file")
+    sm.add_argument("--json", action="store_true", help="print one JSON document")
+    sm.set_defaults(func=_cmd_model)
     return p
 
 

@@ -1,0 +1,610 @@
+r"""The grasp model: contacts, J, G, K, B, Mh, Mo and the preload, built from a scene.
+
+Frames and signs (see docs/conventions.md):
+
+* Contact frame: z axis = contact normal from the link into the object; x, y tangents. A scene
+  may give ``axes: world`` instead (the paper's planar case).
+* The rows of contact ``i`` are directions ``D_i`` (r_i × 6) acting on a world-axes twist
+  ``[v; ω]`` of the contact point (or on a world-axes wrench ``[f; m]``): hard finger
+  ``[x; y; z]`` on v, soft finger adds ``z`` on ω, complete all six, frictionless ``z`` only.
+  In a plane (``plane: xy``) only the contact axes that lie in the plane are kept, plus the
+  moment about world z for soft/complete contacts.
+* ``J_i = D_i J_p`` with ``J_p`` the 6 × nv ``LOCAL_WORLD_ALIGNED`` Jacobian of the link point;
+  ``G_iᵀ = D_i Ad_i`` with ``Ad_i = [[R_o, −[p_i − o]× R_o], [0, R_o]]`` mapping the object twist
+  (object axes, at the object origin) to the twist of the object point at ``p_i`` in world axes.
+  So ``t_i`` is the force the link exerts on the object, and ``G t`` is the object wrench in
+  object axes at its origin.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.analysis.linear import LinearModel
+from geograsp.errors import SceneError, SolverError
+from geograsp.model.robot import Robot, load_robot
+from geograsp.model.scene import Scene, contact_matrices, model_rows
+
+Array = np.ndarray
+GRAVITY = np.array([0.0, 0.0, -9.81])
+PLANAR_DOFS = [0, 1, 5]
+
+
+def skew(p: Array) -> Array:
+    """``[p]×``: the 3 × 3 matrix with ``[p]× v = p × v``."""
+    return np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
+
+
+def frame_from_normal(n: Array, planar: bool = False) -> Array:
+    """Rotation (columns x, y, z) whose z axis is the unit normal ``n``.
+
+    In a plane the y axis is world z, so x and z stay in the plane.
+    """
+    n = n / np.linalg.norm(n)
+    if planar:
+        y = np.array([0.0, 0.0, 1.0])
+        return np.column_stack([np.cross(y, n), y, n])
+    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = np.cross(a, n)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(n, x), n])
+
+
+def row_directions(R: Array, model: str, planar: bool) -> Array:
+    """``D_i`` (r × 6): the rows of a contact model as directions on a world twist/wrench."""
+    rows: list[Array] = []
+    z6 = np.zeros(3)
+    if planar:
+        inplane = [k for k in range(3) if abs(R[2, k]) < 1e-9]
+        if model == "frictionless":
+            if 2 not in inplane:
+                raise SceneError("contacts.normal", R[:, 2].tolist(), "an in-plane normal")
+            lin = [2]
+        else:
+            lin = inplane
+        rows = [np.concatenate([R[:, k], z6]) for k in lin]
+        if model in ("soft_finger", "complete"):
+            rows.append(np.array([0, 0, 0, 0, 0, 1.0]))
+        return np.array(rows)
+    lin = {
+        "frictionless": [2],
+        "hard_finger": [0, 1, 2],
+        "soft_finger": [0, 1, 2],
+        "complete": [0, 1, 2],
+    }[model]
+    ang = {"frictionless": [], "hard_finger": [], "soft_finger": [2], "complete": [0, 1, 2]}[model]
+    rows = [np.concatenate([R[:, k], z6]) for k in lin] + [
+        np.concatenate([z6, R[:, k]]) for k in ang
+    ]
+    return np.array(rows)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact of the grasp.
+
+    Attributes:
+        link: robot link name. joint: Pinocchio parent joint id.
+        model: contact model. rows: number of force rows.
+        point: contact point in world [m]. rotation: contact frame in world (columns x, y, z).
+        point_in_joint: the point in the parent joint's frame [m].
+        directions: ``D_i`` (rows × 6), see the module docstring.
+        K, B: stiffness [N/m] and damping [N·s/m] in contact rows.
+        friction: Coulomb coefficient μ. normal_defined: False for ``axes: world`` contacts.
+        distance: signed distance found by coal for automatic contacts [m], else None.
+    """
+
+    link: str
+    joint: int
+    model: str
+    rows: int
+    point: Array
+    rotation: Array
+    point_in_joint: Array
+    directions: Array
+    K: Array
+    B: Array
+    friction: float
+    normal_defined: bool
+    distance: float | None = None
+
+
+@dataclass(frozen=True)
+class GraspModel:
+    """A grasp at its reference configuration: contacts and the matrices of the paper.
+
+    Attributes:
+        scene: the validated scene. robot: the parsed robot (private Pinocchio objects).
+        q0: configuration (Pinocchio q order, length nq). contacts: in the order of ``t``.
+        J (t × nv), G (d × t), K, B (t × t), Mh (nv × nv), Mo (d × d): see module docstring.
+        w_ext: external wrench on the object (gravity + scene wrench), object axes [N, N·m].
+        t_o: preload contact forces balancing ``w_ext`` inside the friction cones [N].
+        tau_o: joint torques holding the preload, ``g(q0) + Jᵀ t_o`` [N·m].
+        object_position, object_rotation: object frame in world.
+    """
+
+    scene: Scene
+    robot: Robot = field(repr=False)
+    q0: Array
+    contacts: tuple[Contact, ...]
+    J: Array
+    G: Array
+    K: Array
+    B: Array
+    Mh: Array
+    Mo: Array
+    w_ext: Array
+    t_o: Array
+    tau_o: Array
+    object_position: Array
+    object_rotation: Array
+
+    @property
+    def nv(self) -> int:
+        """Robot velocity dimension."""
+        return int(self.J.shape[1])
+
+    @property
+    def d(self) -> int:
+        """Object dofs."""
+        return int(self.G.shape[0])
+
+    @property
+    def t(self) -> int:
+        """Number of contact force rows."""
+        return int(self.J.shape[0])
+
+    def linearize(self) -> LinearModel:
+        """The paper's eq. (1) at q0 (geometric-stiffness terms neglected, as in the paper)."""
+        return LinearModel.from_matrices(self.J, self.G, self.K, self.B, self.Mh, self.Mo)
+
+
+def _set_q0(robot: Robot, scene: Scene) -> Array:
+    import pinocchio as pin
+
+    model = robot.model
+    q = np.array(pin.neutral(model)) if robot.reference_q is None else robot.reference_q.copy()
+    names = robot.joint_names
+    for jname, val in scene.robot.q0.items():
+        if jname not in names:
+            raise SceneError(
+                f"robot.q0.{jname}", jname, f"a joint of the robot: {', '.join(names)}"
+            )
+        j = model.joints[model.getJointId(jname)]
+        if j.nq == 1:
+            q[j.idx_q] = val
+        elif j.nq == 2 and j.nv == 1:
+            q[j.idx_q : j.idx_q + 2] = [np.cos(val), np.sin(val)]
+        else:
+            raise SceneError(f"robot.q0.{jname}", val, "a joint with one coordinate")
+    return q
+
+
+def _link_frame(robot: Robot, link: str, fld: str) -> int:
+    import pinocchio as pin
+
+    model = robot.model
+    if (
+        not model.existFrame(link)
+        or model.frames[model.getFrameId(link)].type != pin.FrameType.BODY
+    ):
+        raise SceneError(fld, link, f"a link of the robot: {', '.join(robot.link_names)}")
+    return int(model.getFrameId(link))
+
+
+def object_geometry(scene: Scene) -> Any:
+    """The object primitive as a coal shape (centred at the object origin, axis z)."""
+    import coal
+
+    o = scene.object
+    if o.shape == "box":
+        return coal.Box(*o.size)
+    if o.shape == "cylinder":
+        return coal.Cylinder(o.size[0], o.size[1])
+    if o.shape == "sphere":
+        return coal.Sphere(o.size[0])
+    if o.shape == "capsule":
+        return coal.Capsule(o.size[0], o.size[1])
+    return None
+
+
+def _link_geoms(robot: Robot, frame_id: int) -> list[int]:
+    if robot.collision is None:
+        return []
+    return [i for i, go in enumerate(robot.collision.geometryObjects) if go.parentFrame == frame_id]
+
+
+def _geom_placement(robot: Robot, data: Any, gid: int) -> Any:
+    go = robot.collision.geometryObjects[gid]
+    return data.oMi[go.parentJoint] * go.placement
+
+
+def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
+    import coal
+
+    req = coal.DistanceRequest()
+    req.gjk_tolerance = 1e-8
+    req.epa_tolerance = 1e-8
+    res = coal.DistanceResult()
+    coal.distance(
+        shape1,
+        coal.Transform3s(M1.rotation, M1.translation),
+        shape2,
+        coal.Transform3s(M2.rotation, M2.translation),
+        req,
+        res,
+    )
+    return (
+        float(res.min_distance),
+        np.array(res.getNearestPoint1()),
+        np.array(res.getNearestPoint2()),
+        np.array(res.normal),
+    )
+
+
+def build_model(scene: Scene) -> GraspModel:
+    """Build the grasp model of a scene (robot loaded through the process cache).
+
+    Raises:
+        SceneError: unknown link/joint, contact point away from its link's geometry, an object
+            without shape where one is needed, no contact found, infeasible preload.
+        RobotError: the robot cannot be loaded.
+    """
+    import pinocchio as pin
+
+    planar = scene.plane is not None
+    need_collision = True
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=need_collision)
+    model = robot.model
+    data = model.createData()
+    q0 = _set_q0(robot, scene)
+    pin.computeJointJacobians(model, data, q0)
+    pin.updateFramePlacements(model, data)
+    o = scene.object
+    Ro, po = o.rotation, o.position
+    oMo = pin.SE3(Ro, po)
+    ogeom = object_geometry(scene)
+
+    specs: list[tuple[str, int, Array, Array, bool, str, Any, Any, float, float | None, str]] = []
+    if scene.auto is not None:
+        a = scene.auto
+        if ogeom is None:
+            raise SceneError("object.shape", None, "a primitive shape for contacts: {auto: ...}")
+        if robot.collision is None or not len(robot.collision.geometryObjects):
+            raise SceneError(
+                "contacts.auto", "a robot without collision geometry", "collision geometry"
+            )
+        allowed = set(a.links) if a.links else None
+        if allowed:
+            for ln in allowed:
+                _link_frame(robot, ln, "contacts.auto.links")
+        for gid, go in enumerate(robot.collision.geometryObjects):
+            link = model.frames[go.parentFrame].name
+            if allowed is not None and link not in allowed:
+                continue
+            placement = _geom_placement(robot, data, gid)
+            dauto, p1, _p2, n = _distance(go.geometry, placement, ogeom, oMo)
+            if dauto < a.threshold and np.linalg.norm(n) > 0.5:
+                specs.append(
+                    (
+                        link,
+                        go.parentFrame,
+                        p1,
+                        frame_from_normal(n),
+                        True,
+                        a.model,
+                        a.stiffness,
+                        a.damping,
+                        a.friction,
+                        dauto,
+                        f"contacts.auto[{go.name}]",
+                    )
+                )
+        if not specs:
+            raise SceneError(
+                "contacts.auto.threshold",
+                a.threshold,
+                "a distance within which some robot geometry touches the object",
+            )
+    for i, c in enumerate(scene.contacts):
+        fld = f"contacts[{i}]"
+        fid = _link_frame(robot, c.link, f"{fld}.link")
+        oMf = data.oMf[fid]
+        dist: float | None = None
+        if c.point is None:
+            geoms = _link_geoms(robot, fid)
+            if ogeom is None or not geoms:
+                raise SceneError(
+                    f"{fld}.point", "nearest", "a link with collision geometry and an object shape"
+                )
+            best = min(
+                (
+                    _distance(
+                        robot.collision.geometryObjects[g].geometry,
+                        _geom_placement(robot, data, g),
+                        ogeom,
+                        oMo,
+                    )
+                    for g in geoms
+                ),
+                key=lambda r: r[0],
+            )
+            dist, p, _, n = best
+            R = (
+                frame_from_normal(n, planar)
+                if c.normal is None
+                else frame_from_normal(c.normal, planar)
+            )
+            normal_defined = True
+        else:
+            p = c.point if c.frame == "world" else oMf.act(c.point)
+            if c.axes == "world":
+                R = np.eye(3)
+                normal_defined = False
+            else:
+                assert c.normal is not None
+                nw = c.normal if c.frame == "world" else oMf.rotation @ c.normal
+                R = frame_from_normal(nw, planar)
+                normal_defined = True
+            geoms = _link_geoms(robot, fid)
+            if geoms:
+                import coal
+
+                probe = coal.Sphere(1e-6)
+                dmin = min(
+                    abs(
+                        _distance(
+                            robot.collision.geometryObjects[g].geometry,
+                            _geom_placement(robot, data, g),
+                            probe,
+                            pin.SE3(np.eye(3), p),
+                        )[0]
+                    )
+                    for g in geoms
+                )
+                if dmin > scene.point_tolerance:
+                    raise SceneError(
+                        f"{fld}.point",
+                        p.tolist(),
+                        f"a point within {scene.point_tolerance} m of link "
+                        f"'{c.link}' collision geometry (it is {dmin:.4f} m away)",
+                    )
+        specs.append(
+            (
+                c.link,
+                fid,
+                np.asarray(p, dtype=float),
+                R,
+                normal_defined,
+                c.model,
+                c.stiffness,
+                c.damping,
+                c.friction,
+                dist,
+                fld,
+            )
+        )
+
+    contacts: list[Contact] = []
+    Jrows: list[Array] = []
+    GTrows: list[Array] = []
+    Kb: list[Array] = []
+    Bb: list[Array] = []
+    dofs = PLANAR_DOFS if planar else list(range(6))
+    for link, fid, p, R, normal_defined, cmodel, stiff, damp, mu, cdist, fld in specs:
+        frame = model.frames[fid]
+        jid = int(frame.parentJoint)
+        oMi = data.oMi[jid]
+        p_j = oMi.actInv(p)
+        Jp = pin.getFrameJacobian(
+            model, data, jid, pin.SE3(np.eye(3), p_j), pin.LOCAL_WORLD_ALIGNED
+        )
+        D = row_directions(R, cmodel, planar)
+        Ad = np.zeros((6, 6))
+        Ad[:3, :3] = Ro
+        Ad[:3, 3:] = -skew(p - po) @ Ro
+        Ad[3:, 3:] = Ro
+        rows = model_rows(cmodel, planar)
+        Ki, Bi = contact_matrices(stiff, damp, rows, fld)
+        Jrows.append(D @ Jp)
+        GTrows.append((D @ Ad)[:, dofs])
+        Kb.append(Ki)
+        Bb.append(Bi)
+        contacts.append(
+            Contact(
+                link=link,
+                joint=jid,
+                model=cmodel,
+                rows=rows,
+                point=p,
+                rotation=R,
+                point_in_joint=np.array(p_j),
+                directions=D,
+                K=Ki,
+                B=Bi,
+                friction=mu,
+                normal_defined=normal_defined,
+                distance=cdist,
+            )
+        )
+    import scipy.linalg as sla
+
+    J = np.vstack(Jrows)
+    G = np.vstack(GTrows).T
+    K = sla.block_diag(*Kb)
+    B = sla.block_diag(*Bb)
+    Mh = (
+        np.eye(model.nv)
+        if scene.robot.inertia == "identity"
+        else np.array(pin.crba(model, data, q0))
+    )
+    Mh = (Mh + Mh.T) / 2
+    Mo6 = spatial_inertia(o.mass, o.com, o.inertia)
+    Mo = np.eye(len(dofs)) if o.inertia_override == "identity" else Mo6[np.ix_(dofs, dofs)]
+    w6 = o.wrench.copy()
+    if o.gravity:
+        f = Ro.T @ (o.mass * GRAVITY)
+        w6 += np.concatenate([f, np.cross(o.com, f)])
+    w = w6[dofs]
+    t_o = preload(G, w, contacts, scene.squeeze, planar)
+    g = np.array(pin.computeGeneralizedGravity(model, data, q0))
+    tau_o = g + J.T @ t_o
+    return GraspModel(
+        scene=scene,
+        robot=robot,
+        q0=q0,
+        contacts=tuple(contacts),
+        J=J,
+        G=G,
+        K=K,
+        B=B,
+        Mh=Mh,
+        Mo=Mo,
+        w_ext=w,
+        t_o=t_o,
+        tau_o=tau_o,
+        object_position=po,
+        object_rotation=Ro,
+    )
+
+
+def spatial_inertia(mass: float, com: Array, I_c: Array) -> Array:
+    """6 × 6 spatial inertia at the object origin in object axes, for twists ``[v; ω]``:
+    ``[[m I, −m [c]×], [m [c]×, I_c − m [c]×²]]`` [kg, kg·m, kg·m²]."""
+    S = skew(com)
+    return np.block([[mass * np.eye(3), -mass * S], [mass * S, I_c - mass * S @ S]])
+
+
+def preload(
+    G: Array, w: Array, contacts: tuple[Contact, ...] | list[Contact], squeeze: float, planar: bool
+) -> Array:
+    r"""Preload ``t_o``: minimum-norm contact forces with :math:`G t_o + w = 0`, every defined
+    normal force :math:`\ge` ``squeeze`` [N], inside the friction cones (cvxpy, second-order cone).
+
+    Raises:
+        SolverError: the balance cannot be met inside the cones (names the constraint).
+    """
+    t = G.shape[1]
+    if squeeze == 0 and not np.any(w):
+        return np.zeros(t)
+    import cvxpy as cp
+
+    x = cp.Variable(t)
+    cons = [G @ x + w == 0]
+    k = 0
+    normals: list[int] = []
+    for c in contacts:
+        if c.normal_defined:
+            if planar:
+                # in-plane rows: the tangent (if any) then the normal; moment last
+                rn = k + (0 if c.model == "frictionless" else 1)
+                normals.append(rn)
+                if c.model != "frictionless":
+                    cons.append(cp.abs(x[k]) <= c.friction * x[rn])
+            else:
+                rn = k + (0 if c.model == "frictionless" else 2)
+                normals.append(rn)
+                if c.model != "frictionless":
+                    cons.append(cp.norm(x[k : k + 2]) <= c.friction * x[rn])
+            cons.append(x[rn] >= squeeze)
+        k += c.rows
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(x)), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as e:
+        raise SolverError(f"preload: solver failed ({e})") from None
+    if prob.status not in ("optimal", "optimal_inaccurate") or x.value is None:
+        raise SolverError(
+            f"preload: no contact forces balance the object wrench {np.round(w, 4).tolist()} "
+            f"with normal forces ≥ {squeeze} N inside the friction cones ({prob.status})"
+        )
+    return np.asarray(x.value, dtype=float)
+
+
+def model_to_json(gm: GraspModel, lin: LinearModel | None = None) -> dict[str, Any]:
+    """The ``geograsp model --json`` document."""
+    lin = lin or gm.linearize()
+    return {
+        "scene": str(gm.scene.path) if gm.scene.path else None,
+        "plane": gm.scene.plane,
+        "nv": gm.nv,
+        "d": gm.d,
+        "t": gm.t,
+        "urdf": str(Path(gm.robot.urdf).resolve()),
+        "q0": gm.q0.tolist(),
+        "object_pose": {
+            "position": gm.object_position.tolist(),
+            "rotation": gm.object_rotation.tolist(),
+        },
+        "J": gm.J.tolist(),
+        "G": gm.G.tolist(),
+        "K": gm.K.tolist(),
+        "B": gm.B.tolist(),
+        "Mh": gm.Mh.tolist(),
+        "Mo": gm.Mo.tolist(),
+        "A": lin.A.tolist(),
+        "B_tau": lin.B_tau.tolist(),
+        "B_w": lin.B_w.tolist(),
+        "C_t": lin.C_t.tolist(),
+        "t_o": gm.t_o.tolist(),
+        "tau_o": gm.tau_o.tolist(),
+        "w_ext": gm.w_ext.tolist(),
+        "contacts": [
+            {
+                "link": c.link,
+                "model": c.model,
+                "point": c.point.tolist(),
+                "rotation": c.rotation.tolist(),
+                "rows": c.rows,
+                "distance": c.distance,
+            }
+            for c in gm.contacts
+        ],
+    }
+
+
+def format_model(gm: GraspModel) -> str:
+    """A short readable summary of a grasp model."""
+    lines = [
+        f"scene {gm.scene.path.name if gm.scene.path else '(inline)'}: "
+        f"robot {Path(gm.robot.urdf).name}, "
+        f"nv = {gm.nv}, d = {gm.d}, t = {gm.t}, {len(gm.contacts)} contacts"
+        + (f", plane {gm.scene.plane}" if gm.scene.plane else ""),
+    ]
+    for i, c in enumerate(gm.contacts):
+        lines.append(
+            f"  c{i}: {c.link:<24} {c.model:<13} rows {c.rows}  point "
+            f"{np.array2string(c.point, precision=4)}  "
+            f"normal {np.array2string(c.rotation[:, 2], precision=3)}"
+        )
+    lines.append(
+        f"  ‖J‖ = {np.linalg.norm(J := gm.J, 2):.4g}, rank J = {np.linalg.matrix_rank(J)}, "
+        f"rank G = {np.linalg.matrix_rank(gm.G)}, object mass {gm.scene.object.mass:.4g} kg"
+    )
+    lines.append(f"  preload t_o: max normal {np.max(np.abs(gm.t_o)) if gm.t_o.size else 0:.4g} N")
+    return "\n".join(lines)
+
+
+def dumps(doc: dict[str, Any]) -> str:
+    """JSON text of a document (NaN-free, nested lists)."""
+    return json.dumps(doc, allow_nan=False)
+
+
+__all__ = [
+    "Contact",
+    "GraspModel",
+    "build_model",
+    "dumps",
+    "format_model",
+    "frame_from_normal",
+    "model_to_json",
+    "preload",
+    "row_directions",
+    "skew",
+    "spatial_inertia",
+]

@@ -1,0 +1,198 @@
+"""Robot loading with Pinocchio: a URDF file or an example-robot-data robot by name.
+
+Only what is needed is parsed: the kinematic/inertial model always, the collision geometry when
+asked (``example_robot_data.load`` also parses visual meshes: 0.7 s against 13 ms). Parsed robots
+are cached per process, keyed by the resolved URDF path, its modification time and the flags.
+The cached Pinocchio objects are never edited (no frames are added: contact Jacobians use
+``getFrameJacobian(model, data, joint, placement, ...)``), which keeps Pinocchio's
+"frame added after createData" memory corruption out of reach.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import difflib
+import os
+import sys
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.errors import RobotError
+
+
+def erd_share_dir() -> Path:
+    """The ``share`` folder that resolves ``package://example-robot-data/...`` URIs."""
+    import example_robot_data as erd
+
+    robots = Path(erd.getModelPath("panda_description/urdf/panda.urdf"))
+    return robots.parent.parent.resolve()
+
+
+def erd_robot_names() -> list[str]:
+    """The robot names example-robot-data knows."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    return sorted(ROBOTS)
+
+
+def resolve_erd(name: str) -> tuple[Path, Path | None, str | None]:
+    """URDF path, SRDF path (or None) and reference posture name of an example-robot-data robot.
+
+    Raises:
+        RobotError: unknown robot name (the valid names are listed).
+    """
+    from example_robot_data.robots_loader import ROBOTS
+
+    if name not in ROBOTS:
+        near = difflib.get_close_matches(name, list(ROBOTS), n=1)
+        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        raise RobotError(
+            "robot.name", name, f"an example-robot-data robot{hint}: {', '.join(sorted(ROBOTS))}"
+        )
+    loader = ROBOTS[name]
+    robots = erd_share_dir() / "example-robot-data" / "robots"
+    urdf = robots / loader.path / loader.urdf_subpath / loader.urdf_filename
+    srdf_name = getattr(loader, "srdf_filename", "") or ""
+    srdf = (
+        robots / loader.path / getattr(loader, "srdf_subpath", "srdf") / srdf_name
+        if srdf_name
+        else None
+    )
+    return (
+        urdf,
+        srdf if srdf is not None and srdf.is_file() else None,
+        getattr(loader, "ref_posture", None),
+    )
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A parsed robot: Pinocchio model (and collision model), never modified after loading.
+
+    Attributes:
+        urdf: absolute URDF path.
+        package_dirs: folders used to resolve ``package://`` URIs.
+        model: ``pinocchio.Model`` (do not edit: shared through the cache).
+        collision: ``pinocchio.GeometryModel`` of the collision geometry, or None.
+        reference_q: the SRDF reference posture (Pinocchio q order), or None.
+    """
+
+    urdf: Path
+    package_dirs: tuple[Path, ...]
+    model: Any
+    collision: Any
+    reference_q: np.ndarray | None
+
+    @property
+    def link_names(self) -> list[str]:
+        """Body frame names (URDF links)."""
+        import pinocchio as pin
+
+        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Joint names except the universe."""
+        return list(self.model.names)[1:]
+
+
+class _Quiet:
+    """Silence C++ output on stderr (urdfdom prints multi-line errors) while parsing."""
+
+    def __enter__(self) -> _Quiet:
+        sys.stderr.flush()
+        self.saved = os.dup(2)
+        self.null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(self.null, 2)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        os.dup2(self.saved, 2)
+        os.close(self.saved)
+        os.close(self.null)
+
+
+@lru_cache(maxsize=32)
+def _load_cached(
+    urdf: str,
+    mtime: float,
+    pkgs: tuple[str, ...],
+    collision: bool,
+    srdf: str | None,
+    posture: str | None,
+) -> Robot:
+    import pinocchio as pin
+
+    try:
+        with _Quiet():
+            if collision:
+                model, cmodel = pin.buildModelsFromUrdf(
+                    urdf, package_dirs=list(pkgs), geometry_types=pin.GeometryType.COLLISION
+                )
+            else:
+                model = pin.buildModelFromUrdf(urdf)
+                cmodel = None
+    except (ValueError, RuntimeError, OSError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise RobotError(
+            "robot.urdf", urdf, f"a URDF Pinocchio can parse ({first[:160]})"
+        ) from None
+    ref = None
+    if srdf is not None and posture:
+        try:
+            with _Quiet():
+                pin.loadReferenceConfigurations(model, srdf, False)
+            if posture in model.referenceConfigurations:
+                ref = np.array(model.referenceConfigurations[posture])
+        except (ValueError, RuntimeError):
+            ref = None
+    if cmodel is not None:
+        import coal
+
+        for go in cmodel.geometryObjects:
+            if isinstance(go.geometry, coal.BVHModelBase):
+                go.geometry.buildConvexRepresentation(False)
+                go.geometry = go.geometry.convex
+    return Robot(
+        urdf=Path(urdf),
+        package_dirs=tuple(Path(p) for p in pkgs),
+        model=model,
+        collision=cmodel,
+        reference_q=ref,
+    )
+
+
+def load_robot(urdf: Path | None = None, name: str | None = None, collision: bool = False) -> Robot:
+    """Load a robot from a URDF path or an example-robot-data name (cached per process).
+
+    Collision meshes are converted to convex representations (signed distances, ~30× faster).
+
+    Raises:
+        RobotError: missing file, unknown name, or a URDF Pinocchio cannot parse.
+    """
+    srdf: Path | None = None
+    posture: str | None = None
+    if name is not None:
+        urdf, srdf, posture = resolve_erd(name)
+    if urdf is None:
+        raise RobotError("robot", "nothing", "robot.urdf or robot.name")
+    if not urdf.is_file():
+        raise RobotError("robot.urdf", str(urdf), "an existing URDF file")
+    pkgs = [str(urdf.parent), str(urdf.parent.parent)]
+    with contextlib.suppress(ImportError, OSError):
+        pkgs.append(str(erd_share_dir()))
+    return _load_cached(
+        str(urdf.resolve()),
+        urdf.stat().st_mtime,
+        tuple(pkgs),
+        collision,
+        str(srdf) if srdf else None,
+        posture,
+    )
+
+
+__all__ = ["Robot", "erd_robot_names", "erd_share_dir", "load_robot", "resolve_erd"]
