@@ -1,0 +1,292 @@
+"""Tests of the model stage: Jacobians by finite differences, G by the textbook formula and by a
+Pinocchio free-flyer object, the paper's J and G, preload cones, bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from geograsp.errors import GeograspError, RobotError, SceneError
+from geograsp.model import build_model, load_scene, parse_scene
+from geograsp.model.grasp import GraspModel, skew
+from geograsp.pipeline.casestudy import PAPER_G, PAPER_J
+from geograsp.pipeline.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
+
+
+@pytest.fixture(scope="module")
+def models() -> dict[str, GraspModel]:
+    return {p.stem: build_model(load_scene(p)) for p in SCENES}
+
+
+def test_paper_J_and_G_exactly(models: dict[str, GraspModel]) -> None:
+    gm = models["planar_squeeze"]
+    np.testing.assert_allclose(gm.J, PAPER_J, atol=1e-12)
+    np.testing.assert_allclose(gm.G, PAPER_G, atol=1e-12)
+    np.testing.assert_allclose(gm.Mh, np.eye(2))
+    np.testing.assert_allclose(gm.Mo, np.eye(3))
+
+
+@pytest.mark.parametrize("scene", [p.stem for p in SCENES])
+def test_J_against_finite_differences(models: dict[str, GraspModel], scene: str) -> None:
+    """Each row of J is D_i · d(p_i)/dq (point velocity, world) and D_i · ω for moment rows."""
+    gm = models[scene]
+    m = gm.robot.model
+    d = m.createData()
+    h = 1e-7
+    Jfd = np.zeros_like(gm.J)
+    pin.forwardKinematics(m, d, gm.q0)
+    base = [
+        (d.oMi[c.joint].act(c.point_in_joint), d.oMi[c.joint].rotation.copy()) for c in gm.contacts
+    ]
+    for k in range(m.nv):
+        dq = np.zeros(m.nv)
+        dq[k] = h
+        q1 = pin.integrate(m, gm.q0, dq)
+        pin.forwardKinematics(m, d, q1)
+        rows = []
+        for c, (p0, R0) in zip(gm.contacts, base, strict=True):
+            v = (d.oMi[c.joint].act(c.point_in_joint) - p0) / h
+            w = pin.log3(d.oMi[c.joint].rotation @ R0.T) / h
+            rows.append(c.directions @ np.concatenate([v, w]))
+        Jfd[:, k] = np.concatenate(rows)
+    scale = max(np.abs(gm.J).max(), 1e-3)
+    assert np.abs(Jfd - gm.J).max() < 1e-5 * scale
+
+
+@pytest.mark.parametrize("scene", [p.stem for p in SCENES])
+def test_G_against_textbook_and_pinocchio(models: dict[str, GraspModel], scene: str) -> None:
+    gm = models[scene]
+    Ro, po = gm.object_rotation, gm.object_position
+    # textbook world-frame block G̃_i = [[I, 0], [[c_i − o]×, I]] acting on world forces/moments,
+    # expressed in object axes by blkdiag(Ro, Ro)ᵀ
+    dofs = [0, 1, 5] if gm.scene.plane else list(range(6))
+    cols = []
+    for c in gm.contacts:
+        Gw = np.block([[np.eye(3), np.zeros((3, 3))], [skew(c.point - po), np.eye(3)]])
+        cols.append((np.kron(np.eye(2), Ro).T @ Gw @ c.directions.T)[dofs])
+    np.testing.assert_allclose(gm.G, np.hstack(cols), atol=1e-12)
+    if gm.scene.plane:
+        return
+    # independent: a free-flyer object model in Pinocchio, LOCAL_WORLD_ALIGNED point Jacobian
+    om = pin.Model()
+    jo = om.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
+    od = om.createData()
+    qo = pin.SE3ToXYZQUAT(pin.SE3(Ro, po))
+    pin.computeJointJacobians(om, od, qo)
+    rows = []
+    for c in gm.contacts:
+        Jo = pin.getFrameJacobian(
+            om, od, jo, pin.SE3(np.eye(3), Ro.T @ (c.point - po)), pin.LOCAL_WORLD_ALIGNED
+        )
+        rows.append(c.directions @ Jo)
+    np.testing.assert_allclose(gm.G.T, np.vstack(rows), atol=1e-10)
+
+
+def test_preload_balances_inside_cones(models: dict[str, GraspModel]) -> None:
+    gm = models["allegro_cylinder"]
+    np.testing.assert_allclose(gm.G @ gm.t_o + gm.w_ext, 0, atol=1e-6)
+    k = 0
+    for c in gm.contacts:
+        f = gm.t_o[k : k + 3]
+        assert f[2] >= gm.scene.squeeze - 1e-6
+        assert np.linalg.norm(f[:2]) <= c.friction * f[2] + 1e-6
+        k += c.rows
+
+
+def test_auto_contact_distance_gradient() -> None:
+    """For automatic contacts, d(distance)/dq = −nᵀ J_p at the witness point."""
+    sc = load_scene(ROOT / "urdf" / "scenes" / "allegro_cylinder.yaml")
+    data = yaml_of(sc.text)
+    # a sphere: box–sphere witness points are unique (a cylinder lying on a flat phalanx has a
+    # line of nearest points, where the distance is not differentiable)
+    data["object"]["shape"] = {"type": "sphere", "radius": 0.04}
+    data["contacts"] = {"auto": {"threshold": 0.01, "stiffness": 500.0}}
+    scene = parse_scene(data, sc.path, sc.text)
+    gm = build_model(scene)
+    assert len(gm.contacts) >= 3
+    from geograsp.model.grasp import object_geometry
+
+    m = gm.robot.model
+    d = m.createData()
+    cm = gm.robot.collision
+    og = object_geometry(scene)
+    oMo = pin.SE3(gm.object_rotation, gm.object_position)
+    for c in gm.contacts:
+        _check_gradient(gm, c, cm, og, oMo)
+
+
+def _check_gradient(gm: GraspModel, c: object, cm: object, og: object, oMo: object) -> None:
+    from geograsp.model.grasp import _distance, _geom_placement
+
+    m = gm.robot.model
+    d = m.createData()
+    gid = next(
+        i for i, g in enumerate(cm.geometryObjects) if m.frames[g.parentFrame].name == c.link
+    )  # type: ignore[attr-defined]
+    Jp = np.zeros((3, m.nv))
+    h = 1e-6
+    for k in range(m.nv):
+        vals = []
+        for s in (1, -1):
+            dq = np.zeros(m.nv)
+            dq[k] = s * h
+            q1 = pin.integrate(m, gm.q0, dq)
+            pin.forwardKinematics(m, d, q1)
+            vals.append(
+                _distance(
+                    cm.geometryObjects[gid].geometry, _geom_placement(gm.robot, d, gid), og, oMo
+                )[0]
+            )
+        Jp[0, k] = (vals[0] - vals[1]) / (2 * h)
+    n = c.rotation[:, 2]
+    pin.computeJointJacobians(m, d, gm.q0)
+    Jl = pin.getFrameJacobian(
+        m, d, c.joint, pin.SE3(np.eye(3), c.point_in_joint), pin.LOCAL_WORLD_ALIGNED
+    )
+    np.testing.assert_allclose(Jp[0], -n @ Jl[:3], atol=2e-5)
+
+
+def yaml_of(text: str) -> dict:  # type: ignore[type-arg]
+    import yaml
+
+    return dict(yaml.safe_load(text))
+
+
+def test_model_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["model", str(ROOT / "urdf/scenes/planar_squeeze.yaml"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in (
+        "scene",
+        "plane",
+        "nv",
+        "d",
+        "t",
+        "urdf",
+        "q0",
+        "object_pose",
+        "J",
+        "G",
+        "K",
+        "B",
+        "Mh",
+        "Mo",
+        "A",
+        "B_tau",
+        "B_w",
+        "C_t",
+        "contacts",
+    ):
+        assert key in doc
+    assert Path(doc["urdf"]).is_absolute()
+    assert (doc["nv"], doc["d"], doc["t"]) == (2, 3, 4)
+    assert set(doc["contacts"][0]) >= {"link", "model", "point", "rotation", "rows"}
+    assert np.array(doc["A"]).shape == (10, 10)
+
+
+# ------------------------------------------------------------------------------------------
+# bad input: one line naming field, value, expectation; CLI exit code 2
+
+
+BASE = {
+    "plane": "xy",
+    "robot": {"urdf": str(ROOT / "urdf/planar_squeeze.urdf"), "inertia": "identity"},
+    "object": {
+        "pose": {"position": [1, 2, 0]},
+        "mass": 1.0,
+        "inertia": "identity",
+        "gravity": False,
+    },
+    "contacts": [
+        {"link": "link1", "point": [0, 2, 0], "axes": "world", "stiffness": 1.0},
+        {"link": "link2", "point": [2, 2, 0], "axes": "world", "stiffness": 1.0},
+    ],
+}
+
+
+def _with(path: str, value: object) -> dict:  # type: ignore[type-arg]
+    import copy
+
+    d = copy.deepcopy(BASE)
+    node: object = d
+    keys = path.split(".")
+    for k in keys[:-1]:
+        node = node[int(k)] if isinstance(node, list) else node[k]  # type: ignore[index]
+    last = keys[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    elif value is _DROP:
+        node.pop(last)  # type: ignore[attr-defined]
+    else:
+        node[last] = value  # type: ignore[index]
+    return d
+
+
+_DROP = object()
+
+
+@pytest.mark.parametrize(
+    "path,value,message",
+    [
+        (
+            "contacts.0.link",
+            "link9",
+            r"contacts\[0\].link: got 'link9', expected a link of the robot: .*link1",
+        ),
+        (
+            "robot.q0",
+            {"theta": 0.1, "thta": 1.0},
+            r"robot.q0.thta: got 'thta', expected a joint of the robot: theta, d",
+        ),
+        ("contacts.0.point", [0, 2], r"contacts\[0\].point: .*expected a list of 3 numbers"),
+        ("contacts.0.axes", _DROP, r"contacts\[0\].normal: got 'nothing'"),
+        ("contacts.0.stiffness", [[1, 2], [2, 1]], r"contacts\[0\].stiffness: .*positive definite"),
+        (
+            "contacts.0.stiffness",
+            float("nan"),
+            r"contacts\[0\].stiffness: got nan, expected a finite number",
+        ),
+        ("object.mass", float("inf"), r"object.mass: got inf, expected a finite number"),
+        (
+            "robot.urdf",
+            "/nonexistent/robot.urdf",
+            r"robot.urdf: got '/nonexistent/robot.urdf', expected an existing URDF",
+        ),
+        ("contacts.1.point", [2.5, 2, 0], r"contacts\[1\].point: .*within 0.005 m of link 'link2'"),
+        ("object.gravty", True, r"object.gravty: got 'an unknown key'.*did you mean 'gravity'"),
+    ],
+)
+def test_bad_scene_messages(path: str, value: object, message: str) -> None:
+    with pytest.raises(GeograspError, match=message) as ei:
+        build_model(parse_scene(_with(path, value)))
+    assert "\n" not in str(ei.value)
+    assert isinstance(ei.value, ValueError)
+
+
+def test_zero_normal_and_unknown_robot() -> None:
+    d = _with("contacts.0", {"link": "link1", "point": [0, 2, 0], "normal": [0, 0, 0]})
+    with pytest.raises(
+        SceneError, match=r"contacts\[0\].normal: got \[0.0, 0.0, 0.0\], expected a non-zero"
+    ):
+        parse_scene(d)
+    d = _with("robot", {"name": "pandaa"})
+    with pytest.raises(RobotError, match=r"robot.name: got 'pandaa'.*did you mean 'panda'"):
+        build_model(parse_scene(d))
+
+
+def test_yaml_not_a_mapping_and_cli_exit_code(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    f = tmp_path / "list.yaml"
+    f.write_text("- 1\n- 2\n")
+    assert main(["model", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "expected a mapping" in err
+    assert main(["model", str(tmp_path / "missing.yaml")]) == 2
+    assert "expected an existing scene file" in capsys.readouterr().err
