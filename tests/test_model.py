@@ -113,8 +113,6 @@ def test_auto_contact_distance_gradient() -> None:
     assert len(gm.contacts) >= 3
     from geograsp.model.grasp import object_geometry
 
-    m = gm.robot.model
-    d = m.createData()
     cm = gm.robot.collision
     og = object_geometry(scene)
     oMo = pin.SE3(gm.object_rotation, gm.object_position)
