@@ -29,6 +29,17 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from geograsp.analysis.analyze import analysis_to_json, analyze, format_analysis
+    from geograsp.model import build_model, dumps, load_scene
+
+    gm = build_model(load_scene(args.scene))
+    sizes = [c.rows for c in gm.contacts]
+    a = analyze(gm.linearize(), sizes, repair=True, diagonal=args.diagonal)
+    print(dumps(analysis_to_json(a)) if args.json else format_analysis(a))
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"geograsp: error: {message}\n")
@@ -48,6 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("scene", help="scene YAML file")
     sm.add_argument("--json", action="store_true", help="print one JSON document")
     sm.set_defaults(func=_cmd_model)
+    sa = sub.add_parser("analyze", help="structure, internal forces, H1/H2, V* test, K repair")
+    sa.add_argument("scene", help="scene YAML file")
+    sa.add_argument("--json", action="store_true", help="print one JSON document")
+    sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
+    sa.set_defaults(func=_cmd_analyze)
     return p
 
 

@@ -1,0 +1,366 @@
+r"""The analysis stage: everything the paper needs before a controller is designed.
+
+``analyze(lin, blocks)`` runs, on the linearized model: the five-way classification, reachable
+internal forces (and those not reachable), rigid-body motions, H1/H2 with margins, the general
+V* solvability test, and, when H2 fails, the nearest H2-admissible stiffness (cvxpy):
+
+.. math::
+    \min_K \sum_i \frac{\|K_i - K_i^0\|_F^2}{\|K_i^0\|_F^2}\quad\text{s.t.}\quad
+    \Gamma_{uc}^T M_o^{-1} G K G^T N = 0,\quad K_i = K_i^T \succeq \kappa_i I
+
+with ``N`` an orthonormal basis of :math:`\ker\Gamma_{uc}^T` (H2 is linear in K because
+:math:`\Gamma_{uc}` depends on J and G only), per-contact blocks ``K_i`` (optionally diagonal)
+and the floor :math:`\kappa_i = 10^{-2}\lambda_{\min}(K_i^0)`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from geograsp import subspace as ss
+from geograsp.analysis.decoupling import VstarTest, vstar_test
+from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.structure import (
+    Classification,
+    Hypothesis,
+    InternalForces,
+    RigidBody,
+    classify,
+    hypothesis_h1,
+    hypothesis_h2,
+    internal_forces,
+    object_motion_output,
+    rigid_body,
+)
+from geograsp.errors import SolverError
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class StiffnessRepair:
+    """The nearest H2-admissible stiffness.
+
+    Attributes:
+        status: ``optimal``, or the solver status / reason when infeasible.
+        K: repaired t × t stiffness (None when infeasible).
+        relative_change: ``‖K − K0‖_F / ‖K0‖_F``.
+        per_contact: relative Frobenius change of each contact block.
+        diagonal: whether blocks were restricted to diagonal matrices.
+        h2_after: H2 re-evaluated on the repaired model (None when infeasible).
+    """
+
+    status: str
+    K: Array | None
+    relative_change: float
+    per_contact: tuple[float, ...]
+    diagonal: bool
+    h2_after: Hypothesis | None
+
+
+@dataclass(frozen=True)
+class GraspAnalysis:
+    """Structure, internal forces, rigid-body motions, H1/H2, solvability, repair."""
+
+    classification: Classification
+    internal: InternalForces
+    rigid: RigidBody
+    E_uc: Array = field(repr=False)
+    H1: Hypothesis
+    H2: Hypothesis
+    vstar: VstarTest = field(repr=False)
+    repair: StiffnessRepair | None
+    timings: dict[str, float]
+
+    @property
+    def by_H2(self) -> bool:
+        """Decoupled control guaranteed by Theorem 1 (H1 and H2 hold)."""
+        return self.H1.holds and self.H2.holds
+
+    @property
+    def by_Vstar(self) -> bool:
+        """Decoupled, stable control of every reachable internal force by the V* test."""
+        return self.vstar.solvable and self.vstar.stable
+
+    @property
+    def solvable(self) -> bool:
+        """Either route works."""
+        return self.by_H2 or self.by_Vstar
+
+
+def _blocks_from_K(K: Array, sizes: list[int]) -> list[Array]:
+    out, k = [], 0
+    for r in sizes:
+        out.append(K[k : k + r, k : k + r])
+        k += r
+    return out
+
+
+def repair_stiffness(
+    lin: LinearModel,
+    Gamma_uc: Array,
+    sizes: list[int],
+    diagonal: bool = False,
+    floor_ratio: float = 1e-2,
+) -> StiffnessRepair:
+    """Nearest H2-admissible stiffness (see module docstring); re-checks H2 on the result."""
+    import cvxpy as cp
+
+    K0 = _blocks_from_K(lin.K, sizes)
+    N = ss.complement(Gamma_uc) if Gamma_uc.shape[1] else np.eye(lin.d)
+    Minv = np.linalg.inv(lin.Mo)
+    vars_: list[Any] = []
+    cons: list[Any] = []
+    obj = 0
+    for Ki in K0:
+        r = Ki.shape[0]
+        Kv: Any
+        if diagonal:
+            v = cp.Variable(r)
+            Kv = cp.diag(v)
+            cons.append(v >= floor_ratio * float(np.min(np.linalg.eigvalsh(Ki))))
+        else:
+            Kv = cp.Variable((r, r), symmetric=True)
+            cons.append(Kv >> floor_ratio * float(np.min(np.linalg.eigvalsh(Ki))) * np.eye(r))
+        vars_.append(Kv)
+        obj = obj + cp.sum_squares(Kv - Ki) / float(np.linalg.norm(Ki, "fro") ** 2)
+    t = lin.t
+    rows = []
+    k = 0
+    for Kv, r in zip(vars_, sizes, strict=True):
+        row = []
+        if k:
+            row.append(np.zeros((r, k)))
+        row.append(Kv)
+        if t - k - r:
+            row.append(np.zeros((r, t - k - r)))
+        rows.append(cp.hstack(row) if len(row) > 1 else row[0])
+        k += r
+    K = cp.vstack(rows)
+    scale = float(np.linalg.norm(lin.K, 2))
+    cons.append(Gamma_uc.T @ Minv @ lin.G @ (K / scale) @ lin.G.T @ N == 0)
+    prob = cp.Problem(cp.Minimize(obj), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as e:
+        return StiffnessRepair(f"solver failed: {e}", None, float("nan"), (), diagonal, None)
+    if prob.status not in ("optimal", "optimal_inaccurate"):
+        what = "diagonal blocks" if diagonal else "symmetric blocks"
+        return StiffnessRepair(
+            f"infeasible: no {what} with eigenvalues ≥ {floor_ratio} × the original minimum "
+            f"make ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant ({prob.status})",
+            None,
+            float("nan"),
+            (),
+            diagonal,
+            None,
+        )
+    Kn = sla.block_diag(*[np.asarray(v.value, dtype=float) for v in vars_])
+    Kn = (Kn + Kn.T) / 2
+    per = tuple(
+        float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))
+        for a, b in zip(_blocks_from_K(Kn, sizes), K0, strict=True)
+    )
+    h2 = hypothesis_h2(lin.G, Kn, lin.Mo, Gamma_uc)
+    rel = float(np.linalg.norm(Kn - lin.K, "fro") / np.linalg.norm(lin.K, "fro"))
+    return StiffnessRepair(prob.status, Kn, rel, per, diagonal, h2)
+
+
+def repaired_model(lin: LinearModel, K: Array, sizes: list[int]) -> LinearModel:
+    """The linear model with stiffness K; damping keeps each block's ratio β_i = tr B_i / tr K_i
+    when the original B_i was proportional to K_i, else B is kept."""
+    Bb = []
+    for Bi, Ki, Kn in zip(
+        _blocks_from_K(lin.B, sizes),
+        _blocks_from_K(lin.K, sizes),
+        _blocks_from_K(K, sizes),
+        strict=True,
+    ):
+        beta = np.trace(Bi) / np.trace(Ki)
+        Bb.append(beta * Kn if np.allclose(Bi, beta * Ki, rtol=1e-9, atol=1e-12) else Bi)
+    return LinearModel.from_matrices(
+        lin.J, lin.G, K, sla.block_diag(*Bb), lin.Mh, lin.Mo, lin.K_geo
+    )
+
+
+def analyze(
+    lin: LinearModel,
+    sizes: list[int] | None = None,
+    repair: bool = True,
+    diagonal: bool = False,
+    rtol: float = ss.RTOL,
+) -> GraspAnalysis:
+    """Analyse a linearized grasp.
+
+    Args:
+        lin: the linear model of eq. (1).
+        sizes: the number of rows of each contact (for per-contact stiffness blocks); default
+            one block per row.
+        repair: propose the nearest H2-admissible stiffness when H2 fails.
+        diagonal: restrict the repaired blocks to diagonal matrices.
+    """
+    sizes = sizes or [1] * lin.t
+    tm: dict[str, float] = {}
+    t0 = time.perf_counter()
+    cl = classify(lin.J, lin.G, rtol)
+    t1 = time.perf_counter()
+    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol)
+    t2 = time.perf_counter()
+    rb = rigid_body(lin.J, lin.G, rtol=rtol)
+    E_uc = object_motion_output(lin, rb)
+    t3 = time.perf_counter()
+    h1 = hypothesis_h1(lin.G)
+    h2 = hypothesis_h2(lin.G, lin.K, lin.Mo, rb.Gamma_uc)
+    t4 = time.perf_counter()
+    assert itf.E_ti is not None
+    vs = vstar_test(lin, E_uc, itf.E_ti, rtol)
+    t5 = time.perf_counter()
+    rep = None
+    if repair and not h2.holds:
+        try:
+            rep = repair_stiffness(lin, rb.Gamma_uc, sizes, diagonal)
+        except SolverError as e:
+            rep = StiffnessRepair(str(e), None, float("nan"), (), diagonal, None)
+    t6 = time.perf_counter()
+    tm.update(
+        classification=t1 - t0,
+        internal_forces=t2 - t1,
+        rigid_body=t3 - t2,
+        hypotheses=t4 - t3,
+        vstar=t5 - t4,
+        repair=t6 - t5,
+        total=t6 - t0,
+    )
+    return GraspAnalysis(
+        classification=cl,
+        internal=itf,
+        rigid=rb,
+        E_uc=E_uc,
+        H1=h1,
+        H2=h2,
+        vstar=vs,
+        repair=rep,
+        timings=tm,
+    )
+
+
+def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
+    """The ``geograsp analyze --json`` document."""
+    cl = a.classification
+    rep = None
+    if a.repair is not None:
+        rep = {
+            "status": a.repair.status,
+            "K": a.repair.K.tolist() if a.repair.K is not None else None,
+            "relative_change": None
+            if np.isnan(a.repair.relative_change)
+            else a.repair.relative_change,
+            "per_contact": list(a.repair.per_contact),
+            "diagonal": a.repair.diagonal,
+            "H2_after": None
+            if a.repair.h2_after is None
+            else {"holds": a.repair.h2_after.holds, "residual": a.repair.h2_after.value},
+        }
+    return {
+        "classification": {
+            "redundant": cl.redundant,
+            "indeterminate": cl.indeterminate,
+            "graspable": cl.graspable,
+            "defective": cl.defective,
+            "hyperstatic": cl.hyperstatic,
+            "dims": {
+                "ker_J": cl.dim_ker_J,
+                "ker_GT": cl.dim_ker_GT,
+                "ker_G": cl.dim_ker_G,
+                "ker_JT": cl.dim_ker_JT,
+                "ker_JT_cap_ker_G": cl.dim_ker_JT_cap_ker_G,
+            },
+        },
+        "internal_forces": {
+            "dim": a.internal.dim,
+            "basis": a.internal.basis.tolist(),
+            "dim_unreachable": int(a.internal.unreachable.shape[1]),
+        },
+        "rigid_body": {
+            "Gamma_uc": a.rigid.Gamma_uc.tolist(),
+            "dim_coordinated": a.rigid.dim_coordinated,
+            "dim_redundant": int(a.rigid.Gamma_r.shape[1]),
+            "dim_indeterminate": int(a.rigid.Gamma_i.shape[1]),
+        },
+        "H1": {"holds": a.H1.holds, "margin": a.H1.value, "tol": a.H1.tol},
+        "H2": {"holds": a.H2.holds, "residual": a.H2.value, "tol": a.H2.tol},
+        "decoupling": {
+            "solvable": a.solvable,
+            "by_H2": a.by_H2,
+            "by_Vstar": a.by_Vstar,
+            "dim_Vstar": int(a.vstar.Vstar.shape[1]),
+            "dim_R_Vstar": int(a.vstar.R_Vstar.shape[1]),
+            "fixed_internal_eigenvalues": [
+                [float(z.real), float(z.imag)] for z in a.vstar.fixed_internal
+            ],
+        },
+        "stiffness_repair": rep,
+        "timings": a.timings,
+    }
+
+
+def format_analysis(a: GraspAnalysis) -> str:
+    """A readable report."""
+    cl = a.classification
+    cls = [
+        n
+        for n, v in (
+            ("redundant", cl.redundant),
+            ("indeterminate", cl.indeterminate),
+            ("graspable", cl.graspable),
+            ("defective", cl.defective),
+            ("hyperstatic", cl.hyperstatic),
+        )
+        if v
+    ]
+    lines = [
+        f"classification: {', '.join(cls) or 'none'}",
+        f"  dim ker J = {cl.dim_ker_J}, ker Gᵀ = {cl.dim_ker_GT}, ker G = {cl.dim_ker_G}, "
+        f"ker Jᵀ = {cl.dim_ker_JT}, ker Jᵀ ∩ ker G = {cl.dim_ker_JT_cap_ker_G}",
+        f"reachable internal forces: dim {a.internal.dim} of {cl.dim_ker_G} "
+        f"({a.internal.unreachable.shape[1]} internal directions cannot be squeezed)",
+        f"rigid-body motions: coordinated {a.rigid.dim_coordinated}, redundant "
+        f"{a.rigid.Gamma_r.shape[1]}, indeterminate {a.rigid.Gamma_i.shape[1]}",
+        f"H1 (ker Gᵀ = 0): {'holds' if a.H1.holds else 'fails'}, margin {a.H1.value:.3g} "
+        f"(tol {a.H1.tol:g})",
+        f"H2 (ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant): {'holds' if a.H2.holds else 'fails'}, residual "
+        f"{a.H2.value:.3g} (tol {a.H2.tol:g})",
+        f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
+        f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
+        f"eigenvalues {np.array2string(a.vstar.fixed_internal, precision=4)}",
+        f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "
+        f"{'yes' if a.by_Vstar else 'no'}",
+    ]
+    if a.repair is not None:
+        r = a.repair
+        if r.K is None:
+            lines.append(f"stiffness repair: {r.status}")
+        else:
+            lines.append(
+                f"stiffness repair ({'diagonal' if r.diagonal else 'SPD'} blocks): "
+                f"{r.relative_change:.1%} relative change; H2 after: "
+                f"{'holds' if r.h2_after and r.h2_after.holds else 'fails'}"
+            )
+    lines.append(f"analysis time {a.timings['total'] * 1e3:.2f} ms")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "GraspAnalysis",
+    "StiffnessRepair",
+    "analysis_to_json",
+    "analyze",
+    "format_analysis",
+    "repair_stiffness",
+    "repaired_model",
+]

@@ -1,0 +1,166 @@
+"""Tests of the analysis stage: the paper's case, H2 failure and repair, random-grasp
+properties, scale invariance, and the JSON contract."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from geograsp import subspace as ss
+from geograsp.analysis import LinearModel, internal_forces, rigid_body
+from geograsp.analysis.analyze import analyze, repaired_model
+from geograsp.analysis.structure import internal_force_projector
+from geograsp.model import build_model, load_scene
+from geograsp.pipeline.casestudy import PAPER_G, PAPER_J
+from geograsp.pipeline.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_paper_case_from_scene() -> None:
+    gm = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
+    a = analyze(gm.linearize(), [c.rows for c in gm.contacts])
+    assert a.classification.defective and not a.classification.indeterminate
+    assert ss.subspace_distance(a.internal.basis, np.array([[1.0, 0, -1, 0]]).T) < 1e-12
+    assert ss.subspace_distance(a.rigid.Gamma_uc, np.array([[-2.0, 1, 1]]).T) < 1e-12
+    assert a.H1.holds and a.H2.holds and a.by_H2 and a.by_Vstar
+    assert a.repair is None
+
+
+def _anisotropic() -> LinearModel:
+    K = np.diag([1.0, 3.0, 2.0, 0.5])
+    return LinearModel.from_matrices(PAPER_J, PAPER_G, K, 0.5 * K, np.eye(2), np.eye(3))
+
+
+@pytest.mark.parametrize("diagonal", [False, True])
+def test_h2_fails_and_repair_restores_it(diagonal: bool) -> None:
+    """Anisotropic contact stiffness on the paper's asymmetric grasp breaks H2; V* still
+    decouples (fixed internal eigenvalue at −1/β); the repair restores H2 with a small change."""
+    lin = _anisotropic()
+    a = analyze(lin, [2, 2], diagonal=diagonal)
+    assert not a.H2.holds and a.H2.value > 1e-3
+    assert a.by_Vstar and not a.by_H2
+    assert np.min(np.abs(a.vstar.fixed_internal - (-1 / 0.5))) < 1e-8
+    r = a.repair
+    assert r is not None and r.K is not None
+    assert r.relative_change < 0.5
+    assert r.h2_after is not None and r.h2_after.holds
+    again = analyze(repaired_model(lin, r.K, [2, 2]), [2, 2])
+    assert again.H2.holds and again.repair is None
+    if diagonal:
+        assert np.count_nonzero(r.K - np.diag(np.diag(r.K))) == 0
+    assert np.min(np.linalg.eigvalsh(r.K)) > 0
+
+
+def _random_grasp(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    nc = int(rng.integers(3, 7))
+    nv = int(rng.integers(2, 3 * nc))
+    pts = rng.standard_normal((nc, 3)) * 0.1
+    Gcols = []
+    for p in pts:
+        S = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
+        Gcols.append(np.vstack([np.eye(3), S]))
+    G = np.hstack(Gcols)
+    J = rng.standard_normal((3 * nc, nv)) * 0.3
+    blocks = []
+    for _ in range(nc):
+        L = rng.standard_normal((3, 3))
+        blocks.append(1e3 * (L @ L.T + 0.5 * np.eye(3)))
+    import scipy.linalg as sla
+
+    return J, G, sla.block_diag(*blocks)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 100_000))
+def test_random_grasp_properties(seed: int) -> None:
+    J, G, K = _random_grasp(seed)
+    P = internal_force_projector(G, K)
+    np.testing.assert_allclose(P @ P, P, atol=1e-9)
+    assert np.linalg.norm(G @ P) < 1e-9 * np.linalg.norm(G)
+    # P projects along im(K Gᵀ)
+    assert np.linalg.norm(P @ K @ G.T) < 1e-9 * np.linalg.norm(K @ G.T)
+    itf = internal_forces(J, G, K)
+    assert itf.residual(G) < 1e-10
+    kG = ss.kernel(G)
+    assert ss.contains(kG, itf.basis)
+    assert itf.dim + itf.unreachable.shape[1] == kG.shape[1]
+    rb = rigid_body(J, G)
+    assert rb.residual(J, G) < 1e-10
+
+
+@pytest.mark.parametrize("k_scale,m_scale", [(1e4, 1e-2), (1e6, 1.0), (1e5, 0.05)])
+def test_badly_scaled_grasp_same_answers(k_scale: float, m_scale: float) -> None:
+    """SI stiffness 1e4–1e6 N/m and small masses: same dimensions and verdicts as normalized."""
+    lin0 = _anisotropic()
+    K = lin0.K * k_scale
+    lin = LinearModel.from_matrices(
+        PAPER_J, PAPER_G, K, 1e-3 * K, m_scale * np.eye(2), m_scale * np.eye(3)
+    )
+    a0 = analyze(lin0, [2, 2], repair=False)
+    a = analyze(lin, [2, 2], repair=False)
+    assert (a.classification, a.internal.dim, a.rigid.dim_coordinated) == (
+        a0.classification,
+        a0.internal.dim,
+        a0.rigid.dim_coordinated,
+    )
+    assert a.H2.holds == a0.H2.holds
+    assert a.vstar.Vstar.shape[1] == a0.vstar.Vstar.shape[1]
+    assert a.vstar.R_Vstar.shape[1] == a0.vstar.R_Vstar.shape[1]
+    assert a.by_Vstar == a0.by_Vstar
+
+
+def test_allegro_power_grasp_structure() -> None:
+    """Palm and phalanges on a cylinder: 36 force rows against 16 joints, so at least 20
+    contact-force directions cannot be commanded (defective); 14 internal forces lie in
+    ker Jᵀ (hyperstatic): a squeeze the joints cannot produce; the stiff hand leaves no
+    coordinated rigid-body motion, so decoupling is trivial."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
+    a = analyze(gm.linearize(), [c.rows for c in gm.contacts])
+    cl = a.classification
+    assert cl.defective and cl.dim_ker_JT == 36 - 16
+    assert cl.hyperstatic
+    assert a.internal.dim + a.internal.unreachable.shape[1] == cl.dim_ker_G
+    assert a.rigid.dim_coordinated == 0 and a.solvable
+
+
+def test_analyze_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["analyze", str(ROOT / "urdf/scenes/planar_squeeze.yaml"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["classification"]) >= {
+        "redundant",
+        "indeterminate",
+        "graspable",
+        "defective",
+        "hyperstatic",
+        "dims",
+    }
+    assert set(doc["classification"]["dims"]) == {
+        "ker_J",
+        "ker_GT",
+        "ker_G",
+        "ker_JT",
+        "ker_JT_cap_ker_G",
+    }
+    assert doc["internal_forces"]["dim"] == 1
+    assert np.array(doc["internal_forces"]["basis"]).shape == (4, 1)
+    assert set(doc["rigid_body"]) >= {
+        "Gamma_uc",
+        "dim_coordinated",
+        "dim_redundant",
+        "dim_indeterminate",
+    }
+    assert doc["H1"]["holds"] and isinstance(doc["H1"]["margin"], float)
+    assert doc["H2"]["holds"] and isinstance(doc["H2"]["residual"], float)
+    assert doc["decoupling"] == doc["decoupling"] | {
+        "solvable": True,
+        "by_H2": True,
+        "by_Vstar": True,
+    }
+    assert doc["stiffness_repair"] is None
