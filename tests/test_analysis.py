@@ -164,3 +164,26 @@ def test_analyze_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
         "by_Vstar": True,
     }
     assert doc["stiffness_repair"] is None
+
+
+def test_cli_repair_applies_stiffness(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = (ROOT / "urdf/scenes/planar_squeeze.yaml").read_text()
+    src = src.replace("../planar_squeeze.urdf", str(ROOT / "urdf/planar_squeeze.urdf"))
+    src = src.replace(
+        "axes: world, model: hard_finger, stiffness: 1.0, damping: 1.0}\n  - {link: link2",
+        "axes: world, model: hard_finger, stiffness: [1.0, 3.0], damping: 0.5}\n  - {link: link2",
+    )
+    src = src.replace(
+        "point: [2.0, 2.0, 0.0], axes: world, model: hard_finger, stiffness: 1.0, damping: 1.0",
+        "point: [2.0, 2.0, 0.0], axes: world, model: hard_finger, "
+        "stiffness: [2.0, 0.5], damping: 0.5",
+    )
+    f = tmp_path / "aniso.yaml"
+    f.write_text(src)
+    assert main(["analyze", str(f), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert not doc["H2"]["holds"] and doc["stiffness_repair"]["status"] == "optimal"
+    assert "repaired" not in doc
+    assert main(["analyze", str(f), "--json", "--repair"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["repaired"]["H2"]["holds"] and doc["repaired"]["stiffness_repair"] is None

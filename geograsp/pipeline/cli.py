@@ -36,7 +36,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     gm = build_model(load_scene(args.scene))
     sizes = [c.rows for c in gm.contacts]
     a = analyze(gm.linearize(), sizes, repair=True, diagonal=args.diagonal)
-    print(dumps(analysis_to_json(a)) if args.json else format_analysis(a))
+    doc = analysis_to_json(a)
+    text = format_analysis(a)
+    if args.repair and a.repair is not None and a.repair.K is not None:
+        from geograsp.analysis.analyze import repaired_model
+
+        applied = analyze(repaired_model(gm.linearize(), a.repair.K, sizes), sizes)
+        doc["repaired"] = analysis_to_json(applied)
+        text += "\n\nwith the repaired stiffness applied (--repair):\n" + format_analysis(applied)
+    print(dumps(doc) if args.json else text)
     return 0
 
 
@@ -63,6 +71,11 @@ def build_parser() -> argparse.ArgumentParser:
     sa.add_argument("scene", help="scene YAML file")
     sa.add_argument("--json", action="store_true", help="print one JSON document")
     sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
+    sa.add_argument(
+        "--repair",
+        action="store_true",
+        help="apply the repaired stiffness and analyse again (else only proposed)",
+    )
     sa.set_defaults(func=_cmd_analyze)
     return p
 
