@@ -669,6 +669,7 @@ def friend(
     internal: Sequence[complex] | Array | None = None,
     external: Sequence[complex] | Array | None = None,
     rtol: float = RTOL,
+    assign: bool = True,
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
@@ -688,6 +689,9 @@ def friend(
         external: eigenvalues for the assignable part of :math:`\mathcal{X}/\mathcal{V}`, same
             default.
         rtol: rank tolerance.
+        assign: when False, return the least-squares friend ``F_0`` without placing any
+            eigenvalue: enough for the fixed eigenvalues and ``R_V``, which do not depend on
+            the friend, at a fraction of the cost.
 
     Raises:
         InputError: V is not a controlled invariant, or a list has the wrong length.
@@ -698,7 +702,13 @@ def friend(
     bal = _Balanced(A_)
     Ab = bal.a * bal.norm  # balanced, not normalized: eigenvalues are those of A
     core = _friend_core(
-        Ab, bal.mat_in(B_), bal.sub_in(_basis(V, "V", n, rtol), rtol), internal, external, rtol
+        Ab,
+        bal.mat_in(B_),
+        bal.sub_in(_basis(V, "V", n, rtol), rtol),
+        internal,
+        external,
+        rtol,
+        assign,
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
@@ -727,6 +737,7 @@ def _friend_core(
     internal: Sequence[complex] | Array | None,
     external: Sequence[complex] | Array | None,
     rtol: float,
+    assign: bool = True,
 ) -> Friend:
     """:func:`friend` in (balanced) coordinates where the rank decisions are well posed."""
     n = a.shape[0]
@@ -751,7 +762,7 @@ def _friend_core(
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:
         raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
-    if r:
+    if r and assign:
         p_int = req_int if req_int is not None else _default_poles(A_R)
         B_R = R.T @ b @ Usel
         Gr = place(A_R, B_R, p_int)
@@ -777,7 +788,7 @@ def _friend_core(
         raise InputError(
             "external", f"{req_ext.size} eigenvalues", f"{nc} (the assignable part of X/V)"
         )
-    if nc:
+    if nc and assign:
         A_c = Rc.T @ A_Z @ Rc
         B_c = Rc.T @ B_Z
         p_ext = req_ext if req_ext is not None else _default_poles(A_c)
@@ -789,9 +800,9 @@ def _friend_core(
     ext_fixed = _sorted_eigs(Ru.T @ A_Z @ Ru) if Ru.size else np.zeros(0, dtype=complex)
     int_assigned = _sorted_eigs(R.T @ Acl @ R) if r else np.zeros(0, dtype=complex)
     err = 0.0
-    if r:
+    if r and assign:
         err = max(err, spectrum_error(int_assigned, p_int))
-    if nc:
+    if nc and assign:
         err = max(err, spectrum_error(ext_assigned, p_ext))
     resid = 0.0
     if v.shape[1]:
@@ -814,13 +825,12 @@ def _friend_core(
 def internal_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
     r"""Fixed internal eigenvalues of a controlled invariant: the spectrum of :math:`A+BF` on
     :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}` (independent of the friend F)."""
-    fr = friend(A, B, V, rtol=rtol)
-    return fr.internal_fixed
+    return friend(A, B, V, rtol=rtol, assign=False).internal_fixed
 
 
 def external_fixed_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
     r"""Eigenvalues on :math:`\mathcal{X}/\mathcal{V}` that no friend can move."""
-    return friend(A, B, V, rtol=rtol).external_fixed
+    return friend(A, B, V, rtol=rtol, assign=False).external_fixed
 
 
 def invariant_zeros(A: object, B: object, C: object, rtol: float = RTOL) -> Array:
@@ -862,7 +872,7 @@ def max_stabilizable_controlled_invariant(
     of :math:`A+BF` on :math:`\mathcal{V}^*/\mathcal{R}_{\mathcal{V}^*}` (ordered Schur form)."""
     a = _square(A)
     vs = max_controlled_invariant(a, B, K, rtol)
-    fr = friend(a, B, vs, rtol=rtol)
+    fr = friend(a, B, vs, rtol=rtol, assign=False)
     n = a.shape[0]
     b = _as_matrix(B, "B", rows=n)
     R = fr.R

@@ -317,3 +317,20 @@ def test_scaled_mechanical_same_structure() -> None:
         z = ss.invariant_zeros(A, B, E)
         assert (V.shape[1], R.shape[1], z.size) == (3, 2, 1)
         assert abs(z[0] + 20.0) < 1e-6 * 20
+
+
+@settings(max_examples=30, deadline=None)
+@given(systems)
+def test_fixed_eigenvalues_do_not_depend_on_the_friend(
+    sys: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> None:
+    """The unassigned friend F0 reports the same fixed eigenvalues and R_V as a placing one."""
+    A, B, K = sys
+    V = ss.max_controlled_invariant(A, B, K)
+    placed = ss.friend(A, B, V)
+    bare = ss.friend(A, B, V, assign=False)
+    assert bare.spectrum_error == 0.0 and bare.invariance_residual < 1e-8
+    assert ss.subspace_distance(placed.R, bare.R) < 1e-9 if placed.R.shape[1] else True
+    scale = max(float(np.linalg.norm(A, 2)), 1e-300)
+    assert ss.spectrum_error(bare.internal_fixed / scale, placed.internal_fixed / scale) < 1e-6
+    assert ss.spectrum_error(bare.external_fixed / scale, placed.external_fixed / scale) < 1e-6

@@ -92,7 +92,7 @@ def vstar_test(
     """Run the general solvability test (see module docstring)."""
     kerE = ss.kernel(E_uc, rtol) if np.any(E_uc) else np.eye(lin.n)
     V = ss.max_controlled_invariant(lin.A, lin.B_tau, kerE, rtol)
-    fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol)
+    fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol, assign=False)
     got, target, gap = output_reachable_rank(E_ti, fr.R, rtol)
     scale = float(np.linalg.norm(lin.A, 2))
     return VstarTest(
