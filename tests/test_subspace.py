@@ -211,14 +211,8 @@ def test_bad_input_messages() -> None:
     with pytest.raises(InputError, match="finite entries"):
         ss.orth(np.array([[np.nan, 1.0]]))
     with pytest.raises(InputError, match="controlled invariant"):
-        ss.friend(
-            np.array([[0, 1.0], [0, 0]]),
-            np.array([[0.0], [1.0]]),
-            np.array([[1.0], [0.0]]),
-            internal=[],
-        ) if False else ss.friend(
-            np.array([[0, 1.0], [1, 0]]), np.zeros((2, 0)), np.array([[1.0], [0.0]])
-        )
+        # span{e1} is not invariant under a swap, and there is no input to correct it
+        ss.friend(np.array([[0, 1.0], [1, 0]]), np.zeros((2, 0)), np.array([[1.0], [0.0]]))
     with pytest.raises(InputError, match="poles"):
         ss.place(np.eye(2), np.eye(2)[:, :1], [-1.0])
 

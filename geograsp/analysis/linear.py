@@ -37,8 +37,31 @@ def _mat(M: object, name: str, shape: tuple[int, int]) -> Array:
     return a
 
 
+class GraspDimensions:
+    """``nv``, ``d`` and ``t`` read off the shapes of ``J`` (t × nv) and ``G`` (d × t); shared by
+    every result that holds the grasp matrices."""
+
+    J: Array
+    G: Array
+
+    @property
+    def nv(self) -> int:
+        """Number of robot velocity coordinates."""
+        return int(self.J.shape[1])
+
+    @property
+    def d(self) -> int:
+        """Object dofs: 6 in space, 3 in a plane."""
+        return int(self.G.shape[0])
+
+    @property
+    def t(self) -> int:
+        """Number of contact-force components."""
+        return int(self.J.shape[0])
+
+
 @dataclass(frozen=True)
-class LinearModel:
+class LinearModel(GraspDimensions):
     """Linearized grasp dynamics ``ẋ = A x + B_tau τ + B_w w``, ``t = C_t x``.
 
     Attributes:
@@ -64,21 +87,6 @@ class LinearModel:
     B_w: Array = field(repr=False)
     C_t: Array = field(repr=False)
     K_geo: Array = field(repr=False)
-
-    @property
-    def nv(self) -> int:
-        """Number of robot velocity coordinates."""
-        return int(self.J.shape[1])
-
-    @property
-    def d(self) -> int:
-        """Object dofs: 6 in space, 3 in a plane."""
-        return int(self.G.shape[0])
-
-    @property
-    def t(self) -> int:
-        """Number of contact-force components."""
-        return int(self.J.shape[0])
 
     @property
     def n(self) -> int:
@@ -157,4 +165,4 @@ class LinearModel:
         return cls(J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays)
 
 
-__all__ = ["LinearModel"]
+__all__ = ["GraspDimensions", "LinearModel"]

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError, SolverError
 from geograsp.model.robot import Robot, load_robot
 from geograsp.model.scene import Scene, contact_matrices, model_rows
@@ -115,7 +115,7 @@ class Contact:
 
 
 @dataclass(frozen=True)
-class GraspModel:
+class GraspModel(GraspDimensions):
     """A grasp at its reference configuration: contacts and the matrices of the paper.
 
     Attributes:
@@ -143,21 +143,6 @@ class GraspModel:
     tau_o: Array
     object_position: Array
     object_rotation: Array
-
-    @property
-    def nv(self) -> int:
-        """Robot velocity dimension."""
-        return int(self.J.shape[1])
-
-    @property
-    def d(self) -> int:
-        """Object dofs."""
-        return int(self.G.shape[0])
-
-    @property
-    def t(self) -> int:
-        """Number of contact force rows."""
-        return int(self.J.shape[0])
 
     def linearize(self) -> LinearModel:
         """The paper's eq. (1) at q0 (geometric-stiffness terms neglected, as in the paper)."""
