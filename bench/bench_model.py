@@ -5,25 +5,16 @@ python bench/bench_model.py
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from _timing import best
 
 from geograsp.analysis.analyze import analyze
 from geograsp.model import build_model, load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def best(f, reps: int = 20) -> float:  # type: ignore[no-untyped-def]
-    out = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        f()
-        out.append(time.perf_counter() - t0)
-    return min(out)
 
 
 def main() -> None:

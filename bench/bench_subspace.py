@@ -9,9 +9,8 @@ bare SVDs those computations perform (the same number of n × n SVDs). Run:
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
+from _timing import best
 
 from geograsp import subspace as ss
 
@@ -28,15 +27,6 @@ def mechanical(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarra
     B = np.vstack([np.zeros((dof, m)), Minv @ rng.standard_normal((dof, m))])
     E = np.hstack([rng.standard_normal((max(1, dof // 4), dof)), np.zeros((max(1, dof // 4), dof))])
     return A, B, E
-
-
-def best(f, reps: int) -> float:  # type: ignore[no-untyped-def]
-    t = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        f()
-        t.append(time.perf_counter() - t0)
-    return min(t)
 
 
 class SVDCounter:
