@@ -288,3 +288,28 @@ def test_yaml_not_a_mapping_and_cli_exit_code(
     assert err.count("\n") == 1 and "expected a mapping" in err
     assert main(["model", str(tmp_path / "missing.yaml")]) == 2
     assert "expected an existing scene file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("scene", [p.stem for p in SCENES])
+def test_geometric_linearization_matches_finite_differences(
+    models: dict[str, GraspModel], scene: str
+) -> None:
+    """A with the geometric-stiffness terms is the Jacobian of the nonlinear plant (Pinocchio
+    dynamics, spring-damper contacts, rigid object) to ~1e-6; without them, the mismatch is
+    exactly the neglected M⁻¹ K_geo."""
+    from geograsp.model.plant import build_plant
+
+    gm = models[scene]
+    plant = build_plant(gm)
+    z = np.zeros(plant.nv)
+    acc0 = plant.acceleration(plant.x0, z, plant.tau_o)
+    A_fd = plant.linearize_fd(1e-6)
+    scale = np.abs(A_fd).max()
+    assert np.abs(acc0).max() < 1e-8 * scale  # the reference is an equilibrium
+    lin_geo = gm.linearize(geometric=True)
+    assert np.abs(lin_geo.A - A_fd).max() < 1e-6 * scale
+    lin = gm.linearize()
+    m = plant.nv
+    M = np.block([[gm.Mh, np.zeros((gm.nv, gm.d))], [np.zeros((gm.d, gm.nv)), gm.Mo]])
+    dropped = -np.linalg.solve(M, lin_geo.K_geo)
+    np.testing.assert_allclose(A_fd[m:, :m] - lin.A[m:, :m], dropped, atol=1e-6 * scale)

@@ -144,9 +144,17 @@ class GraspModel(GraspDimensions):
     object_position: Array
     object_rotation: Array
 
-    def linearize(self) -> LinearModel:
-        """The paper's eq. (1) at q0 (geometric-stiffness terms neglected, as in the paper)."""
-        return LinearModel.from_matrices(self.J, self.G, self.K, self.B, self.Mh, self.Mo)
+    def linearize(self, geometric: bool = False) -> LinearModel:
+        """Eq. (1) at q0. The paper neglects the variation of J, G and gravity under the
+        preload; ``geometric=True`` adds it (``K_geo`` from the nonlinear plant's kinematic
+        Hessians, see :mod:`geograsp.model.plant`), which makes A the exact Jacobian of the
+        nonlinear dynamics."""
+        K_geo = None
+        if geometric:
+            from geograsp.model.plant import build_plant
+
+            K_geo = build_plant(self).geometric_stiffness()
+        return LinearModel.from_matrices(self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo)
 
 
 def _set_q0(robot: Robot, scene: Scene) -> Array:
@@ -511,10 +519,23 @@ def preload(
     return np.asarray(x.value, dtype=float)
 
 
-def model_to_json(gm: GraspModel, lin: LinearModel | None = None) -> dict[str, Any]:
-    """The ``geograsp model --json`` document."""
-    lin = lin or gm.linearize()
+def geometric_share(gm: GraspModel, K_geo: Array) -> float:
+    """``‖K_geo‖_F / ‖Sᵀ K S‖_F``: the relative size of the terms the paper neglects."""
+    S = np.hstack([gm.J, -gm.G.T])
+    return float(np.linalg.norm(K_geo) / max(float(np.linalg.norm(S.T @ gm.K @ S)), 1e-300))
+
+
+def model_to_json(gm: GraspModel, geometric: bool = False) -> dict[str, Any]:
+    """The ``geograsp model --json`` document (``A`` with geometric terms when asked)."""
+    from geograsp.model.plant import build_plant
+
+    K_geo = build_plant(gm).geometric_stiffness()
+    lin = LinearModel.from_matrices(
+        gm.J, gm.G, gm.K, gm.B, gm.Mh, gm.Mo, K_geo if geometric else None
+    )
     return {
+        "geometric": geometric,
+        "geometric_stiffness_relative": geometric_share(gm, K_geo),
         "scene": str(gm.scene.path) if gm.scene.path else None,
         "plane": gm.scene.plane,
         "nv": gm.nv,
@@ -587,6 +608,7 @@ __all__ = [
     "dumps",
     "format_model",
     "frame_from_normal",
+    "geometric_share",
     "model_to_json",
     "preload",
     "row_directions",

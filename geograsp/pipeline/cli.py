@@ -25,7 +25,16 @@ def _cmd_model(args: argparse.Namespace) -> int:
     from geograsp.model import build_model, dumps, format_model, load_scene, model_to_json
 
     gm = build_model(load_scene(args.scene))
-    print(dumps(model_to_json(gm)) if args.json else format_model(gm))
+    if args.json:
+        print(dumps(model_to_json(gm, geometric=args.geometric)))
+    else:
+        from geograsp.model.grasp import geometric_share
+        from geograsp.model.plant import build_plant
+
+        share = geometric_share(gm, build_plant(gm).geometric_stiffness())
+        print(format_model(gm))
+        how = "included" if args.geometric else "dropped as in the paper; --geometric adds it"
+        print(f"  geometric stiffness (preload, gravity; {how}): {share:.2e} of ‖Sᵀ K S‖")
     return 0
 
 
@@ -35,13 +44,14 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
     gm = build_model(load_scene(args.scene))
     sizes = [c.rows for c in gm.contacts]
-    a = analyze(gm.linearize(), sizes, repair=True, diagonal=args.diagonal)
+    lin = gm.linearize(geometric=args.geometric)
+    a = analyze(lin, sizes, repair=True, diagonal=args.diagonal)
     doc = analysis_to_json(a)
     text = format_analysis(a)
     if args.repair and a.repair is not None and a.repair.K is not None:
         from geograsp.analysis.analyze import repaired_model
 
-        applied = analyze(repaired_model(gm.linearize(), a.repair.K, sizes), sizes)
+        applied = analyze(repaired_model(lin, a.repair.K, sizes), sizes)
         doc["repaired"] = analysis_to_json(applied)
         text += "\n\nwith the repaired stiffness applied (--repair):\n" + format_analysis(applied)
     print(dumps(doc) if args.json else text)
@@ -66,11 +76,21 @@ def build_parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("model", help="build the grasp model and linearization of a scene")
     sm.add_argument("scene", help="scene YAML file")
     sm.add_argument("--json", action="store_true", help="print one JSON document")
+    sm.add_argument(
+        "--geometric",
+        action="store_true",
+        help="include the geometric-stiffness terms the paper neglects",
+    )
     sm.set_defaults(func=_cmd_model)
     sa = sub.add_parser("analyze", help="structure, internal forces, H1/H2, V* test, K repair")
     sa.add_argument("scene", help="scene YAML file")
     sa.add_argument("--json", action="store_true", help="print one JSON document")
     sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
+    sa.add_argument(
+        "--geometric",
+        action="store_true",
+        help="analyse eq. (1) with the geometric-stiffness terms",
+    )
     sa.add_argument(
         "--repair",
         action="store_true",

@@ -1,0 +1,302 @@
+r"""The nonlinear grasp plant: robot (Pinocchio), rigid object, spring-damper contacts.
+
+Robot and object live in one Pinocchio model (the robot's own joints first, then a free-flyer
+object joint, or a planar one for ``plane: xy``), built fresh for each grasp so that the contact
+frames can be added *before* ``createData`` (the cached robot model is never edited). Gravity is
+applied explicitly (the combined model's gravity is zero): the robot's through its own
+``computeGeneralizedGravity``, the object's as a world force ``m g`` at its centre of mass when
+the scene turns it on. The scene's extra object wrench is a follower wrench (constant in object
+axes).
+
+Contact ``i`` has constant world row directions ``D_i`` (those of the reference configuration),
+a robot point ``p_r(q)`` fixed in its link and an object point ``p_o(u)`` fixed in the object,
+both at the contact point in the reference configuration. Its force rows are
+
+.. math:: t_i = t_{o,i} + K_i\,\delta_i + B_i D_i (v_r - v_o), \qquad
+   \delta_i = D_i \begin{bmatrix} p_r - p_o \\ \log(R_r R_{r0}^T) - \log(R_o R_{o0}^T)\end{bmatrix}
+
+and the world wrench :math:`D_i^T t_i` acts on the object at ``p_o`` and its opposite on the link
+at ``p_r``. The equations of motion are :math:`M(x)\,\dot v = Q - c(x, v)` with the generalized
+force :math:`Q = [\tau - g_r(q);\ g_o(u) + w] - \sum_i J_{rel,i}^T D_i^T t_i` and Coriolis terms
+``c``. At the reference configuration with :math:`\tau = \tau_o` this is an equilibrium, and its
+Jacobian is eq. (1) plus the geometric stiffness
+
+.. math:: K_{geo} = \frac{\partial g}{\partial x} + \sum_i \sum_a (D_i^T t_{o,i})_a\,
+   \frac{\partial J_{rel,i}[a]}{\partial x}
+
+(kinematic Hessians), which the paper neglects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from geograsp.model.grasp import GRAVITY, PLANAR_DOFS, GraspModel, skew
+
+Array = np.ndarray
+
+
+def _fix_hessian(H: Any) -> Array:
+    """Pinocchio 4.1 returns the (6, nv, nv) kinematic Hessian with a column-major buffer read
+    as C order; reshape it to ``H[a, i, k] = ∂J[a, i]/∂x_k`` (see docs, Pinocchio notes)."""
+    H = np.asarray(H)
+    return H.ravel(order="C").reshape(H.shape, order="F")
+
+
+@dataclass(frozen=True)
+class GraspPlant:
+    """The nonlinear plant of a grasp model (Pinocchio objects private; do not edit them).
+
+    Attributes:
+        grasp: the grasp model it was built from.
+        x0: reference configuration of the combined model (robot q then object q).
+        nv_r: robot velocity dimension; d: object dofs.
+    """
+
+    grasp: GraspModel = field(repr=False)
+    model: Any = field(repr=False)
+    data: Any = field(repr=False)
+    x0: Array
+    nv_r: int
+    d: int
+    robot_frames: tuple[int, ...]
+    object_frames: tuple[int, ...]
+    R_r0: tuple[Array, ...] = field(repr=False)
+    R_o0: Array = field(repr=False)
+    tau_o: Array = field(repr=False)
+
+    @property
+    def nv(self) -> int:
+        """Velocity dimension of the combined model, ``nv_r + d``."""
+        return self.nv_r + self.d
+
+    # ------------------------------------------------------------------------------------
+    def _kinematics(self, x: Array, v: Array | None = None) -> None:
+        import pinocchio as pin
+
+        pin.computeJointJacobians(self.model, self.data, x)
+        pin.updateFramePlacements(self.model, self.data)
+
+    def _jrel(self, i: int) -> Array:
+        import pinocchio as pin
+
+        Jr = pin.getFrameJacobian(
+            self.model, self.data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
+        )
+        Jo = pin.getFrameJacobian(
+            self.model, self.data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
+        )
+        return np.asarray(Jr - Jo)
+
+    def contact_forces(self, x: Array, v: Array) -> Array:
+        """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m] (kinematics updated)."""
+        import pinocchio as pin
+
+        self._kinematics(x)
+        out = []
+        for i, c in enumerate(self.grasp.contacts):
+            Mr = self.data.oMf[self.robot_frames[i]]
+            Mo = self.data.oMf[self.object_frames[i]]
+            dp = Mr.translation - Mo.translation
+            dth = pin.log3(Mr.rotation @ self.R_r0[i].T) - pin.log3(Mo.rotation @ self.R_o0.T)
+            delta = c.directions @ np.concatenate([dp, dth])
+            vel = c.directions @ (self._jrel(i) @ v)
+            out.append(c.K @ delta + c.B @ vel)
+        return self.grasp.t_o + np.concatenate(out)
+
+    def _object_gravity(self, x: Array) -> Array:
+        """Generalized object gravity force (object axes at its origin) [N, N·m]."""
+        o = self.grasp.scene.object
+        if not o.gravity:
+            return np.zeros(self.d)
+        R = self._object_rotation(x)
+        f = R.T @ (o.mass * GRAVITY)
+        w6 = np.concatenate([f, np.cross(o.com, f)])
+        return w6[PLANAR_DOFS] if self.d == 3 else w6
+
+    def _object_rotation(self, x: Array) -> Array:
+        import pinocchio as pin
+
+        jo = self.model.njoints - 1
+        pin.forwardKinematics(self.model, self.data, x)
+        return np.array(self.data.oMi[jo].rotation)
+
+    def _scene_wrench(self) -> Array:
+        w6 = self.grasp.scene.object.wrench
+        return w6[PLANAR_DOFS] if self.d == 3 else w6
+
+    def generalized_force(self, x: Array, v: Array, tau: Array) -> Array:
+        """``Q`` of the module docstring (combined coordinates)."""
+        import pinocchio as pin
+
+        rm = self.grasp.robot.model
+        rd = rm.createData()
+        xr = x[: rm.nq]
+        g_r = np.asarray(pin.computeGeneralizedGravity(rm, rd, xr))
+        t = self.contact_forces(x, v)
+        Q = np.concatenate([tau - g_r, self._object_gravity(x) + self._scene_wrench()])
+        k = 0
+        self._kinematics(x)
+        for i, c in enumerate(self.grasp.contacts):
+            Q -= self._jrel(i).T @ (c.directions.T @ t[k : k + c.rows])
+            k += c.rows
+        return Q
+
+    def mass_matrix(self, x: Array) -> Array:
+        """``M(x)``: crba of the combined model, robot block ``I`` for ``inertia: identity``."""
+        import pinocchio as pin
+
+        M = np.array(pin.crba(self.model, self.data, x))
+        M = (M + M.T) / 2
+        if self.grasp.scene.robot.inertia == "identity":
+            M[: self.nv_r, : self.nv_r] = np.eye(self.nv_r)
+        return M
+
+    def acceleration(self, x: Array, v: Array, tau: Array) -> Array:
+        """``v̇ = M⁻¹ (Q − c)`` [rad/s², m/s²] at state ``(x, v)`` under torques ``tau``."""
+        import pinocchio as pin
+
+        z = np.zeros(self.nv)
+        c = np.asarray(pin.rnea(self.model, self.data, x, v, z))  # Coriolis (gravity is zero)
+        return np.linalg.solve(self.mass_matrix(x), self.generalized_force(x, v, tau) - c)
+
+    def integrate(self, x: Array, dx: Array) -> Array:
+        """``x ⊕ dx`` on the combined configuration manifold."""
+        import pinocchio as pin
+
+        return np.asarray(pin.integrate(self.model, x, dx))
+
+    def difference(self, x0: Array, x1: Array) -> Array:
+        """``x1 ⊖ x0`` in the tangent space."""
+        import pinocchio as pin
+
+        return np.asarray(pin.difference(self.model, x0, x1))
+
+    # ------------------------------------------------------------------------------------
+    def geometric_stiffness(self) -> Array:
+        """``K_geo`` ((nv_r + d) × (nv_r + d)) at the reference configuration."""
+        import pinocchio as pin
+
+        x = self.x0
+        rm = self.grasp.robot.model
+        Kg = np.zeros((self.nv, self.nv))
+        Kg[: self.nv_r, : self.nv_r] = np.asarray(
+            pin.computeGeneralizedGravityDerivatives(rm, rm.createData(), x[: rm.nq])
+        )
+        o = self.grasp.scene.object
+        if o.gravity:
+            # g_o(R) = [Rᵀ m g; c × Rᵀ m g]; body rotation δθ: ∂(Rᵀ m g)/∂δθ = [Rᵀ m g]×
+            f = self._object_rotation(x).T @ (o.mass * GRAVITY)
+            dg = np.zeros((6, 6))
+            dg[:3, 3:] = skew(f)
+            dg[3:, 3:] = skew(o.com) @ skew(f)
+            sel = PLANAR_DOFS if self.d == 3 else list(range(6))
+            Kg[self.nv_r :, self.nv_r :] -= dg[np.ix_(sel, sel)]
+        self._kinematics(x)
+        pin.computeJointKinematicHessians(self.model, self.data)
+        k = 0
+        for i, c in enumerate(self.grasp.contacts):
+            w = c.directions.T @ self.grasp.t_o[k : k + c.rows]
+            Hr = _fix_hessian(
+                pin.getFrameKinematicHessian(
+                    self.model, self.data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
+                )
+            )
+            Ho = _fix_hessian(
+                pin.getFrameKinematicHessian(
+                    self.model, self.data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
+                )
+            )
+            Kg += np.einsum("a,aik->ik", w, Hr - Ho)
+            k += c.rows
+        return Kg
+
+    def linearize_fd(self, eps: float = 1e-6) -> Array:
+        """Central finite-difference Jacobian of ``(x, v) ↦ (v, v̇)`` at the reference state
+        with ``τ = τ_o``: the 2(nv) × 2(nv) state matrix in tangent coordinates."""
+        n = self.nv
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        z = np.zeros(n)
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = eps
+            ap = self.acceleration(self.integrate(self.x0, e), z, self.tau_o)
+            am = self.acceleration(self.integrate(self.x0, -e), z, self.tau_o)
+            A[n:, k] = (ap - am) / (2 * eps)
+            ap = self.acceleration(self.x0, e, self.tau_o)
+            am = self.acceleration(self.x0, -e, self.tau_o)
+            A[n:, n + k] = (ap - am) / (2 * eps)
+        return A
+
+
+def build_plant(gm: GraspModel) -> GraspPlant:
+    """The nonlinear plant of a grasp model (a fresh combined Pinocchio model)."""
+    import pinocchio as pin
+
+    o = gm.scene.object
+    om = pin.Model()
+    planar = gm.scene.plane is not None
+    joint = pin.JointModelPlanar() if planar else pin.JointModelFreeFlyer()
+    jo = om.addJoint(0, joint, pin.SE3.Identity(), "geograsp_object")
+    if o.inertia_override == "identity":
+        inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3))
+    else:
+        inertia = pin.Inertia(o.mass, o.com, o.inertia)
+    om.appendBodyToJoint(jo, inertia, pin.SE3.Identity())
+    full = pin.appendModel(gm.robot.model, om, 0, pin.SE3.Identity())
+    full.gravity = pin.Motion.Zero()
+    jo = full.getJointId("geograsp_object")
+    Ro, po = gm.object_rotation, gm.object_position
+    if planar:
+        theta = float(np.arctan2(Ro[1, 0], Ro[0, 0]))
+        xo = np.array([po[0], po[1], np.cos(theta), np.sin(theta)])
+    else:
+        xo = np.asarray(pin.SE3ToXYZQUAT(pin.SE3(Ro, po)))
+    x0 = np.concatenate([gm.q0, xo])
+    rf, of, Rr0 = [], [], []
+    dr = gm.robot.model.createData()
+    pin.forwardKinematics(gm.robot.model, dr, gm.q0)
+    for i, c in enumerate(gm.contacts):
+        jr = full.getJointId(gm.robot.model.names[c.joint]) if c.joint > 0 else 0
+        rf.append(
+            full.addFrame(
+                pin.Frame(
+                    f"geograsp_c{i}_robot",
+                    jr,
+                    pin.SE3(np.eye(3), c.point_in_joint),
+                    pin.FrameType.OP_FRAME,
+                )
+            )
+        )
+        of.append(
+            full.addFrame(
+                pin.Frame(
+                    f"geograsp_c{i}_object",
+                    jo,
+                    pin.SE3(np.eye(3), Ro.T @ (c.point - po)),
+                    pin.FrameType.OP_FRAME,
+                )
+            )
+        )
+        Rr0.append(np.array(dr.oMi[c.joint].rotation))
+    data = full.createData()  # after every frame is added
+    return GraspPlant(
+        grasp=gm,
+        model=full,
+        data=data,
+        x0=x0,
+        nv_r=gm.robot.model.nv,
+        d=gm.d,
+        robot_frames=tuple(rf),
+        object_frames=tuple(of),
+        R_r0=tuple(Rr0),
+        R_o0=Ro.copy(),
+        tau_o=gm.tau_o.copy(),
+    )
+
+
+__all__ = ["GraspPlant", "build_plant"]
