@@ -187,3 +187,50 @@ def test_cli_repair_applies_stiffness(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["analyze", str(f), "--json", "--repair"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["repaired"]["H2"]["holds"] and doc["repaired"]["stiffness_repair"] is None
+
+
+def _scene_analysis(name: str):  # type: ignore[no-untyped-def]
+    gm = build_model(load_scene(ROOT / "urdf/scenes" / f"{name}.yaml"))
+    return gm, analyze(gm.linearize(), [c.rows for c in gm.contacts])
+
+
+def test_panda_embrace_structure() -> None:
+    """Shoulder column, forearm and hand around a cylinder: 16 force rows against 7 arm joints
+    (the two finger joints touch nothing: ker J = 2, redundant). At least 9 force directions
+    cannot be commanded (defective), and 4 of the 10 internal forces lie in ker Jᵀ
+    (hyperstatic): squeezes along the cylinder between shoulder and forearm that no torque
+    produces. One coordinated rigid motion remains (the cylinder rolling with the arm), H2
+    fails on it, yet V* decouples with the fixed internal eigenvalue at −1/β = −100."""
+    _, a = _scene_analysis("panda_embrace")
+    cl = a.classification
+    assert (cl.dim_ker_J, cl.dim_ker_JT) == (2, 9) and cl.defective and cl.hyperstatic
+    assert a.internal.dim == cl.dim_ker_G - cl.dim_ker_JT_cap_ker_G
+    assert a.rigid.dim_coordinated == 1
+    assert not a.H2.holds and a.by_Vstar
+    assert np.allclose(a.vstar.fixed_internal, -100.0, atol=1e-6)
+    assert a.repair is not None and a.repair.h2_after is not None and a.repair.h2_after.holds
+
+
+def test_panda_embrace_auto_finds_the_same_links() -> None:
+    """Automatic contacts (5 mm) find the links of the hand-placed embrace, several times per
+    link (each capsule and sphere); more rows make more forces uncommandable, not fewer
+    reachable: the reachable internal forces keep the dimension of the hand-placed scene."""
+    gm, a = _scene_analysis("panda_embrace_auto")
+    hand, ah = _scene_analysis("panda_embrace")
+    assert {c.link for c in gm.contacts} == {c.link for c in hand.contacts}
+    assert a.internal.dim == ah.internal.dim
+    assert a.rigid.dim_coordinated == ah.rigid.dim_coordinated
+    assert a.by_Vstar
+
+
+def test_baxter_hug_structure() -> None:
+    """Forearms and wrists on the two sides of a box: 14 rows against 19 joints, not defective
+    (ker Jᵀ = 0), so every internal force is reachable; the head and grippers touch nothing
+    (redundant); with 19 joints the arms can carry the box along every direction (6
+    coordinated motions), so ker Γ_ucᵀ = 0 and H2 holds trivially."""
+    _, a = _scene_analysis("baxter_hug")
+    cl = a.classification
+    assert not cl.defective and cl.redundant
+    assert a.internal.dim == cl.dim_ker_G and a.internal.unreachable.shape[1] == 0
+    assert a.rigid.dim_coordinated == 6
+    assert a.H2.holds and a.H2.value == 0.0 and a.by_H2
