@@ -89,15 +89,41 @@ def test_G_against_textbook_and_pinocchio(models: dict[str, GraspModel], scene: 
     np.testing.assert_allclose(gm.G.T, np.vstack(rows), atol=1e-10)
 
 
-def test_preload_balances_inside_cones(models: dict[str, GraspModel]) -> None:
-    gm = models["allegro_cylinder"]
-    np.testing.assert_allclose(gm.G @ gm.t_o + gm.w_ext, 0, atol=1e-6)
+@pytest.mark.parametrize("scene", [p.stem for p in SCENES])
+def test_preload_balances_inside_cones(models: dict[str, GraspModel], scene: str) -> None:
+    gm = models[scene]
+    np.testing.assert_allclose(
+        gm.G @ gm.t_o + gm.w_ext, 0, atol=1e-6 * max(1.0, np.abs(gm.t_o).max())
+    )
+    planar = gm.scene.plane is not None
     k = 0
     for c in gm.contacts:
-        f = gm.t_o[k : k + 3]
-        assert f[2] >= gm.scene.squeeze - 1e-6
-        assert np.linalg.norm(f[:2]) <= c.friction * f[2] + 1e-6
+        f = gm.t_o[k : k + c.rows]
+        if c.normal_defined and not planar:
+            fn = f[0] if c.model == "frictionless" else f[2]
+            assert fn >= gm.scene.squeeze - 1e-6
+            if c.model != "frictionless":
+                assert np.linalg.norm(f[:2]) <= c.friction * fn + 1e-6
         k += c.rows
+
+
+def test_infeasible_preload_names_the_constraint() -> None:
+    """Frictionless side contacts (horizontal normals) cannot carry the box's weight."""
+    import yaml
+
+    from geograsp.errors import SolverError
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+    data = yaml.safe_load(path.read_text())
+    for c in data["contacts"]:
+        c["model"] = "frictionless"
+        c["stiffness"] = 8000.0
+    with pytest.raises(
+        SolverError,
+        match=r"preload: no contact forces balance the object wrench .*"
+        r"normal forces ≥ 5.0 N inside the friction cones",
+    ):
+        build_model(parse_scene(data, path))
 
 
 def test_auto_contact_distance_gradient() -> None:

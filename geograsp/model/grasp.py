@@ -251,8 +251,9 @@ def build_model(scene: Scene) -> GraspModel:
     import pinocchio as pin
 
     planar = scene.plane is not None
-    need_collision = True
-    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=need_collision)
+    # collision geometry is always needed: for nearest points, automatic contacts, and the check
+    # that hand-placed points lie on their link
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
     model = robot.model
     data = model.createData()
     q0 = _set_q0(robot, scene)
