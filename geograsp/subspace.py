@@ -650,16 +650,54 @@ class Friend:
         return self.invariance_residual <= rtol and self.spectrum_error <= 1e3 * rtol
 
 
-def _default_poles(M: Array) -> Array:
-    """Default eigenvalues for a block with open-loop matrix ``M``: a Butterworth pattern whose
-    radius is the RMS modulus of the nonzero open-loop eigenvalues (the block's own time scale),
-    or ``‖M‖₂`` (1 if zero) when all open-loop eigenvalues vanish."""
+def lqr_gain(A: object, B: object, margin: float | None = None) -> Array:
+    r"""Gain ``G`` of a linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a
+    guaranteed stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
+
+    Weights come from the system's own scales: with the balancing ``D`` of ``A`` (exact powers
+    of two), ``Q = D⁻²`` (unit weight on the balanced state) and ``R = (‖D⁻¹B‖₂/ω)² I`` with
+    ``ω`` the RMS modulus of the nonzero eigenvalues of ``A`` (its time scale). The Riccati
+    equation is solved for ``A + margin·I`` (default margin ``0.1 ω``). This keeps gains of the
+    order of the plant's own (a Butterworth pattern through few inputs can need 1e5 times more).
+
+    Raises:
+        SolverError: the pair is not stabilizable with that margin.
+    """
+    a = _square(A)
+    n = a.shape[0]
+    b = _as_matrix(B, "B", rows=n)
+    if n == 0:
+        return np.zeros((b.shape[1], 0))
+    omega = time_scale(a)
+    alpha = 0.1 * omega if margin is None else float(margin)
+    d = _balance(a)
+    bn = b / d[:, None]
+    Q = np.diag(1.0 / d**2)
+    rho = (_norm2(bn) / omega) ** 2 or 1.0
+    R = rho * np.eye(b.shape[1])
+    try:
+        P = sla.solve_continuous_are(a + alpha * np.eye(n), b, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as e:
+        raise SolverError(
+            f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
+        ) from None
+    return np.asarray(-np.linalg.solve(R, b.T @ P))
+
+
+def time_scale(M: Array) -> float:
+    """RMS modulus of the nonzero eigenvalues of ``M`` (``‖M‖₂``, or 1, when all vanish)."""
     n = M.shape[0]
     ev = np.linalg.eigvals(M) if n else np.zeros(0)
     mods = np.abs(ev)
     nz = mods[mods > 1e-9 * max(_norm2(M), 1e-300)]
-    omega = float(np.sqrt(np.mean(nz**2))) if nz.size else (_norm2(M) or 1.0)
-    return butterworth(n, omega)
+    return float(np.sqrt(np.mean(nz**2))) if nz.size else (_norm2(M) or 1.0)
+
+
+def _default_poles(M: Array) -> Array:
+    """Default eigenvalues for a block with open-loop matrix ``M``: a Butterworth pattern whose
+    radius is the RMS modulus of the nonzero open-loop eigenvalues (the block's own time scale),
+    or ``‖M‖₂`` (1 if zero) when all open-loop eigenvalues vanish."""
+    return butterworth(M.shape[0], time_scale(M))
 
 
 def friend(
@@ -670,6 +708,7 @@ def friend(
     external: Sequence[complex] | Array | None = None,
     rtol: float = RTOL,
     assign: bool = True,
+    method: str = "place",
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
@@ -689,6 +728,8 @@ def friend(
         external: eigenvalues for the assignable part of :math:`\mathcal{X}/\mathcal{V}`, same
             default.
         rtol: rank tolerance.
+        method: for a block without a requested list: ``place`` (the Butterworth default) or
+            ``lqr`` (:func:`lqr_gain`, smaller gains on weakly actuated blocks).
         assign: when False, return the least-squares friend ``F_0`` without placing any
             eigenvalue: enough for the fixed eigenvalues and ``R_V``, which do not depend on
             the friend, at a fraction of the cost.
@@ -709,6 +750,7 @@ def friend(
         external,
         rtol,
         assign,
+        method,
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
@@ -737,7 +779,8 @@ def _friend_core(
     internal: Sequence[complex] | Array | None,
     external: Sequence[complex] | Array | None,
     rtol: float,
-    assign: bool = True,
+    assign: bool,
+    method: str,
 ) -> Friend:
     """:func:`friend` in (balanced) coordinates where the rank decisions are well posed."""
     n = a.shape[0]
@@ -762,10 +805,17 @@ def _friend_core(
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:
         raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
+    lqr = method == "lqr"
+    if method not in ("place", "lqr"):
+        raise InputError("method", method, "'place' or 'lqr'")
     if r and assign:
-        p_int = req_int if req_int is not None else _default_poles(A_R)
         B_R = R.T @ b @ Usel
-        Gr = place(A_R, B_R, p_int)
+        if req_int is None and lqr:
+            Gr = lqr_gain(A_R, B_R)
+            p_int = _sorted_eigs(A_R + B_R @ Gr)
+        else:
+            p_int = req_int if req_int is not None else _default_poles(A_R)
+            Gr = place(A_R, B_R, p_int)
         F = F + Usel @ Gr @ R.T
         Acl = a + b @ F
     # quotient V / R_V
@@ -791,8 +841,12 @@ def _friend_core(
     if nc and assign:
         A_c = Rc.T @ A_Z @ Rc
         B_c = Rc.T @ B_Z
-        p_ext = req_ext if req_ext is not None else _default_poles(A_c)
-        Gc = place(A_c, B_c, p_ext)
+        if req_ext is None and lqr:
+            Gc = lqr_gain(A_c, B_c)
+            p_ext = _sorted_eigs(A_c + B_c @ Gc)
+        else:
+            p_ext = req_ext if req_ext is not None else _default_poles(A_c)
+            Gc = place(A_c, B_c, p_ext)
         F = F + Gc @ Rc.T @ Z.T
         Acl = a + b @ F
     A_Z = Z.T @ Acl @ Z
@@ -947,6 +1001,7 @@ __all__ = [
     "is_internally_stabilizable",
     "is_stable",
     "kernel",
+    "lqr_gain",
     "max_controlled_invariant",
     "max_invariant",
     "max_stabilizable_controlled_invariant",
@@ -957,4 +1012,5 @@ __all__ = [
     "reachable_subspace",
     "spectrum_error",
     "subspace_distance",
+    "time_scale",
 ]

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.linalg as sla
 
 from geograsp.model.grasp import GRAVITY, PLANAR_DOFS, GraspModel, skew
 
@@ -59,6 +60,7 @@ class GraspPlant:
     grasp: GraspModel = field(repr=False)
     model: Any = field(repr=False)
     data: Any = field(repr=False)
+    robot_data: Any = field(repr=False)
     x0: Array
     nv_r: int
     d: int
@@ -67,6 +69,8 @@ class GraspPlant:
     R_r0: tuple[Array, ...] = field(repr=False)
     R_o0: Array = field(repr=False)
     tau_o: Array = field(repr=False)
+    D: Array = field(repr=False)
+    angular: tuple[bool, ...] = field(repr=False)
 
     @property
     def nv(self) -> int:
@@ -91,59 +95,58 @@ class GraspPlant:
         )
         return np.asarray(Jr - Jo)
 
-    def contact_forces(self, x: Array, v: Array) -> Array:
-        """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m] (kinematics updated)."""
+    def _contacts(self, x: Array, v: Array) -> tuple[Array, Array]:
+        """Contact force rows and the stacked relative Jacobians (6·nc × nv), from one
+        kinematics pass. The rotation part of the deflection is evaluated only for contacts
+        with moment rows."""
         import pinocchio as pin
 
         self._kinematics(x)
-        out = []
-        for i, c in enumerate(self.grasp.contacts):
+        nc = len(self.grasp.contacts)
+        d6 = np.zeros(6 * nc)
+        jrel = np.empty((6 * nc, self.nv))
+        for i in range(nc):
             Mr = self.data.oMf[self.robot_frames[i]]
             Mo = self.data.oMf[self.object_frames[i]]
-            dp = Mr.translation - Mo.translation
-            dth = pin.log3(Mr.rotation @ self.R_r0[i].T) - pin.log3(Mo.rotation @ self.R_o0.T)
-            delta = c.directions @ np.concatenate([dp, dth])
-            vel = c.directions @ (self._jrel(i) @ v)
-            out.append(c.K @ delta + c.B @ vel)
-        return self.grasp.t_o + np.concatenate(out)
+            d6[6 * i : 6 * i + 3] = Mr.translation - Mo.translation
+            if self.angular[i]:
+                d6[6 * i + 3 : 6 * i + 6] = pin.log3(Mr.rotation @ self.R_r0[i].T) - pin.log3(
+                    Mo.rotation @ self.R_o0.T
+                )
+            jrel[6 * i : 6 * i + 6] = self._jrel(i)
+        g = self.grasp
+        t = g.t_o + g.K @ (self.D @ d6) + g.B @ (self.D @ (jrel @ v))
+        return t, jrel
+
+    def contact_forces(self, x: Array, v: Array) -> Array:
+        """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m]."""
+        return self._contacts(x, v)[0]
 
     def _object_gravity(self, x: Array) -> Array:
-        """Generalized object gravity force (object axes at its origin) [N, N·m]."""
+        """Generalized object gravity force (object axes at its origin) [N, N·m]; needs the
+        kinematics of ``x`` to be current."""
         o = self.grasp.scene.object
         if not o.gravity:
             return np.zeros(self.d)
-        R = self._object_rotation(x)
+        R = np.array(self.data.oMi[self.model.njoints - 1].rotation)
         f = R.T @ (o.mass * GRAVITY)
-        w6 = np.concatenate([f, np.cross(o.com, f)])
+        w6 = np.concatenate([f, skew(o.com) @ f])
         return w6[PLANAR_DOFS] if self.d == 3 else w6
-
-    def _object_rotation(self, x: Array) -> Array:
-        import pinocchio as pin
-
-        jo = self.model.njoints - 1
-        pin.forwardKinematics(self.model, self.data, x)
-        return np.array(self.data.oMi[jo].rotation)
 
     def _scene_wrench(self) -> Array:
         w6 = self.grasp.scene.object.wrench
         return w6[PLANAR_DOFS] if self.d == 3 else w6
 
-    def generalized_force(self, x: Array, v: Array, tau: Array) -> Array:
-        """``Q`` of the module docstring (combined coordinates)."""
+    def generalized_force(self, x: Array, v: Array, tau: Array) -> tuple[Array, Array]:
+        """``(Q, t)``: the generalized force of the module docstring and the contact rows."""
         import pinocchio as pin
 
         rm = self.grasp.robot.model
-        rd = rm.createData()
-        xr = x[: rm.nq]
-        g_r = np.asarray(pin.computeGeneralizedGravity(rm, rd, xr))
-        t = self.contact_forces(x, v)
+        t, jrel = self._contacts(x, v)
+        g_r = np.asarray(pin.computeGeneralizedGravity(rm, self.robot_data, x[: rm.nq]))
         Q = np.concatenate([tau - g_r, self._object_gravity(x) + self._scene_wrench()])
-        k = 0
-        self._kinematics(x)
-        for i, c in enumerate(self.grasp.contacts):
-            Q -= self._jrel(i).T @ (c.directions.T @ t[k : k + c.rows])
-            k += c.rows
-        return Q
+        Q -= jrel.T @ (self.D.T @ t)
+        return Q, t
 
     def mass_matrix(self, x: Array) -> Array:
         """``M(x)``: crba of the combined model, robot block ``I`` for ``inertia: identity``."""
@@ -155,13 +158,17 @@ class GraspPlant:
             M[: self.nv_r, : self.nv_r] = np.eye(self.nv_r)
         return M
 
-    def acceleration(self, x: Array, v: Array, tau: Array) -> Array:
-        """``v̇ = M⁻¹ (Q − c)`` [rad/s², m/s²] at state ``(x, v)`` under torques ``tau``."""
+    def step_dynamics(self, x: Array, v: Array, tau: Array) -> tuple[Array, Array]:
+        """``(v̇, t)``: accelerations ``M⁻¹ (Q − c)`` [rad/s², m/s²] and contact rows [N]."""
         import pinocchio as pin
 
-        z = np.zeros(self.nv)
-        c = np.asarray(pin.rnea(self.model, self.data, x, v, z))  # Coriolis (gravity is zero)
-        return np.linalg.solve(self.mass_matrix(x), self.generalized_force(x, v, tau) - c)
+        Q, t = self.generalized_force(x, v, tau)
+        c = np.asarray(pin.rnea(self.model, self.data, x, v, np.zeros(self.nv)))  # no gravity
+        return np.linalg.solve(self.mass_matrix(x), Q - c), t
+
+    def acceleration(self, x: Array, v: Array, tau: Array) -> Array:
+        """``v̇ = M⁻¹ (Q − c)`` [rad/s², m/s²] at state ``(x, v)`` under torques ``tau``."""
+        return self.step_dynamics(x, v, tau)[0]
 
     def integrate(self, x: Array, dx: Array) -> Array:
         """``x ⊕ dx`` on the combined configuration manifold."""
@@ -189,7 +196,7 @@ class GraspPlant:
         o = self.grasp.scene.object
         if o.gravity:
             # g_o(R) = [Rᵀ m g; c × Rᵀ m g]; body rotation δθ: ∂(Rᵀ m g)/∂δθ = [Rᵀ m g]×
-            f = self._object_rotation(x).T @ (o.mass * GRAVITY)
+            f = self.R_o0.T @ (o.mass * GRAVITY)
             dg = np.zeros((6, 6))
             dg[:3, 3:] = skew(f)
             dg[3:, 3:] = skew(o.com) @ skew(f)
@@ -288,6 +295,9 @@ def build_plant(gm: GraspModel) -> GraspPlant:
         grasp=gm,
         model=full,
         data=data,
+        robot_data=gm.robot.model.createData(),
+        D=sla.block_diag(*[c.directions for c in gm.contacts]),
+        angular=tuple(bool(np.any(c.directions[:, 3:])) for c in gm.contacts),
         x0=x0,
         nv_r=gm.robot.model.nv,
         d=gm.d,

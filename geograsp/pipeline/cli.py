@@ -11,6 +11,8 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+import numpy as np
+
 from geograsp.errors import GeograspError
 
 
@@ -58,6 +60,47 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _poles(text: str | None) -> np.ndarray | None:
+    from geograsp.errors import InputError
+
+    if text is None:
+        return None
+    out = []
+    for item in text.replace(",", " ").split():
+        try:
+            out.append(complex(item.replace("i", "j")))
+        except ValueError:
+            raise InputError("--poles", item, "numbers like -1, -2.5, -1+2j") from None
+    return np.array(out)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from geograsp.model import dumps
+    from geograsp.pipeline.run import format_run, run_scene, run_to_json
+
+    run = run_scene(
+        args.scene,
+        controller=args.controller,
+        plant=args.plant,
+        reference=args.reference,
+        duration=args.duration,
+        poles=_poles(args.poles),
+        repair=args.repair,
+        geometric=True if args.geometric else None,
+    )
+    print(dumps(run_to_json(run)) if args.json else format_run(run))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from geograsp.pipeline.demo import run_demo
+
+    print(run_demo(Path(args.out)))
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"geograsp: error: {message}\n")
@@ -97,6 +140,30 @@ def build_parser() -> argparse.ArgumentParser:
         help="apply the repaired stiffness and analyse again (else only proposed)",
     )
     sa.set_defaults(func=_cmd_analyze)
+    ss_ = sub.add_parser("simulate", help="synthesize a controller and simulate a step squeeze")
+    ss_.add_argument("scene", help="scene YAML file")
+    ss_.add_argument("--controller", default="decoupled", help="decoupled | baseline")
+    ss_.add_argument("--plant", default="linear", help="linear | nonlinear")
+    ss_.add_argument("--reference", type=float, default=1.0, help="internal force step [N]")
+    ss_.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    ss_.add_argument("--poles", default=None, help="eigenvalues, e.g. '-1,-2,-1+1j,-1-1j'")
+    ss_.add_argument(
+        "--repair",
+        action="store_true",
+        help="use the repaired stiffness when decoupling is otherwise impossible",
+    )
+    ss_.add_argument(
+        "--geometric",
+        action="store_true",
+        help="design on eq. (1) with geometric stiffness (default for nonlinear)",
+    )
+    ss_.add_argument("--json", action="store_true", help="print one JSON document")
+    ss_.set_defaults(func=_cmd_simulate)
+    sd = sub.add_parser(
+        "demo", help="the paper's case end to end: analysis, both controllers, figures"
+    )
+    sd.add_argument("--out", default="recordings", help="output folder")
+    sd.set_defaults(func=_cmd_demo)
     return p
 
 

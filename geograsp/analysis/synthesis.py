@@ -1,0 +1,330 @@
+r"""Controller synthesis: the decoupling internal-force controller and the paper's baseline.
+
+Decoupled controller (sections 6–8). A decoupling subspace :math:`\mathcal{S} \subseteq
+\ker E_{uc}` is chosen by route:
+
+* ``theorem1``: H1 and H2 hold, :math:`\mathcal{S}` is the section-7 subspace;
+* ``vstar``: H2 fails but the V* test passes, :math:`\mathcal{S} = \mathcal{V}^*(A, B_\tau,
+  \ker E_{uc})` (K untouched);
+* ``repaired``: neither, and the caller allows the nearest H2-admissible stiffness; the
+  section-7 construction then runs on the repaired model.
+
+A friend ``F₀`` keeps :math:`\mathcal{S}` invariant and places the assignable eigenvalues on
+:math:`\mathcal{X}/\mathcal{S}`; ``U`` selects :math:`\operatorname{im}B_\tau \cap \mathcal{S}`.
+The internal-force loop integrates the error of the tracked coordinates
+:math:`y = W^T e_{ti}` (``W`` an orthonormal basis of :math:`\mathcal{R}_{ti}`):
+:math:`\dot z = y_{ref} - y`, and acts only through :math:`B_\tau U`:
+
+.. math:: \tau' = (F_0 + U G)\,x + U K_z z .
+
+Feedback through :math:`B_\tau U` keeps :math:`\mathcal{S}` invariant, so the state stays in
+:math:`\mathcal{R}_\mathcal{S} \subseteq \ker E_{uc}`: the object does not move. ``G`` and ``K_z``
+place the eigenvalues of the augmented loop restricted to :math:`\mathcal{R}_\mathcal{S} \times
+\mathbb{R}^r` (controllable when ``E_ti R_S = im E_ti`` and no invariant zero sits at 0).
+
+Baseline (section 5, fig. 4): joint PD plus an integral force loop through ``Jᵀ``,
+:math:`\tau' = -K_p \delta q - K_d \dot q + k_i J^T W H^{+} z`, with ``H`` the DC gain from
+:math:`J^T W` to the tracked coordinates under the PD (a positive scalar in the paper's case).
+
+Without a pole list, each block (the augmented loop on R_S, the assignable part of X/S) gets an
+LQR gain weighted by the block's own scales with a stability margin
+(:func:`geograsp.subspace.lqr_gain`): a Butterworth pattern through few inputs needed gains
+1e2–1e5 times larger on the shipped scenes. The achieved spectrum is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from geograsp import subspace as ss
+from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
+from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
+from geograsp.analysis.linear import LinearModel
+from geograsp.errors import InputError, SolverError
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Controller:
+    r"""A state feedback with integral internal-force action, ``τ' = F x + K_z z``,
+    ``ż = y_ref − T x`` (``T`` maps the state to the tracked internal-force coordinates).
+
+    Attributes:
+        kind: ``decoupled`` or ``baseline``. route: ``theorem1``, ``vstar``, ``repaired`` or
+            ``baseline``.
+        linear: the linear model the controller was designed on (the repaired one for route
+            ``repaired``).
+        F: m × n state gain. K_z: m × r integral gain. T: r × n tracked-output matrix.
+        W: t × r orthonormal basis of the tracked internal forces (``y = Wᵀ e_ti``).
+        U: m × k input selection (None for the baseline). S, R_S: bases of the decoupling
+            subspace and its reachable subspace (None for the baseline).
+        eigenvalues: spectrum of the augmented closed loop ``[[A + B F, B K_z], [−T, 0]]``.
+        fixed: eigenvalues no feedback of this structure could move.
+        invariance_residual: ``‖(I − P_S)(A + B_τ F) S‖ / ‖A‖`` (None for the baseline).
+        rank_condition: ``E_ti R_S = im E_ti`` (None for the baseline).
+        spectrum_error: largest relative miss of a requested eigenvalue.
+    """
+
+    kind: str
+    route: str
+    linear: LinearModel = field(repr=False)
+    F: Array
+    K_z: Array
+    T: Array
+    W: Array
+    U: Array | None
+    S: Array | None = field(repr=False)
+    R_S: Array | None = field(repr=False)
+    eigenvalues: Array
+    fixed: Array
+    invariance_residual: float | None
+    rank_condition: bool | None
+    spectrum_error: float
+
+    def augmented(self) -> tuple[Array, Array]:
+        """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
+        lin = self.linear
+        r = self.T.shape[0]
+        A = np.block(
+            [[lin.A + lin.B_tau @ self.F, lin.B_tau @ self.K_z], [-self.T, np.zeros((r, r))]]
+        )
+        Bref = np.vstack([np.zeros((lin.n, r)), np.eye(r)])
+        return A, Bref
+
+    def spectral_abscissa(self) -> float:
+        """``max Re λ`` of the augmented closed loop."""
+        return float(np.max(self.eigenvalues.real))
+
+    def check(self, rtol: float = 1e-8) -> bool:
+        """Stable with a margin and, for the decoupled controller, S invariant."""
+        scale = float(np.linalg.norm(self.linear.A, 2))
+        ok = ss.is_stable(self.eigenvalues, scale)
+        if self.invariance_residual is not None:
+            ok = ok and self.invariance_residual <= rtol
+        return bool(ok)
+
+
+def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
+    """``‖(I − P_S)(A + B_τ F) S‖₂ / ‖A‖₂`` (S orthonormalized): 0 when F keeps S invariant."""
+    So = ss.orth(S)
+    AS = (lin.A + lin.B_tau @ F) @ So
+    return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / np.linalg.norm(lin.A, 2))
+
+
+def _tracked_basis(a: GraspAnalysis) -> Array:
+    return a.internal.basis
+
+
+def _sorted(ev: Array) -> Array:
+    return ev[np.lexsort((ev.imag, ev.real))]
+
+
+def _split_poles(
+    poles: Array | None, n_inner: int, n_outer: int
+) -> tuple[Array | None, Array | None]:
+    if poles is None:
+        return None, None
+    p = np.asarray(poles, dtype=complex).ravel()
+    if p.size != n_inner + n_outer:
+        raise InputError(
+            "poles",
+            f"{p.size} eigenvalues",
+            f"{n_inner + n_outer}: {n_inner} for the internal-force loop on R_S "
+            f"(with its integrators) then {n_outer} for X/S",
+        )
+    return p[:n_inner], p[n_inner:]
+
+
+def synthesize(
+    lin: LinearModel,
+    analysis: GraspAnalysis | None = None,
+    poles: Array | None = None,
+    allow_repair: bool = False,
+    margin: float = 0.05,
+    sizes: list[int] | None = None,
+) -> Controller:
+    """The decoupling internal-force controller (route chosen as in the module docstring).
+
+    Args:
+        lin: linear model of eq. (1).
+        analysis: its analysis (computed when None).
+        poles: eigenvalues: ``dim R_S + r`` for the augmented internal-force loop, then the
+            assignable ones of X/S (see the error message for the counts); default: the
+            model's own time scale.
+        allow_repair: use the repaired stiffness when neither H2 nor V* allows decoupling.
+        margin: default design: LQR (:func:`geograsp.subspace.lqr_gain`) on each block with
+            every eigenvalue left of ``−margin ω`` (``ω`` the block's RMS frequency).
+        sizes: rows per contact (for the repair).
+
+    Raises:
+        SolverError: decoupled control impossible (and no repair allowed or possible).
+        InputError: a pole list of the wrong length.
+    """
+    a = analysis if analysis is not None else analyze(lin, sizes, repair=allow_repair)
+    route: str
+    if a.by_H2:
+        route = "theorem1"
+        S = theorem1_subspace(lin, a.rigid.Gamma_uc)
+    elif a.by_Vstar:
+        route = "vstar"
+        S = a.vstar.Vstar
+    elif allow_repair and a.repair is not None and a.repair.K is not None:
+        lin = repaired_model(lin, a.repair.K, sizes or [1] * lin.t)
+        a = analyze(lin, sizes, repair=False)
+        route = "repaired"
+        S = theorem1_subspace(lin, a.rigid.Gamma_uc)
+    else:
+        why = (
+            "H2 fails and E_ti R_V* ≠ im E_ti"
+            if not a.vstar.solvable
+            else "the fixed internal eigenvalues of V* are unstable"
+        )
+        hint = "; --repair proposes the nearest admissible stiffness" if not allow_repair else ""
+        raise SolverError(f"decoupled internal-force control is not possible: {why}{hint}")
+    B = lin.B_tau
+    A = lin.A
+    E_ti = a.internal.E_ti
+    assert E_ti is not None
+    W = _tracked_basis(a)
+    r = W.shape[1]
+    probe = ss.friend(A, B, S, assign=False)
+    R = probe.R
+    got, target, _ = output_reachable_rank(E_ti, R)
+    rank_ok = bool(got == target)
+    U = ss.input_selection(B, S)
+    if U.shape[1] < r:
+        raise SolverError(
+            f"the decoupling subspace leaves {U.shape[1]} inputs for {r} "
+            "internal-force coordinates: zero steady-state error is impossible"
+        )
+    n_ext = probe.external_assigned.size
+    p_in, p_ext = _split_poles(poles, R.shape[1] + r, n_ext)
+    # friend: external eigenvalues of X/S (internal ones are re-placed by the outer loop)
+    fr = ss.friend(A, B, S, external=p_ext, method="lqr") if n_ext else probe
+    F0 = fr.F
+    # outer loop on R_S × R^r through B U
+    T = W.T @ E_ti
+    A_R = R.T @ (A + B @ F0) @ R
+    B_R = R.T @ B @ U
+    C_R = T @ R
+    nR = R.shape[1]
+    A_aug = np.block([[A_R, np.zeros((nR, r))], [-C_R, np.zeros((r, r))]])
+    B_aug = np.vstack([B_R, np.zeros((r, U.shape[1]))])
+    if p_in is None:
+        Gaug = ss.lqr_gain(A_aug, B_aug, margin=margin * ss.time_scale(A_R))
+        p_in = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
+    else:
+        Gaug = ss.place(A_aug, B_aug, p_in)
+    G = Gaug[:, :nR] @ R.T
+    F = F0 + U @ G
+    K_z = U @ Gaug[:, nR:]
+    ctrl_tmp = Controller(
+        "decoupled", route, lin, F, K_z, T, W, U, S, R, np.zeros(0), np.zeros(0), None, rank_ok, 0.0
+    )
+    Acl, _ = ctrl_tmp.augmented()
+    ev = _sorted(np.linalg.eigvals(Acl))
+    resid = invariance_residual(lin, F, S)
+    placed = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
+    err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
+    fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
+    return Controller(
+        "decoupled", route, lin, F, K_z, T, W, U, S, R, ev, _sorted(fixed), resid, rank_ok, err
+    )
+
+
+def baseline(
+    lin: LinearModel,
+    analysis: GraspAnalysis | None = None,
+    kp: float | None = None,
+    kd: float | None = None,
+    ki: float | None = None,
+) -> Controller:
+    r"""The paper's baseline (fig. 4): joint PD plus integral force loop through ``Jᵀ``.
+
+    Defaults: ``K_p = k_p I`` with ``k_p = ‖Jᵀ K J‖₂`` (the joints as stiff as the contacts),
+    ``K_d = k_d I`` with ``k_d = 2 sqrt(k_p ‖M_h‖₂)``, and the integral gain ``k_i = k_p 2^j``
+    (j = −40 … 4) that makes the augmented loop most stable (smallest spectral abscissa).
+    """
+    a = analysis if analysis is not None else analyze(lin, repair=False)
+    E_ti = a.internal.E_ti
+    assert E_ti is not None
+    W = _tracked_basis(a)
+    nv = lin.nv
+    sl = lin.slices()
+    JKJ = lin.J.T @ lin.K @ lin.J
+    kp = kp if kp is not None else float(np.linalg.norm(JKJ, 2)) or 1.0
+    kd = kd if kd is not None else 2.0 * float(np.sqrt(kp * np.linalg.norm(lin.Mh, 2)))
+    F = np.zeros((nv, lin.n))
+    F[:, sl["dq"]] = -kp * np.eye(nv)
+    F[:, sl["qdot"]] = -kd * np.eye(nv)
+    T = W.T @ E_ti
+    # the force loop through Jᵀ, normalized by its DC gain so that every tracked coordinate has
+    # loop gain k (for the paper's one-dimensional case this is a positive rescaling)
+    A_pd = lin.A + lin.B_tau @ F
+    H = -T @ np.linalg.lstsq(A_pd, lin.B_tau @ lin.J.T @ W, rcond=None)[0]
+    base = lin.J.T @ W @ np.linalg.pinv(H)
+
+    def make(k: float) -> Controller:
+        c = Controller(
+            "baseline",
+            "baseline",
+            lin,
+            F,
+            k * base,
+            T,
+            W,
+            None,
+            None,
+            None,
+            np.zeros(0),
+            np.zeros(0),
+            None,
+            None,
+            0.0,
+        )
+        Acl, _ = c.augmented()
+        ev = _sorted(np.linalg.eigvals(Acl))
+        return Controller(
+            "baseline",
+            "baseline",
+            lin,
+            F,
+            k * base,
+            T,
+            W,
+            None,
+            None,
+            None,
+            ev,
+            np.zeros(0),
+            None,
+            None,
+            0.0,
+        )
+
+    if ki is None:
+        # the integral gain that makes the augmented loop most stable (log grid)
+        grid = [make(kp * 2.0**j) for j in range(-40, 5)]
+        best = min(grid, key=lambda c: c.spectral_abscissa())
+        if not ss.is_stable(best.eigenvalues, float(np.linalg.norm(lin.A, 2))):
+            raise SolverError("baseline: no integral gain keeps the force loop stable")
+        return best
+    return make(ki)
+
+
+def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
+    """Unit squeeze direction in the tracked coordinates: the projection of ``inward`` (t rows
+    of the forces that push every contact into the object) on ``im W``."""
+    y = W.T @ inward
+    nrm = float(np.linalg.norm(y))
+    if nrm < 1e-12:
+        y = np.zeros(W.shape[1])
+        y[0] = 1.0
+        return y
+    return y / nrm
+
+
+__all__ = ["Controller", "baseline", "invariance_residual", "reference_direction", "synthesize"]

@@ -1,0 +1,183 @@
+"""Single-scene runs: model → analysis → controller → simulation, and their JSON and figures."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.analysis.analyze import GraspAnalysis, analyze
+from geograsp.analysis.synthesis import Controller, baseline, synthesize
+from geograsp.errors import InputError
+from geograsp.model import GraspModel, build_model, load_scene
+from geograsp.pipeline.simulate import Simulation, simulate_linear, simulate_nonlinear
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Run:
+    """One controller simulated on one scene."""
+
+    model: GraspModel
+    analysis: GraspAnalysis
+    controller: Controller
+    simulation: Simulation
+
+
+def run_scene(
+    scene: str | Path | GraspModel,
+    controller: str = "decoupled",
+    plant: str = "linear",
+    reference: float = 1.0,
+    duration: float = 10.0,
+    poles: Array | None = None,
+    repair: bool = False,
+    geometric: bool | None = None,
+    dt: float = 1e-3,
+) -> Run:
+    """Build, analyse, synthesize and simulate.
+
+    ``geometric`` (default: True for the nonlinear plant, False for the linear one) designs
+    on eq. (1) with the geometric-stiffness terms: on the Allegro grasp a design on the paper's
+    simplified model is unstable on the real dynamics (spectral abscissa +21 s⁻¹).
+    """
+    if controller not in ("decoupled", "baseline"):
+        raise InputError("--controller", controller, "'decoupled' or 'baseline'")
+    if plant not in ("linear", "nonlinear"):
+        raise InputError("--plant", plant, "'linear' or 'nonlinear'")
+    if not math.isfinite(reference):
+        raise InputError("--reference", reference, "a finite internal force [N]")
+    gm = scene if isinstance(scene, GraspModel) else build_model(load_scene(scene))
+    geo = (plant == "nonlinear") if geometric is None else geometric
+    lin = gm.linearize(geometric=geo)
+    sizes = [c.rows for c in gm.contacts]
+    a = analyze(lin, sizes, repair=True)
+    if controller == "decoupled":
+        ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
+    else:
+        if poles is not None:
+            raise InputError("--poles", "a pole list", "no poles for the baseline (PD + integral)")
+        ctrl = baseline(lin, a)
+    sim_fn = simulate_linear if plant == "linear" else simulate_nonlinear
+    sim = sim_fn(ctrl, gm, reference, duration, dt)
+    return Run(gm, a, ctrl, sim)
+
+
+def _f(x: float) -> float | None:
+    return None if not math.isfinite(x) else float(x)
+
+
+def controller_to_json(c: Controller) -> dict[str, Any]:
+    """The ``controller`` document of ``geograsp simulate --json``."""
+    dec = c.kind == "decoupled"
+    return {
+        "kind": c.kind,
+        "route": c.route,
+        "F": c.F.tolist() if dec else None,
+        "U": c.U.tolist() if dec and c.U is not None else None,
+        "K_z": c.K_z.tolist(),
+        "closed_loop_eigenvalues": [[float(z.real), float(z.imag)] for z in c.eigenvalues],
+        "fixed_eigenvalues": [[float(z.real), float(z.imag)] for z in c.fixed],
+        "spectral_abscissa": c.spectral_abscissa(),
+        "invariance_residual": c.invariance_residual if dec else None,
+        "rank_condition": c.rank_condition,
+        "spectrum_error": c.spectrum_error,
+        "gain_norm": float(np.linalg.norm(c.F, 2)),
+    }
+
+
+def run_to_json(run: Run) -> dict[str, Any]:
+    """``geograsp simulate --json``."""
+    m = run.simulation.metrics
+    return {
+        "scene": str(run.model.scene.path) if run.model.scene.path else None,
+        "plant": run.simulation.plant,
+        "controller": controller_to_json(run.controller),
+        "reference": run.simulation.y_ref.tolist(),
+        "metrics": {
+            "e_ti_final_norm": m.e_ti_final_norm,
+            "tracking_error": m.tracking_error,
+            "settling_time": _f(m.settling_time),
+            "e_uc_max": m.e_uc_max,
+            "e_uc_final": m.e_uc_final,
+            "tau_peak": m.tau_peak,
+        },
+    }
+
+
+def format_run(run: Run) -> str:
+    """A readable summary."""
+    c, m = run.controller, run.simulation.metrics
+    lines = [
+        f"{c.kind} controller (route {c.route}) on the {run.simulation.plant} plant",
+        f"  closed loop: spectral abscissa {c.spectral_abscissa():.4g} s⁻¹, ‖F‖ = "
+        f"{np.linalg.norm(c.F, 2):.4g}"
+        + (
+            f", invariance residual {c.invariance_residual:.2e}"
+            if c.invariance_residual is not None
+            else ""
+        ),
+        f"  internal force: final ‖e_ti‖ = {m.e_ti_final_norm:.4g} N, tracking error "
+        f"{m.tracking_error:.2e}, settling time {m.settling_time:.3g} s",
+        f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}",
+        f"  peak joint torque departure {m.tau_peak:.4g} N·m",
+    ]
+    return "\n".join(lines)
+
+
+def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
+    """Figures in the style of the paper's 5, 6 and 8: internal force and rigid-body object
+    displacement over time, one column per run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        2, len(runs), figsize=(5.5 * len(runs), 6.5), sharex=True, squeeze=False
+    )
+    for j, run in enumerate(runs):
+        s = run.simulation
+        ax = axes[0, j]
+        ref = float(np.linalg.norm(s.y_ref)) or 1.0
+        along = s.y @ (s.y_ref / ref)
+        ax.plot(s.time, along, lw=1.6, label="along the squeeze reference")
+        ax.plot(
+            s.time,
+            np.linalg.norm(s.y - np.outer(along, s.y_ref / ref), axis=1),
+            lw=1.2,
+            label="orthogonal to it",
+        )
+        ax.axhline(ref, color="k", ls=":", lw=1)
+        ax.set_title(f"{run.controller.kind} ({s.plant} plant): reachable internal force")
+        ax.set_ylabel("e_ti [N]")
+        ax.legend(loc="best")
+        ax.grid(alpha=0.3)
+        ax = axes[1, j]
+        ax.plot(s.time, s.e_uc, lw=1.4)
+        ax.plot(s.time, s.e_uc_norm, "k--", lw=1, label="‖e_uc‖")
+        ax.set_title("coordinated rigid-body object displacement e_uc")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("e_uc [m, rad]")
+        ax.legend(loc="best")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+__all__ = [
+    "Run",
+    "comparison_figure",
+    "controller_to_json",
+    "format_run",
+    "run_scene",
+    "run_to_json",
+]

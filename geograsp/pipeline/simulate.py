@@ -1,0 +1,283 @@
+r"""Simulation of a controller on the linear model (eq. 1) or on the nonlinear plant.
+
+* Linear plant: the augmented closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref + B_w w`` is
+  discretized exactly (zero-order hold, one block matrix exponential) and stepped.
+* Nonlinear plant (:mod:`geograsp.model.plant`): the controller acts on the measured state
+  deviation ``δx = [x ⊖ x_o, v]`` and on the measured contact forces,
+  ``ż = y_ref − Wᵀ P_NG (t − t_o)``; torques ``τ = τ_o + F δx + K_z z``. Integration is
+  linearly implicit Euler with the closed loop's exact Jacobian at the equilibrium (the
+  geometric-stiffness linearization) frozen: ``Δ = dt (I − dt J)⁻¹ f``, stable on stiff contacts
+  at 1 kHz, one dynamics evaluation per step.
+
+Time series are sampled at every step: e_ti (t rows, [N]), its tracked coordinates ``y``,
+e_uc (object rigid-body displacement, d), τ (joint torques, [N·m]), q (robot configuration),
+u (object pose: position and quaternion [x y z w], or planar [x y cos sin]) and the contact
+forces ``t`` [N].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from geograsp.analysis.synthesis import Controller
+from geograsp.errors import InputError
+from geograsp.model.grasp import GraspModel
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Figures of a simulation.
+
+    Attributes:
+        e_ti_final_norm: ``‖e_ti(T)‖`` [N]. tracking_error: ``‖y(T) − y_ref‖ / ‖y_ref‖``.
+        settling_time: last time ``‖y − y_ref‖ > 2 % ‖y_ref‖`` [s] (NaN if never settled).
+        e_uc_max, e_uc_final: max and final ``‖e_uc‖`` (object leakage, [m, rad]).
+        tau_peak: peak ``|τ − τ_o|`` over joints and time [N·m].
+    """
+
+    e_ti_final_norm: float
+    tracking_error: float
+    settling_time: float
+    e_uc_max: float
+    e_uc_final: float
+    tau_peak: float
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Time series and metrics of one run (arrays: one row per sample)."""
+
+    plant: str
+    controller: str
+    time: Array
+    y_ref: Array
+    e_ti: Array = field(repr=False)
+    y: Array = field(repr=False)
+    e_uc: Array = field(repr=False)
+    tau: Array = field(repr=False)
+    q: Array = field(repr=False)
+    u: Array = field(repr=False)
+    contact_forces: Array = field(repr=False)
+    metrics: Metrics
+
+    @property
+    def e_ti_norm(self) -> Array:
+        """``‖e_ti(t)‖`` [N]."""
+        return np.asarray(np.linalg.norm(self.e_ti, axis=1))
+
+    @property
+    def e_uc_norm(self) -> Array:
+        """``‖e_uc(t)‖``."""
+        return np.asarray(np.linalg.norm(self.e_uc, axis=1))
+
+
+def inward_rows(gm: GraspModel) -> Array:
+    """t rows of unit forces pushing every contact into the object (the normal, or towards the
+    object origin for contacts with explicit axes)."""
+    rows = []
+    for c in gm.contacts:
+        if c.normal_defined:
+            f = c.rotation[:, 2]
+        else:
+            dvec = gm.object_position - c.point
+            f = dvec / max(float(np.linalg.norm(dvec)), 1e-12)
+        rows.append(c.directions @ np.concatenate([f, np.zeros(3)]))
+    return np.concatenate(rows)
+
+
+def reference(ctrl: Controller, gm: GraspModel, value: float) -> Array:
+    """``y_ref``: ``value`` [N] of internal force along the squeeze direction (the reachable
+    part of :func:`inward_rows`)."""
+    from geograsp.analysis.synthesis import reference_direction
+
+    return value * reference_direction(ctrl.linear, ctrl.W, inward_rows(gm))
+
+
+def _metrics(time: Array, y: Array, y_ref: Array, e_ti: Array, e_uc: Array, dtau: Array) -> Metrics:
+    ref = float(np.linalg.norm(y_ref)) or 1.0
+    err = np.linalg.norm(y - y_ref[None, :], axis=1) / ref
+    out = np.nonzero(err > 0.02)[0]
+    if out.size == 0:
+        settle = 0.0
+    elif out[-1] == len(time) - 1:
+        settle = float("nan")
+    else:
+        settle = float(time[out[-1] + 1])
+    nuc = np.linalg.norm(e_uc, axis=1)
+    return Metrics(
+        e_ti_final_norm=float(np.linalg.norm(e_ti[-1])),
+        tracking_error=float(err[-1]),
+        settling_time=settle,
+        e_uc_max=float(nuc.max()),
+        e_uc_final=float(nuc[-1]),
+        tau_peak=float(np.abs(dtau).max()),
+    )
+
+
+def simulate_linear(
+    ctrl: Controller,
+    gm: GraspModel,
+    value: float = 1.0,
+    duration: float = 10.0,
+    dt: float = 1e-3,
+    wrench: Array | None = None,
+) -> Simulation:
+    """Step of internal-force reference ``value`` [N] (and an optional constant object wrench
+    ``wrench`` [N, N·m], object axes) on the linear model, exact ZOH at ``dt`` [s]."""
+    _check_times(duration, dt)
+    lin = ctrl.linear
+    A, Bref = ctrl.augmented()
+    y_ref = reference(ctrl, gm, value)
+    n, r = lin.n, y_ref.size
+    w = np.zeros(lin.d) if wrench is None else np.asarray(wrench, dtype=float)
+    Bw = np.vstack([lin.B_w, np.zeros((r, lin.d))])
+    u_in = Bref @ y_ref + Bw @ w
+    N = A.shape[0]
+    blk = np.zeros((N + 1, N + 1))
+    blk[:N, :N] = A * dt
+    blk[:N, N] = u_in * dt
+    E = sla.expm(blk)
+    Phi, gam = E[:N, :N], E[:N, N]
+    steps = round(duration / dt)
+    X = np.empty((steps + 1, N))
+    xa = np.zeros(N)
+    X[0] = xa
+    for k in range(steps):
+        xa = Phi @ xa + gam
+        X[k + 1] = xa
+    x, z = X[:, :n], X[:, n:]
+    from geograsp.analysis.structure import (
+        internal_force_projector,
+        object_motion_output,
+        rigid_body,
+    )
+
+    rb = rigid_body(lin.J, lin.G)
+    E_uc = object_motion_output(lin, rb)
+    P = internal_force_projector(lin.G, lin.K)
+    t_rows = x @ lin.C_t.T
+    e_ti = t_rows @ P.T
+    y = x @ ctrl.T.T
+    dtau = x @ ctrl.F.T + z @ ctrl.K_z.T
+    sl = lin.slices()
+    time = np.arange(steps + 1) * dt
+    return Simulation(
+        plant="linear",
+        controller=ctrl.kind,
+        time=time,
+        y_ref=y_ref,
+        e_ti=e_ti,
+        y=y,
+        e_uc=x @ E_uc.T,
+        tau=gm.tau_o[None, :] + dtau,
+        q=x[:, sl["dq"]],
+        u=x[:, sl["du"]],
+        contact_forces=gm.t_o[None, :] + t_rows,
+        metrics=_metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau),
+    )
+
+
+def _check_times(duration: float, dt: float) -> None:
+    if not (np.isfinite(duration) and duration > 0):
+        raise InputError("--duration", duration, "a positive number of seconds")
+    if not (np.isfinite(dt) and 0 < dt <= duration):
+        raise InputError("dt", dt, f"a positive step no longer than the duration {duration}")
+    if duration / dt > 5e6:
+        raise InputError("--duration", duration, f"at most {5e6 * dt:g} s at dt = {dt:g} s")
+
+
+def simulate_nonlinear(
+    ctrl: Controller,
+    gm: GraspModel,
+    value: float = 1.0,
+    duration: float = 10.0,
+    dt: float = 1e-3,
+    wrench: Array | None = None,
+    plant: Any = None,
+) -> Simulation:
+    """The same controller on the nonlinear plant (see the module docstring)."""
+    from geograsp.analysis.structure import (
+        internal_force_projector,
+        object_motion_output,
+        rigid_body,
+    )
+    from geograsp.model.plant import build_plant
+
+    _check_times(duration, dt)
+    pl = plant if plant is not None else build_plant(gm)
+    lin = ctrl.linear
+    if wrench is not None:
+        raise InputError(
+            "wrench",
+            "a disturbance on the nonlinear plant",
+            "the scene's object.wrench (the plant reads it)",
+        )
+    y_ref = reference(ctrl, gm, value)
+    nv, r = pl.nv, y_ref.size
+    # exact closed-loop Jacobian at the equilibrium: eq. (1) with geometric stiffness
+    K_geo = pl.geometric_stiffness()
+    from geograsp.analysis.linear import LinearModel
+
+    lin_g = LinearModel.from_matrices(lin.J, lin.G, lin.K, lin.B, lin.Mh, lin.Mo, K_geo)
+    Jcl = np.block(
+        [[lin_g.A + lin_g.B_tau @ ctrl.F, lin_g.B_tau @ ctrl.K_z], [-ctrl.T, np.zeros((r, r))]]
+    )
+    step_inv = np.linalg.inv(np.eye(Jcl.shape[0]) - dt * Jcl)
+    P = internal_force_projector(lin.G, lin.K)
+    WtP = ctrl.W.T @ P
+    rb = rigid_body(lin.J, lin.G)
+    E_uc = object_motion_output(lin, rb)
+    steps = round(duration / dt)
+    nq_r = gm.robot.model.nq
+    xs = np.empty((steps + 1, pl.x0.size))
+    dxs = np.empty((steps + 1, 2 * nv))
+    zs = np.empty((steps + 1, r))
+    ts = np.empty((steps + 1, gm.t))
+    x, v, z = pl.x0.copy(), np.zeros(nv), np.zeros(r)
+    for k in range(steps + 1):
+        dx = np.concatenate([pl.difference(pl.x0, x), v])
+        tau = gm.tau_o + ctrl.F @ dx + ctrl.K_z @ z
+        acc, t = pl.step_dynamics(x, v, tau)
+        xs[k], dxs[k], zs[k], ts[k] = x, dx, z, t
+        if k == steps:
+            break
+        f = np.concatenate([v, acc, y_ref - WtP @ (t - gm.t_o)])
+        d = dt * (step_inv @ f)
+        x = pl.integrate(x, d[:nv])
+        v = v + d[nv : 2 * nv]
+        z = z + d[2 * nv :]
+    time = np.arange(steps + 1) * dt
+    e_ti = (ts - gm.t_o[None, :]) @ P.T
+    y = e_ti @ ctrl.W
+    dtau = dxs @ ctrl.F.T + zs @ ctrl.K_z.T
+    e_uc = dxs @ E_uc.T
+    return Simulation(
+        plant="nonlinear",
+        controller=ctrl.kind,
+        time=time,
+        y_ref=y_ref,
+        e_ti=e_ti,
+        y=y,
+        e_uc=e_uc,
+        tau=gm.tau_o[None, :] + dtau,
+        q=xs[:, :nq_r],
+        u=xs[:, nq_r:],
+        contact_forces=ts,
+        metrics=_metrics(time, y, y_ref, e_ti, e_uc, dtau),
+    )
+
+
+__all__ = [
+    "Metrics",
+    "Simulation",
+    "inward_rows",
+    "reference",
+    "simulate_linear",
+    "simulate_nonlinear",
+]

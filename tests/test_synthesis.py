@@ -1,0 +1,145 @@
+"""Controller synthesis and simulation: the paper's case (sections 5 and 8), user poles, every
+shipped whole-arm scene on the linear and nonlinear plants, and the CLI contract."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geograsp import subspace as ss
+from geograsp.analysis import theorem1_subspace
+from geograsp.analysis.analyze import analyze
+from geograsp.analysis.synthesis import baseline, invariance_residual, synthesize
+from geograsp.errors import InputError
+from geograsp.model import build_model, load_scene
+from geograsp.pipeline.casestudy import PAPER_F
+from geograsp.pipeline.cli import main
+from geograsp.pipeline.run import run_scene
+from geograsp.pipeline.simulate import simulate_linear
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "urdf/scenes/planar_squeeze.yaml"
+
+
+@pytest.fixture(scope="module")
+def paper():  # type: ignore[no-untyped-def]
+    gm = build_model(load_scene(PAPER))
+    lin = gm.linearize()
+    return gm, lin, analyze(lin, [2, 2])
+
+
+def test_paper_decoupled_squeezes_without_moving(paper) -> None:  # type: ignore[no-untyped-def]
+    gm, lin, a = paper
+    c = synthesize(lin, a)
+    assert c.route == "theorem1" and c.rank_condition and c.check()
+    sim = simulate_linear(c, gm, 1.0, 20.0)
+    assert abs(sim.metrics.e_ti_final_norm - 1.0) < 1e-3
+    assert sim.metrics.e_uc_max < 1e-9
+
+
+def test_paper_baseline_drifts_along_gamma_uc(paper) -> None:  # type: ignore[no-untyped-def]
+    """Fig. 5/6: the baseline reaches the unit squeeze but the object settles ≈ 0.58 away,
+    along im Γ_uc (1/√3 of the unit reference, whatever the PD gains)."""
+    gm, lin, a = paper
+    for kp in (None, 1.0, 5.0):
+        b = baseline(lin, a, kp=kp, kd=None if kp is None else 2 * np.sqrt(kp))
+        sim = simulate_linear(b, gm, 1.0, 80.0, dt=1e-2)
+        assert abs(sim.metrics.e_ti_final_norm - 1.0) < 1e-3
+        assert abs(sim.metrics.e_uc_final - 0.58) < 0.01
+        drift = sim.e_uc[-1]
+        assert ss.subspace_distance(drift[:, None], a.rigid.Gamma_uc) < 1e-6
+
+
+def test_paper_F_passes_the_invariance_check(paper) -> None:  # type: ignore[no-untyped-def]
+    _, lin, a = paper
+    S = theorem1_subspace(lin, a.rigid.Gamma_uc)
+    assert invariance_residual(lin, PAPER_F, S) < 1e-9
+    assert invariance_residual(lin, np.zeros_like(PAPER_F), S) > 1e-3  # the check can fail
+
+
+def test_user_poles_give_that_spectrum(paper) -> None:  # type: ignore[no-untyped-def]
+    _, lin, a = paper
+    probe = synthesize(lin, a)
+    n_assignable = probe.eigenvalues.size - probe.fixed.size
+    poles = -np.arange(1, n_assignable + 1, dtype=float) * 0.5
+    c = synthesize(lin, a, poles=poles)
+    want = np.concatenate([poles, probe.fixed])
+    assert ss.spectrum_error(c.eigenvalues, want) < 1e-6
+    assert c.invariance_residual is not None and c.invariance_residual < 1e-12
+    with pytest.raises(InputError, match="poles: got '3 eigenvalues', expected 9"):
+        synthesize(lin, a, poles=poles[:3])
+
+
+WHOLE_ARM = [
+    ("allegro_cylinder", 1e-3),
+    ("panda_embrace", 0.5),
+    ("panda_embrace_auto", 0.5),
+    ("baxter_hug", 0.5),
+]
+
+
+@pytest.mark.parametrize("scene,small", WHOLE_ARM)
+def test_whole_arm_scenes_decouple(scene: str, small: float) -> None:
+    """Every shipped whole-arm grasp gets a decoupling controller; on the linear plant its
+    object leakage is orders of magnitude below the baseline's (or both vanish when the grasp
+    has no coordinated rigid motion); on the nonlinear plant, for a small squeeze, it stays
+    small and the squeeze is tracked."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes" / f"{scene}.yaml"))
+    dec = run_scene(gm, "decoupled", "linear", reference=1.0, duration=3.0)
+    base = run_scene(gm, "baseline", "linear", reference=1.0, duration=3.0)
+    assert dec.controller.check()
+    assert dec.simulation.metrics.e_uc_max < 1e-9
+    if dec.analysis.rigid.dim_coordinated:
+        assert base.simulation.metrics.e_uc_max > 1e3 * dec.simulation.metrics.e_uc_max
+    nl = run_scene(gm, "decoupled", "nonlinear", reference=small, duration=3.0)
+    nlb = run_scene(gm, "baseline", "nonlinear", reference=small, duration=3.0)
+    m = nl.simulation.metrics
+    assert np.isfinite(m.e_ti_final_norm) and m.tracking_error < 0.05
+    assert m.e_uc_max <= max(1e-3 * small, nlb.simulation.metrics.e_uc_max)
+
+
+def test_cli_simulate_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    assert (
+        main(["simulate", str(PAPER), "--controller", "decoupled", "--duration", "2", "--json"])
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    c = doc["controller"]
+    assert set(c) >= {"kind", "F", "U", "closed_loop_eigenvalues", "invariance_residual"}
+    assert np.array(c["F"]).shape == (2, 10) and np.array(c["U"]).shape == (2, 1)
+    assert all(len(z) == 2 for z in c["closed_loop_eigenvalues"])
+    assert set(doc["metrics"]) >= {
+        "e_ti_final_norm",
+        "e_uc_max",
+        "e_uc_final",
+        "settling_time",
+        "tau_peak",
+    }
+    assert (
+        main(
+            [
+                "simulate",
+                str(PAPER),
+                "--controller",
+                "baseline",
+                "--duration",
+                "2",
+                "--json",
+                "--plant",
+                "nonlinear",
+                "--reference",
+                "0.05",
+            ]
+        )
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["controller"]["F"] is None and doc["controller"]["U"] is None
+    assert doc["controller"]["invariance_residual"] is None
+    assert main(["simulate", str(PAPER), "--controller", "naive"]) == 2
+    assert "--controller: got 'naive'" in capsys.readouterr().err
+    assert main(["simulate", str(PAPER), "--poles=-1,abc"]) == 2
+    assert "--poles: got 'abc'" in capsys.readouterr().err
