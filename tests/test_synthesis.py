@@ -143,3 +143,18 @@ def test_cli_simulate_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--controller: got 'naive'" in capsys.readouterr().err
     assert main(["simulate", str(PAPER), "--poles=-1,abc"]) == 2
     assert "--poles: got 'abc'" in capsys.readouterr().err
+
+
+def test_disturbance_wrench_moves_the_object_on_both_plants() -> None:
+    """A constant object wrench is a disturbance the decoupled squeeze does not reject: the
+    object moves (statically, as K allows) on both plants, consistently."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes/panda_embrace.yaml"))
+    w = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    lin = run_scene(
+        gm, "decoupled", "linear", reference=0.0, duration=2.0, wrench=w, geometric=True
+    )
+    nl = run_scene(gm, "decoupled", "nonlinear", reference=0.0, duration=2.0, wrench=w)
+    a, b = lin.simulation.metrics.e_uc_final, nl.simulation.metrics.e_uc_final
+    assert a > 1e-6 and abs(a - b) < 0.05 * a
+    with pytest.raises(InputError, match="--wrench: got \\[1.0, 2.0\\], expected 6 finite"):
+        run_scene(gm, "decoupled", "linear", duration=0.1, wrench=np.array([1.0, 2.0]))

@@ -137,14 +137,18 @@ class GraspPlant:
         w6 = self.grasp.scene.object.wrench
         return w6[PLANAR_DOFS] if self.d == 3 else w6
 
-    def generalized_force(self, x: Array, v: Array, tau: Array) -> tuple[Array, Array]:
-        """``(Q, t)``: the generalized force of the module docstring and the contact rows."""
+    def generalized_force(
+        self, x: Array, v: Array, tau: Array, wrench: Array | None = None
+    ) -> tuple[Array, Array]:
+        """``(Q, t)``: the generalized force of the module docstring and the contact rows;
+        ``wrench``: an extra disturbance on the object (object axes, d components)."""
         import pinocchio as pin
 
         rm = self.grasp.robot.model
         t, jrel = self._contacts(x, v)
         g_r = np.asarray(pin.computeGeneralizedGravity(rm, self.robot_data, x[: rm.nq]))
-        Q = np.concatenate([tau - g_r, self._object_gravity(x) + self._scene_wrench()])
+        w = self._scene_wrench() if wrench is None else self._scene_wrench() + wrench
+        Q = np.concatenate([tau - g_r, self._object_gravity(x) + w])
         Q -= jrel.T @ (self.D.T @ t)
         return Q, t
 
@@ -158,11 +162,13 @@ class GraspPlant:
             M[: self.nv_r, : self.nv_r] = np.eye(self.nv_r)
         return M
 
-    def step_dynamics(self, x: Array, v: Array, tau: Array) -> tuple[Array, Array]:
+    def step_dynamics(
+        self, x: Array, v: Array, tau: Array, wrench: Array | None = None
+    ) -> tuple[Array, Array]:
         """``(v̇, t)``: accelerations ``M⁻¹ (Q − c)`` [rad/s², m/s²] and contact rows [N]."""
         import pinocchio as pin
 
-        Q, t = self.generalized_force(x, v, tau)
+        Q, t = self.generalized_force(x, v, tau, wrench)
         c = np.asarray(pin.rnea(self.model, self.data, x, v, np.zeros(self.nv)))  # no gravity
         return np.linalg.solve(self.mass_matrix(x), Q - c), t
 

@@ -60,6 +60,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _numbers(text: str, flag: str) -> np.ndarray:
+    from geograsp.errors import InputError
+
+    try:
+        return np.array([float(x) for x in text.replace(",", " ").split()])
+    except ValueError:
+        raise InputError(flag, text, "comma-separated numbers") from None
+
+
 def _poles(text: str | None) -> np.ndarray | None:
     from geograsp.errors import InputError
 
@@ -87,6 +96,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         poles=_poles(args.poles),
         repair=args.repair,
         geometric=True if args.geometric else None,
+        wrench=None if args.wrench is None else _numbers(args.wrench, "--wrench"),
     )
     print(dumps(run_to_json(run)) if args.json else format_run(run))
     return 0
@@ -112,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="geograsp",
         description="Analysis and control of internal forces in "
         "robotic power grasps (geometric approach).",
+    )
+    p.add_argument(
+        "--traceback", action="store_true", help="show the Python traceback of an internal error"
     )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sp = sub.add_parser("paper", help="run the subspace core on the paper's case-study matrices")
@@ -157,6 +170,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="design on eq. (1) with geometric stiffness (default for nonlinear)",
     )
+    ss_.add_argument(
+        "--wrench",
+        default=None,
+        help="constant disturbance wrench on the object, object axes (d numbers)",
+    )
     ss_.add_argument("--json", action="store_true", help="print one JSON document")
     ss_.set_defaults(func=_cmd_simulate)
     sd = sub.add_parser(
@@ -176,6 +194,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GeograspError as e:
         print(f"geograsp: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("geograsp: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # a bug, not a user mistake: one line unless asked for the trace
+        if args.traceback:
+            raise
+        first = (str(e).strip().splitlines() or [""])[0][:200]
+        print(
+            f"geograsp: internal error: {type(e).__name__}: {first} (rerun with --traceback "
+            "and report it)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

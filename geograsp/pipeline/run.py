@@ -38,6 +38,7 @@ def run_scene(
     repair: bool = False,
     geometric: bool | None = None,
     dt: float = 1e-3,
+    wrench: Array | None = None,
 ) -> Run:
     """Build, analyse, synthesize and simulate.
 
@@ -63,7 +64,7 @@ def run_scene(
             raise InputError("--poles", "a pole list", "no poles for the baseline (PD + integral)")
         ctrl = baseline(lin, a)
     sim_fn = simulate_linear if plant == "linear" else simulate_nonlinear
-    sim = sim_fn(ctrl, gm, reference, duration, dt)
+    sim = sim_fn(ctrl, gm, reference, duration, dt, wrench)
     return Run(gm, a, ctrl, sim)
 
 

@@ -135,7 +135,7 @@ def simulate_linear(
     A, Bref = ctrl.augmented()
     y_ref = reference(ctrl, gm, value)
     n, r = lin.n, y_ref.size
-    w = np.zeros(lin.d) if wrench is None else np.asarray(wrench, dtype=float)
+    w = _wrench(wrench, lin.d)
     Bw = np.vstack([lin.B_w, np.zeros((r, lin.d))])
     u_in = Bref @ y_ref + Bw @ w
     N = A.shape[0]
@@ -183,6 +183,15 @@ def simulate_linear(
     )
 
 
+def _wrench(wrench: Array | None, d: int) -> Array:
+    if wrench is None:
+        return np.zeros(d)
+    w = np.asarray(wrench, dtype=float).ravel()
+    if w.size != d or not np.all(np.isfinite(w)):
+        raise InputError("--wrench", w.tolist(), f"{d} finite numbers (object axes, [N, N·m])")
+    return w
+
+
 def _check_times(duration: float, dt: float) -> None:
     if not (np.isfinite(duration) and duration > 0):
         raise InputError("--duration", duration, "a positive number of seconds")
@@ -201,7 +210,8 @@ def simulate_nonlinear(
     wrench: Array | None = None,
     plant: Any = None,
 ) -> Simulation:
-    """The same controller on the nonlinear plant (see the module docstring)."""
+    """The same controller on the nonlinear plant (see the module docstring); ``wrench``: a
+    constant disturbance on the object from t = 0 (object axes, on top of the scene's)."""
     from geograsp.analysis.structure import (
         internal_force_projector,
         object_motion_output,
@@ -210,14 +220,9 @@ def simulate_nonlinear(
     from geograsp.model.plant import build_plant
 
     _check_times(duration, dt)
+    w = _wrench(wrench, gm.d)
     pl = plant if plant is not None else build_plant(gm)
     lin = ctrl.linear
-    if wrench is not None:
-        raise InputError(
-            "wrench",
-            "a disturbance on the nonlinear plant",
-            "the scene's object.wrench (the plant reads it)",
-        )
     y_ref = reference(ctrl, gm, value)
     nv, r = pl.nv, y_ref.size
     # exact closed-loop Jacobian at the equilibrium: eq. (1) with geometric stiffness
@@ -243,7 +248,7 @@ def simulate_nonlinear(
     for k in range(steps + 1):
         dx = np.concatenate([pl.difference(pl.x0, x), v])
         tau = gm.tau_o + ctrl.F @ dx + ctrl.K_z @ z
-        acc, t = pl.step_dynamics(x, v, tau)
+        acc, t = pl.step_dynamics(x, v, tau, w)
         xs[k], dxs[k], zs[k], ts[k] = x, dx, z, t
         if k == steps:
             break
