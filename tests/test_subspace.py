@@ -125,7 +125,9 @@ def test_friend_places_requested_spectrum(
     internal = ss.butterworth(r, scale * rng.uniform(0.5, 2.0))
     external = ss.butterworth(e, scale * rng.uniform(0.5, 2.0))
     fr = ss.friend(A, B, V, internal=internal, external=external)
-    assert fr.invariance_residual < 1e-7
+    # rounding in (A + BF)V grows with the gain: relative to ‖A‖ it is eps·‖B‖‖F‖/‖A‖
+    amplification = 1.0 + np.linalg.norm(B, 2) * fr.gain_norm / np.linalg.norm(A, 2)
+    assert fr.invariance_residual < 1e-9 * amplification
     # the friend reports its own miss, and the miss is small for well-spread spectra
     miss = max(
         ss.spectrum_error(fr.internal_assigned, internal),
