@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import numpy as np
@@ -48,6 +49,10 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     sizes = [c.rows for c in gm.contacts]
     lin = gm.linearize(geometric=args.geometric)
     a = analyze(lin, sizes, repair=True, diagonal=args.diagonal)
+    if args.record is not None:
+        from geograsp.pipeline.record import write_recording
+
+        write_recording(_record_path(args.record, args.scene, "analysis"), gm, a)
     doc = analysis_to_json(a)
     text = format_analysis(a)
     if args.repair and a.repair is not None and a.repair.K is not None:
@@ -98,8 +103,40 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         geometric=True if args.geometric else None,
         wrench=None if args.wrench is None else _numbers(args.wrench, "--wrench"),
     )
+    if args.record is not None:
+        from geograsp.pipeline.record import write_recording
+
+        tag = f"{args.controller}_{args.plant}"
+        write_recording(
+            _record_path(args.record, args.scene, tag),
+            run.model,
+            run.analysis,
+            {args.controller: run},
+        )
     print(dumps(run_to_json(run)) if args.json else format_run(run))
     return 0
+
+
+def _record_path(value: str, scene: str, tag: str) -> Path:
+    """``--record`` with no value: ``recordings/<scene>_<tag>.rrd``."""
+    from geograsp.errors import InputError
+
+    if value == "":
+        return Path("recordings") / f"{Path(scene).stem}_{tag}.rrd"
+    p = Path(value)
+    if p.suffix != ".rrd":
+        raise InputError("--record", value, "a path ending in .rrd")
+    return p
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from geograsp.errors import InputError
+    from geograsp.pipeline.record import view
+
+    for p in args.paths:
+        if not Path(p).is_file():
+            raise InputError("view", p, "an existing .rrd file")
+    return view(args.paths)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -141,6 +178,14 @@ def build_parser() -> argparse.ArgumentParser:
     sa = sub.add_parser("analyze", help="structure, internal forces, H1/H2, V* test, K repair")
     sa.add_argument("scene", help="scene YAML file")
     sa.add_argument("--json", action="store_true", help="print one JSON document")
+    sa.add_argument(
+        "--record",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
+    )
     sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
     sa.add_argument(
         "--geometric",
@@ -176,12 +221,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="constant disturbance wrench on the object, object axes (d numbers)",
     )
     ss_.add_argument("--json", action="store_true", help="print one JSON document")
+    ss_.add_argument(
+        "--record",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
+    )
     ss_.set_defaults(func=_cmd_simulate)
     sd = sub.add_parser(
         "demo", help="the paper's case end to end: analysis, both controllers, figures"
     )
     sd.add_argument("--out", default="recordings", help="output folder")
     sd.set_defaults(func=_cmd_demo)
+    sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
+    sv.add_argument("paths", nargs="+", help=".rrd files")
+    sv.set_defaults(func=_cmd_view)
     return p
 
 

@@ -27,7 +27,8 @@ def paper_scene() -> Path:
 
 
 def run_demo(out: Path) -> str:
-    """Analysis, both controllers on the linear and nonlinear plants, figures under ``out``."""
+    """Analysis, both controllers on the linear and nonlinear plants, figures and a Rerun
+    recording (decoupled and baseline side by side) under ``out``."""
     gm = build_model(load_scene(paper_scene()))
     lines = [format_case_study(run_case_study()), ""]
     runs = {}
@@ -49,7 +50,19 @@ def run_demo(out: Path) -> str:
             "Paper case, 0.05 N squeeze, nonlinear plant: decoupled vs baseline",
         ),
     ]
-    lines += ["", "figures: " + ", ".join(str(f) for f in figs)]
+    from geograsp.pipeline.record import write_recording
+
+    rrd = write_recording(
+        out / "paper_demo.rrd",
+        gm,
+        runs["decoupled", "linear"].analysis,
+        {"decoupled": runs["decoupled", "linear"], "baseline": runs["baseline", "linear"]},
+    )
+    lines += [
+        "",
+        "figures: " + ", ".join(str(f) for f in figs),
+        f"recording: {rrd} (open it with: geograsp view {rrd})",
+    ]
     return "\n".join(lines)
 
 

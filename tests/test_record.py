@@ -1,0 +1,169 @@
+"""Rerun recordings read back with rerun.chunk.RrdReader: entities, mesh assets, series equal to
+the simulation, stored blueprint, `rerun rrd verify`, and a writer killed with SIGTERM."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from geograsp.model import build_model, load_scene
+from geograsp.pipeline.cli import main
+from geograsp.pipeline.record import ascii_text, write_recording
+from geograsp.pipeline.run import run_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+rerun_chunk = pytest.importorskip("rerun.chunk")
+
+
+def _rerun_binary() -> str:
+    import rerun_cli
+
+    return str(Path(rerun_cli.__file__).parent / "rerun")
+
+
+def verify(path: Path) -> bool:
+    r = subprocess.run(
+        [_rerun_binary(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120
+    )
+    return r.returncode == 0
+
+
+def scalar_series(path: Path, entity: str) -> tuple[np.ndarray, np.ndarray]:
+    chunks = (
+        rerun_chunk.RrdReader(str(path))
+        .stream()
+        .filter(content=entity, is_static=False, components="Scalars:scalars")
+        .to_chunks()
+    )
+    ts, vs = [], []
+    for c in chunks:
+        rb = c.to_record_batch()
+        t = rb.column("sim_time")
+        ts.append(t.cast(pa.int64()).to_numpy() / 1e9)
+        vs.append(np.array(rb.column("Scalars:scalars").to_pylist(), dtype=float))
+    t, v = np.concatenate(ts), np.concatenate(vs)
+    o = np.argsort(t, kind="stable")
+    return t[o], v[o]
+
+
+@pytest.fixture(scope="module")
+def paper_recording(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    gm = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
+    runs = {k: run_scene(gm, k, "linear", duration=2.0) for k in ("decoupled", "baseline")}
+    path = write_recording(
+        tmp_path_factory.mktemp("rrd") / "paper.rrd", gm, runs["decoupled"].analysis, runs
+    )
+    return path, runs
+
+
+def test_entities_blueprint_and_verify(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    path, _ = paper_recording
+    r = rerun_chunk.RrdReader(str(path))
+    (entry,) = r.recordings()
+    assert entry.application_id == "geograsp"
+    paths = set(r.store().schema().entity_paths())
+    for e in (
+        "/series/e_ti_norm",
+        "/series/e_uc_norm",
+        "/report",
+        "/scene",
+        "/matrices/J",
+        "/matrices/G",
+        "/matrices/F/decoupled",
+        "/world/decoupled/object",
+        "/world/baseline/object",
+        "/world/decoupled/contacts/force",
+        "/world/decoupled/contacts/internal",
+        "/world/decoupled/object/gamma_uc",
+        "/world/decoupled/internal_forces/dir_0",
+        "/series/decoupled/tau",
+        "/series/baseline/tau",
+        "/series/decoupled/e_ti",
+    ):
+        assert e in paths, e
+    assert len(r.blueprints()) == 1
+    assert verify(path)
+
+
+def test_series_equal_the_simulation(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    path, runs = paper_recording
+    for key, attr in (("e_ti_norm", "e_ti_norm"), ("e_uc_norm", "e_uc_norm")):
+        t, v = scalar_series(path, f"/series/{key}")
+        for col, name in enumerate(("decoupled", "baseline")):
+            sim = runs[name].simulation
+            np.testing.assert_allclose(t, sim.time, atol=1e-9)
+            np.testing.assert_allclose(v[:, col], getattr(sim, attr), rtol=1e-12, atol=1e-300)
+
+
+def test_robot_meshes_are_resolved(tmp_path: Path) -> None:
+    """The Allegro's visual meshes (package://example-robot-data/...) must be in the file:
+    without ROS_PACKAGE_PATH Rerun's importer silently drops them."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
+    run = run_scene(gm, "decoupled", "linear", duration=0.2)
+    before = os.environ.get("ROS_PACKAGE_PATH")
+    path = write_recording(tmp_path / "allegro.rrd", gm, run.analysis, {"decoupled": run})
+    assert os.environ.get("ROS_PACKAGE_PATH") == before  # restored
+    chunks = rerun_chunk.RrdReader(str(path)).stream().filter(components="Asset3D:blob").to_chunks()
+    visual = [c for c in chunks if "visual_geometries" in str(c.entity_path)]
+    assert len(visual) >= 16
+    assert "/series/decoupled/normal_forces" in set(
+        rerun_chunk.RrdReader(str(path)).store().schema().entity_paths()
+    )
+    assert verify(path)
+
+
+def test_sigterm_leaves_a_verified_file(tmp_path: Path) -> None:
+    out = tmp_path / "killed.rrd"
+    script = textwrap.dedent(f"""
+        import sys, time
+        import geograsp.pipeline.record as rec
+        from geograsp.model import build_model, load_scene
+        from geograsp.pipeline.run import run_scene
+        gm = build_model(load_scene({str(ROOT / "urdf/scenes/planar_squeeze.yaml")!r}))
+        run = run_scene(gm, "decoupled", "linear", duration=1.0)
+        def slow_series(*a, **k):
+            print("ready", flush=True)
+            time.sleep(60)
+        rec._log_series = slow_series
+        rec.write_recording({str(out)!r}, gm, run.analysis, {{"decoupled": run}})
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    line = p.stdout.readline()
+    assert line.strip() == "ready"
+    time.sleep(0.5)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=60) == 143
+    assert out.is_file() and verify(out)
+    paths = set(rerun_chunk.RrdReader(str(out)).store().schema().entity_paths())
+    assert "/world/decoupled/object" in paths
+
+
+def test_cli_record_flags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
+    out = tmp_path / "a.rrd"
+    assert main(["analyze", scene, "--record", str(out)]) == 0
+    assert verify(out)
+    out2 = tmp_path / "s.rrd"
+    assert main(["simulate", scene, "--duration", "1", "--record", str(out2)]) == 0
+    assert verify(out2)
+    capsys.readouterr()
+    assert main(["simulate", scene, "--duration", "1", "--record", str(tmp_path / "x.txt")]) == 2
+    assert "--record: got" in capsys.readouterr().err
+    assert main(["view", str(tmp_path / "missing.rrd")]) == 2
+
+
+def test_recording_text_is_ascii() -> None:
+    assert (
+        ascii_text("ker Gᵀ ∩ ker G, ‖e_uc‖ ≥ 1, Γ_uc")
+        == "ker G^T  cap  ker G, ||e_uc|| >= 1, Gamma_uc"
+    )
