@@ -478,7 +478,13 @@ def preload(
     G: Array, w: Array, contacts: tuple[Contact, ...] | list[Contact], squeeze: float, planar: bool
 ) -> Array:
     r"""Preload ``t_o``: minimum-norm contact forces with :math:`G t_o + w = 0`, every defined
-    normal force :math:`\ge` ``squeeze`` [N], inside the friction cones (cvxpy, second-order cone).
+    normal force :math:`\ge` ``squeeze`` [N], inside the friction cones.
+
+    A second-order-cone QP, :math:`\min \|t\|^2` with the balance as a zero cone, the normal
+    bounds as a non-negative cone and one Lorentz cone :math:`(\mu f_z, f_x, f_y)` per
+    contact with friction (two half-planes :math:`\mu f_n \pm f_t \ge 0` in a plane), solved
+    with Clarabel directly (about 1 ms; through cvxpy's canonicalization it took ten times
+    longer, which dominated building a grasp in a batch).
 
     Raises:
         SolverError: the balance cannot be met inside the cones (names the constraint).
@@ -486,38 +492,59 @@ def preload(
     t = G.shape[1]
     if squeeze == 0 and not np.any(w):
         return np.zeros(t)
-    import cvxpy as cp
+    import clarabel
+    import scipy.sparse as sp
 
-    x = cp.Variable(t)
-    cons = [G @ x + w == 0]
+    rows: list[Array] = []
+    rhs: list[float] = []
+    cones: list[Any] = [clarabel.ZeroConeT(G.shape[0])]
+    for r in range(G.shape[0]):
+        rows.append(G[r])
+        rhs.append(-float(w[r]))
+    nonneg: list[tuple[Array, float]] = []
+    socs: list[list[Array]] = []
     k = 0
-    normals: list[int] = []
     for c in contacts:
         if c.normal_defined:
-            if planar:
-                # in-plane rows: the tangent (if any) then the normal; moment last
-                rn = k + (0 if c.model == "frictionless" else 1)
-                normals.append(rn)
-                if c.model != "frictionless":
-                    cons.append(cp.abs(x[k]) <= c.friction * x[rn])
-            else:
-                rn = k + (0 if c.model == "frictionless" else 2)
-                normals.append(rn)
-                if c.model != "frictionless":
-                    cons.append(cp.norm(x[k : k + 2]) <= c.friction * x[rn])
-            cons.append(x[rn] >= squeeze)
+            rn = k + (0 if c.model == "frictionless" else (1 if planar else 2))
+            e = np.zeros(t)
+            e[rn] = -1.0
+            nonneg.append((e, -squeeze))  # -f_n + s = -squeeze, s >= 0
+            if c.model != "frictionless":
+                if planar:
+                    for sign in (1.0, -1.0):
+                        a = np.zeros(t)
+                        a[k] = sign
+                        a[rn] = -c.friction
+                        nonneg.append((a, 0.0))  # mu f_n - (+/-) f_t >= 0
+                else:
+                    cone = []
+                    for idx, coef in ((rn, -c.friction), (k, -1.0), (k + 1, -1.0)):
+                        a = np.zeros(t)
+                        a[idx] = coef
+                        cone.append(a)
+                    socs.append(cone)
         k += c.rows
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(x)), cons)
-    try:
-        prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as e:
-        raise SolverError(f"preload: solver failed ({e})") from None
-    if prob.status not in ("optimal", "optimal_inaccurate") or x.value is None:
+    if nonneg:
+        cones.append(clarabel.NonnegativeConeT(len(nonneg)))
+        rows += [a for a, _ in nonneg]
+        rhs += [b for _, b in nonneg]
+    for cone in socs:
+        cones.append(clarabel.SecondOrderConeT(3))
+        rows += cone
+        rhs += [0.0, 0.0, 0.0]
+    A = sp.csc_matrix(np.array(rows))
+    P = sp.csc_matrix(2.0 * sp.eye(t))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    solver = clarabel.DefaultSolver(P, np.zeros(t), A, np.array(rhs), cones, settings)
+    sol = solver.solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved"):
         raise SolverError(
             f"preload: no contact forces balance the object wrench {np.round(w, 4).tolist()} "
-            f"with normal forces ≥ {squeeze} N inside the friction cones ({prob.status})"
+            f"with normal forces ≥ {squeeze} N inside the friction cones ({sol.status})"
         )
-    return np.asarray(x.value, dtype=float)
+    return np.asarray(sol.x, dtype=float)
 
 
 def geometric_share(gm: GraspModel, K_geo: Array) -> float:
