@@ -218,25 +218,42 @@ def _geom_placement(robot: Robot, data: Any, gid: int) -> Any:
 
 
 def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
+    """Signed distance, witness points (on shape 1, on shape 2) and normal (1 → 2) from coal.
+
+    Tolerances 1e-8 give accurate gradients (Pinocchio notes); on deep penetrations coal's
+    EPA can fail and return −1.8e308 with infinite points, so such a result is retried at the
+    default 1e-6, and a result still not finite raises.
+
+    Raises:
+        SceneError: coal could not compute the distance (non-finite result).
+    """
     import coal
 
-    req = coal.DistanceRequest()
-    req.gjk_tolerance = 1e-8
-    req.epa_tolerance = 1e-8
-    res = coal.DistanceResult()
-    coal.distance(
-        shape1,
-        coal.Transform3s(M1.rotation, M1.translation),
-        shape2,
-        coal.Transform3s(M2.rotation, M2.translation),
-        req,
-        res,
-    )
-    return (
-        float(res.min_distance),
-        np.array(res.getNearestPoint1()),
-        np.array(res.getNearestPoint2()),
-        np.array(res.normal),
+    T1 = coal.Transform3s(M1.rotation, M1.translation)
+    T2 = coal.Transform3s(M2.rotation, M2.translation)
+    for tol in (1e-8, 1e-6):
+        req = coal.DistanceRequest()
+        req.gjk_tolerance = tol
+        req.epa_tolerance = tol
+        res = coal.DistanceResult()
+        coal.distance(shape1, T1, shape2, T2, req, res)
+        d = float(res.min_distance)
+        p1, p2, n = (
+            np.array(res.getNearestPoint1()),
+            np.array(res.getNearestPoint2()),
+            np.array(res.normal),
+        )
+        if (
+            abs(d) < 1e3
+            and np.all(np.isfinite(p1))
+            and np.all(np.isfinite(p2))
+            and np.all(np.isfinite(n))
+        ):
+            return d, p1, p2, n
+    raise SceneError(
+        "contacts",
+        f"a coal distance query returning {d:.3g}",
+        "a finite distance (the geometries interpenetrate too deeply?)",
     )
 
 

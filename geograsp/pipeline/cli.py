@@ -129,6 +129,27 @@ def _record_path(value: str, scene: str, tag: str) -> Path:
     return p
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    import os
+
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    spec = load_spec(args.spec)
+    _, summary = run_batch(
+        spec,
+        Path(args.out),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        record_dir=Path(args.record) if args.record else None,
+        simulate=args.simulate,
+        limit=args.limit,
+        quiet=bool(os.environ.get("CI")),
+    )
+    print(summary.format())
+    print(f"table: {args.out}; histograms: {Path(args.out).with_suffix('.png')}")
+    return 0
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from geograsp.errors import InputError
     from geograsp.pipeline.record import view
@@ -235,6 +256,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sd.add_argument("--out", default="recordings", help="output folder")
     sd.set_defaults(func=_cmd_demo)
+    sb = sub.add_parser("batch", help="evaluate many grasps into a Parquet table")
+    sb.add_argument("spec", help="batch spec YAML (scene list or generator)")
+    sb.add_argument("--out", required=True, help="results table (.parquet); re-run to resume")
+    sb.add_argument("--workers", type=int, default=1, help="local worker processes")
+    sb.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
+    sb.add_argument(
+        "--record",
+        default=None,
+        metavar="DIR",
+        help="write one small .rrd per grasp and robot.rrd (rerun --asset)",
+    )
+    sb.add_argument("--simulate", action="store_true", help="simulate each grasp (linear, 2 s)")
+    sb.add_argument("--limit", type=int, default=None, help="only the first N grasps")
+    sb.set_defaults(func=_cmd_batch)
     sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
     sv.add_argument("paths", nargs="+", help=".rrd files")
     sv.set_defaults(func=_cmd_view)

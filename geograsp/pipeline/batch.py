@@ -1,0 +1,832 @@
+"""Batch evaluation of many grasps into a Parquet table, locally or on a Dask cluster.
+
+A batch spec (YAML) is either a list of scene files::
+
+    scenes: [../scenes/allegro_cylinder.yaml, ../scenes/panda_embrace.yaml]
+
+or a generator around a base scene::
+
+    base: ../scenes/allegro_cylinder.yaml   # robot, q0, contact parameters, squeeze
+    count: 400
+    seed: 7
+    object:                                  # the object family: ranges are sampled uniformly
+      shape: cylinder                        # box | cylinder | sphere
+      radius: [0.030, 0.045]                 # [m]; box: size_x, size_y, size_z
+      length: [0.15, 0.25]
+      mass: [0.2, 0.5]                       # [kg] (or density: [...] [kg/m³])
+    pose:                                    # object pose: centre ± half-width, world
+      position: {center: [0.05, 0.0, 0.0], half_width: [0.01, 0.02, 0.0]}
+      rpy: {center: [1.5708, 0.0, 0.0], half_width: [0.0, 0.0, 0.2]}
+    closing:                                 # optional: each joint starts open (the value
+      joints: {joint_1.0: -0.2}              # given) and closes towards the base q0 (and on, up
+      penetration: 0.001                     # to its limit) until its link touches the object
+    contacts: {auto: {threshold: 0.002, stiffness: [300, 300, 1000], damping: 0.02}}
+
+Every grasp runs the single-grasp path (model → analysis → synthesis → optional simulation →
+optional recording). Parameters are drawn from ``numpy.random.default_rng([seed, grasp_id])``,
+so a grasp does not depend on which worker runs it or in which order: the same spec and seed give
+the same table (apart from timings).
+
+Crash safety: grasps run in chunks; each finished chunk is written as its own Parquet part
+(``<out>.parts/part-<first id>.parquet``, written to a temporary name and renamed atomically).
+The final table is assembled from the parts (deduplicated by ``grasp_id``), written atomically,
+and only then are the parts removed. Re-running with the same ``--out`` skips the grasps already
+in the table or in a part, so a SIGKILL loses at most the chunks in flight and never corrupts or
+duplicates a row. A grasp that fails becomes a row with ``status = failed`` and its one-line
+``error``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from geograsp.errors import GeograspError, InputError
+
+Array = np.ndarray
+MAX_SPEC_BYTES = 1 << 20
+MAX_COUNT = 10_000_000
+
+
+@dataclass(frozen=True)
+class BatchSpec:
+    """A validated batch spec: scene files, or a generator (base scene and sampling rules)."""
+
+    path: Path | None
+    scenes: tuple[Path, ...]
+    base: Path | None
+    base_data: dict[str, Any] = field(repr=False)
+    count: int
+    seed: int
+    object: dict[str, Any]
+    pose: dict[str, Any]
+    closing: dict[str, Any] | None
+    contacts: Any
+
+    def __len__(self) -> int:
+        return len(self.scenes) if self.scenes else self.count
+
+
+def _range(v: Any, fld: str) -> tuple[float, float]:
+    from geograsp.model.scene import _number
+
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        x = _number(v, fld)
+        return x, x
+    if not isinstance(v, list) or len(v) != 2:
+        raise InputError(fld, v, "a number or a range [low, high]")
+    lo, hi = _number(v[0], f"{fld}[0]"), _number(v[1], f"{fld}[1]")
+    if hi < lo:
+        raise InputError(fld, v, "a range [low, high] with low ≤ high")
+    return lo, hi
+
+
+def _check_keys(d: Any, fld: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+    import difflib
+
+    if not isinstance(d, dict):
+        raise InputError(fld or "spec", repr(d)[:60], "a mapping")
+    for k in d:
+        if k not in allowed:
+            near = difflib.get_close_matches(str(k), allowed, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise InputError(
+                f"{fld}.{k}" if fld else str(k), "an unknown key", f"one of {sorted(allowed)}{hint}"
+            )
+    return d
+
+
+def load_spec(path: str | Path) -> BatchSpec:
+    """Read and validate a batch spec (see the module docstring).
+
+    Raises:
+        InputError: missing file, invalid YAML, unknown keys, bad ranges or counts.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("spec", str(p), "an existing batch spec file")
+    if p.stat().st_size > MAX_SPEC_BYTES:
+        raise InputError(
+            "spec", f"{p} ({p.stat().st_size} bytes)", f"at most {MAX_SPEC_BYTES} bytes"
+        )
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError):
+        raise InputError("spec", p.name, "a valid YAML mapping") from None
+    d = _check_keys(
+        data,
+        "",
+        ("scenes", "base", "count", "seed", "object", "pose", "closing", "contacts", "description"),
+    )
+    base_dir = p.resolve().parent
+    if "scenes" in d:
+        if "base" in d:
+            raise InputError(
+                "scenes", "both scenes and base", "either a list of scenes or a generator"
+            )
+        sc = d["scenes"]
+        if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
+            raise InputError("scenes", repr(sc)[:60], "a non-empty list of scene file paths")
+        return BatchSpec(
+            p.resolve(),
+            tuple((base_dir / x).resolve() for x in sc),
+            None,
+            {},
+            len(sc),
+            int(d.get("seed", 0)),
+            {},
+            {},
+            None,
+            None,
+        )
+    if "base" not in d or not isinstance(d["base"], str):
+        raise InputError("base", d.get("base"), "a base scene file (or scenes: [...])")
+    base = (base_dir / d["base"]).resolve()
+    if not base.is_file():
+        raise InputError("base", str(base), "an existing scene file")
+    base_data = yaml.safe_load(base.read_text(encoding="utf-8"))
+    count = d.get("count")
+    if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
+        raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
+    seed = d.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError("seed", seed, "a non-negative whole number")
+    obj = _check_keys(
+        d.get("object", {}),
+        "object",
+        ("shape", "radius", "length", "size_x", "size_y", "size_z", "mass", "density"),
+    )
+    shape = obj.get("shape", (base_data.get("object", {}).get("shape") or {}).get("type"))
+    if shape not in ("box", "cylinder", "sphere"):
+        raise InputError("object.shape", shape, "box, cylinder or sphere")
+    for k, v in obj.items():
+        if k != "shape":
+            lo, _ = _range(v, f"object.{k}")
+            if lo <= 0:
+                raise InputError(f"object.{k}", v, "positive values")
+    pose = _check_keys(d.get("pose", {}), "pose", ("position", "rpy"))
+    for k, v in pose.items():
+        _check_keys(v, f"pose.{k}", ("center", "half_width"))
+        for kk in ("center", "half_width"):
+            if kk in v:
+                from geograsp.model.scene import _vector
+
+                _vector(v[kk], f"pose.{k}.{kk}", 3)
+    closing = d.get("closing")
+    if closing is not None:
+        closing = _check_keys(closing, "closing", ("joints", "penetration"))
+        js = closing.get("joints")
+        if not isinstance(js, dict) or not js:
+            raise InputError("closing.joints", js, "a mapping joint name → open value [rad, m]")
+        from geograsp.model.scene import _number
+
+        for k, v in js.items():
+            _number(v, f"closing.joints.{k}")
+    return BatchSpec(
+        p.resolve(),
+        (),
+        base,
+        base_data,
+        count,
+        seed,
+        {**obj, "shape": shape},
+        pose,
+        closing,
+        d.get("contacts"),
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# one grasp
+
+
+def _draw(rng: np.random.Generator, lohi: tuple[float, float]) -> float:
+    lo, hi = lohi
+    return float(lo if hi == lo else rng.uniform(lo, hi))
+
+
+def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, float | str]]:
+    """Scene data (a mapping for :func:`geograsp.model.parse_scene`) and the generated
+    parameters of grasp ``grasp_id``."""
+    import copy
+
+    rng = np.random.default_rng([spec.seed, grasp_id])
+    data = copy.deepcopy(spec.base_data)
+    obj = data.setdefault("object", {})
+    params: dict[str, float | str] = {"shape": spec.object["shape"]}
+    shape = spec.object["shape"]
+    defaults = obj.get("shape") or {}
+    if shape == "box":
+        base_size = defaults.get("size", [0.1, 0.1, 0.1])
+        size = [
+            _draw(rng, _range(spec.object.get(f"size_{a}", base_size[i]), f"object.size_{a}"))
+            for i, a in enumerate("xyz")
+        ]
+        obj["shape"] = {"type": "box", "size": size}
+        params.update(size_x=size[0], size_y=size[1], size_z=size[2])
+    else:
+        radius = _draw(
+            rng, _range(spec.object.get("radius", defaults.get("radius", 0.05)), "object.radius")
+        )
+        params["radius"] = radius
+        if shape == "cylinder":
+            length = _draw(
+                rng, _range(spec.object.get("length", defaults.get("length", 0.2)), "object.length")
+            )
+            obj["shape"] = {"type": "cylinder", "radius": radius, "length": length}
+            params["length"] = length
+        else:
+            obj["shape"] = {"type": "sphere", "radius": radius}
+    for key in ("mass", "density"):
+        if key in spec.object:
+            obj.pop("mass", None)
+            obj.pop("density", None)
+            obj[key] = _draw(rng, _range(spec.object[key], f"object.{key}"))
+            params[key] = obj[key]
+    pose = obj.setdefault("pose", {})
+    for key in ("position", "rpy"):
+        rule = spec.pose.get(key)
+        center = np.array(
+            rule.get("center", pose.get(key, [0.0, 0.0, 0.0]))
+            if rule
+            else pose.get(key, [0.0, 0.0, 0.0]),
+            dtype=float,
+        )
+        half = np.array(rule.get("half_width", [0.0, 0.0, 0.0]) if rule else [0.0] * 3, dtype=float)
+        value = center + half * rng.uniform(-1.0, 1.0, 3)
+        pose[key] = value.tolist()
+        for a, v in zip("xyz", value, strict=True):
+            params[f"{'pos' if key == 'position' else 'rpy'}_{a}"] = float(v)
+    if "quaternion" in pose and "rpy" in pose:
+        pose.pop("quaternion")
+    if spec.contacts is not None:
+        data["contacts"] = spec.contacts
+    return data, params
+
+
+def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> dict[str, float]:
+    """Close the ``closing.joints`` in order until their link touches the object: each starts at
+    its open value and moves towards the base q0 value (and on, to the joint limit); bisection
+    on ``distance + penetration = 0`` for the geometry carried by the joint. Returns the angles."""
+    import pinocchio as pin
+
+    from geograsp.model.grasp import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.robot import load_robot
+    from geograsp.model.scene import parse_scene
+
+    assert spec.closing is not None
+    scene = parse_scene(data, path)
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    m = robot.model
+    d = m.createData()
+    q = _set_q0(robot, scene)
+    og = object_geometry(scene)
+    oMo = pin.SE3(scene.object.rotation, scene.object.position)
+    pen = float(spec.closing.get("penetration", 0.001))
+    angles: dict[str, float] = {}
+    cm = robot.collision
+    for jname, open_value in spec.closing["joints"].items():
+        if not m.existJointName(jname):
+            raise InputError(
+                "closing.joints", jname, f"a joint of the robot: {', '.join(robot.joint_names)}"
+            )
+        jid = m.getJointId(jname)
+        j = m.joints[jid]
+        # the geometries carried by this joint's body
+        gids = [i for i, g in enumerate(cm.geometryObjects) if g.parentJoint == jid]
+        if not gids or j.nq != 1:
+            continue
+        lo, hi = float(m.lowerPositionLimit[j.idx_q]), float(m.upperPositionLimit[j.idx_q])
+        if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+            lo, hi = -math.pi, math.pi
+        target = float(q[j.idx_q])  # the base scene's value
+        start = float(open_value)
+        far = hi if target >= start else lo
+
+        def f(a: float, j: Any = j, gids: list[int] = gids) -> float:
+            q[j.idx_q] = a
+            pin.forwardKinematics(m, d, q)
+            return (
+                min(
+                    _distance(
+                        cm.geometryObjects[g].geometry, _geom_placement(robot, d, g), og, oMo
+                    )[0]
+                    for g in gids
+                )
+                + pen
+            )
+
+        a0, a1 = start, far
+        f0, f1 = f(a0), f(a1)
+        if f0 <= 0:  # already touching
+            angles[jname] = start
+            q[j.idx_q] = start
+            continue
+        if f1 > 0:  # never touches: leave it fully closed
+            angles[jname] = a1
+            q[j.idx_q] = a1
+            continue
+        for _ in range(24):
+            mid = 0.5 * (a0 + a1)
+            if f(mid) > 0:
+                a0 = mid
+            else:
+                a1 = mid
+        angles[jname] = a1
+        q[j.idx_q] = a1
+    data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
+    return angles
+
+
+STAGES = ("model", "analysis", "synthesis", "simulation", "record")
+
+
+def evaluate(
+    spec: BatchSpec, grasp_id: int, simulate: bool = False, record_dir: str | None = None
+) -> dict[str, Any]:
+    """One row of the results table (never raises for a grasp's own failure)."""
+    from geograsp.analysis.analyze import analyze
+    from geograsp.analysis.synthesis import synthesize
+    from geograsp.model import build_model, load_scene, parse_scene
+
+    row: dict[str, Any] = {
+        "grasp_id": int(grasp_id),
+        "seed": int(spec.seed),
+        "status": "ok",
+        "error": None,
+    }
+    times = dict.fromkeys(STAGES, 0.0)
+    stage = "model"
+    try:
+        t0 = time.perf_counter()
+        if spec.scenes:
+            scene = load_scene(spec.scenes[grasp_id])
+            row["scene"] = str(spec.scenes[grasp_id])
+        else:
+            data, params = generate(spec, grasp_id)
+            row.update(params)
+            if spec.closing is not None:
+                for k, v in _close_joints(data, spec, spec.base).items():
+                    row[f"q_{k}"] = v
+            scene = parse_scene(data, spec.base)
+        gm = build_model(scene)
+        lin = gm.linearize()
+        times["model"] = time.perf_counter() - t0
+        row["n_contacts"] = len(gm.contacts)
+        stage = "analysis"
+        t0 = time.perf_counter()
+        sizes = [c.rows for c in gm.contacts]
+        a = analyze(lin, sizes, repair=True)
+        times["analysis"] = time.perf_counter() - t0
+        cl = a.classification
+        row.update(
+            dim_ker_J=cl.dim_ker_J,
+            dim_ker_JT=cl.dim_ker_JT,
+            dim_ker_G=cl.dim_ker_G,
+            dim_ker_GT=cl.dim_ker_GT,
+            dim_internal_forces=a.internal.dim,
+            dim_coordinated=a.rigid.dim_coordinated,
+            defective=cl.defective,
+            hyperstatic=cl.hyperstatic,
+            H1=a.H1.holds,
+            H2=a.H2.holds,
+            H2_residual=a.H2.value,
+            decoupling_solvable=a.solvable,
+            decoupling_by_H2=a.by_H2,
+            decoupling_by_Vstar=a.by_Vstar,
+            stiffness_repair_change=(
+                a.repair.relative_change
+                if a.repair is not None and a.repair.K is not None
+                else None
+            ),
+        )
+        stage = "synthesis"
+        t0 = time.perf_counter()
+        ctrl = synthesize(lin, a, allow_repair=True, sizes=sizes)
+        times["synthesis"] = time.perf_counter() - t0
+        row.update(
+            route=ctrl.route,
+            spectral_abscissa=ctrl.spectral_abscissa(),
+            invariance_residual=ctrl.invariance_residual,
+        )
+        run = None
+        if simulate:
+            stage = "simulation"
+            from geograsp.pipeline.run import Run
+            from geograsp.pipeline.simulate import simulate_linear
+
+            t0 = time.perf_counter()
+            sim = simulate_linear(ctrl, gm, 1.0, 2.0, 1e-3)
+            times["simulation"] = time.perf_counter() - t0
+            m = sim.metrics
+            row.update(
+                e_ti_final_norm=m.e_ti_final_norm,
+                tracking_error=m.tracking_error,
+                settling_time=None if math.isnan(m.settling_time) else m.settling_time,
+                e_uc_max=m.e_uc_max,
+                e_uc_final=m.e_uc_final,
+                tau_peak=m.tau_peak,
+            )
+            run = Run(gm, a, ctrl, sim)
+        if record_dir is not None:
+            stage = "record"
+            from geograsp.pipeline.record import write_recording
+
+            t0 = time.perf_counter()
+            write_recording(
+                Path(record_dir) / f"grasp_{grasp_id:06d}.rrd",
+                gm,
+                a,
+                {"decoupled": run} if run is not None else None,
+                robot=False,
+                recording_id=f"grasp-{grasp_id:06d}",
+            )
+            times["record"] = time.perf_counter() - t0
+    except GeograspError as e:
+        row["status"] = "failed"
+        row["error"] = f"{stage}: {e}"
+    except Exception as e:  # a bug: record it, keep going
+        row["status"] = "failed"
+        tb = traceback.extract_tb(e.__traceback__)
+        where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+        row["error"] = f"{stage}: internal error {type(e).__name__}: {str(e)[:160]}{where}"
+    for k, v in times.items():
+        row[f"t_{k}"] = v
+    return row
+
+
+def run_chunk(
+    spec: BatchSpec, ids: list[int], simulate: bool, record_dir: str | None
+) -> list[dict[str, Any]]:
+    """Evaluate a chunk of grasps (the unit of work sent to a worker).
+
+    BLAS runs single-threaded here: on these small matrices OpenBLAS threads cost three times
+    the work on one core, and workers already use every core."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return [evaluate(spec, i, simulate, record_dir) for i in ids]
+
+
+# ----------------------------------------------------------------------------------------------
+# the table
+
+
+def _schema(rows: list[dict[str, Any]]) -> Any:
+    import pyarrow as pa
+
+    keys: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in keys:
+                keys.append(k)
+    fields = []
+    for k in keys:
+        vals = [r.get(k) for r in rows if r.get(k) is not None]
+        if not vals:
+            t = pa.float64()
+        elif all(isinstance(v, bool) for v in vals):
+            t = pa.bool_()
+        elif all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+            t = pa.int64()
+        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
+            t = pa.float64()
+        else:
+            t = pa.string()
+        fields.append(pa.field(k, t))
+    return pa.schema(fields)
+
+
+def _table(rows: list[dict[str, Any]]) -> Any:
+    import pyarrow as pa
+
+    schema = _schema(rows)
+    cols = {f.name: [r.get(f.name) for r in rows] for f in schema}
+    return pa.table({k: pa.array(v, type=schema.field(k).type) for k, v in cols.items()})
+
+
+def _atomic_write(table: Any, path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    pq.write_table(table, tmp)
+    with open(tmp, "rb") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    import pyarrow.parquet as pq
+
+    try:
+        return list(pq.read_table(path).to_pylist())
+    except Exception as e:  # a foreign or damaged file: say which
+        raise InputError(
+            "--out", str(path), f"a Parquet table written by geograsp ({type(e).__name__})"
+        ) from None
+
+
+def parts_dir(out: Path) -> Path:
+    """Where a batch keeps its committed chunks until the final table is written."""
+    return out.with_name(out.name + ".parts")
+
+
+def finished_ids(out: Path) -> set[int]:
+    """Grasp ids already in the table or in a committed part."""
+    done: set[int] = set()
+    if out.is_file():
+        done |= {int(r["grasp_id"]) for r in _read_rows(out)}
+    pd = parts_dir(out)
+    if pd.is_dir():
+        for part in sorted(pd.glob("part-*.parquet")):
+            done |= {int(r["grasp_id"]) for r in _read_rows(part)}
+    return done
+
+
+def _assemble(out: Path) -> list[dict[str, Any]]:
+    rows: dict[int, dict[str, Any]] = {}
+    if out.is_file():
+        for r in _read_rows(out):
+            rows[int(r["grasp_id"])] = r
+    pd = parts_dir(out)
+    parts = sorted(pd.glob("part-*.parquet")) if pd.is_dir() else []
+    for part in parts:
+        for r in _read_rows(part):
+            rows.setdefault(int(r["grasp_id"]), r)
+    ordered = [rows[k] for k in sorted(rows)]
+    if ordered:
+        _atomic_write(_table(ordered), out)
+    if pd.is_dir():
+        shutil.rmtree(pd)
+    return ordered
+
+
+# ----------------------------------------------------------------------------------------------
+# execution
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Counts over the results table."""
+
+    total: int
+    ok: int
+    failed: int
+    defective: int
+    h2_failures: int
+    repairs: int
+    failures_by_cause: dict[str, int]
+    rate: float
+    stage_means: dict[str, float]
+
+    def format(self) -> str:
+        """A readable summary."""
+        lines = [
+            f"{self.total} grasps: {self.ok} ok, {self.failed} failed; "
+            f"{self.defective} defective, {self.h2_failures} with H2 failing, "
+            f"{self.repairs} with a proposed stiffness repair",
+            f"rate {self.rate:.1f} grasps/s; mean per stage [ms]: "
+            + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in self.stage_means.items()),
+        ]
+        for cause, n in sorted(self.failures_by_cause.items(), key=lambda kv: -kv[1]):
+            lines.append(f"  failed ({n}): {cause}")
+        return "\n".join(lines)
+
+
+def failure_cause(error: str) -> str:
+    """The cause of a failure: its text up to the offending values (``: got …``), with
+    numbers and bracketed vectors replaced by ``#``, so that equal causes group together."""
+    import re
+
+    head = error.split(": got ")[0]
+    head = re.sub(r"\[[^\]]*\]", "[#]", head)
+    head = re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", head)
+    return head[:120]
+
+
+def summarize(rows: list[dict[str, Any]], rate: float) -> Summary:
+    """Counts of defective grasps, H2 failures, repairs and failures by cause."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    causes: dict[str, int] = {}
+    for r in rows:
+        if r.get("status") == "failed":
+            c = failure_cause(str(r.get("error")))
+            causes[c] = causes.get(c, 0) + 1
+    means = {
+        s: float(np.mean([r.get(f"t_{s}") or 0.0 for r in rows])) if rows else 0.0 for s in STAGES
+    }
+    return Summary(
+        total=len(rows),
+        ok=len(ok),
+        failed=len(rows) - len(ok),
+        defective=sum(1 for r in ok if r.get("defective")),
+        h2_failures=sum(1 for r in ok if r.get("H2") is False),
+        repairs=sum(1 for r in ok if r.get("stiffness_repair_change") is not None),
+        failures_by_cause=causes,
+        rate=rate,
+        stage_means=means,
+    )
+
+
+def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
+    """PNG of histograms of the structure and the controller figures."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = [
+        ("dim_ker_JT", "dim ker Jᵀ (defectiveness)"),
+        ("dim_internal_forces", "dim R_ti"),
+        ("dim_coordinated", "dim Γ_uc"),
+        ("n_contacts", "contacts"),
+        ("H2_residual", "H2 residual"),
+        ("stiffness_repair_change", "repair: relative ΔK"),
+        ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
+        ("e_uc_max", "max ‖e_uc‖ (simulated)"),
+    ]
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7))
+    for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
+        vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
+        if vals:
+            ax.hist(np.asarray(vals, dtype=float), bins=30, color="#4477aa")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    n_ok = sum(1 for r in rows if r.get("status") == "ok")
+    fig.suptitle(f"{len(rows)} grasps ({n_ok} ok)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def _chunks(ids: list[int], size: int) -> Iterator[list[int]]:
+    for i in range(0, len(ids), size):
+        yield ids[i : i + size]
+
+
+def _progress(total: int, quiet: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        unit="grasp",
+        disable=quiet or not sys.stderr.isatty(),
+        smoothing=0.1,
+        dynamic_ncols=True,
+    )
+
+
+def run_batch(
+    spec: BatchSpec,
+    out: Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    record_dir: Path | None = None,
+    simulate: bool = False,
+    limit: int | None = None,
+    chunk_size: int | None = None,
+    quiet: bool = False,
+    on_chunk: Callable[[int], None] | None = None,
+) -> tuple[list[dict[str, Any]], Summary]:
+    """Run (or resume) a batch; returns the full table's rows and its summary.
+
+    Args:
+        workers: local worker processes (1: in this process).
+        scheduler: a Dask scheduler address; the same chunks then run on that cluster.
+        limit: only the first ``limit`` grasps of the spec.
+    """
+    if workers < 1:
+        raise InputError("--workers", workers, "a whole number ≥ 1")
+    if limit is not None and limit < 1:
+        raise InputError("--limit", limit, "a whole number ≥ 1")
+    out = Path(out)
+    if out.suffix != ".parquet":
+        raise InputError("--out", str(out), "a path ending in .parquet")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    n = len(spec) if limit is None else min(limit, len(spec))
+    done = finished_ids(out)
+    todo = [i for i in range(n) if i not in done]
+    rec = None
+    if record_dir is not None:
+        record_dir.mkdir(parents=True, exist_ok=True)
+        rec = str(record_dir)
+        _write_robot_asset(spec, record_dir)
+    size = chunk_size or max(1, min(64, math.ceil(len(todo) / (8 * max(workers, 1))) or 1))
+    pd = parts_dir(out)
+    pd.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    bar = _progress(len(todo), quiet)
+    try:
+        for rows in _execute(spec, list(_chunks(todo, size)), workers, scheduler, simulate, rec):
+            _atomic_write(_table(rows), pd / f"part-{rows[0]['grasp_id']:09d}.parquet")
+            bar.update(len(rows))
+            if on_chunk is not None:
+                on_chunk(len(rows))
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - t_start
+    all_rows = _assemble(out)
+    summary = summarize(all_rows, len(todo) / elapsed if elapsed > 0 and todo else 0.0)
+    if all_rows:
+        histograms(all_rows, out.with_suffix(".png"))
+    return all_rows, summary
+
+
+def _execute(
+    spec: BatchSpec,
+    chunks: list[list[int]],
+    workers: int,
+    scheduler: str | None,
+    simulate: bool,
+    rec: str | None,
+) -> Iterable[list[dict[str, Any]]]:
+    """Results of the chunks as they complete: in process, on local processes, or on Dask."""
+    if not chunks:
+        return
+    if scheduler is not None:
+        from distributed import Client, as_completed
+
+        with Client(scheduler) as client:
+            futures = [client.submit(run_chunk, spec, c, simulate, rec, pure=False) for c in chunks]
+            for f in as_completed(futures):
+                yield f.result()
+        return
+    if workers == 1:
+        for c in chunks:
+            yield run_chunk(spec, c, simulate, rec)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import as_completed as cf_completed
+
+    # warm the robot cache before forking, so that every worker inherits the parsed robot
+    _warm(spec)
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = [ex.submit(run_chunk, spec, c, simulate, rec) for c in chunks]
+        for f in cf_completed(futs):
+            yield f.result()
+
+
+def _warm(spec: BatchSpec) -> None:
+    from geograsp.model import parse_scene
+    from geograsp.model.robot import load_robot
+
+    try:
+        if spec.scenes:
+            return
+        scene = parse_scene(spec.base_data, spec.base)
+        load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    except GeograspError:
+        pass
+
+
+def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
+    """The robot once, for ``rerun --asset robot.rrd grasp_*.rrd``."""
+    from geograsp.model import build_model, load_scene, parse_scene
+
+    try:
+        scene = (
+            load_scene(spec.scenes[0]) if spec.scenes else parse_scene(spec.base_data, spec.base)
+        )
+        gm = build_model(scene)
+    except GeograspError:
+        return
+    import rerun as rr
+
+    from geograsp.pipeline.record import _log_robot, _sigterm_exits
+
+    rec = rr.RecordingStream("geograsp", recording_id="robot-asset")
+    with _sigterm_exits():
+        try:
+            rec.save(str(record_dir / "robot.rrd"))
+            _log_robot(rec, gm, "decoupled", "/world/decoupled", np.zeros(1), gm.q0[None, :])
+        finally:
+            rec.disconnect()
+
+
+__all__ = [
+    "BatchSpec",
+    "Summary",
+    "evaluate",
+    "finished_ids",
+    "generate",
+    "histograms",
+    "load_spec",
+    "parts_dir",
+    "run_batch",
+    "run_chunk",
+    "summarize",
+]

@@ -1,0 +1,165 @@
+"""Batch evaluation: determinism, resume after SIGKILL, failing grasps, Dask = local, summary."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from geograsp.errors import InputError
+from geograsp.pipeline.batch import finished_ids, load_spec, parts_dir, run_batch, summarize
+from geograsp.pipeline.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+ALLEGRO = ROOT / "urdf/batches/allegro_cylinders.yaml"
+ARM = ROOT / "urdf/batches/arm_cylinders.yaml"
+TIMINGS = ("t_model", "t_analysis", "t_synthesis", "t_simulation", "t_record")
+
+
+def _table(path: Path) -> list[dict]:  # type: ignore[type-arg]
+    rows = pq.read_table(path).to_pylist()
+    return [{k: v for k, v in r.items() if k not in TIMINGS} for r in rows]
+
+
+def test_deterministic_and_ordered(tmp_path: Path) -> None:
+    spec = load_spec(ARM)
+    run_batch(spec, tmp_path / "a.parquet", limit=12, quiet=True)
+    run_batch(spec, tmp_path / "b.parquet", limit=12, workers=2, chunk_size=3, quiet=True)
+    ta, tb = _table(tmp_path / "a.parquet"), _table(tmp_path / "b.parquet")
+    assert [r["grasp_id"] for r in ta] == list(range(12))
+    assert ta == tb
+    assert not parts_dir(tmp_path / "a.parquet").exists()
+    assert (tmp_path / "a.png").is_file()
+
+
+def test_failing_grasps_are_rows_and_summary_counts(tmp_path: Path) -> None:
+    spec_file = tmp_path / "bad.yaml"
+    spec_file.write_text(
+        textwrap.dedent(f"""
+        scenes:
+          - {ROOT / "urdf/scenes/planar_squeeze.yaml"}
+          - {tmp_path / "missing.yaml"}
+          - {ROOT / "urdf/scenes/panda_embrace.yaml"}
+    """)
+    )
+    rows, summary = run_batch(load_spec(spec_file), tmp_path / "r.parquet", quiet=True)
+    status = [r["status"] for r in rows]
+    assert status == ["ok", "failed", "ok"]
+    assert "expected an existing scene file" in rows[1]["error"]
+    assert summary.total == 3 and summary.ok == 2 and summary.failed == 1
+    table = pq.read_table(tmp_path / "r.parquet").to_pylist()
+    again = summarize(table, 0.0)
+    assert (again.defective, again.h2_failures, again.repairs) == (
+        sum(1 for r in table if r["status"] == "ok" and r["defective"]),
+        sum(1 for r in table if r["status"] == "ok" and r["H2"] is False),
+        sum(1 for r in table if r["stiffness_repair_change"] is not None),
+    )
+    assert sum(again.failures_by_cause.values()) == again.failed
+
+
+def test_resume_after_sigkill(tmp_path: Path) -> None:
+    out = tmp_path / "k.parquet"
+    script = textwrap.dedent(f"""
+        import sys
+        from pathlib import Path
+        from geograsp.pipeline.batch import load_spec, run_batch
+        def tick(n):
+            print("chunk", flush=True)
+        run_batch(load_spec({str(ARM)!r}), Path({str(out)!r}), limit=24, chunk_size=2,
+                  quiet=True, on_chunk=tick)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    for _ in range(3):
+        assert p.stdout.readline().strip() == "chunk"
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=30)
+    assert not out.exists()
+    done = finished_ids(out)
+    assert 6 <= len(done) < 24
+    run_batch(load_spec(ARM), out, limit=24, chunk_size=2, quiet=True)
+    ids = [r["grasp_id"] for r in pq.read_table(out).to_pylist()]
+    assert ids == list(range(24))  # every grasp once, none twice
+    run_batch(load_spec(ARM), tmp_path / "fresh.parquet", limit=24, quiet=True)
+    assert _table(out) == _table(tmp_path / "fresh.parquet")
+    # a re-run with the same --out does nothing new
+    t0 = time.perf_counter()
+    run_batch(load_spec(ARM), out, limit=24, quiet=True)
+    assert time.perf_counter() - t0 < 5.0
+    assert len(pq.read_table(out)) == 24
+
+
+def test_dask_path_equals_local(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    spec = load_spec(ALLEGRO)
+    run_batch(spec, tmp_path / "local.parquet", limit=6, quiet=True)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        run_batch(
+            spec,
+            tmp_path / "dask.parquet",
+            limit=6,
+            scheduler=cluster.scheduler_address,
+            chunk_size=2,
+            quiet=True,
+        )
+    assert _table(tmp_path / "local.parquet") == _table(tmp_path / "dask.parquet")
+
+
+def test_columns_and_simulation(tmp_path: Path) -> None:
+    rows, _ = run_batch(
+        load_spec(ALLEGRO), tmp_path / "s.parquet", limit=3, simulate=True, quiet=True
+    )
+    r = next(r for r in rows if r["status"] == "ok")
+    for k in (
+        "grasp_id",
+        "seed",
+        "radius",
+        "length",
+        "mass",
+        "pos_x",
+        "status",
+        "error",
+        "dim_ker_J",
+        "dim_ker_JT",
+        "dim_ker_G",
+        "dim_ker_GT",
+        "dim_internal_forces",
+        "dim_coordinated",
+        "defective",
+        "H1",
+        "H2",
+        "decoupling_solvable",
+        "stiffness_repair_change",
+        "spectral_abscissa",
+        "e_uc_max",
+        "tracking_error",
+        "t_model",
+        "t_analysis",
+        "t_synthesis",
+        "t_simulation",
+    ):
+        assert k in r, k
+    assert r["spectral_abscissa"] < 0 and r["tracking_error"] < 0.1
+    assert np.isfinite(r["t_model"]) and r["t_simulation"] > 0
+
+
+def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "s.yaml"
+    f.write_text("base: ../x.yaml\ncount: 3\nsed: 1\n")
+    with pytest.raises(InputError, match=r"sed: got .an unknown key.*did you mean .seed."):
+        load_spec(f)
+    f.write_text(f"base: {ROOT / 'urdf/scenes/allegro_cylinder.yaml'}\ncount: -2\n")
+    with pytest.raises(InputError, match="count: got -2, expected a whole number"):
+        load_spec(f)
+    assert main(["batch", str(f), "--out", str(tmp_path / "o.parquet")]) == 2
+    assert "count: got -2" in capsys.readouterr().err
+    assert main(["batch", str(ALLEGRO), "--out", str(tmp_path / "o.csv")]) == 2

@@ -1,0 +1,22 @@
+# An Allegro power-grasp family: cylinders of varied radius, length and mass laid across the
+# palm; every finger starts open and closes, phalanx after phalanx, until it touches the
+# cylinder; contacts are found automatically from the collision boxes.
+description: Allegro power grasps of cylinders
+base: ../scenes/allegro_cylinder.yaml
+count: 400
+seed: 7
+object:
+  shape: cylinder
+  radius: [0.036, 0.044]
+  length: [0.15, 0.25]
+  mass: [0.15, 0.45]
+pose:
+  position: {center: [0.0501, 0.0, 0.0], half_width: [0.002, 0.01, 0.01]}
+  rpy: {center: [1.5707963267948966, 0.0, 0.0], half_width: [0.0, 0.0, 0.1]}
+closing:
+  joints: {joint_1.0: 0.0, joint_2.0: 0.0, joint_3.0: 0.0, joint_5.0: 0.0, joint_6.0: 0.0,
+           joint_7.0: 0.0, joint_9.0: 0.0, joint_10.0: 0.0, joint_11.0: 0.0,
+           joint_14.0: 0.0, joint_15.0: -0.2}
+  penetration: 0.001
+contacts:
+  auto: {threshold: 0.002, model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}
