@@ -217,6 +217,39 @@ def _geom_placement(robot: Robot, data: Any, gid: int) -> Any:
     return data.oMi[go.parentJoint] * go.placement
 
 
+def _point_distance(shape: Any, M: Any, p: Array) -> float:
+    """Signed distance [m] from the point ``p`` (world) to a shape placed at ``M``: the distance
+    of a 0.1 mm sphere at ``p`` plus its radius (only the distance is read, so witness-point
+    degeneracies of a probe lying on a face do not matter)."""
+    import coal
+    import pinocchio as pin
+
+    r = 1e-4
+    probe = coal.Sphere(r)
+    P = pin.SE3(np.eye(3), np.asarray(p, dtype=float))
+    for tol in (1e-8, 1e-6):
+        req = coal.DistanceRequest()
+        req.gjk_tolerance = tol
+        req.epa_tolerance = tol
+        res = coal.DistanceResult()
+        coal.distance(
+            shape,
+            coal.Transform3s(M.rotation, M.translation),
+            probe,
+            coal.Transform3s(P.rotation, P.translation),
+            req,
+            res,
+        )
+        d = float(res.min_distance)
+        if abs(d) < 1e3:
+            return d + r
+    raise SceneError(
+        "contacts.point",
+        np.asarray(p).tolist(),
+        "a point coal can measure against its link (non-finite distance)",
+    )
+
+
 def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
     """Signed distance, witness points (on shape 1, on shape 2) and normal (1 → 2) from coal.
 
@@ -243,12 +276,9 @@ def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array,
             np.array(res.getNearestPoint2()),
             np.array(res.normal),
         )
-        if (
-            abs(d) < 1e3
-            and np.all(np.isfinite(p1))
-            and np.all(np.isfinite(p2))
-            and np.all(np.isfinite(n))
-        ):
+        if abs(d) < 1e3 and np.all(np.isfinite(p1)) and np.all(np.isfinite(p2)):
+            if not np.all(np.isfinite(n)) and abs(d) > 1e-12:
+                n = (p2 - p1) / d  # p2 − p1 = d n (coal's convention)
             return d, p1, p2, n
     raise SceneError(
         "contacts",
@@ -300,7 +330,13 @@ def build_model(scene: Scene) -> GraspModel:
                 continue
             placement = _geom_placement(robot, data, gid)
             dauto, p1, _p2, n = _distance(go.geometry, placement, ogeom, oMo)
-            if dauto < a.threshold and np.linalg.norm(n) > 0.5:
+            if dauto < a.threshold and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
+                raise SceneError(
+                    f"contacts.auto[{go.name}]",
+                    "no contact normal from coal",
+                    "a geometry that touches the object at a regular point",
+                )
+            if dauto < a.threshold:
                 specs.append(
                     (
                         link,
@@ -346,6 +382,13 @@ def build_model(scene: Scene) -> GraspModel:
                 key=lambda r: r[0],
             )
             dist, p, _, n = best
+            if c.normal is None and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
+                raise SceneError(
+                    f"{fld}.point",
+                    "nearest, without a normal from coal",
+                    "a link that does not touch the object at a single point, or "
+                    "an explicit normal",
+                )
             R = (
                 frame_from_normal(n, planar)
                 if c.normal is None
@@ -364,17 +407,13 @@ def build_model(scene: Scene) -> GraspModel:
                 normal_defined = True
             geoms = _link_geoms(robot, fid)
             if geoms:
-                import coal
-
-                probe = coal.Sphere(1e-6)
                 dmin = min(
                     abs(
-                        _distance(
+                        _point_distance(
                             robot.collision.geometryObjects[g].geometry,
                             _geom_placement(robot, data, g),
-                            probe,
-                            pin.SE3(np.eye(3), p),
-                        )[0]
+                            p,
+                        )
                     )
                     for g in geoms
                 )
