@@ -675,13 +675,37 @@ def lqr_gain(A: object, B: object, margin: float | None = None) -> Array:
     Q = np.diag(1.0 / d**2)
     rho = (_norm2(bn) / omega) ** 2 or 1.0
     R = rho * np.eye(b.shape[1])
-    try:
-        P = sla.solve_continuous_are(a + alpha * np.eye(n), b, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as e:
-        raise SolverError(
-            f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
-        ) from None
+    P = _care(a + alpha * np.eye(n), b, Q, R)
+    if P is None:
+        try:
+            P = sla.solve_continuous_are(a + alpha * np.eye(n), b, Q, R)
+        except (np.linalg.LinAlgError, ValueError) as e:
+            raise SolverError(
+                f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
+            ) from None
     return np.asarray(-np.linalg.solve(R, b.T @ P))
+
+
+def _care(A: Array, B: Array, Q: Array, R: Array) -> Array | None:
+    """Stabilizing solution of ``AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0`` by the Schur method (Laub):
+    the stable invariant subspace of the Hamiltonian from one ordered real Schur form, several
+    times cheaper than scipy's QZ-based solver on these sizes. ``None`` (use scipy) when the
+    stable subspace has the wrong dimension or the residual is not small."""
+    n = A.shape[0]
+    H = np.block([[A, -B @ np.linalg.solve(R, B.T)], [-Q, -A.T]])
+    try:
+        _, Z, sdim = sla.schur(H, output="real", sort="lhp")
+        if sdim != n:
+            return None
+        P = np.linalg.solve(Z[:n, :n].T, Z[n:, :n].T).T
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    P = (P + P.T) / 2
+    res = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
+    scale = np.linalg.norm(A.T @ P, 1) + np.linalg.norm(Q, 1) + 1e-300
+    if not np.all(np.isfinite(P)) or np.linalg.norm(res, 1) > 1e-8 * scale:
+        return None
+    return np.asarray(P)
 
 
 def time_scale(M: Array) -> float:
