@@ -160,7 +160,7 @@ class GraspModel(GraspDimensions):
 def _set_q0(robot: Robot, scene: Scene) -> Array:
     import pinocchio as pin
 
-    model = robot.model
+    model = robot._model
     q = np.array(pin.neutral(model)) if robot.reference_q is None else robot.reference_q.copy()
     names = robot.joint_names
     for jname, val in scene.robot.q0.items():
@@ -181,7 +181,7 @@ def _set_q0(robot: Robot, scene: Scene) -> Array:
 def _link_frame(robot: Robot, link: str, fld: str) -> int:
     import pinocchio as pin
 
-    model = robot.model
+    model = robot._model
     if (
         not model.existFrame(link)
         or model.frames[model.getFrameId(link)].type != pin.FrameType.BODY
@@ -207,13 +207,15 @@ def object_geometry(scene: Scene) -> Any:
 
 
 def _link_geoms(robot: Robot, frame_id: int) -> list[int]:
-    if robot.collision is None:
+    if robot._collision is None:
         return []
-    return [i for i, go in enumerate(robot.collision.geometryObjects) if go.parentFrame == frame_id]
+    return [
+        i for i, go in enumerate(robot._collision.geometryObjects) if go.parentFrame == frame_id
+    ]
 
 
 def _geom_placement(robot: Robot, data: Any, gid: int) -> Any:
-    go = robot.collision.geometryObjects[gid]
+    go = robot._collision.geometryObjects[gid]
     return data.oMi[go.parentJoint] * go.placement
 
 
@@ -301,7 +303,7 @@ def build_model(scene: Scene) -> GraspModel:
     # collision geometry is always needed: for nearest points, automatic contacts, and the check
     # that hand-placed points lie on their link
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-    model = robot.model
+    model = robot._model
     data = model.createData()
     q0 = _set_q0(robot, scene)
     pin.computeJointJacobians(model, data, q0)
@@ -316,7 +318,7 @@ def build_model(scene: Scene) -> GraspModel:
         a = scene.auto
         if ogeom is None:
             raise SceneError("object.shape", None, "a primitive shape for contacts: {auto: ...}")
-        if robot.collision is None or not len(robot.collision.geometryObjects):
+        if robot._collision is None or not len(robot._collision.geometryObjects):
             raise SceneError(
                 "contacts.auto", "a robot without collision geometry", "collision geometry"
             )
@@ -324,7 +326,7 @@ def build_model(scene: Scene) -> GraspModel:
         if allowed:
             for ln in allowed:
                 _link_frame(robot, ln, "contacts.auto.links")
-        for gid, go in enumerate(robot.collision.geometryObjects):
+        for gid, go in enumerate(robot._collision.geometryObjects):
             link = model.frames[go.parentFrame].name
             if allowed is not None and link not in allowed:
                 continue
@@ -372,7 +374,7 @@ def build_model(scene: Scene) -> GraspModel:
             best = min(
                 (
                     _distance(
-                        robot.collision.geometryObjects[g].geometry,
+                        robot._collision.geometryObjects[g].geometry,
                         _geom_placement(robot, data, g),
                         ogeom,
                         oMo,
@@ -410,7 +412,7 @@ def build_model(scene: Scene) -> GraspModel:
                 dmin = min(
                     abs(
                         _point_distance(
-                            robot.collision.geometryObjects[g].geometry,
+                            robot._collision.geometryObjects[g].geometry,
                             _geom_placement(robot, data, g),
                             p,
                         )

@@ -58,9 +58,9 @@ class GraspPlant:
     """
 
     grasp: GraspModel = field(repr=False)
-    model: Any = field(repr=False)
-    data: Any = field(repr=False)
-    robot_data: Any = field(repr=False)
+    _model: Any = field(repr=False)
+    _data: Any = field(repr=False)
+    _robot_data: Any = field(repr=False)
     x0: Array
     nv_r: int
     d: int
@@ -73,6 +73,14 @@ class GraspPlant:
     angular: tuple[bool, ...] = field(repr=False)
 
     @property
+    def model(self) -> Any:
+        """A copy of the combined Pinocchio model (the plant's own model and Data stay private:
+        a frame added to a model after its Data exists corrupts memory)."""
+        import pinocchio as pin
+
+        return pin.Model(self._model)
+
+    @property
     def nv(self) -> int:
         """Velocity dimension of the combined model, ``nv_r + d``."""
         return self.nv_r + self.d
@@ -81,17 +89,17 @@ class GraspPlant:
     def _kinematics(self, x: Array, v: Array | None = None) -> None:
         import pinocchio as pin
 
-        pin.computeJointJacobians(self.model, self.data, x)
-        pin.updateFramePlacements(self.model, self.data)
+        pin.computeJointJacobians(self._model, self._data, x)
+        pin.updateFramePlacements(self._model, self._data)
 
     def _jrel(self, i: int) -> Array:
         import pinocchio as pin
 
         Jr = pin.getFrameJacobian(
-            self.model, self.data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
+            self._model, self._data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
         )
         Jo = pin.getFrameJacobian(
-            self.model, self.data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
+            self._model, self._data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
         )
         return np.asarray(Jr - Jo)
 
@@ -106,8 +114,8 @@ class GraspPlant:
         d6 = np.zeros(6 * nc)
         jrel = np.empty((6 * nc, self.nv))
         for i in range(nc):
-            Mr = self.data.oMf[self.robot_frames[i]]
-            Mo = self.data.oMf[self.object_frames[i]]
+            Mr = self._data.oMf[self.robot_frames[i]]
+            Mo = self._data.oMf[self.object_frames[i]]
             d6[6 * i : 6 * i + 3] = Mr.translation - Mo.translation
             if self.angular[i]:
                 d6[6 * i + 3 : 6 * i + 6] = pin.log3(Mr.rotation @ self.R_r0[i].T) - pin.log3(
@@ -128,7 +136,7 @@ class GraspPlant:
         o = self.grasp.scene.object
         if not o.gravity:
             return np.zeros(self.d)
-        R = np.array(self.data.oMi[self.model.njoints - 1].rotation)
+        R = np.array(self._data.oMi[self._model.njoints - 1].rotation)
         f = R.T @ (o.mass * GRAVITY)
         w6 = np.concatenate([f, skew(o.com) @ f])
         return w6[PLANAR_DOFS] if self.d == 3 else w6
@@ -144,9 +152,9 @@ class GraspPlant:
         ``wrench``: an extra disturbance on the object (object axes, d components)."""
         import pinocchio as pin
 
-        rm = self.grasp.robot.model
+        rm = self.grasp.robot._model
         t, jrel = self._contacts(x, v)
-        g_r = np.asarray(pin.computeGeneralizedGravity(rm, self.robot_data, x[: rm.nq]))
+        g_r = np.asarray(pin.computeGeneralizedGravity(rm, self._robot_data, x[: rm.nq]))
         w = self._scene_wrench() if wrench is None else self._scene_wrench() + wrench
         Q = np.concatenate([tau - g_r, self._object_gravity(x) + w])
         Q -= jrel.T @ (self.D.T @ t)
@@ -156,7 +164,7 @@ class GraspPlant:
         """``M(x)``: crba of the combined model, robot block ``I`` for ``inertia: identity``."""
         import pinocchio as pin
 
-        M = np.array(pin.crba(self.model, self.data, x))
+        M = np.array(pin.crba(self._model, self._data, x))
         M = (M + M.T) / 2
         if self.grasp.scene.robot.inertia == "identity":
             M[: self.nv_r, : self.nv_r] = np.eye(self.nv_r)
@@ -169,7 +177,7 @@ class GraspPlant:
         import pinocchio as pin
 
         Q, t = self.generalized_force(x, v, tau, wrench)
-        c = np.asarray(pin.rnea(self.model, self.data, x, v, np.zeros(self.nv)))  # no gravity
+        c = np.asarray(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))  # no gravity
         return np.linalg.solve(self.mass_matrix(x), Q - c), t
 
     def acceleration(self, x: Array, v: Array, tau: Array) -> Array:
@@ -180,13 +188,13 @@ class GraspPlant:
         """``x ⊕ dx`` on the combined configuration manifold."""
         import pinocchio as pin
 
-        return np.asarray(pin.integrate(self.model, x, dx))
+        return np.asarray(pin.integrate(self._model, x, dx))
 
     def difference(self, x0: Array, x1: Array) -> Array:
         """``x1 ⊖ x0`` in the tangent space."""
         import pinocchio as pin
 
-        return np.asarray(pin.difference(self.model, x0, x1))
+        return np.asarray(pin.difference(self._model, x0, x1))
 
     # ------------------------------------------------------------------------------------
     def geometric_stiffness(self) -> Array:
@@ -194,7 +202,7 @@ class GraspPlant:
         import pinocchio as pin
 
         x = self.x0
-        rm = self.grasp.robot.model
+        rm = self.grasp.robot._model
         Kg = np.zeros((self.nv, self.nv))
         Kg[: self.nv_r, : self.nv_r] = np.asarray(
             pin.computeGeneralizedGravityDerivatives(rm, rm.createData(), x[: rm.nq])
@@ -209,18 +217,18 @@ class GraspPlant:
             sel = PLANAR_DOFS if self.d == 3 else list(range(6))
             Kg[self.nv_r :, self.nv_r :] -= dg[np.ix_(sel, sel)]
         self._kinematics(x)
-        pin.computeJointKinematicHessians(self.model, self.data)
+        pin.computeJointKinematicHessians(self._model, self._data)
         k = 0
         for i, c in enumerate(self.grasp.contacts):
             w = c.directions.T @ self.grasp.t_o[k : k + c.rows]
             Hr = _fix_hessian(
                 pin.getFrameKinematicHessian(
-                    self.model, self.data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
+                    self._model, self._data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
                 )
             )
             Ho = _fix_hessian(
                 pin.getFrameKinematicHessian(
-                    self.model, self.data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
+                    self._model, self._data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
                 )
             )
             Kg += np.einsum("a,aik->ik", w, Hr - Ho)
@@ -260,7 +268,7 @@ def build_plant(gm: GraspModel) -> GraspPlant:
     else:
         inertia = pin.Inertia(o.mass, o.com, o.inertia)
     om.appendBodyToJoint(jo, inertia, pin.SE3.Identity())
-    full = pin.appendModel(gm.robot.model, om, 0, pin.SE3.Identity())
+    full = pin.appendModel(gm.robot._model, om, 0, pin.SE3.Identity())
     full.gravity = pin.Motion.Zero()
     jo = full.getJointId("geograsp_object")
     Ro, po = gm.object_rotation, gm.object_position
@@ -271,10 +279,10 @@ def build_plant(gm: GraspModel) -> GraspPlant:
         xo = np.asarray(pin.SE3ToXYZQUAT(pin.SE3(Ro, po)))
     x0 = np.concatenate([gm.q0, xo])
     rf, of, Rr0 = [], [], []
-    dr = gm.robot.model.createData()
-    pin.forwardKinematics(gm.robot.model, dr, gm.q0)
+    dr = gm.robot._model.createData()
+    pin.forwardKinematics(gm.robot._model, dr, gm.q0)
     for i, c in enumerate(gm.contacts):
-        jr = full.getJointId(gm.robot.model.names[c.joint]) if c.joint > 0 else 0
+        jr = full.getJointId(gm.robot._model.names[c.joint]) if c.joint > 0 else 0
         rf.append(
             full.addFrame(
                 pin.Frame(
@@ -299,13 +307,13 @@ def build_plant(gm: GraspModel) -> GraspPlant:
     data = full.createData()  # after every frame is added
     return GraspPlant(
         grasp=gm,
-        model=full,
-        data=data,
-        robot_data=gm.robot.model.createData(),
+        _model=full,
+        _data=data,
+        _robot_data=gm.robot._model.createData(),
         D=sla.block_diag(*[c.directions for c in gm.contacts]),
         angular=tuple(bool(np.any(c.directions[:, 3:])) for c in gm.contacts),
         x0=x0,
-        nv_r=gm.robot.model.nv,
+        nv_r=gm.robot._model.nv,
         d=gm.d,
         robot_frames=tuple(rf),
         object_frames=tuple(of),

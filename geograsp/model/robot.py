@@ -14,7 +14,7 @@ import contextlib
 import difflib
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -76,28 +76,42 @@ class Robot:
     Attributes:
         urdf: absolute URDF path.
         package_dirs: folders used to resolve ``package://`` URIs.
-        model: ``pinocchio.Model`` (do not edit: shared through the cache).
-        collision: ``pinocchio.GeometryModel`` of the collision geometry, or None.
+        model: a copy of the ``pinocchio.Model`` (the cached one stays private).
+        collision: a copy of the collision ``pinocchio.GeometryModel``, or None.
         reference_q: the SRDF reference posture (Pinocchio q order), or None.
     """
 
     urdf: Path
     package_dirs: tuple[Path, ...]
-    model: Any
-    collision: Any
+    _model: Any = field(repr=False)
+    _collision: Any = field(repr=False)
     reference_q: np.ndarray | None
+
+    @property
+    def model(self) -> Any:
+        """A *copy* of the Pinocchio model. The cached model itself is never handed out: adding a
+        frame to a model whose Data was already created corrupts memory (Pinocchio notes, §10),
+        and this model is shared by every grasp of the process."""
+        import pinocchio as pin
+
+        return pin.Model(self._model)
+
+    @property
+    def collision(self) -> Any:
+        """A copy of the collision geometry model (or None)."""
+        return None if self._collision is None else self._collision.copy()
 
     @property
     def link_names(self) -> list[str]:
         """Body frame names (URDF links)."""
         import pinocchio as pin
 
-        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+        return [f.name for f in self._model.frames if f.type == pin.FrameType.BODY]
 
     @property
     def joint_names(self) -> list[str]:
         """Joint names except the universe."""
-        return list(self.model.names)[1:]
+        return list(self._model.names)[1:]
 
 
 class _Quiet:
@@ -127,6 +141,9 @@ def _load_cached(
 ) -> Robot:
     import pinocchio as pin
 
+    from geograsp.model.urdf_check import check_urdf
+
+    check_urdf(Path(urdf), [Path(p) for p in pkgs])
     try:
         with _Quiet():
             if collision:
@@ -160,8 +177,8 @@ def _load_cached(
     return Robot(
         urdf=Path(urdf),
         package_dirs=tuple(Path(p) for p in pkgs),
-        model=model,
-        collision=cmodel,
+        _model=model,
+        _collision=cmodel,
         reference_q=ref,
     )
 

@@ -288,14 +288,14 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     assert spec.closing is not None
     scene = parse_scene(data, path)
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-    m = robot.model
+    m = robot._model
     d = m.createData()
     q = _set_q0(robot, scene)
     og = object_geometry(scene)
     oMo = pin.SE3(scene.object.rotation, scene.object.position)
     pen = float(spec.closing.get("penetration", 0.001))
     angles: dict[str, float] = {}
-    cm = robot.collision
+    cm = robot._collision
     for jname, open_value in spec.closing["joints"].items():
         if not m.existJointName(jname):
             raise InputError(

@@ -232,7 +232,7 @@ def _configurations(
         return (np.zeros(1), gm.q0[None, :], gm.object_position[None, :], np.array([q]))
     s = run.simulation
     idx = np.arange(0, len(s.time), _sample_step(s.time, max_rate))
-    nq_r = gm.robot.model.nq
+    nq_r = gm.robot._model.nq
     if s.plant == "nonlinear":
         xs = np.hstack([s.q[idx], s.u[idx]])
     else:  # the linear plant stores tangent deviations: x_o ⊕ δx
@@ -495,7 +495,7 @@ def _log_robot(rec: Any, gm: GraspModel, name: str, base: str, time: Array, q: A
         rr.Transform3D(parent_frame=f"tf#{base}", child_frame=f"{name}/{root}"),
         static=True,
     )
-    model = gm.robot.model
+    model = gm.robot._model
     tl = [rr.TimeColumn("sim_time", duration=time)]
     import warnings
 

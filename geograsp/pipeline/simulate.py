@@ -239,7 +239,7 @@ def simulate_nonlinear(
     rb = rigid_body(lin.J, lin.G)
     E_uc = object_motion_output(lin, rb)
     steps = round(duration / dt)
-    nq_r = gm.robot.model.nq
+    nq_r = gm.robot._model.nq
     xs = np.empty((steps + 1, pl.x0.size))
     dxs = np.empty((steps + 1, 2 * nv))
     zs = np.empty((steps + 1, r))

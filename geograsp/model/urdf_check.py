@@ -1,0 +1,196 @@
+"""Checks run on every URDF before any parser sees it (Pinocchio's urdfdom, Rerun's importer).
+
+URDFs are treated as untrusted input. A file is accepted only if:
+
+* it is at most :data:`MAX_URDF_BYTES` and decodes as UTF-8;
+* it declares no DTD (``<!DOCTYPE``) and no entity (``<!ENTITY``): URDFs never need them, and
+  they are how billion-laughs and XXE attacks work, so they are refused rather than expanded;
+* it is well-formed XML with a ``<robot>`` root;
+* links have unique names, every joint names an existing parent and child, no link has two
+  parents, and the joint graph has no cycle;
+* joint axes are non-zero and every number in origins, axes, limits, masses and inertias is
+  finite;
+* every mesh or include path resolves inside the allowed folders (the URDF's folder and its
+  package folders, example-robot-data): ``..`` escapes, absolute paths elsewhere and ``file://``
+  URIs to other places are refused with the offending path named.
+
+The parse itself uses :mod:`xml.etree.ElementTree` only after the DTD check, so no entity can be
+expanded by it either.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+from geograsp.errors import RobotError
+
+MAX_URDF_BYTES = 50 * 1024 * 1024
+_DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+
+
+def _numbers(text: str | None, fld: str, n: int | None = None) -> list[float]:
+    if text is None:
+        return []
+    parts = text.split()
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise RobotError(fld, text[:60], "numbers") from None
+    if n is not None and len(vals) != n:
+        raise RobotError(fld, text[:60], f"{n} numbers")
+    for v in vals:
+        if not math.isfinite(v):
+            raise RobotError(fld, text[:60], "finite numbers")
+    return vals
+
+
+def _inside(p: Path, roots: Sequence[Path]) -> bool:
+    try:
+        rp = p.resolve()
+    except (OSError, RuntimeError):
+        return False
+    return any(rp == r or r in rp.parents for r in roots)
+
+
+def resolve_resource(uri: str, urdf: Path, package_dirs: Sequence[Path]) -> Path:
+    """Resolve a mesh/include reference of a URDF to a path inside the allowed folders.
+
+    ``package://pkg/rest`` is looked up in each package folder (``<dir>/pkg/rest``);
+    ``file://`` and plain paths are taken relative to the URDF's folder.
+
+    Raises:
+        RobotError: the reference leaves the allowed folders (the path is named).
+    """
+    roots = [urdf.parent.resolve(), *(Path(d).resolve() for d in package_dirs)]
+    if uri.startswith("package://"):
+        rest = uri[len("package://") :]
+        if ".." in Path(rest).parts:
+            raise RobotError("urdf mesh", uri, "a path without '..' inside the package folders")
+        for d in package_dirs:
+            cand = Path(d) / rest
+            if cand.exists() and _inside(cand, roots):
+                return cand.resolve()
+        # unresolved package paths are not an escape: report them as missing
+        return (Path(package_dirs[0]) / rest) if package_dirs else Path(rest)
+    path = uri[len("file://") :] if uri.startswith("file://") else uri
+    cand = Path(path) if Path(path).is_absolute() else urdf.parent / path
+    if not _inside(cand, roots):
+        raise RobotError(
+            "urdf mesh",
+            uri,
+            "a path inside the URDF's folder, its package folders or example-robot-data",
+        )
+    return cand.resolve()
+
+
+def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
+    """Validate a URDF file (see the module docstring) before it is parsed for real.
+
+    Raises:
+        RobotError: the first problem found, naming the file and what was expected.
+    """
+    name = path.name
+    try:
+        size = path.stat().st_size
+    except OSError:
+        raise RobotError("robot.urdf", str(path), "an existing URDF file") from None
+    if size > MAX_URDF_BYTES:
+        raise RobotError("robot.urdf", f"{name} ({size} bytes)", f"at most {MAX_URDF_BYTES} bytes")
+    data = path.read_bytes()
+    if _DTD.search(data):
+        raise RobotError(
+            "robot.urdf",
+            name,
+            "a URDF without DTD or entity declarations (refused, never expanded)",
+        )
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise RobotError("robot.urdf", name, "a UTF-8 XML file") from None
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as e:
+        raise RobotError("robot.urdf", f"{name}: {e}"[:120], "well-formed XML") from None
+    if root.tag != "robot":
+        raise RobotError("robot.urdf", f"{name}: root <{root.tag}>", "a <robot> root element")
+    links: set[str] = set()
+    for link in root.findall("link"):
+        ln = link.get("name")
+        if not ln:
+            raise RobotError("robot.urdf", f"{name}: a <link> without name", "named links")
+        if ln in links:
+            raise RobotError("robot.urdf", f"{name}: link '{ln}' twice", "unique link names")
+        links.add(ln)
+        for inert in link.iter("inertial"):
+            for m in inert.iter("mass"):
+                v = _numbers(m.get("value"), f"{name}: link '{ln}' mass", 1)
+                if v and v[0] < 0:
+                    raise RobotError(f"{name}: link '{ln}' mass", v[0], "a non-negative mass")
+            for i in inert.iter("inertia"):
+                for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                    _numbers(i.get(k), f"{name}: link '{ln}' inertia {k}", 1)
+        for o in link.iter("origin"):
+            _numbers(o.get("xyz"), f"{name}: link '{ln}' origin xyz", 3)
+            _numbers(o.get("rpy"), f"{name}: link '{ln}' origin rpy", 3)
+        for tag in ("mesh",):
+            for m in link.iter(tag):
+                fn = m.get("filename")
+                if fn:
+                    resolve_resource(fn, path, package_dirs)
+    parent_of: dict[str, str] = {}
+    children: dict[str, list[str]] = {}
+    for j in root.findall("joint"):
+        jn = j.get("name", "?")
+        par = j.find("parent")
+        chi = j.find("child")
+        p = par.get("link") if par is not None else None
+        c = chi.get("link") if chi is not None else None
+        if p not in links or c not in links:
+            raise RobotError(
+                f"{name}: joint '{jn}'",
+                f"parent {p!r}, child {c!r}",
+                "existing parent and child links",
+            )
+        if c in parent_of:
+            raise RobotError(
+                f"{name}: link '{c}'",
+                f"two parents ({parent_of[c]}, {p})",
+                "one parent joint per link",
+            )
+        parent_of[c] = p
+        children.setdefault(p, []).append(c)
+        for o in j.iter("origin"):
+            _numbers(o.get("xyz"), f"{name}: joint '{jn}' origin xyz", 3)
+            _numbers(o.get("rpy"), f"{name}: joint '{jn}' origin rpy", 3)
+        ax = j.find("axis")
+        if ax is not None and j.get("type") in ("revolute", "continuous", "prismatic"):
+            v = _numbers(ax.get("xyz"), f"{name}: joint '{jn}' axis", 3)
+            if v and math.sqrt(sum(x * x for x in v)) < 1e-9:
+                raise RobotError(f"{name}: joint '{jn}' axis", ax.get("xyz"), "a non-zero axis")
+        lim = j.find("limit")
+        if lim is not None:
+            for k in ("lower", "upper", "effort", "velocity"):
+                _numbers(lim.get(k), f"{name}: joint '{jn}' limit {k}", 1)
+    # cycle check: walk up from every link
+    for start in links:
+        seen = {start}
+        node = start
+        while node in parent_of:
+            node = parent_of[node]
+            if node in seen:
+                raise RobotError(
+                    f"{name}: joint graph", f"a cycle through link '{node}'", "a tree of links"
+                )
+            seen.add(node)
+    roots = [ln for ln in links if ln not in parent_of]
+    if len(roots) != 1:
+        raise RobotError(
+            f"{name}: joint graph", f"{len(roots)} root links", "exactly one root link"
+        )
+
+
+__all__ = ["MAX_URDF_BYTES", "check_urdf", "resolve_resource"]
