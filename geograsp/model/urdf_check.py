@@ -20,6 +20,7 @@ expanded by it either.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 import xml.etree.ElementTree as ET
@@ -59,30 +60,34 @@ def _inside(p: Path, roots: Sequence[Path]) -> bool:
 def resolve_resource(uri: str, urdf: Path, package_dirs: Sequence[Path]) -> Path:
     """Resolve a mesh/include reference of a URDF to a path inside the allowed folders.
 
-    ``package://pkg/rest`` is looked up in each package folder (``<dir>/pkg/rest``);
-    ``file://`` and plain paths are taken relative to the URDF's folder.
+    ``package://pkg/rest`` is looked up in each package folder (``<dir>/pkg/rest``, which must
+    stay inside ``<dir>``); ``file://`` and plain paths must lie inside the URDF's own folder or
+    example-robot-data.
 
     Raises:
-        RobotError: the reference leaves the allowed folders (the path is named).
+        RobotError: the reference leaves the allowed folders (the file and path are named).
     """
-    roots = [urdf.parent.resolve(), *(Path(d).resolve() for d in package_dirs)]
+    fld = f"{urdf.name}: mesh"
     if uri.startswith("package://"):
         rest = uri[len("package://") :]
         if ".." in Path(rest).parts:
-            raise RobotError("urdf mesh", uri, "a path without '..' inside the package folders")
+            raise RobotError(fld, uri, "a package path without '..'")
         for d in package_dirs:
             cand = Path(d) / rest
-            if cand.exists() and _inside(cand, roots):
+            if cand.exists() and _inside(cand, [Path(d).resolve()]):
                 return cand.resolve()
-        # unresolved package paths are not an escape: report them as missing
+        # an unresolved package path is not an escape: the loader reports it as missing
         return (Path(package_dirs[0]) / rest) if package_dirs else Path(rest)
+    roots = [urdf.parent.resolve()]
+    with contextlib.suppress(ImportError, OSError):
+        from geograsp.model.robot import erd_share_dir
+
+        roots.append(erd_share_dir())
     path = uri[len("file://") :] if uri.startswith("file://") else uri
     cand = Path(path) if Path(path).is_absolute() else urdf.parent / path
     if not _inside(cand, roots):
         raise RobotError(
-            "urdf mesh",
-            uri,
-            "a path inside the URDF's folder, its package folders or example-robot-data",
+            fld, uri, "a path inside the URDF's folder, its package folders or example-robot-data"
         )
     return cand.resolve()
 

@@ -1,0 +1,253 @@
+"""Untrusted input: a corpus of bad URDF, scene and batch files (built here). Each gives its
+exact error class, exit code 2 and one line naming the problem, within seconds, and nothing from
+files outside the allowed folders appears in any output."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geograsp.errors import InputError, RobotError, SceneError
+from geograsp.model import build_model, load_scene, parse_scene
+from geograsp.model.robot import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+SECRET = "geograsp-secret-7f3a9c"
+
+GOOD_ROBOT = """<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0.5"/><geometry><box size="0.1 0.1 1.0"/></geometry></collision>
+    {visual}</link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="l1"/>{origin}
+    <axis xyz="{axis}"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  {extra}
+</robot>
+"""
+
+
+def robot_text(visual: str = "", origin: str = "", axis: str = "0 0 1", extra: str = "") -> str:
+    return GOOD_ROBOT.format(visual=visual, origin=origin, axis=axis, extra=extra)
+
+
+def scene_for(urdf: Path, folder: Path) -> Path:
+    s = folder / "scene.yaml"
+    s.write_text(
+        f"robot: {{urdf: {urdf.name}}}\n"
+        "object: {mass: 1.0, shape: {type: sphere, radius: 0.05},"
+        " pose: {position: [0.1, 0, 0.5]}, gravity: false}\n"
+        "contacts: [{link: l1, point: [0.05, 0, 0.5], normal: [1, 0, 0]}]\n"
+    )
+    return s
+
+
+def cli(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "geograsp.pipeline.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+@pytest.fixture()
+def secret(tmp_path: Path) -> Path:
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    f = outside / "secret.txt"
+    f.write_text(SECRET + "\n")
+    return f
+
+
+BAD_URDFS = {
+    "billion_laughs": (
+        '<?xml version="1.0"?>\n<!DOCTYPE robot [\n'
+        + "".join(
+            f' <!ENTITY l{i} "{"&l" + str(i - 1) + ";" if i else "lol"}'
+            f'{("&l" + str(i - 1) + ";") * 9 if i else ""}">\n'
+            for i in range(10)
+        )
+        + ']>\n<robot name="&l9;"><link name="base"/></robot>\n',
+        "without DTD or entity declarations",
+    ),
+    "xxe": (
+        '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY x SYSTEM "file://{secret}">]>\n'
+        '<robot name="r"><link name="&x;"/></robot>\n',
+        "without DTD or entity declarations",
+    ),
+    "truncated": (
+        '<?xml version="1.0"?>\n<robot name="r"><link name="base"><collis',
+        "well-formed XML",
+    ),
+    "not_robot": ('<?xml version="1.0"?>\n<model name="r"/>\n', "a <robot> root element"),
+    "nan_origin": (robot_text(origin='<origin xyz="nan 0 0"/>'), "finite numbers"),
+    "inf_mass": (robot_text().replace('<mass value="1"/>', '<mass value="inf"/>'), "finite"),
+    "zero_axis": (robot_text(axis="0 0 0"), "a non-zero axis"),
+    "duplicate_link": (robot_text(extra='<link name="l1"/>'), "unique link names"),
+    "cycle": (
+        robot_text(
+            extra='<link name="l2"/><joint name="k" type="fixed"><parent link="l1"/>'
+            '<child link="l2"/></joint><joint name="m" type="fixed">'
+            '<parent link="l2"/><child link="base"/></joint>'
+        ),
+        "one parent joint per link|a tree of links|exactly one root",
+    ),
+    "dangling_joint": (
+        robot_text(
+            extra='<joint name="k" type="fixed"><parent link="l1"/><child link="ghost"/></joint>'
+        ),
+        "existing parent and child links",
+    ),
+    "mesh_escape": (
+        robot_text(
+            visual='<visual><geometry><mesh filename="../../../../etc/hostname"/>'
+            "</geometry></visual>"
+        ),
+        "a path inside the URDF's folder",
+    ),
+    "mesh_absolute": (
+        robot_text(visual='<visual><geometry><mesh filename="{secret}"/></geometry></visual>'),
+        "a path inside the URDF's folder",
+    ),
+    "mesh_file_uri": (
+        robot_text(
+            visual='<visual><geometry><mesh filename="file://{secret}"/></geometry></visual>'
+        ),
+        "a path inside the URDF's folder",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_URDFS))
+def test_bad_urdf(case: str, tmp_path: Path, secret: Path) -> None:
+    text, expected = BAD_URDFS[case]
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    urdf = folder / "r.urdf"
+    urdf.write_text(text.replace("{secret}", str(secret)))
+    with pytest.raises(RobotError) as ei:
+        load_robot(urdf=urdf, collision=True)
+    import re
+
+    assert re.search(expected, str(ei.value)), str(ei.value)
+    scene = scene_for(urdf, folder)
+    r = cli("model", str(scene))
+    assert r.returncode == 2, r.stderr
+    assert r.stdout == ""
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("geograsp: error: ")
+    assert "r.urdf" in r.stderr  # the message names the file
+    assert SECRET not in r.stdout + r.stderr
+
+
+def test_random_bytes_and_pinocchio_noise(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    for k, blob in enumerate(
+        [
+            rng.bytes(4096),
+            b"<robot name='r'><link name='a'/><joint name='j' "
+            b"type='revolute'><parent link='a'/><child link='b'/></joint>"
+            b"</robot>",
+        ]
+    ):
+        folder = tmp_path / f"r{k}"
+        folder.mkdir()
+        urdf = folder / "r.urdf"
+        urdf.write_bytes(blob)
+        r = cli("model", str(scene_for(urdf, folder)))
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_enormous_files_fail_fast(tmp_path: Path) -> None:
+    import time
+
+    folder = tmp_path / "big"
+    folder.mkdir()
+    urdf = folder / "r.urdf"
+    with open(urdf, "wb") as fh:
+        fh.truncate(60 * 1024 * 1024)  # sparse: 60 MB of zeros
+    t0 = time.perf_counter()
+    with pytest.raises(RobotError, match="at most"):
+        load_robot(urdf=urdf)
+    scene = folder / "huge.yaml"
+    scene.write_text("# " + "x" * (2 * 1024 * 1024) + "\n")
+    with pytest.raises(SceneError, match="at most"):
+        load_scene(scene)
+    assert time.perf_counter() - t0 < 5.0
+
+
+@pytest.mark.parametrize(
+    "text,field",
+    [
+        ("- 1\n- 2\n", r"scene: got '\[1, 2\]', expected a mapping"),
+        ("robot: !!python/object/apply:os.system ['echo hi']\n", "invalid YAML"),
+        ("robot: {name: panda}\nobject: {mass: .nan}\ncontacts: []\n", "object.mass: got nan"),
+        ("robt: {name: panda}\n", "robt: got 'an unknown key'.*did you mean 'robot'"),
+        ("\x00\x01\x02", "invalid YAML|a mapping|readable UTF-8"),
+    ],
+)
+def test_bad_scene_files(tmp_path: Path, text: str, field: str) -> None:
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    with pytest.raises(SceneError, match=field):
+        build_model(load_scene(f))
+    r = cli("model", str(f))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_scene_stiffness_inf(tmp_path: Path) -> None:
+    import yaml
+
+    data = yaml.safe_load((ROOT / "urdf/scenes/planar_squeeze.yaml").read_text())
+    data["contacts"][0]["stiffness"] = float("inf")
+    with pytest.raises(SceneError, match=r"contacts\[0\].stiffness: got inf"):
+        parse_scene(data, ROOT / "urdf/scenes/planar_squeeze.yaml")
+
+
+def test_bad_batch_file(tmp_path: Path) -> None:
+    f = tmp_path / "b.yaml"
+    f.write_text("scenes: [a.yaml]\nbase: x.yaml\n")
+    r = cli("batch", str(f), "--out", str(tmp_path / "o.parquet"))
+    assert r.returncode == 2 and "either a list of scenes or a generator" in r.stderr
+    assert r.stderr.count("\n") == 1
+
+
+def test_pinocchio_trap_unreachable() -> None:
+    """Adding a frame to the model a user gets does not touch the cached model or its Data."""
+    import pinocchio as pin
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
+    m = gm.robot.model
+    n0 = len(gm.robot.model.frames)
+    for k in range(50):
+        m.addFrame(pin.Frame(f"user{k}", 1, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    assert len(gm.robot.model.frames) == n0  # a copy was edited
+    again = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
+    np.testing.assert_allclose(again.J, gm.J)
+    from geograsp.model.plant import build_plant
+
+    pl = build_plant(gm)
+    pm = pl.model
+    pm.addFrame(pin.Frame("user", 1, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    assert np.isfinite(pl.acceleration(pl.x0, np.zeros(pl.nv), pl.tau_o)).all()
+
+
+def test_fuzz_mutated_scenes_in_a_subprocess() -> None:
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "fuzz_scenes.py"), "150"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert "FUZZ OK" in r.stdout
+
+
+def test_input_error_is_value_error() -> None:
+    assert issubclass(SceneError, ValueError) and issubclass(RobotError, InputError)
