@@ -167,3 +167,31 @@ def test_recording_text_is_ascii() -> None:
         ascii_text("ker Gᵀ ∩ ker G, ‖e_uc‖ ≥ 1, Γ_uc")
         == "ker G^T  cap  ker G, ||e_uc|| >= 1, Gamma_uc"
     )
+
+
+def test_batch_robot_asset_and_small_grasp_files(tmp_path: Path) -> None:
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    spec = load_spec(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    run_batch(spec, tmp_path / "r.parquet", limit=2, record_dir=tmp_path / "rec", quiet=True)
+    asset = tmp_path / "rec" / "robot.rrd"
+    grasp = tmp_path / "rec" / "grasp_000000.rrd"
+    assert verify(asset) and verify(grasp)
+    a_chunks = (
+        rerun_chunk.RrdReader(str(asset)).stream().filter(components="Asset3D:blob").to_chunks()
+    )
+    g_chunks = (
+        rerun_chunk.RrdReader(str(grasp)).stream().filter(components="Asset3D:blob").to_chunks()
+    )
+    assert len(a_chunks) >= 16 and len(g_chunks) == 0  # meshes once, in the asset
+    paths = set(rerun_chunk.RrdReader(str(grasp)).store().schema().entity_paths())
+    assert "/world/grasp/tf/joint_1.0" in paths and "/world/grasp/object" in paths
+    assert grasp.stat().st_size < asset.stat().st_size / 2
+
+
+def test_demo_writes_a_recording(tmp_path: Path) -> None:
+    out = tmp_path / "demo.rrd"
+    assert main(["demo", "--out", str(tmp_path), "--record", str(out)]) == 0
+    assert verify(out)
+    paths = set(rerun_chunk.RrdReader(str(out)).store().schema().entity_paths())
+    assert {"/world/decoupled/object", "/world/baseline/object"} <= paths

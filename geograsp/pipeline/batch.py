@@ -448,9 +448,10 @@ def evaluate(
                 Path(record_dir) / f"grasp_{grasp_id:06d}.rrd",
                 gm,
                 a,
-                {"decoupled": run} if run is not None else None,
+                {"grasp": run} if run is not None else None,
                 robot=False,
                 recording_id=f"grasp-{grasp_id:06d}",
+                analysis_name="grasp",
             )
             times["record"] = time.perf_counter() - t0
     except GeograspError as e:
@@ -812,7 +813,9 @@ def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
     with _sigterm_exits():
         try:
             rec.save(str(record_dir / "robot.rrd"))
-            _log_robot(rec, gm, "decoupled", "/world/decoupled", np.zeros(1), gm.q0[None, :])
+            _log_robot(
+                rec, gm, "grasp", "/world/grasp", np.zeros(1), gm.q0[None, :], joints=False
+            )  # each grasp file animates its own joints
         finally:
             rec.disconnect()
 

@@ -165,7 +165,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     from geograsp.pipeline.demo import run_demo
 
-    print(run_demo(Path(args.out)))
+    print(run_demo(Path(args.out), Path(args.record) if args.record else None))
     return 0
 
 
@@ -255,6 +255,12 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="the paper's case end to end: analysis, both controllers, figures"
     )
     sd.add_argument("--out", default="recordings", help="output folder")
+    sd.add_argument(
+        "--record",
+        default=None,
+        metavar="PATH",
+        help="recording path (default <out>/paper_demo.rrd)",
+    )
     sd.set_defaults(func=_cmd_demo)
     sb = sub.add_parser("batch", help="evaluate many grasps into a Parquet table")
     sb.add_argument("spec", help="batch spec YAML (scene list or generator)")

@@ -26,7 +26,7 @@ def paper_scene() -> Path:
     )
 
 
-def run_demo(out: Path) -> str:
+def run_demo(out: Path, record: Path | None = None) -> str:
     """Analysis, both controllers on the linear and nonlinear plants, figures and a Rerun
     recording (decoupled and baseline side by side) under ``out``."""
     gm = build_model(load_scene(paper_scene()))
@@ -53,7 +53,7 @@ def run_demo(out: Path) -> str:
     from geograsp.pipeline.record import write_recording
 
     rrd = write_recording(
-        out / "paper_demo.rrd",
+        record or out / "paper_demo.rrd",
         gm,
         runs["decoupled", "linear"].analysis,
         {"decoupled": runs["decoupled", "linear"], "baseline": runs["baseline", "linear"]},

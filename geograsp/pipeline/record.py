@@ -283,17 +283,19 @@ def write_recording(
     robot: bool = True,
     recording_id: str | None = None,
     max_rate: float = 100.0,
+    analysis_name: str = "analysis",
 ) -> Path:
     """Write one .rrd with the grasp, its analysis and the given runs (see module docstring).
 
-    ``robot=False`` leaves the robot out (a batch writes it once to an asset file, for
-    ``rerun --asset robot.rrd grasp_*.rrd``). Arrows are logged at most ``max_rate`` [Hz];
-    series and joints at every simulation step.
+    ``robot=False`` leaves the robot's meshes and static transforms out (a batch writes them
+    once to ``robot.rrd``, for ``rerun --asset robot.rrd grasp_*.rrd``); its joints are still
+    animated. Arrows are logged at most ``max_rate`` [Hz]; series at every simulation step.
+    ``analysis_name``: the subtree of a recording without runs.
     """
     import rerun as rr
 
     runs = dict(runs or {})
-    names = list(runs) or ["analysis"]
+    names = list(runs) or [analysis_name]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rid = recording_id or f"grasp-{path.stem}"
@@ -404,8 +406,7 @@ def _log_run(
     rec.log(base, rr.Transform3D(translation=offset), static=True)
     time, q, pos, quat = _configurations(gm, run, max_rate)
     tl = [rr.TimeColumn("sim_time", duration=time)]
-    if robot:
-        _log_robot(rec, gm, name, base, time, q)
+    _log_robot(rec, gm, name, base, time, q, meshes=robot)
     # object pose over time, shape and Γ_uc below it
     rec.send_columns(
         f"{base}/object",
@@ -480,7 +481,18 @@ def _log_run(
         )
 
 
-def _log_robot(rec: Any, gm: GraspModel, name: str, base: str, time: Array, q: Array) -> None:
+def _log_robot(
+    rec: Any,
+    gm: GraspModel,
+    name: str,
+    base: str,
+    time: Array,
+    q: Array,
+    meshes: bool = True,
+    joints: bool = True,
+) -> None:
+    """The robot of subtree ``name``: meshes and static transforms (``meshes``), then the
+    joint transforms over time. Without meshes the file relies on an asset file for them."""
     import rerun as rr
 
     urdf = Path(gm.robot.urdf)
@@ -488,13 +500,16 @@ def _log_robot(rec: Any, gm: GraspModel, name: str, base: str, time: Array, q: A
         tree = rr.urdf.UrdfTree.from_file_path(
             str(urdf), entity_path_prefix=f"robot_{name}", frame_prefix=f"{name}/"
         )
-        tree.log_urdf_to_recording(rec)
+        if meshes:
+            tree.log_urdf_to_recording(rec)
     root = tree.root_link().name
     rec.log(
         f"{base}/robot_root",
         rr.Transform3D(parent_frame=f"tf#{base}", child_frame=f"{name}/{root}"),
         static=True,
     )
+    if not joints:
+        return
     model = gm.robot._model
     tl = [rr.TimeColumn("sim_time", duration=time)]
     import warnings
