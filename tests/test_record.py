@@ -195,3 +195,58 @@ def test_demo_writes_a_recording(tmp_path: Path) -> None:
     assert verify(out)
     paths = set(rerun_chunk.RrdReader(str(out)).store().schema().entity_paths())
     assert {"/world/decoupled/object", "/world/baseline/object"} <= paths
+
+
+def _lavapipe() -> bool:
+    icd = Path("/usr/share/vulkan/icd.d")
+    return icd.is_dir() and any("lvp" in p.name for p in icd.iterdir())
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _lavapipe(), reason="needs Mesa's lavapipe (apt mesa-vulkan-drivers)")
+def test_headless_screenshot(paper_recording, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """The stored blueprint renders in the headless viewer (no glyph panic, a real image)."""
+    from rerun.experimental import ViewerClient
+
+    path, _ = paper_recording
+    port = 9881
+    p = subprocess.Popen(
+        [
+            _rerun_binary(),
+            "--headless",
+            "--renderer",
+            "vulkan",
+            "--port",
+            str(port),
+            "--window-size",
+            "1280x720",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        client = None
+        for _ in range(60):
+            try:
+                client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+                client.get_state()
+                break
+            except Exception:
+                time.sleep(0.5)
+        assert client is not None
+        client.open(str(path))
+        for _ in range(60):
+            st = client.get_state()
+            if not st.loading and st.recordings:
+                break
+            time.sleep(0.3)
+        client.set_time("sim_time", duration=1.5, play_state="paused")
+        time.sleep(4)
+        out = tmp_path / "shot.png"
+        client.save_screenshot(str(out))
+        assert out.is_file() and out.stat().st_size > 20_000
+    finally:
+        p.terminate()
+        _, err = p.communicate(timeout=30)
+    assert "panicked" not in err
