@@ -670,20 +670,24 @@ def lqr_gain(A: object, B: object, margin: float | None = None) -> Array:
         return np.zeros((b.shape[1], 0))
     omega = time_scale(a)
     alpha = 0.1 * omega if margin is None else float(margin)
+    # solve in the balanced coordinates x = D x_b, where the weight is the identity: the
+    # same problem as Q = D⁻² in the original ones, but a well-conditioned Hamiltonian
     d = _balance(a)
+    ab = a * (1.0 / d)[:, None] * d[None, :]
     bn = b / d[:, None]
-    Q = np.diag(1.0 / d**2)
     rho = (_norm2(bn) / omega) ** 2 or 1.0
     R = rho * np.eye(b.shape[1])
-    P = _care(a + alpha * np.eye(n), b, Q, R)
+    Q = np.eye(n)
+    P = _care(ab + alpha * np.eye(n), bn, Q, R)
     if P is None:
         try:
-            P = sla.solve_continuous_are(a + alpha * np.eye(n), b, Q, R)
+            P = sla.solve_continuous_are(ab + alpha * np.eye(n), bn, Q, R)
         except (np.linalg.LinAlgError, ValueError) as e:
             raise SolverError(
                 f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
             ) from None
-    return np.asarray(-np.linalg.solve(R, b.T @ P))
+    Gb = -np.linalg.solve(R, bn.T @ P)  # u = Gb x_b = Gb D⁻¹ x
+    return np.asarray(Gb / d[None, :])
 
 
 def _care(A: Array, B: Array, Q: Array, R: Array) -> Array | None:
@@ -701,19 +705,31 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> Array | None:
     except (np.linalg.LinAlgError, ValueError):
         return None
     P = (P + P.T) / 2
+    if not np.all(np.isfinite(P)):
+        return None
+    # accuracy the problem allows: ~ eps · cond(Z11) (scipy's QZ solver does no better)
     res = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
     scale = np.linalg.norm(A.T @ P, 1) + np.linalg.norm(Q, 1) + 1e-300
-    if not np.all(np.isfinite(P)) or np.linalg.norm(res, 1) > 1e-8 * scale:
+    cond = np.linalg.cond(Z[:n, :n])
+    if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps * cond) * scale:
+        return None
+    # and the regulator it gives is stabilizing
+    ev = np.linalg.eigvals(A - B @ np.linalg.solve(R, B.T @ P))
+    if not np.all(ev.real < 0):
         return None
     return np.asarray(P)
 
 
 def time_scale(M: Array) -> float:
-    """RMS modulus of the nonzero eigenvalues of ``M`` (``‖M‖₂``, or 1, when all vanish)."""
+    """RMS modulus of the nonzero eigenvalues of ``M`` (``‖M‖``, or 1, when all vanish).
+
+    "Nonzero" is relative to the largest modulus (``> 1e-6 max |λ|``), so rounding-level
+    eigenvalues of integrators and rigid modes do not dilute the mean."""
     n = M.shape[0]
     ev = np.linalg.eigvals(M) if n else np.zeros(0)
     mods = np.abs(ev)
-    nz = mods[mods > 1e-9 * max(_norm2(M), 1e-300)]
+    top = float(mods.max()) if mods.size else 0.0
+    nz = mods[mods > 1e-6 * top] if top > 0 else mods[:0]
     return float(np.sqrt(np.mean(nz**2))) if nz.size else (_norm2(M) or 1.0)
 
 
