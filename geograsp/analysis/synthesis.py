@@ -86,13 +86,7 @@ class Controller:
 
     def augmented(self) -> tuple[Array, Array]:
         """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
-        lin = self.linear
-        r = self.T.shape[0]
-        A = np.block(
-            [[lin.A + lin.B_tau @ self.F, lin.B_tau @ self.K_z], [-self.T, np.zeros((r, r))]]
-        )
-        Bref = np.vstack([np.zeros((lin.n, r)), np.eye(r)])
-        return A, Bref
+        return augmented_loop(self.linear.A, self.linear.B_tau, self.F, self.K_z, self.T)
 
     def spectral_abscissa(self) -> float:
         """``max Re λ`` of the augmented closed loop."""
@@ -105,6 +99,18 @@ class Controller:
         if self.invariance_residual is not None:
             ok = ok and self.invariance_residual <= rtol
         return bool(ok)
+
+
+def augmented_loop(A: Array, B: Array, F: Array, K_z: Array, T: Array) -> tuple[Array, Array]:
+    """``[[A + B F, B K_z], [−T, 0]]`` and ``[0; I]``: state feedback plus integrators of the
+    tracked outputs ``y = T x`` (``ż = y_ref − y``)."""
+    r = T.shape[0]
+    Aa = np.block([[A + B @ F, B @ K_z], [-T, np.zeros((r, r))]])
+    return Aa, np.vstack([np.zeros((A.shape[0], r)), np.eye(r)])
+
+
+def _loop_eigenvalues(lin: LinearModel, F: Array, K_z: Array, T: Array) -> Array:
+    return _sorted(np.linalg.eigvals(augmented_loop(lin.A, lin.B_tau, F, K_z, T)[0]))
 
 
 def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
@@ -221,11 +227,7 @@ def synthesize(
     G = Gaug[:, :nR] @ R.T
     F = F0 + U @ G
     K_z = U @ Gaug[:, nR:]
-    ctrl_tmp = Controller(
-        "decoupled", route, lin, F, K_z, T, W, U, S, R, np.zeros(0), np.zeros(0), None, rank_ok, 0.0
-    )
-    Acl, _ = ctrl_tmp.augmented()
-    ev = _sorted(np.linalg.eigvals(Acl))
+    ev = _loop_eigenvalues(lin, F, K_z, T)
     resid = invariance_residual(lin, F, S)
     placed = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
     err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
@@ -268,37 +270,19 @@ def baseline(
     base = lin.J.T @ W @ np.linalg.pinv(H)
 
     def make(k: float) -> Controller:
-        c = Controller(
-            "baseline",
-            "baseline",
-            lin,
-            F,
-            k * base,
-            T,
-            W,
-            None,
-            None,
-            None,
-            np.zeros(0),
-            np.zeros(0),
-            None,
-            None,
-            0.0,
-        )
-        Acl, _ = c.augmented()
-        ev = _sorted(np.linalg.eigvals(Acl))
+        K_z = k * base
         return Controller(
             "baseline",
             "baseline",
             lin,
             F,
-            k * base,
+            K_z,
             T,
             W,
             None,
             None,
             None,
-            ev,
+            _loop_eigenvalues(lin, F, K_z, T),
             np.zeros(0),
             None,
             None,
@@ -327,4 +311,11 @@ def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
     return y / nrm
 
 
-__all__ = ["Controller", "baseline", "invariance_residual", "reference_direction", "synthesize"]
+__all__ = [
+    "Controller",
+    "augmented_loop",
+    "baseline",
+    "invariance_residual",
+    "reference_direction",
+    "synthesize",
+]

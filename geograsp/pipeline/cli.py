@@ -174,6 +174,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"geograsp: error: {message}\n")
 
 
+def _output_args(p: argparse.ArgumentParser) -> None:
+    """``--json`` and ``--record [PATH]``, shared by analyze and simulate."""
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.add_argument(
+        "--record",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     p = _Parser(
@@ -198,15 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     sm.set_defaults(func=_cmd_model)
     sa = sub.add_parser("analyze", help="structure, internal forces, H1/H2, V* test, K repair")
     sa.add_argument("scene", help="scene YAML file")
-    sa.add_argument("--json", action="store_true", help="print one JSON document")
-    sa.add_argument(
-        "--record",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="PATH",
-        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
-    )
+    _output_args(sa)
     sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
     sa.add_argument(
         "--geometric",
@@ -241,15 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="constant disturbance wrench on the object, object axes (d numbers)",
     )
-    ss_.add_argument("--json", action="store_true", help="print one JSON document")
-    ss_.add_argument(
-        "--record",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="PATH",
-        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
-    )
+    _output_args(ss_)
     ss_.set_defaults(func=_cmd_simulate)
     sd = sub.add_parser(
         "demo", help="the paper's case end to end: analysis, both controllers, figures"

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from geograsp.analysis.synthesis import Controller
+from geograsp.analysis.synthesis import Controller, augmented_loop
 from geograsp.errors import InputError
 from geograsp.model.grasp import GraspModel
 
@@ -230,9 +230,7 @@ def simulate_nonlinear(
     from geograsp.analysis.linear import LinearModel
 
     lin_g = LinearModel.from_matrices(lin.J, lin.G, lin.K, lin.B, lin.Mh, lin.Mo, K_geo)
-    Jcl = np.block(
-        [[lin_g.A + lin_g.B_tau @ ctrl.F, lin_g.B_tau @ ctrl.K_z], [-ctrl.T, np.zeros((r, r))]]
-    )
+    Jcl, _ = augmented_loop(lin_g.A, lin_g.B_tau, ctrl.F, ctrl.K_z, ctrl.T)
     step_inv = np.linalg.inv(np.eye(Jcl.shape[0]) - dt * Jcl)
     P = internal_force_projector(lin.G, lin.K)
     WtP = ctrl.W.T @ P
