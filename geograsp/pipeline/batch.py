@@ -277,8 +277,9 @@ def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, 
 
 def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> dict[str, float]:
     """Close the ``closing.joints`` in order until their link touches the object: each starts at
-    its open value and moves towards the base q0 value (and on, to the joint limit); bisection
-    on ``distance + penetration = 0`` for the geometry carried by the joint. Returns the angles."""
+    its open value and moves towards the base q0 value (and on, to the joint limit); Brent's
+    method on ``distance + penetration = 0`` for the geometry carried by the joint. Returns the
+    angles."""
     import pinocchio as pin
 
     from geograsp.model.grasp import _distance, _geom_placement, _set_q0, object_geometry
@@ -337,14 +338,12 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
             angles[jname] = a1
             q[j.idx_q] = a1
             continue
-        for _ in range(24):
-            mid = 0.5 * (a0 + a1)
-            if f(mid) > 0:
-                a0 = mid
-            else:
-                a1 = mid
-        angles[jname] = a1
-        q[j.idx_q] = a1
+        # Brent's method on the bracket (about 8 distance queries instead of 24 bisections)
+        from scipy.optimize import brentq
+
+        root = float(brentq(f, a0, a1, xtol=1e-6, maxiter=60))
+        angles[jname] = root
+        q[j.idx_q] = root
     data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
     return angles
 
