@@ -155,24 +155,68 @@ def _kernel_abs(M: Array, atol: float) -> Array:
     return Vt[r:].T.copy()
 
 
-def orth(A: object, rtol: float = RTOL) -> Array:
-    """Orthonormal basis of ``im A``; singular values ``≤ rtol·σ_max(A)`` count as zero."""
-    a = _as_matrix(A, "A")
+def _orth_rel(a: Array, rtol: float) -> Array:
+    """Orthonormal basis of ``im a`` from one SVD, threshold ``rtol·σ_max(a)``."""
     if a.size == 0:
         return np.zeros((a.shape[0], 0))
-    return _orth_abs(a, rtol * _norm2(a))
+    U, s, _ = np.linalg.svd(a, full_matrices=False)
+    r = int(np.sum(s > rtol * s[0])) if s[0] > 0 else 0
+    return U[:, :r].copy()
+
+
+def orth(A: object, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of ``im A``; singular values ``≤ rtol·σ_max(A)`` count as zero."""
+    return _orth_rel(_as_matrix(A, "A"), rtol)
 
 
 def kernel(A: object, rtol: float = RTOL) -> Array:
     """Orthonormal basis of ``ker A``; singular values ``≤ rtol·σ_max(A)`` count as zero."""
     a = _as_matrix(A, "A")
-    return _kernel_abs(a, rtol * _norm2(a))
+    n = a.shape[1]
+    if a.shape[0] == 0 or n == 0:
+        return np.eye(n)
+    _, s, Vt = np.linalg.svd(a, full_matrices=True)
+    r = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
+    return Vt[r:].T.copy()
+
+
+_ORTHONORMAL_TOL = 1e-13
+
+
+def _is_orthonormal(v: Array) -> bool:
+    """``‖VᵀV − I‖_max ≤ 1e-13``: already an orthonormal basis (one k×k product to check,
+    against an SVD to rebuild it)."""
+    k = v.shape[1]
+    if k == 0 or k > v.shape[0]:
+        return k == 0
+    g = v.T @ v
+    g[np.diag_indices(k)] -= 1.0
+    return bool(np.max(np.abs(g)) <= _ORTHONORMAL_TOL)
 
 
 def _basis(V: object, name: str, n: int | None = None, rtol: float = RTOL) -> Array:
-    """Orthonormal basis of the subspace spanned by the columns of ``V``."""
+    """Orthonormal basis of the subspace spanned by the columns of ``V`` (``V`` itself when its
+    columns are orthonormal already, as every basis this module returns is)."""
     v = _as_matrix(V, name, rows=n)
-    return orth(v, rtol)
+    return v if _is_orthonormal(v) else _orth_rel(v, rtol)
+
+
+def canonical_basis(V: object, rtol: float = RTOL) -> Array:
+    """The orthonormal basis of ``im V`` nearest the coordinate axes, a function of the subspace
+    alone: Gram–Schmidt of the columns of ``P_V = V Vᵀ`` in the order a column-pivoted QR picks
+    them (the identity for the whole space).
+
+    Designs that weight coordinates (LQR with balancing) on a subspace use it, so that the gain
+    does not depend on which basis of the subspace a caller happened to pass in."""
+    v = _basis(V, "V", rtol=rtol)
+    n, k = v.shape
+    if k == n:
+        return np.eye(n)
+    if k == 0:
+        return v
+    Q, Rr, _ = sla.qr(v @ v.T, pivoting=True, mode="economic")
+    sgn = np.where(np.diag(Rr)[:k] < 0, -1.0, 1.0)
+    return np.asarray(Q[:, :k] * sgn[None, :])
 
 
 def complement(V: object, n: int | None = None, rtol: float = RTOL) -> Array:
@@ -1024,6 +1068,7 @@ __all__ = [
     "DecouplingTest",
     "Friend",
     "butterworth",
+    "canonical_basis",
     "complement",
     "contains",
     "controllability_subspace",

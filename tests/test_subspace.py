@@ -207,6 +207,29 @@ def test_subspace_distance_ignores_basis() -> None:
     assert abs(ss.subspace_distance(np.eye(3)[:, :1], np.eye(3)[:, 1:2]) - 1.0) < 1e-12
 
 
+def test_canonical_basis_depends_on_the_subspace_only() -> None:
+    rng = np.random.default_rng(11)
+    for n, k in ((6, 3), (10, 1), (9, 8)):
+        V = rng.standard_normal((n, k))
+        C = ss.canonical_basis(V)
+        Theta, _ = np.linalg.qr(rng.standard_normal((k, k)))
+        C2 = ss.canonical_basis(2.5 * V @ Theta)  # another (non-orthonormal) basis
+        assert np.allclose(C.T @ C, np.eye(k), atol=1e-12)
+        assert ss.subspace_distance(C, V) < 1e-12
+        assert np.allclose(C, C2, atol=1e-10)
+    assert np.array_equal(ss.canonical_basis(rng.standard_normal((4, 4))), np.eye(4))
+    assert ss.canonical_basis(np.zeros((5, 0))).shape == (5, 0)
+
+
+def test_orthonormal_basis_passes_through_and_others_are_rebuilt() -> None:
+    rng = np.random.default_rng(12)
+    Q, _ = np.linalg.qr(rng.standard_normal((7, 3)))
+    assert np.array_equal(ss.projector(Q), Q @ Q.T)
+    M = Q @ np.diag([1.0, 1e-3, 1e-12])  # rank 2 at rtol 1e-9
+    P = ss.projector(M)
+    assert np.isclose(np.trace(P), 2.0) and np.allclose(P @ P, P, atol=1e-12)
+
+
 def test_bad_input_messages() -> None:
     with pytest.raises(InputError, match=r"A.shape: got \(2, 3\), expected a square matrix"):
         ss.max_controlled_invariant(np.zeros((2, 3)), np.zeros((2, 1)), np.eye(2))

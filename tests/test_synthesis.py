@@ -35,7 +35,8 @@ def test_paper_decoupled_squeezes_without_moving(paper) -> None:  # type: ignore
     gm, lin, a = paper
     c = synthesize(lin, a)
     assert c.route == "theorem1" and c.rank_condition and c.check()
-    sim = simulate_linear(c, gm, 1.0, 20.0)
+    # ten time constants of the slowest closed-loop mode
+    sim = simulate_linear(c, gm, 1.0, max(20.0, 10.0 / -c.spectral_abscissa()))
     assert abs(sim.metrics.e_ti_final_norm - 1.0) < 1e-3
     assert sim.metrics.e_uc_max < 1e-9
 

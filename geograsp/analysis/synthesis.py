@@ -197,7 +197,8 @@ def synthesize(
     W = _tracked_basis(a)
     r = W.shape[1]
     probe = ss.friend(A, B, S, assign=False)
-    R = probe.R
+    # the outer-loop design weights coordinates of R_S: take the basis the subspace defines
+    R = ss.canonical_basis(probe.R)
     got, target, _ = output_reachable_rank(E_ti, R)
     rank_ok = bool(got == target)
     U = ss.input_selection(B, S)
