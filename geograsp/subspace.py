@@ -112,13 +112,19 @@ class _Balanced:
 
     def __init__(self, A: Array) -> None:
         self.D = _balance(A)
+        self.unit = bool(np.all(self.D == 1.0))
         Ab = A * (1.0 / self.D)[:, None] * self.D[None, :]
         self.norm = _norm2(Ab) or 1.0
         self.a = Ab / self.norm
 
     def sub_in(self, V: Array, rtol: float) -> Array:
         """Subspace ``D⁻¹ V`` (orthonormal)."""
-        return _orth_abs(orth(V / self.D[:, None], rtol) if V.shape[1] else V, rtol)
+        n, k = V.shape
+        if k == 0 or k == n:
+            return np.eye(n) if k else V
+        if self.unit and _is_orthonormal(V):
+            return V
+        return _orth_abs(orth(V / self.D[:, None], rtol), rtol)
 
     def mat_in(self, B: Array) -> Array:
         """Input matrix ``D⁻¹ B``."""
@@ -126,8 +132,11 @@ class _Balanced:
 
     def sub_out(self, V: Array, rtol: float) -> Array:
         """Subspace ``D V`` (orthonormal) in the original coordinates."""
-        if V.shape[1] == 0:
-            return V
+        n, k = V.shape
+        if k == 0 or k == n:
+            return np.eye(n) if k else V
+        if self.unit:
+            return V if _is_orthonormal(V) else orth(V, rtol)
         return orth(V * self.D[:, None], rtol)
 
 
@@ -661,7 +670,8 @@ class Friend:
         external_fixed: eigenvalues on :math:`\mathcal{X}/\mathcal{V}` no friend can move.
         invariance_residual: :math:`\|(I-P_\mathcal{V})(A+BF)V\|_2 / \|A\|_2`.
         spectrum_error: largest relative miss of a requested eigenvalue (0 when none requested).
-        gain_norm: ``‖F‖₂``.
+        U: m × k input selection, ``im(B U) = im B ∩ V`` with ``B U`` of full column rank: the
+            inputs that act inside V (feedback through them keeps V invariant).
     """
 
     F: Array
@@ -673,7 +683,12 @@ class Friend:
     external_fixed: Array
     invariance_residual: float
     spectrum_error: float
-    gain_norm: float
+    U: Array
+
+    @property
+    def gain_norm(self) -> float:
+        """``‖F‖₂``."""
+        return _norm2(self.F)
 
     @property
     def eigenvalues(self) -> Array:
@@ -694,15 +709,30 @@ class Friend:
         return self.invariance_residual <= rtol and self.spectrum_error <= 1e3 * rtol
 
 
-def lqr_gain(A: object, B: object, margin: float | None = None) -> Array:
-    r"""Gain ``G`` of a linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a
-    guaranteed stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
+@dataclass(frozen=True)
+class Regulator:
+    """An LQR design ``u = G x`` and the spectrum of ``A + B G`` it achieved (sorted).
+
+    Attributes:
+        G: m × n gain. eigenvalues: closed-loop eigenvalues (each ``Re λ < −margin``).
+        margin: the stability margin it was designed for [1/s].
+    """
+
+    G: Array
+    eigenvalues: Array
+    margin: float
+
+
+def lqr(A: object, B: object, margin: float | None = None, omega: float | None = None) -> Regulator:
+    r"""Linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a guaranteed
+    stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
 
     Weights come from the system's own scales: with the balancing ``D`` of ``A`` (exact powers
     of two), ``Q = D⁻²`` (unit weight on the balanced state) and ``R = (‖D⁻¹B‖₂/ω)² I`` with
-    ``ω`` the RMS modulus of the nonzero eigenvalues of ``A`` (its time scale). The Riccati
-    equation is solved for ``A + margin·I`` (default margin ``0.1 ω``). This keeps gains of the
-    order of the plant's own (a Butterworth pattern through few inputs can need 1e5 times more).
+    ``ω`` the time scale (default :func:`time_scale` of ``A``, the RMS modulus of its nonzero
+    eigenvalues). The Riccati equation is solved for ``A + margin·I`` (default margin ``0.1 ω``).
+    This keeps gains of the order of the plant's own (a Butterworth pattern through few inputs
+    can need 1e5 times more).
 
     Raises:
         SolverError: the pair is not stabilizable with that margin.
@@ -711,57 +741,75 @@ def lqr_gain(A: object, B: object, margin: float | None = None) -> Array:
     n = a.shape[0]
     b = _as_matrix(B, "B", rows=n)
     if n == 0:
-        return np.zeros((b.shape[1], 0))
-    omega = time_scale(a)
-    alpha = 0.1 * omega if margin is None else float(margin)
+        return Regulator(np.zeros((b.shape[1], 0)), np.zeros(0, dtype=complex), 0.0)
+    om = time_scale(a) if omega is None else float(omega)
+    alpha = 0.1 * om if margin is None else float(margin)
     # solve in the balanced coordinates x = D x_b, where the weight is the identity: the
     # same problem as Q = D⁻² in the original ones, but a well-conditioned Hamiltonian
     d = _balance(a)
-    ab = a * (1.0 / d)[:, None] * d[None, :]
+    ab = a * (1.0 / d)[:, None] * d[None, :] + alpha * np.eye(n)
     bn = b / d[:, None]
-    rho = (_norm2(bn) / omega) ** 2 or 1.0
+    rho = (_norm2(bn) / om) ** 2 or 1.0
     R = rho * np.eye(b.shape[1])
     Q = np.eye(n)
-    P = _care(ab + alpha * np.eye(n), bn, Q, R)
-    if P is None:
+    got = _care(ab, bn, Q, R)
+    if got is None:
         try:
-            P = sla.solve_continuous_are(ab + alpha * np.eye(n), bn, Q, R)
+            P = sla.solve_continuous_are(ab, bn, Q, R)
         except (np.linalg.LinAlgError, ValueError) as e:
             raise SolverError(
                 f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
             ) from None
-    Gb = -np.linalg.solve(R, bn.T @ P)  # u = Gb x_b = Gb D⁻¹ x
-    return np.asarray(Gb / d[None, :])
+        ev = np.linalg.eigvals(ab - bn @ (bn.T @ P) / rho)
+    else:
+        P, ev = got
+    Gb = -(bn.T @ P) / rho  # u = Gb x_b = Gb D⁻¹ x
+    # eig(A + B G) = eig(D⁻¹(A + B G)D) = eig of the shifted closed loop, minus the shift
+    return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
 
 
-def _care(A: Array, B: Array, Q: Array, R: Array) -> Array | None:
+def lqr_gain(
+    A: object, B: object, margin: float | None = None, omega: float | None = None
+) -> Array:
+    """The gain ``G`` of :func:`lqr`."""
+    return lqr(A, B, margin, omega).G
+
+
+def _sorted(ev: Array) -> Array:
+    return ev[np.lexsort((ev.imag, ev.real))]
+
+
+def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     """Stabilizing solution of ``AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0`` by the Schur method (Laub):
     the stable invariant subspace of the Hamiltonian from one ordered real Schur form, several
-    times cheaper than scipy's QZ-based solver on these sizes. ``None`` (use scipy) when the
-    stable subspace has the wrong dimension or the residual is not small."""
+    times cheaper than scipy's QZ-based solver on these sizes. Returns ``(P, eig(A − B R⁻¹BᵀP))``,
+    or ``None`` (use scipy) when the stable subspace has the wrong dimension, the residual is not
+    small or the regulator is not stabilizing."""
     n = A.shape[0]
     H = np.block([[A, -B @ np.linalg.solve(R, B.T)], [-Q, -A.T]])
     try:
         _, Z, sdim = sla.schur(H, output="real", sort="lhp")
         if sdim != n:
             return None
-        P = np.linalg.solve(Z[:n, :n].T, Z[n:, :n].T).T
+        lu = sla.lu_factor(Z[:n, :n].T, check_finite=False)
+        P = sla.lu_solve(lu, Z[n:, :n].T, check_finite=False).T
+        rcond, _ = sla.lapack.dgecon(lu[0], np.linalg.norm(Z[:n, :n], 1), norm="1")
     except (np.linalg.LinAlgError, ValueError):
         return None
     P = (P + P.T) / 2
-    if not np.all(np.isfinite(P)):
+    if not np.all(np.isfinite(P)) or rcond <= 0:
         return None
     # accuracy the problem allows: ~ eps · cond(Z11) (scipy's QZ solver does no better)
-    res = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
+    K = np.linalg.solve(R, B.T @ P)
+    res = A.T @ P + P @ A - P @ B @ K + Q
     scale = np.linalg.norm(A.T @ P, 1) + np.linalg.norm(Q, 1) + 1e-300
-    cond = np.linalg.cond(Z[:n, :n])
-    if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps * cond) * scale:
+    if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps / rcond) * scale:
         return None
     # and the regulator it gives is stabilizing
-    ev = np.linalg.eigvals(A - B @ np.linalg.solve(R, B.T @ P))
+    ev = np.linalg.eigvals(A - B @ K)
     if not np.all(ev.real < 0):
         return None
-    return np.asarray(P)
+    return np.asarray(P), ev
 
 
 def time_scale(M: Array) -> float:
@@ -796,8 +844,10 @@ def friend(
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
-    Construction: solve :math:`AV = VX - BU_0` in least squares and set :math:`F_0 = U_0 V^T`;
-    then place ``internal`` on :math:`\mathcal{R}_\mathcal{V}` through the inputs
+    Construction: the minimum-norm gain that makes V invariant,
+    :math:`F_0 = -\big((I-P_\mathcal{V})B\big)^+ (I-P_\mathcal{V}) A P_\mathcal{V}` (zero when
+    :math:`A\mathcal{V} \subseteq \mathcal{V}` already, e.g. for the whole space); then place
+    ``internal`` on :math:`\mathcal{R}_\mathcal{V}` through the inputs
     :math:`\operatorname{im}B\cap\mathcal{V}` (which keep V invariant), and ``external`` on the
     reachable part of the induced pair on :math:`\mathcal{X}/\mathcal{V}` with a gain that
     vanishes on V. Eigenvalues on :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}` and the unreachable
@@ -824,22 +874,24 @@ def friend(
     A_ = _square(A)
     n = A_.shape[0]
     B_ = _as_matrix(B, "B", rows=n)
+    if method not in ("place", "lqr"):
+        raise InputError("method", method, "'place' or 'lqr'")
     bal = _Balanced(A_)
-    Ab = bal.a * bal.norm  # balanced, not normalized: eigenvalues are those of A
     core = _friend_core(
-        Ab,
+        bal.a * bal.norm,  # balanced, not normalized: eigenvalues are those of A
+        bal.norm,
         bal.mat_in(B_),
         bal.sub_in(_basis(V, "V", n, rtol), rtol),
         internal,
         external,
         rtol,
         assign,
-        method,
+        method == "lqr",
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
     resid = 0.0
-    if v.shape[1]:
+    if 0 < v.shape[1] < n:
         AV = (A_ + B_ @ F) @ v
         resid = _norm2(AV - v @ (v.T @ AV)) / (_norm2(A_) or 1.0)
     return Friend(
@@ -852,47 +904,72 @@ def friend(
         external_fixed=core.external_fixed,
         invariance_residual=resid,
         spectrum_error=core.spectrum_error,
-        gain_norm=_norm2(F),
+        U=core.U,
     )
+
+
+@dataclass(frozen=True)
+class _FriendCore:
+    F: Array
+    V: Array
+    R: Array
+    U: Array
+    internal_assigned: Array
+    internal_fixed: Array
+    external_assigned: Array
+    external_fixed: Array
+    spectrum_error: float
 
 
 def _friend_core(
     a: Array,
+    sa: float,
     b: Array,
     v: Array,
     internal: Sequence[complex] | Array | None,
     external: Sequence[complex] | Array | None,
     rtol: float,
     assign: bool,
-    method: str,
-) -> Friend:
-    """:func:`friend` in (balanced) coordinates where the rank decisions are well posed."""
+    lqr: bool,
+) -> _FriendCore:
+    """:func:`friend` in (balanced) coordinates where the rank decisions are well posed;
+    ``sa = ‖a‖₂``."""
     n = a.shape[0]
     m = b.shape[1]
-    sa = _norm2(a) or 1.0
+    k = v.shape[1]
     an = a / sa
-    bq = orth(b, rtol) if m else np.zeros((n, 0))
-    _require_controlled_invariant(an, bq, v)
-    # F0: A V = V X - B U0 (least squares, exact for a controlled invariant)
-    if v.shape[1] and m:
-        sol, *_ = np.linalg.lstsq(np.hstack([v, -b]), a @ v, rcond=None)
-        U0 = sol[v.shape[1] :]
-        F = U0 @ v.T
+    if m:
+        Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
+        rb = int(np.sum(sb > rtol * sb[0])) if sb[0] > 0 else 0
+        bq, row = Ub[:, :rb], Vbt[:rb].T
+    else:
+        bq, row, sb = np.zeros((n, 0)), np.zeros((0, 0)), np.zeros(1)
+    whole = k == n
+    if not whole:
+        _require_controlled_invariant(an, bq, v)
+    # F0 = -((I-P_V) b)^+ (I-P_V) a P_V: the smallest gain that keeps V invariant
+    if 0 < k < n and m:
+        Pp = np.eye(n) - v @ v.T
+        U0 = np.linalg.lstsq(Pp @ b, Pp @ (a @ v), rcond=rtol)[0]
+        F = -U0 @ v.T
     else:
         F = np.zeros((m, n))
     Acl = a + b @ F
-    R = _rv(an, bq, v, rtol)
-    # internal: assign on R_V through im B ∩ V
-    Usel = input_selection(b, v, rtol)
+    R = _rv(an, bq, v, rtol) if k else v
+    # inputs acting inside V: im(b U) = im b ∩ V, restricted to the row space of b
+    if whole or not m:
+        Usel = row if m else np.zeros((0, 0))
+    else:
+        vp = complement(v)
+        N = _kernel_abs(vp.T @ b, rtol * float(sb[0]))
+        Usel = _orth_abs(row @ (row.T @ N), rtol) if N.shape[1] else N
     r = R.shape[1]
-    A_R = R.T @ Acl @ R
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:
         raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
-    lqr = method == "lqr"
-    if method not in ("place", "lqr"):
-        raise InputError("method", method, "'place' or 'lqr'")
+    p_int = np.zeros(0, dtype=complex)
     if r and assign:
+        A_R = R.T @ Acl @ R
         B_R = R.T @ b @ Usel
         if req_int is None and lqr:
             Gr = lqr_gain(A_R, B_R)
@@ -903,14 +980,10 @@ def _friend_core(
         F = F + Usel @ Gr @ R.T
         Acl = a + b @ F
     # quotient V / R_V
-    W = (
-        _intersect(v, complement(R) if r else np.eye(n), rtol)
-        if v.shape[1] > r
-        else np.zeros((n, 0))
-    )
+    W = _intersect(v, complement(R) if r else np.eye(n), rtol) if k > r else np.zeros((n, 0))
     int_fixed = _sorted_eigs(W.T @ Acl @ W)
     # external: X / V
-    Z = complement(v) if v.shape[1] < n else np.zeros((n, 0))
+    Z = complement(v) if k < n else np.zeros((n, 0))
     A_Z = Z.T @ Acl @ Z
     B_Z = Z.T @ b
     Rc, Ru = (
@@ -922,6 +995,7 @@ def _friend_core(
         raise InputError(
             "external", f"{req_ext.size} eigenvalues", f"{nc} (the assignable part of X/V)"
         )
+    p_ext = np.zeros(0, dtype=complex)
     if nc and assign:
         A_c = Rc.T @ A_Z @ Rc
         B_c = Rc.T @ B_Z
@@ -933,7 +1007,7 @@ def _friend_core(
             Gc = place(A_c, B_c, p_ext)
         F = F + Gc @ Rc.T @ Z.T
         Acl = a + b @ F
-    A_Z = Z.T @ Acl @ Z
+        A_Z = Z.T @ Acl @ Z
     ext_assigned = _sorted_eigs(Rc.T @ A_Z @ Rc) if nc else np.zeros(0, dtype=complex)
     ext_fixed = _sorted_eigs(Ru.T @ A_Z @ Ru) if Ru.size else np.zeros(0, dtype=complex)
     int_assigned = _sorted_eigs(R.T @ Acl @ R) if r else np.zeros(0, dtype=complex)
@@ -942,21 +1016,16 @@ def _friend_core(
         err = max(err, spectrum_error(int_assigned, p_int))
     if nc and assign:
         err = max(err, spectrum_error(ext_assigned, p_ext))
-    resid = 0.0
-    if v.shape[1]:
-        AV = Acl @ v
-        resid = _norm2(AV - v @ (v.T @ AV)) / sa
-    return Friend(
+    return _FriendCore(
         F=F,
         V=v,
         R=R,
+        U=Usel,
         internal_assigned=int_assigned,
         internal_fixed=int_fixed,
         external_assigned=ext_assigned,
         external_fixed=ext_fixed,
-        invariance_residual=resid,
         spectrum_error=err,
-        gain_norm=_norm2(F),
     )
 
 
@@ -1067,6 +1136,7 @@ __all__ = [
     "STAB_RTOL",
     "DecouplingTest",
     "Friend",
+    "Regulator",
     "butterworth",
     "canonical_basis",
     "complement",
@@ -1086,6 +1156,7 @@ __all__ = [
     "is_internally_stabilizable",
     "is_stable",
     "kernel",
+    "lqr",
     "lqr_gain",
     "max_controlled_invariant",
     "max_invariant",

@@ -207,6 +207,25 @@ def test_subspace_distance_ignores_basis() -> None:
     assert abs(ss.subspace_distance(np.eye(3)[:, :1], np.eye(3)[:, 1:2]) - 1.0) < 1e-12
 
 
+def test_least_squares_friend_is_the_smallest_and_carries_the_input_selection() -> None:
+    """F₀ (assign=False) vanishes where nothing must be done (V = X, V A-invariant), keeps V
+    invariant otherwise, and has no component on inputs that act inside V; its U is
+    input_selection(B, V)."""
+    rng = np.random.default_rng(13)
+    n, m = 8, 3
+    A = rng.standard_normal((n, n))
+    B = rng.standard_normal((n, m))
+    assert np.array_equal(ss.friend(A, B, np.eye(n), assign=False).F, np.zeros((m, n)))
+    inv = ss.reachable_subspace(A, B[:, :1])  # A-invariant
+    assert np.linalg.norm(ss.friend(A, B, inv, assign=False).F) < 1e-9 * np.linalg.norm(A)
+    V = ss.max_controlled_invariant(A, B, ss.kernel(rng.standard_normal((2, n))))
+    fr = ss.friend(A, B, V, assign=False)
+    assert fr.invariance_residual < 1e-10
+    assert ss.subspace_distance(fr.U, ss.input_selection(B, V)) < 1e-9
+    if fr.U.shape[1]:
+        assert np.linalg.norm(fr.F.T @ fr.U) < 1e-9 * (1 + np.linalg.norm(fr.F))
+
+
 def test_canonical_basis_depends_on_the_subspace_only() -> None:
     rng = np.random.default_rng(11)
     for n, k in ((6, 3), (10, 1), (9, 8)):

@@ -92,6 +92,10 @@ def test_whole_arm_scenes_decouple(scene: str, small: float) -> None:
     dec = run_scene(gm, "decoupled", "linear", reference=1.0, duration=3.0)
     base = run_scene(gm, "baseline", "linear", reference=1.0, duration=3.0)
     assert dec.controller.check()
+    # the reported spectrum (placed block + quotient) is the augmented loop's, computed directly
+    c = dec.controller
+    direct = np.linalg.eigvals(c.augmented()[0])
+    assert ss.spectrum_error(direct, c.eigenvalues) < 1e-6
     assert dec.simulation.metrics.e_uc_max < 1e-9
     if dec.analysis.rigid.dim_coordinated:
         assert base.simulation.metrics.e_uc_max > 1e3 * dec.simulation.metrics.e_uc_max

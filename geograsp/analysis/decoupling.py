@@ -21,7 +21,7 @@ are stable with a margin.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -62,6 +62,8 @@ class VstarTest:
         output_rank: ``dim E_ti R_V*``; ``target_rank``: ``dim im E_ti``.
         solvable: ``E_ti R_V* = im E_ti`` (every reachable internal force is reachable decoupled).
         stable: the fixed internal eigenvalues are stable with the margin.
+        friend: the least-squares friend of V* it was computed with (its ``R`` is R_V*, its
+            ``U`` the inputs acting inside V*); the synthesis reuses it when S = V*.
     """
 
     Vstar: Array
@@ -71,6 +73,7 @@ class VstarTest:
     target_rank: int
     solvable: bool
     stable: bool
+    friend: ss.Friend = field(repr=False)
 
 
 def output_reachable_rank(E_ti: Array, R: Array, rtol: float = ss.RTOL) -> tuple[int, int, float]:
@@ -105,6 +108,7 @@ def vstar_test(
         stable=ss.is_stable(fr.internal_fixed, scale, stab_rtol)
         if fr.internal_fixed.size
         else True,
+        friend=fr,
     )
 
 

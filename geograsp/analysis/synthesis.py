@@ -120,6 +120,11 @@ def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
     return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / np.linalg.norm(lin.A, 2))
 
 
+def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
+    """``S = V`` for orthonormal bases of equal dimension (``‖S − V Vᵀ S‖_F ≤ tol``)."""
+    return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
+
+
 def _tracked_basis(a: GraspAnalysis) -> Array:
     return a.internal.basis
 
@@ -196,12 +201,16 @@ def synthesize(
     assert E_ti is not None
     W = _tracked_basis(a)
     r = W.shape[1]
-    probe = ss.friend(A, B, S, assign=False)
+    reuse = _same_subspace(S, a.vstar.Vstar)
+    probe = a.vstar.friend if reuse else ss.friend(A, B, S, assign=False)
     # the outer-loop design weights coordinates of R_S: take the basis the subspace defines
     R = ss.canonical_basis(probe.R)
-    got, target, _ = output_reachable_rank(E_ti, R)
+    if reuse:
+        got, target = a.vstar.output_rank, a.vstar.target_rank
+    else:
+        got, target, _ = output_reachable_rank(E_ti, R)
     rank_ok = bool(got == target)
-    U = ss.input_selection(B, S)
+    U = probe.U
     if U.shape[1] < r:
         raise SolverError(
             f"the decoupling subspace leaves {U.shape[1]} inputs for {r} "
@@ -221,16 +230,25 @@ def synthesize(
     A_aug = np.block([[A_R, np.zeros((nR, r))], [-C_R, np.zeros((r, r))]])
     B_aug = np.vstack([B_R, np.zeros((r, U.shape[1]))])
     if p_in is None:
-        Gaug = ss.lqr_gain(A_aug, B_aug, margin=margin * ss.time_scale(A_R))
-        p_in = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
+        # the augmented matrix's nonzero eigenvalues are those of A_R: same time scale
+        omega = ss.time_scale(A_R)
+        reg = ss.lqr(A_aug, B_aug, margin=margin * omega, omega=omega)
+        Gaug, placed = reg.G, reg.eigenvalues
+        p_in = placed
     else:
         Gaug = ss.place(A_aug, B_aug, p_in)
+        placed = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
     G = Gaug[:, :nR] @ R.T
     F = F0 + U @ G
     K_z = U @ Gaug[:, nR:]
-    ev = _loop_eigenvalues(lin, F, K_z, T)
+    # R_S × R^r is invariant under the augmented loop (feedback acts through B U, im B U ⊆ R_S):
+    # its spectrum is the placed one plus that of A + B F on X / R_S
+    if nR < lin.n:
+        Zq = ss.complement(R)
+        ev = _sorted(np.concatenate([placed, np.linalg.eigvals(Zq.T @ (A + B @ F) @ Zq)]))
+    else:
+        ev = placed
     resid = invariance_residual(lin, F, S)
-    placed = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
     err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
     fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
     return Controller(
