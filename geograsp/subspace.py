@@ -328,12 +328,20 @@ def reachable_subspace(A: object, B: object, rtol: float = RTOL) -> Array:
 
 
 def _reachable(a: Array, b: Array, rtol: float) -> Array:
+    """Block Krylov iteration on orthonormal ``b`` (``‖a‖₂ = 1``): only the directions added in
+    the last step are mapped by ``a``; what they add beyond the current basis (projected out
+    twice, for orthogonality to rounding) is kept when its singular values exceed ``rtol``.
+    One SVD of ``n × (new directions)`` a step instead of one of the whole growing basis."""
+    n = a.shape[0]
     w = b
-    while True:
-        w_new = _orth_abs(np.hstack([b, a @ w]), rtol)
-        if w_new.shape[1] == w.shape[1]:
-            return w_new
-        w = w_new
+    new = b
+    while new.shape[1] and w.shape[1] < n:
+        x = a @ new
+        x -= w @ (w.T @ x)
+        x -= w @ (w.T @ x)
+        new = _orth_abs(x, rtol)
+        w = np.hstack([w, new])
+    return w
 
 
 def max_invariant(A: object, K: object, rtol: float = RTOL) -> Array:
@@ -359,6 +367,8 @@ def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL
 
 
 def _vstar(a: Array, b: Array, k: Array, rtol: float) -> Array:
+    if k.shape[1] == a.shape[0]:
+        return k  # the whole space is invariant
     v = k
     while True:
         pre = _inverse_image(a, _orth_abs(np.hstack([v, b]), rtol), rtol, 1.0)
@@ -421,6 +431,8 @@ def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL
 
 
 def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
+    if v.shape[1] == a.shape[0]:  # R_X: the reachable subspace
+        return _reachable(a, b, rtol) if b.shape[1] else v[:, :0]
     return _intersect(v, _sstar(a, v, b, rtol), rtol)
 
 

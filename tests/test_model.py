@@ -177,6 +177,46 @@ def _check_gradient(gm: GraspModel, c: object, cm: object, og: object, oMo: obje
     np.testing.assert_allclose(Jp[0], -n @ Jl[:3], atol=2e-5)
 
 
+def test_fast_helpers_agree_with_the_library_ones() -> None:
+    """The distance-only query equals coal's full query; block_diag and _csc equal scipy's;
+    frame_from_normal is a rotation with z along the normal."""
+    import scipy.linalg as sla
+
+    from geograsp.model.grasp import (
+        DistanceQuery,
+        _csc,
+        _distance,
+        _geom_placement,
+        block_diag,
+        frame_from_normal,
+        object_geometry,
+    )
+
+    sc = load_scene(ROOT / "urdf" / "scenes" / "allegro_cylinder.yaml")
+    gm = build_model(sc)
+    m, cm = gm.robot._model, gm.robot._collision
+    d = m.createData()
+    pin.forwardKinematics(m, d, gm.q0)
+    og = object_geometry(sc)
+    oMo = pin.SE3(gm.object_rotation, gm.object_position)
+    query = DistanceQuery(og, oMo)
+    for gid, go in enumerate(cm.geometryObjects):
+        M = _geom_placement(gm.robot, d, gid)
+        assert query(go.geometry, M) == pytest.approx(
+            _distance(go.geometry, M, og, oMo)[0], abs=1e-12
+        )
+    rng = np.random.default_rng(5)
+    blocks = [rng.standard_normal((k, k + 1)) for k in (1, 3, 2)]
+    assert np.array_equal(block_diag(blocks), sla.block_diag(*blocks))
+    M = rng.standard_normal((7, 5)) * (rng.random((7, 5)) < 0.4)
+    assert np.array_equal(_csc(M).toarray(), M)
+    for n in (np.array([0.0, 0.0, 2.0]), rng.standard_normal(3), np.array([1.0, 1e-9, 0.0])):
+        R = frame_from_normal(n)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-14)
+        assert np.linalg.det(R) == pytest.approx(1.0)
+        np.testing.assert_allclose(R[:, 2], n / np.linalg.norm(n), atol=1e-15)
+
+
 def yaml_of(text: str) -> dict:  # type: ignore[type-arg]
     import yaml
 

@@ -78,6 +78,9 @@ class VstarTest:
 
 def output_reachable_rank(E_ti: Array, R: Array, rtol: float = ss.RTOL) -> tuple[int, int, float]:
     """``(dim E_ti R, dim im E_ti, gap)``: ranks relative to ``‖E_ti‖`` and the projector gap."""
+    if R.shape[1] == R.shape[0]:  # R is the whole state space: E_ti R = im E_ti
+        rank = ss.orth(E_ti, rtol).shape[1]
+        return rank, rank, 0.0
     scale = float(np.linalg.norm(E_ti, 2)) or 1.0
     target = ss.orth(E_ti / scale, rtol)
     got = ss.orth(E_ti @ R / scale, rtol) if R.shape[1] else np.zeros((E_ti.shape[0], 0))

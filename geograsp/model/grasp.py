@@ -19,6 +19,7 @@ Frames and signs (see docs/conventions.md):
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,14 +46,35 @@ def frame_from_normal(n: Array, planar: bool = False) -> Array:
 
     In a plane the y axis is world z, so x and z stay in the plane.
     """
-    n = n / np.linalg.norm(n)
+    n = np.asarray(n, dtype=float)
+    n = n / math.sqrt(float(n @ n))
     if planar:
         y = np.array([0.0, 0.0, 1.0])
-        return np.column_stack([np.cross(y, n), y, n])
+        return np.column_stack([_cross(y, n), y, n])
     a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    x = np.cross(a, n)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(n, x), n])
+    x = _cross(a, n)
+    x /= math.sqrt(float(x @ x))
+    return np.column_stack([x, _cross(n, x), n])
+
+
+def _cross(a: Array, b: Array) -> Array:
+    """``a × b`` for 3-vectors (numpy's ``cross`` costs ten times more on one pair)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def block_diag(blocks: list[Array]) -> Array:
+    """Block-diagonal matrix of square or rectangular blocks (scipy's costs 10× more here)."""
+    r = sum(b.shape[0] for b in blocks)
+    c = sum(b.shape[1] for b in blocks)
+    out = np.zeros((r, c))
+    i = j = 0
+    for b in blocks:
+        out[i : i + b.shape[0], j : j + b.shape[1]] = b
+        i += b.shape[0]
+        j += b.shape[1]
+    return out
 
 
 def row_directions(R: Array, model: str, planar: bool) -> Array:
@@ -252,6 +274,49 @@ def _point_distance(shape: Any, M: Any, p: Array) -> float:
     )
 
 
+class DistanceQuery:
+    """Signed distances [m] from robot geometries to one fixed shape, for many placements.
+
+    Only the distance is read (no witness points), and coal's request/result objects are made
+    once: about 2 µs a query against 15 µs through :func:`_distance`. The 1e-8 tolerances
+    are retried at 1e-6 when coal's EPA fails (a non-finite result), as in :func:`_distance`.
+    """
+
+    def __init__(self, shape: Any, M: Any) -> None:
+        import coal
+
+        self.shape = shape
+        self.T = coal.Transform3s(M.rotation, M.translation)
+        self.requests = []
+        for tol in (1e-8, 1e-6):
+            req = coal.DistanceRequest()
+            req.gjk_tolerance = tol
+            req.epa_tolerance = tol
+            self.requests.append(req)
+        self.result = coal.DistanceResult()
+        self._distance = coal.distance
+        self._transform = coal.Transform3s
+
+    def __call__(self, geometry: Any, M: Any) -> float:
+        """Signed distance from ``geometry`` placed at the SE3 ``M`` (world) to the shape.
+
+        Raises:
+            SceneError: coal could not compute the distance (non-finite result).
+        """
+        T = self._transform(M.rotation, M.translation)
+        d = math.inf
+        for req in self.requests:
+            self.result.clear()
+            d = float(self._distance(geometry, T, self.shape, self.T, req, self.result))
+            if abs(d) < 1e3:
+                return d
+        raise SceneError(
+            "contacts",
+            f"a coal distance query returning {d:.3g}",
+            "a finite distance (the geometries interpenetrate too deeply?)",
+        )
+
+
 def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
     """Signed distance, witness points (on shape 1, on shape 2) and normal (1 → 2) from coal.
 
@@ -326,11 +391,14 @@ def build_model(scene: Scene) -> GraspModel:
         if allowed:
             for ln in allowed:
                 _link_frame(robot, ln, "contacts.auto.links")
+        near = DistanceQuery(ogeom, oMo)
         for gid, go in enumerate(robot._collision.geometryObjects):
             link = model.frames[go.parentFrame].name
             if allowed is not None and link not in allowed:
                 continue
             placement = _geom_placement(robot, data, gid)
+            if near(go.geometry, placement) >= a.threshold:
+                continue  # distance alone (cheap); witness points only for the touching ones
             dauto, p1, _p2, n = _distance(go.geometry, placement, ogeom, oMo)
             if dauto < a.threshold and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
                 raise SceneError(
@@ -484,12 +552,10 @@ def build_model(scene: Scene) -> GraspModel:
                 distance=cdist,
             )
         )
-    import scipy.linalg as sla
-
     J = np.vstack(Jrows)
     G = np.vstack(GTrows).T
-    K = sla.block_diag(*Kb)
-    B = sla.block_diag(*Bb)
+    K = block_diag(Kb)
+    B = block_diag(Bb)
     Mh = (
         np.eye(model.nv)
         if scene.robot.inertia == "identity"
@@ -501,7 +567,7 @@ def build_model(scene: Scene) -> GraspModel:
     w6 = o.wrench.copy()
     if o.gravity:
         f = Ro.T @ (o.mass * GRAVITY)
-        w6 += np.concatenate([f, np.cross(o.com, f)])
+        w6 += np.concatenate([f, _cross(o.com, f)])
     w = w6[dofs]
     t_o = preload(G, w, contacts, scene.squeeze, planar)
     g = np.array(pin.computeGeneralizedGravity(model, data, q0))
@@ -591,8 +657,8 @@ def preload(
         cones.append(clarabel.SecondOrderConeT(3))
         rows += cone
         rhs += [0.0, 0.0, 0.0]
-    A = sp.csc_matrix(np.array(rows))
-    P = sp.csc_matrix(2.0 * sp.eye(t))
+    A = _csc(np.array(rows))
+    P = sp.csc_matrix((np.full(t, 2.0), np.arange(t), np.arange(t + 1)), shape=(t, t))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     solver = clarabel.DefaultSolver(P, np.zeros(t), A, np.array(rhs), cones, settings)
@@ -603,6 +669,16 @@ def preload(
             f"with normal forces ≥ {squeeze} N inside the friction cones ({sol.status})"
         )
     return np.asarray(sol.x, dtype=float)
+
+
+def _csc(M: Array) -> Any:
+    """``M`` as a scipy CSC matrix, built from its nonzeros column by column."""
+    import scipy.sparse as sp
+
+    nz = M.T != 0
+    rows = np.nonzero(nz)[1]
+    indptr = np.concatenate([[0], np.cumsum(nz.sum(axis=1))])
+    return sp.csc_matrix((M.T[nz], rows, indptr), shape=M.shape)
 
 
 def geometric_share(gm: GraspModel, K_geo: Array) -> float:

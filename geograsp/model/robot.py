@@ -24,8 +24,10 @@ import numpy as np
 from geograsp.errors import RobotError
 
 
+@lru_cache(maxsize=1)
 def erd_share_dir() -> Path:
-    """The ``share`` folder that resolves ``package://example-robot-data/...`` URIs."""
+    """The ``share`` folder that resolves ``package://example-robot-data/...`` URIs (looked up
+    once per process: the installed package does not move)."""
     import example_robot_data as erd
 
     robots = Path(erd.getModelPath("panda_description/urdf/panda.urdf"))
@@ -39,8 +41,10 @@ def erd_robot_names() -> list[str]:
     return sorted(ROBOTS)
 
 
+@lru_cache(maxsize=64)
 def resolve_erd(name: str) -> tuple[Path, Path | None, str | None]:
-    """URDF path, SRDF path (or None) and reference posture name of an example-robot-data robot.
+    """URDF path, SRDF path (or None) and reference posture name of an example-robot-data robot
+    (cached per process).
 
     Raises:
         RobotError: unknown robot name (the valid names are listed).

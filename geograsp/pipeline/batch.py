@@ -281,8 +281,9 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     method on ``distance + penetration = 0`` for the geometry carried by the joint. Returns the
     angles."""
     import pinocchio as pin
+    from scipy.optimize import brentq
 
-    from geograsp.model.grasp import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.grasp import DistanceQuery, _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
 
@@ -292,11 +293,17 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     m = robot._model
     d = m.createData()
     q = _set_q0(robot, scene)
-    og = object_geometry(scene)
-    oMo = pin.SE3(scene.object.rotation, scene.object.position)
+    dist = DistanceQuery(
+        object_geometry(scene), pin.SE3(scene.object.rotation, scene.object.position)
+    )
     pen = float(spec.closing.get("penetration", 0.001))
     angles: dict[str, float] = {}
     cm = robot._collision
+    carried: dict[int, list[tuple[Any, Any, int]]] = {}  # joint → (geometry, placement, joint)
+    for go in cm.geometryObjects:
+        carried.setdefault(int(go.parentJoint), []).append(
+            (go.geometry, go.placement, int(go.parentJoint))
+        )
     for jname, open_value in spec.closing["joints"].items():
         if not m.existJointName(jname):
             raise InputError(
@@ -304,9 +311,8 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
             )
         jid = m.getJointId(jname)
         j = m.joints[jid]
-        # the geometries carried by this joint's body
-        gids = [i for i, g in enumerate(cm.geometryObjects) if g.parentJoint == jid]
-        if not gids or j.nq != 1:
+        geoms = carried.get(jid, [])  # the geometries carried by this joint's body
+        if not geoms or j.nq != 1:
             continue
         lo, hi = float(m.lowerPositionLimit[j.idx_q]), float(m.upperPositionLimit[j.idx_q])
         if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
@@ -314,36 +320,22 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
         target = float(q[j.idx_q])  # the base scene's value
         start = float(open_value)
         far = hi if target >= start else lo
+        iq = j.idx_q
 
-        def f(a: float, j: Any = j, gids: list[int] = gids) -> float:
-            q[j.idx_q] = a
+        def f(a: float, iq: int = iq, geoms: list[tuple[Any, Any, int]] = geoms) -> float:
+            q[iq] = a
             pin.forwardKinematics(m, d, q)
-            return (
-                min(
-                    _distance(
-                        cm.geometryObjects[g].geometry, _geom_placement(robot, d, g), og, oMo
-                    )[0]
-                    for g in gids
-                )
-                + pen
-            )
+            return min(dist(g, d.oMi[jj] * M) for g, M, jj in geoms) + pen
 
-        a0, a1 = start, far
-        f0, f1 = f(a0), f(a1)
+        f0, f1 = f(start), f(far)
         if f0 <= 0:  # already touching
-            angles[jname] = start
-            q[j.idx_q] = start
-            continue
-        if f1 > 0:  # never touches: leave it fully closed
-            angles[jname] = a1
-            q[j.idx_q] = a1
-            continue
-        # Brent's method on the bracket (about 8 distance queries instead of 24 bisections)
-        from scipy.optimize import brentq
-
-        root = float(brentq(f, a0, a1, xtol=1e-6, maxiter=60))
+            root = start
+        elif f1 > 0:  # never touches: leave it fully closed
+            root = far
+        else:  # Brent's method on the bracket (about 8 distance queries instead of 24 bisections)
+            root = float(brentq(f, start, far, xtol=1e-6, maxiter=60))
         angles[jname] = root
-        q[j.idx_q] = root
+        q[iq] = root
     data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
     return angles
 
@@ -640,11 +632,12 @@ def summarize(rows: list[dict[str, Any]], rate: float) -> Summary:
 
 
 def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
-    """PNG of histograms of the structure and the controller figures."""
-    import matplotlib
+    """PNG of histograms of the structure and the controller figures.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn with matplotlib's object API (no pyplot import) and one ``stairs`` artist per panel
+    instead of a patch per bin: a third of the time, which matters at the end of a short batch.
+    """
+    from matplotlib.figure import Figure
 
     keys = [
         ("dim_ker_JT", "dim ker Jᵀ (defectiveness)"),
@@ -656,18 +649,25 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
         ("e_uc_max", "max ‖e_uc‖ (simulated)"),
     ]
-    fig, axes = plt.subplots(2, 4, figsize=(16, 7))
+    fig = Figure(figsize=(16, 7), dpi=90)
+    axes = fig.subplots(2, 4)
     for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
         vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
         if vals:
-            ax.hist(np.asarray(vals, dtype=float), bins=30, color="#4477aa")
+            x = np.asarray(vals, dtype=float)
+            whole = bool(np.all(x == np.round(x))) and np.ptp(x) <= 60
+            # whole-number columns (dimensions, counts): one bar per value
+            bins: Any = np.arange(x.min() - 0.5, x.max() + 1.5) if whole else 30
+            counts, edges = np.histogram(x, bins=bins)
+            ax.stairs(counts, edges, fill=True, color="#4477aa")
+        else:
+            ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
         ax.set_title(title)
         ax.grid(alpha=0.3)
     n_ok = sum(1 for r in rows if r.get("status") == "ok")
     fig.suptitle(f"{len(rows)} grasps ({n_ok} ok)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.06, top=0.9, wspace=0.25, hspace=0.35)
+    fig.savefig(path)
     return path
 
 
