@@ -360,9 +360,13 @@ def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL
     """
     A_ = _square(A)
     n = A_.shape[0]
+    B_ = _as_matrix(B, "B", rows=n)
+    K_ = _basis(K, "K", n, rtol)
+    if K_.shape[1] == n:
+        return np.eye(n)  # the whole space is invariant
     bal = _Balanced(A_)
-    b = orth(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
-    k = bal.sub_in(_basis(K, "K", n, rtol), rtol)
+    b = orth(bal.mat_in(B_), rtol)
+    k = bal.sub_in(K_, rtol)
     return bal.sub_out(_vstar(bal.a, b, k, rtol), rtol)
 
 

@@ -234,3 +234,53 @@ def test_baxter_hug_structure() -> None:
     assert a.internal.dim == cl.dim_ker_G and a.internal.unreachable.shape[1] == 0
     assert a.rigid.dim_coordinated == 6
     assert a.H2.holds and a.H2.value == 0.0 and a.by_H2
+
+
+def test_diagonal_repair_equals_the_closed_form_projection() -> None:
+    """With diagonal blocks whose floors stay inactive (checked), the repair is a weighted
+    least-squares projection onto the affine set H2 defines: v = v0 − W⁻¹Mᵀ(M W⁻¹ Mᵀ)⁺ M v0
+    (Lagrange), with M built here entry by entry (independently of the solver's Kronecker
+    form)."""
+    from geograsp.analysis.analyze import repair_stiffness
+
+    gm, a = _scene_analysis("panda_embrace")
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    r = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal=True)
+    assert r.K is not None
+    Guc = a.rigid.Gamma_uc
+    N = ss.complement(Guc)
+    CL = Guc.T @ np.linalg.solve(lin.Mo, lin.G)
+    CR = lin.G.T @ N
+    M = np.column_stack([np.outer(CL[:, j], CR[j]).ravel() for j in range(lin.t)])
+    v0 = np.diag(lin.K)
+    starts = np.cumsum([0, *sizes])
+    w = np.concatenate(
+        [
+            np.full(n, 1.0 / np.linalg.norm(lin.K[k : k + n, k : k + n]) ** 2)
+            for k, n in zip(starts[:-1], sizes, strict=True)
+        ]
+    )
+    Winv = np.diag(1.0 / w)
+    v = v0 - Winv @ M.T @ np.linalg.pinv(M @ Winv @ M.T, rcond=1e-10) @ (M @ v0)
+    floor = 1e-2 * np.min(v0)
+    assert np.min(v) > 1.01 * floor  # floors inactive: the closed form is the optimum
+    np.testing.assert_allclose(np.diag(r.K), v, rtol=1e-5, atol=1e-6 * np.max(v0))
+    assert np.linalg.norm(M @ np.diag(r.K)) < 1e-6 * np.linalg.norm(M) * np.max(v0)
+
+
+def test_repair_is_independent_of_what_was_solved_before() -> None:
+    """The compiled repair program is reused across grasps of one block structure; its result
+    must be the grasp's alone (bitwise), whatever was solved in between."""
+    from geograsp.analysis.analyze import repair_stiffness
+
+    lin = _anisotropic()
+    other = LinearModel.from_matrices(
+        PAPER_J, PAPER_G, np.diag([2.0, 1.0, 0.7, 3.0]), np.eye(4), np.eye(2), np.eye(3)
+    )
+    G = analyze(lin, [2, 2], repair=False).rigid.Gamma_uc
+    first = repair_stiffness(lin, G, [2, 2])
+    repair_stiffness(other, G, [2, 2])
+    again = repair_stiffness(lin, G, [2, 2])
+    assert first.K is not None and again.K is not None
+    assert np.array_equal(first.K, again.K)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -101,6 +102,58 @@ def _blocks_from_K(K: Array, sizes: list[int]) -> list[Array]:
     return out
 
 
+@dataclass(frozen=True)
+class _RepairProgram:
+    """The repair QP/SDP for one block structure, with the grasp's numbers as cvxpy
+    parameters (DPP): cvxpy canonicalizes it once, later grasps of the same structure only
+    substitute their data (a batch solves it thousands of times)."""
+
+    problem: Any = field(repr=False)
+    blocks: tuple[Any, ...]  # cp.Variable per contact: r × r symmetric, or r (diagonal)
+    weight: tuple[Any, ...]  # 1/‖K_i⁰‖_F
+    target: tuple[Any, ...]  # K_i⁰/‖K_i⁰‖_F
+    floor: tuple[Any, ...]  # κ_i
+    constraint: tuple[Any, ...]  # M_i: rows × (r² or r), Σ M_i vec(K_i) = 0
+
+
+@lru_cache(maxsize=64)
+def _repair_program(sizes: tuple[int, ...], rows: int, diagonal: bool) -> _RepairProgram:
+    import cvxpy as cp
+
+    blocks, weight, target, floor, cmat = [], [], [], [], []
+    obj: Any = 0
+    cons: list[Any] = []
+    lhs: Any = 0
+    for r in sizes:
+        w = cp.Parameter(nonneg=True)
+        T = cp.Parameter((r, r))
+        f = cp.Parameter(nonneg=True)
+        if diagonal:
+            v = cp.Variable(r)
+            Kv: Any = cp.diag(v)
+            cons.append(v >= f)
+            M = cp.Parameter((rows, r))
+            lhs = lhs + M @ v
+        else:
+            v = cp.Variable((r, r), symmetric=True)
+            Kv = v
+            cons.append(v - f * np.eye(r) >> 0)
+            M = cp.Parameter((rows, r * r))
+            lhs = lhs + M @ cp.vec(v, order="F")
+        obj = obj + cp.sum_squares(w * Kv - T)
+        blocks.append(v)
+        weight.append(w)
+        target.append(T)
+        floor.append(f)
+        cmat.append(M)
+    if rows:
+        cons.append(lhs == 0)
+    prob = cp.Problem(cp.Minimize(obj), cons)
+    return _RepairProgram(
+        prob, tuple(blocks), tuple(weight), tuple(target), tuple(floor), tuple(cmat)
+    )
+
+
 def repair_stiffness(
     lin: LinearModel,
     Gamma_uc: Array,
@@ -108,45 +161,41 @@ def repair_stiffness(
     diagonal: bool = False,
     floor_ratio: float = 1e-2,
 ) -> StiffnessRepair:
-    """Nearest H2-admissible stiffness (see module docstring); re-checks H2 on the result."""
+    r"""Nearest H2-admissible stiffness (see module docstring); re-checks H2 on the result.
+
+    H2's condition :math:`C_L K C_R = 0` with :math:`C_L = \Gamma_{uc}^T M_o^{-1} G` and
+    :math:`C_R = G^T N` is linear in the blocks: :math:`\sum_i (C_{R,i}^T \otimes C_{L,i})
+    \operatorname{vec} K_i = 0` (column-major vec), with rows scaled to unit largest norm."""
     import cvxpy as cp
 
     K0 = _blocks_from_K(lin.K, sizes)
     N = ss.complement(Gamma_uc) if Gamma_uc.shape[1] else np.eye(lin.d)
-    Minv = np.linalg.inv(lin.Mo)
-    vars_: list[Any] = []
-    cons: list[Any] = []
-    obj = 0
-    for Ki in K0:
-        r = Ki.shape[0]
-        Kv: Any
-        if diagonal:
-            v = cp.Variable(r)
-            Kv = cp.diag(v)
-            cons.append(v >= floor_ratio * float(np.min(np.linalg.eigvalsh(Ki))))
-        else:
-            Kv = cp.Variable((r, r), symmetric=True)
-            cons.append(Kv >> floor_ratio * float(np.min(np.linalg.eigvalsh(Ki))) * np.eye(r))
-        vars_.append(Kv)
-        obj = obj + cp.sum_squares(Kv - Ki) / float(np.linalg.norm(Ki, "fro") ** 2)
-    t = lin.t
-    rows = []
+    CL = Gamma_uc.T @ np.linalg.solve(lin.Mo, lin.G)
+    CR = lin.G.T @ N
+    Ms: list[Array] = []
     k = 0
-    for Kv, r in zip(vars_, sizes, strict=True):
-        row = []
-        if k:
-            row.append(np.zeros((r, k)))
-        row.append(Kv)
-        if t - k - r:
-            row.append(np.zeros((r, t - k - r)))
-        rows.append(cp.hstack(row) if len(row) > 1 else row[0])
+    for r in sizes:
+        Mi = np.kron(CR[k : k + r].T, CL[:, k : k + r])
+        if diagonal:
+            Mi = Mi[:, [i * r + i for i in range(r)]]  # vec(diag v) picks the diagonal
+        Ms.append(Mi)
         k += r
-    K = cp.vstack(rows)
-    scale = float(np.linalg.norm(lin.K, 2))
-    cons.append(Gamma_uc.T @ Minv @ lin.G @ (K / scale) @ lin.G.T @ N == 0)
-    prob = cp.Problem(cp.Minimize(obj), cons)
+    rows = CL.shape[0] * CR.shape[1]
+    scale = max((float(np.max(np.abs(M))) for M in Ms if M.size), default=0.0) or 1.0
+    prog = _repair_program(tuple(sizes), rows, diagonal)
+    for Ki, w, T, f, M, Mi in zip(
+        K0, prog.weight, prog.target, prog.floor, prog.constraint, Ms, strict=True
+    ):
+        nrm = float(np.linalg.norm(Ki, "fro"))
+        w.value = 1.0 / nrm
+        T.value = Ki / nrm
+        f.value = floor_ratio * float(np.min(np.linalg.eigvalsh(Ki)))
+        M.value = Mi / scale
+    prob = prog.problem
     try:
-        prob.solve(solver=cp.CLARABEL)
+        # no warm start (cvxpy's default would reuse the previous grasp's solver state, which
+        # makes the result depend on the process's history: tables must be deterministic)
+        prob.solve(solver=cp.CLARABEL, warm_start=False)
     except cp.error.SolverError as e:
         return StiffnessRepair(f"solver failed: {e}", None, float("nan"), (), diagonal, None)
     if prob.status not in ("optimal", "optimal_inaccurate"):
@@ -160,7 +209,8 @@ def repair_stiffness(
             diagonal,
             None,
         )
-    Kn = sla.block_diag(*[np.asarray(v.value, dtype=float) for v in vars_])
+    vals = [np.asarray(v.value, dtype=float) for v in prog.blocks]
+    Kn = sla.block_diag(*[np.diag(v) if diagonal else v for v in vals])
     Kn = (Kn + Kn.T) / 2
     per = tuple(
         float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))

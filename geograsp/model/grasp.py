@@ -595,7 +595,12 @@ def spatial_inertia(mass: float, com: Array, I_c: Array) -> Array:
     """6 × 6 spatial inertia at the object origin in object axes, for twists ``[v; ω]``:
     ``[[m I, −m [c]×], [m [c]×, I_c − m [c]×²]]`` [kg, kg·m, kg·m²]."""
     S = skew(com)
-    return np.block([[mass * np.eye(3), -mass * S], [mass * S, I_c - mass * S @ S]])
+    M = np.empty((6, 6))
+    M[:3, :3] = mass * np.eye(3)
+    M[:3, 3:] = -mass * S
+    M[3:, :3] = mass * S
+    M[3:, 3:] = I_c - mass * S @ S
+    return M
 
 
 def preload(
