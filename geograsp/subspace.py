@@ -40,7 +40,8 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -693,13 +694,20 @@ class Friend:
     F: Array
     V: Array
     R: Array
-    internal_assigned: Array
     internal_fixed: Array
     external_assigned: Array
     external_fixed: Array
     invariance_residual: float
     spectrum_error: float
     U: Array
+    A_R: Array = field(repr=False)
+    """``Rᵀ(A + BF)R`` in coordinates where R is orthonormal (balanced for :func:`friend`)."""
+
+    @cached_property
+    def internal_assigned(self) -> Array:
+        r"""Eigenvalues of ``A + BF`` on :math:`\mathcal{R}_\mathcal{V}` (sorted; computed on
+        first use: an analysis that only needs R_V and the fixed eigenvalues skips them)."""
+        return _sorted_eigs(self.A_R) if self.A_R.size else np.zeros(0, dtype=complex)
 
     @property
     def gain_norm(self) -> float:
@@ -804,7 +812,7 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     n = A.shape[0]
     H = np.block([[A, -B @ np.linalg.solve(R, B.T)], [-Q, -A.T]])
     try:
-        _, Z, sdim = sla.schur(H, output="real", sort="lhp")
+        T, Z, sdim = sla.schur(H, output="real", sort="lhp")
         if sdim != n:
             return None
         lu = sla.lu_factor(Z[:n, :n].T, check_finite=False)
@@ -821,8 +829,9 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     scale = np.linalg.norm(A.T @ P, 1) + np.linalg.norm(Q, 1) + 1e-300
     if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps / rcond) * scale:
         return None
-    # and the regulator it gives is stabilizing
-    ev = np.linalg.eigvals(A - B @ K)
+    # H [I; P] = [I; P] (A − B K): the closed loop's eigenvalues are the n stable ones of H,
+    # read off the quasi-triangular T11 (sdim = n means every one has Re λ < 0)
+    ev = np.linalg.eigvals(T[:n, :n])
     if not np.all(ev.real < 0):
         return None
     return np.asarray(P), ev
@@ -914,13 +923,13 @@ def friend(
         F=F,
         V=v,
         R=bal.sub_out(core.R, rtol),
-        internal_assigned=core.internal_assigned,
         internal_fixed=core.internal_fixed,
         external_assigned=core.external_assigned,
         external_fixed=core.external_fixed,
         invariance_residual=resid,
         spectrum_error=core.spectrum_error,
         U=core.U,
+        A_R=core.A_R,
     )
 
 
@@ -930,7 +939,7 @@ class _FriendCore:
     V: Array
     R: Array
     U: Array
-    internal_assigned: Array
+    A_R: Array
     internal_fixed: Array
     external_assigned: Array
     external_fixed: Array
@@ -1026,10 +1035,10 @@ def _friend_core(
         A_Z = Z.T @ Acl @ Z
     ext_assigned = _sorted_eigs(Rc.T @ A_Z @ Rc) if nc else np.zeros(0, dtype=complex)
     ext_fixed = _sorted_eigs(Ru.T @ A_Z @ Ru) if Ru.size else np.zeros(0, dtype=complex)
-    int_assigned = _sorted_eigs(R.T @ Acl @ R) if r else np.zeros(0, dtype=complex)
+    A_Rcl = R.T @ Acl @ R
     err = 0.0
     if r and assign:
-        err = max(err, spectrum_error(int_assigned, p_int))
+        err = max(err, spectrum_error(_sorted_eigs(A_Rcl), p_int))
     if nc and assign:
         err = max(err, spectrum_error(ext_assigned, p_ext))
     return _FriendCore(
@@ -1037,7 +1046,7 @@ def _friend_core(
         V=v,
         R=R,
         U=Usel,
-        internal_assigned=int_assigned,
+        A_R=A_Rcl,
         internal_fixed=int_fixed,
         external_assigned=ext_assigned,
         external_fixed=ext_fixed,

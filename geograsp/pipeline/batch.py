@@ -332,8 +332,10 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
             root = start
         elif f1 > 0:  # never touches: leave it fully closed
             root = far
-        else:  # Brent's method on the bracket (about 8 distance queries instead of 24 bisections)
-            root = float(brentq(f, start, far, xtol=1e-6, maxiter=60))
+        else:
+            # Brent's method on the bracket; 1e-5 rad moves a phalanx by well under the
+            # penetration tolerance (≤ 1 µm at 0.1 m)
+            root = float(brentq(f, start, far, xtol=1e-5, maxiter=60))
         angles[jname] = root
         q[iq] = root
     data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
