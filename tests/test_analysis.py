@@ -284,3 +284,17 @@ def test_repair_is_independent_of_what_was_solved_before() -> None:
     again = repair_stiffness(lin, G, [2, 2])
     assert first.K is not None and again.K is not None
     assert np.array_equal(first.K, again.K)
+
+
+def test_kernels_from_one_svd_equal_the_separate_ones() -> None:
+    from geograsp.analysis.structure import kernels
+
+    rng = np.random.default_rng(21)
+    J = rng.standard_normal((9, 4)) @ rng.standard_normal((4, 6)) * 1e4  # rank 4, badly scaled
+    G = rng.standard_normal((3, 9))
+    k = kernels(J, G)
+    for got, M in ((k.J, J), (k.JT, J.T), (k.G, G), (k.GT, G.T)):
+        want = ss.kernel(M)
+        assert got.shape == want.shape
+        assert ss.subspace_distance(got, want) < 1e-10 if want.shape[1] else True
+    assert (k.J.shape[1], k.JT.shape[1], k.G.shape[1], k.GT.shape[1]) == (2, 5, 6, 0)

@@ -35,6 +35,7 @@ from geograsp.analysis.structure import (
     hypothesis_h1,
     hypothesis_h2,
     internal_forces,
+    kernels,
     object_motion_output,
     rigid_body,
 )
@@ -257,11 +258,12 @@ def analyze(
     sizes = sizes or [1] * lin.t
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
-    cl = classify(lin.J, lin.G, rtol)
+    ker = kernels(lin.J, lin.G, rtol)
+    cl = classify(lin.J, lin.G, rtol, ker)
     t1 = time.perf_counter()
-    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol)
+    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G)
     t2 = time.perf_counter()
-    rb = rigid_body(lin.J, lin.G, rtol=rtol)
+    rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker)
     E_uc = object_motion_output(lin, rb)
     t3 = time.perf_counter()
     h1 = hypothesis_h1(lin.G)

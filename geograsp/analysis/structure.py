@@ -73,16 +73,48 @@ class Classification:
         return self.dim_ker_JT_cap_ker_G > 0
 
 
-def classify(J: Array, G: Array, rtol: float = ss.RTOL) -> Classification:
-    """Dimensions of ``ker J``, ``ker Gᵀ``, ``ker G``, ``ker Jᵀ`` and ``ker Jᵀ ∩ ker G``."""
-    kJT = ss.kernel(J.T, rtol)
-    kG = ss.kernel(G, rtol)
+@dataclass(frozen=True)
+class Kernels:
+    """Orthonormal bases of ``ker J``, ``ker Jᵀ``, ``ker G`` and ``ker Gᵀ`` from one full SVD of
+    each matrix (the rank decision of ``ker M`` and ``ker Mᵀ`` is the same one: singular values
+    ``≤ rtol·σ_max``)."""
+
+    J: Array
+    JT: Array
+    G: Array
+    GT: Array
+
+
+def _both_kernels(M: Array, rtol: float) -> tuple[Array, Array]:
+    rows, cols = M.shape
+    if M.size == 0:
+        return np.eye(cols), np.eye(rows)
+    U, s, Vt = np.linalg.svd(M, full_matrices=True)
+    r = int(np.sum(s > rtol * s[0])) if s[0] > 0 else 0
+    return Vt[r:].T.copy(), U[:, r:].copy()
+
+
+def kernels(J: Array, G: Array, rtol: float = ss.RTOL) -> Kernels:
+    """The four kernels of a grasp (see :class:`Kernels`)."""
+    kJ, kJT = _both_kernels(J, rtol)
+    kG, kGT = _both_kernels(G, rtol)
+    return Kernels(J=kJ, JT=kJT, G=kG, GT=kGT)
+
+
+def classify(
+    J: Array, G: Array, rtol: float = ss.RTOL, ker: Kernels | None = None
+) -> Classification:
+    """Dimensions of ``ker J``, ``ker Gᵀ``, ``ker G``, ``ker Jᵀ`` and ``ker Jᵀ ∩ ker G``
+    (``ker``: the kernels when already computed)."""
+    k = ker if ker is not None else kernels(J, G, rtol)
     return Classification(
-        dim_ker_J=ss.kernel(J, rtol).shape[1],
-        dim_ker_GT=ss.kernel(G.T, rtol).shape[1],
-        dim_ker_G=kG.shape[1],
-        dim_ker_JT=kJT.shape[1],
-        dim_ker_JT_cap_ker_G=ss.intersection(kJT, kG, rtol).shape[1],
+        dim_ker_J=k.J.shape[1],
+        dim_ker_GT=k.GT.shape[1],
+        dim_ker_G=k.G.shape[1],
+        dim_ker_JT=k.JT.shape[1],
+        dim_ker_JT_cap_ker_G=ss.intersection(k.JT, k.G, rtol).shape[1]
+        if k.JT.shape[1] and k.G.shape[1]
+        else 0,
     )
 
 
@@ -120,12 +152,17 @@ class InternalForces:
 
 
 def internal_forces(
-    J: Array, G: Array, K: Array, C_t: Array | None = None, rtol: float = ss.RTOL
+    J: Array,
+    G: Array,
+    K: Array,
+    C_t: Array | None = None,
+    rtol: float = ss.RTOL,
+    ker_G: Array | None = None,
 ) -> InternalForces:
-    """Reachable internal forces of eq. (2)–(3)."""
+    """Reachable internal forces of eq. (2)–(3) (``ker_G``: a basis of ker G when known)."""
     P = internal_force_projector(G, K)
     basis = ss.orth(P @ K @ J, rtol) if J.size else np.zeros((K.shape[0], 0))
-    kG = ss.kernel(G, rtol)
+    kG = ker_G if ker_G is not None else ss.kernel(G, rtol)
     unreachable = ss.intersection(kG, ss.complement(basis), rtol) if kG.shape[1] else kG
     E = P @ C_t if C_t is not None else None
     return InternalForces(P_NG=P, basis=basis, unreachable=unreachable, E_ti=E)
@@ -163,16 +200,21 @@ class RigidBody:
 
 
 def rigid_body(
-    J: Array, G: Array, nv_offset: int | None = None, rtol: float = ss.RTOL
+    J: Array,
+    G: Array,
+    nv_offset: int | None = None,
+    rtol: float = ss.RTOL,
+    ker: Kernels | None = None,
 ) -> RigidBody:
     """Rigid-body motions of eq. (4) and the rigid-body output ``E_uc`` of eq. (5).
 
     ``nv_offset`` (the robot's nv) sets the state layout for ``E_uc``; by default ``J``'s width.
+    ``ker``: the grasp's kernels when already computed.
     """
     nv = J.shape[1]
     d = G.shape[0]
-    Gr = ss.kernel(J, rtol)
-    Gi = ss.kernel(G.T, rtol)
+    Gr = ker.J if ker is not None else ss.kernel(J, rtol)
+    Gi = ker.GT if ker is not None else ss.kernel(G.T, rtol)
     # im Γ_uc = (Gᵀ)⁻¹ im J, with ker Gᵀ removed; scale-relative threshold on [J  -Gᵀ]
     S = np.hstack([J, -G.T])
     Gam = ss.kernel(S, rtol)
@@ -229,12 +271,14 @@ __all__ = [
     "Classification",
     "Hypothesis",
     "InternalForces",
+    "Kernels",
     "RigidBody",
     "classify",
     "hypothesis_h1",
     "hypothesis_h2",
     "internal_force_projector",
     "internal_forces",
+    "kernels",
     "object_motion_output",
     "rigid_body",
 ]
