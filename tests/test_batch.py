@@ -150,6 +150,11 @@ def test_columns_and_simulation(tmp_path: Path) -> None:
         assert k in r, k
     assert r["spectral_abscissa"] < 0 and r["tracking_error"] < 0.1
     assert np.isfinite(r["t_model"]) and r["t_simulation"] > 0
+    # text columns stay text in a batch without failures
+    schema = pq.read_schema(tmp_path / "s.parquet")
+    assert all(r["error"] is None for r in rows)
+    assert str(schema.field("error").type) == "string"
+    assert str(schema.field("status").type) == "string"
 
 
 def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -16,6 +16,7 @@ and the floor :math:`\kappa_i = 10^{-2}\lambda_{\min}(K_i^0)`.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -196,7 +197,10 @@ def repair_stiffness(
     try:
         # no warm start (cvxpy's default would reuse the previous grasp's solver state, which
         # makes the result depend on the process's history: tables must be deterministic)
-        prob.solve(solver=cp.CLARABEL, warm_start=False)
+        with warnings.catch_warnings():
+            # "solution may be inaccurate": the status says so (optimal_inaccurate) and is kept
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL, warm_start=False)
     except cp.error.SolverError as e:
         return StiffnessRepair(f"solver failed: {e}", None, float("nan"), (), diagonal, None)
     if prob.status not in ("optimal", "optimal_inaccurate"):

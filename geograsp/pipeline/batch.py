@@ -403,6 +403,7 @@ def evaluate(
                 if a.repair is not None and a.repair.K is not None
                 else None
             ),
+            stiffness_repair_status=a.repair.status if a.repair is not None else None,
         )
         stage = "synthesis"
         t0 = time.perf_counter()
@@ -477,6 +478,11 @@ def run_chunk(
 # the table
 
 
+TEXT_COLUMNS = frozenset({"status", "error", "scene", "shape", "route", "stiffness_repair_status"})
+"""Columns that are text whatever their values (``error`` is null in a batch without failures,
+and must not become a float column there)."""
+
+
 def _schema(rows: list[dict[str, Any]]) -> Any:
     import pyarrow as pa
 
@@ -488,7 +494,9 @@ def _schema(rows: list[dict[str, Any]]) -> Any:
     fields = []
     for k in keys:
         vals = [r.get(k) for r in rows if r.get(k) is not None]
-        if not vals:
+        if k in TEXT_COLUMNS:
+            t = pa.string()
+        elif not vals:
             t = pa.float64()
         elif all(isinstance(v, bool) for v in vals):
             t = pa.bool_()
