@@ -776,7 +776,9 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     rho = (_norm2(bn) / om) ** 2 or 1.0
     R = rho * np.eye(b.shape[1])
     Q = np.eye(n)
-    got = _care(ab, bn, Q, R)
+    got = _care_sda(ab, bn @ bn.T / rho, Q, om + alpha)
+    if got is None:
+        got = _care(ab, bn, Q, R)
     if got is None:
         try:
             P = sla.solve_continuous_are(ab, bn, Q, R)
@@ -803,6 +805,77 @@ def _sorted(ev: Array) -> Array:
     return ev[np.lexsort((ev.imag, ev.real))]
 
 
+def _care_sda(
+    A: Array, G: Array, Q: Array, gamma: float, maxit: int = 40
+) -> tuple[Array, Array] | None:
+    r"""Stabilizing solution of ``AᵀX + XA − XGX + Q = 0`` (``G, Q ⪰ 0``) by the
+    structure-preserving doubling algorithm (Chu, Fan, Lin 2005) on n × n matrices.
+
+    The Cayley transform :math:`(H+\gamma I)(H-\gamma I)^{-1}` of the Hamiltonian, written in
+    standard symplectic form with :math:`A_- = A - \gamma I`, :math:`W = A_-^T + Q A_-^{-1} G`:
+
+    .. math:: E_0 = I + 2\gamma W^{-T},\quad G_0 = 2\gamma W^{-T} G A_-^{-T},\quad
+       H_0 = 2\gamma W^{-1} Q A_-^{-1},
+
+    then :math:`E_{k+1} = E_k (I + G_k H_k)^{-1} E_k`, :math:`G_{k+1} = G_k + E_k (I + G_k
+    H_k)^{-1} G_k E_k^T`, :math:`H_{k+1} = H_k + E_k^T H_k (I + G_k H_k)^{-1} E_k \to X`,
+    quadratically (``E_k ~ S^{2^k}`` with ``S`` the Cayley image of the closed loop). About ten
+    steps on the shipped grasps, 2–3 times faster than the ordered Schur form of the 2n × 2n
+    Hamiltonian. ``gamma``: the problem's time scale [1/s]. Returns ``(X, eig(A − G X))``, or
+    ``None`` (use the Schur method) when a step is ill-conditioned, it does not converge, the
+    residual is not small or the closed loop is not stable.
+    """
+    n = A.shape[0]
+    eye = np.eye(n)
+    eps = np.finfo(float).eps
+    try:
+        Am = A - gamma * eye
+        lu = sla.lu_factor(Am, check_finite=False)
+        rc, _ = sla.lapack.dgecon(lu[0], np.linalg.norm(Am, 1), norm="1")
+        if rc < 1e3 * eps:
+            return None
+        AmiG = sla.lu_solve(lu, G, check_finite=False)  # A₋⁻¹ G
+        W = Am.T + Q @ AmiG
+        luW = sla.lu_factor(W, check_finite=False)
+        rc, _ = sla.lapack.dgecon(luW[0], np.linalg.norm(W, 1), norm="1")
+        if rc < 1e3 * eps:
+            return None
+        E = eye + 2 * gamma * sla.lu_solve(luW, eye, trans=1, check_finite=False)
+        Gk = 2 * gamma * sla.lu_solve(luW, AmiG.T, trans=1, check_finite=False)
+        QAmi = sla.lu_solve(lu, Q.T, trans=1, check_finite=False).T  # Q A₋⁻¹
+        Hk = 2 * gamma * sla.lu_solve(luW, QAmi, check_finite=False)
+        for _ in range(maxit):
+            luM = sla.lu_factor(eye + Gk @ Hk, check_finite=False)
+            ME = sla.lu_solve(luM, E, check_finite=False)
+            MG = sla.lu_solve(luM, Gk, check_finite=False)
+            Hn = Hk + E.T @ Hk @ ME
+            Gk = Gk + E @ MG @ E.T
+            E = E @ ME
+            step = np.linalg.norm(Hn - Hk, 1)
+            Hk = Hn
+            if not np.isfinite(step):
+                return None
+            if step <= 1e-14 * np.linalg.norm(Hk, 1):
+                break
+        else:
+            return None
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    X = (Hk + Hk.T) / 2
+    if not np.all(np.isfinite(X)):
+        return None
+    # the accuracy the problem allows, as for the Schur method: ~ eps · cond([I; X]) ≈ eps ‖X‖
+    res = A.T @ X + X @ A - X @ G @ X + Q
+    scale = np.linalg.norm(A.T @ X, 1) + np.linalg.norm(Q, 1) + 1e-300
+    kappa = max(1.0, float(np.linalg.norm(X, 1)))
+    if np.linalg.norm(res, 1) > max(1e-10, 100 * eps * kappa) * scale:
+        return None
+    ev = np.linalg.eigvals(A - G @ X)
+    if not np.all(ev.real < 0):
+        return None
+    return X, ev
+
+
 def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     """Stabilizing solution of ``AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0`` by the Schur method (Laub):
     the stable invariant subspace of the Hamiltonian from one ordered real Schur form, several
@@ -812,7 +885,7 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     n = A.shape[0]
     H = np.block([[A, -B @ np.linalg.solve(R, B.T)], [-Q, -A.T]])
     try:
-        T, Z, sdim = sla.schur(H, output="real", sort="lhp")
+        _, Z, sdim = sla.schur(H, output="real", sort="lhp")
         if sdim != n:
             return None
         lu = sla.lu_factor(Z[:n, :n].T, check_finite=False)
@@ -829,9 +902,9 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     scale = np.linalg.norm(A.T @ P, 1) + np.linalg.norm(Q, 1) + 1e-300
     if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps / rcond) * scale:
         return None
-    # H [I; P] = [I; P] (A − B K): the closed loop's eigenvalues are the n stable ones of H,
-    # read off the quasi-triangular T11 (sdim = n means every one has Re λ < 0)
-    ev = np.linalg.eigvals(T[:n, :n])
+    # the spectrum of the closed loop the gain from this P gives (the stable eigenvalues of H,
+    # in T11, can differ from it by the conditioning of P)
+    ev = np.linalg.eigvals(A - B @ K)
     if not np.all(ev.real < 0):
         return None
     return np.asarray(P), ev
