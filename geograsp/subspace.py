@@ -828,38 +828,33 @@ def _care_sda(
     n = A.shape[0]
     eye = np.eye(n)
     eps = np.finfo(float).eps
-    try:
-        Am = A - gamma * eye
-        lu = sla.lu_factor(Am, check_finite=False)
-        rc, _ = sla.lapack.dgecon(lu[0], np.linalg.norm(Am, 1), norm="1")
-        if rc < 1e3 * eps:
+    Ami = _inverse(A - gamma * eye, 1e3 * eps)
+    if Ami is None:
+        return None
+    AmiG = Ami @ G  # A₋⁻¹ G
+    Wi = _inverse(A.T - gamma * eye + Q @ AmiG, 1e3 * eps)
+    if Wi is None:
+        return None
+    E = eye + 2 * gamma * Wi.T
+    Gk = 2 * gamma * Wi.T @ AmiG.T
+    Hk = 2 * gamma * Wi @ Q @ Ami
+    for _ in range(maxit):
+        # explicit (I + GH)⁻¹ from getrf/getri and two products: half the cost of an LU solve
+        # with 2n right-hand sides at these sizes (the residual check below guards accuracy)
+        Mi = _inverse(eye + Gk @ Hk, 0.0)
+        if Mi is None:
             return None
-        AmiG = sla.lu_solve(lu, G, check_finite=False)  # A₋⁻¹ G
-        W = Am.T + Q @ AmiG
-        luW = sla.lu_factor(W, check_finite=False)
-        rc, _ = sla.lapack.dgecon(luW[0], np.linalg.norm(W, 1), norm="1")
-        if rc < 1e3 * eps:
+        ME = Mi @ E
+        dH = E.T @ (Hk @ ME)
+        Hk = Hk + dH
+        step = np.linalg.norm(dH, 1)
+        if not np.isfinite(step):
             return None
-        E = eye + 2 * gamma * sla.lu_solve(luW, eye, trans=1, check_finite=False)
-        Gk = 2 * gamma * sla.lu_solve(luW, AmiG.T, trans=1, check_finite=False)
-        QAmi = sla.lu_solve(lu, Q.T, trans=1, check_finite=False).T  # Q A₋⁻¹
-        Hk = 2 * gamma * sla.lu_solve(luW, QAmi, check_finite=False)
-        for _ in range(maxit):
-            luM = sla.lu_factor(eye + Gk @ Hk, check_finite=False)
-            ME = sla.lu_solve(luM, E, check_finite=False)
-            MG = sla.lu_solve(luM, Gk, check_finite=False)
-            Hn = Hk + E.T @ Hk @ ME
-            Gk = Gk + E @ MG @ E.T
-            E = E @ ME
-            step = np.linalg.norm(Hn - Hk, 1)
-            Hk = Hn
-            if not np.isfinite(step):
-                return None
-            if step <= 1e-14 * np.linalg.norm(Hk, 1):
-                break
-        else:
-            return None
-    except (np.linalg.LinAlgError, ValueError):
+        if step <= 1e-14 * np.linalg.norm(Hk, 1):
+            break
+        Gk = Gk + E @ (Mi @ Gk) @ E.T
+        E = E @ ME
+    else:
         return None
     X = (Hk + Hk.T) / 2
     if not np.all(np.isfinite(X)):
@@ -874,6 +869,21 @@ def _care_sda(
     if not np.all(ev.real < 0):
         return None
     return X, ev
+
+
+def _inverse(M: Array, rcond_min: float) -> Array | None:
+    """``M⁻¹`` by LAPACK getrf/getri, or None when ``M`` is singular or its reciprocal
+    condition number (1-norm estimate) is below ``rcond_min``."""
+    getrf, getri, gecon = sla.lapack.get_lapack_funcs(("getrf", "getri", "gecon"), (M,))
+    lu, piv, info = getrf(M)
+    if info != 0:
+        return None
+    if rcond_min > 0:
+        rc, info = gecon(lu, np.linalg.norm(M, 1), norm="1")
+        if info != 0 or rc < rcond_min:
+            return None
+    inv, info = getri(lu, piv)
+    return np.asarray(inv) if info == 0 and np.all(np.isfinite(inv)) else None
 
 
 def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
