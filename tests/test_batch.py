@@ -168,3 +168,49 @@ def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["batch", str(f), "--out", str(tmp_path / "o.parquet")]) == 2
     assert "count: got -2" in capsys.readouterr().err
     assert main(["batch", str(ALLEGRO), "--out", str(tmp_path / "o.csv")]) == 2
+
+
+def test_closing_rule_finds_the_touching_angle() -> None:
+    """Every closed joint ends at its open value, at its limit, or where its link is exactly
+    `penetration` inside the object, measured with coal's full query (witness points), an
+    independent path from the closing's own distance-only queries."""
+    import pinocchio as pin
+
+    from geograsp.model.grasp import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.robot import load_robot
+    from geograsp.model.scene import parse_scene
+    from geograsp.pipeline.batch import _close_joints, generate
+
+    spec = load_spec(ALLEGRO)
+    assert spec.closing is not None
+    pen = spec.closing["penetration"]
+    inside = 0
+    for gid in range(6):
+        data, _ = generate(spec, gid)
+        angles = _close_joints(data, spec, spec.base)
+        scene = parse_scene(data, spec.base)
+        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+        m, cm = robot._model, robot._collision
+        d = m.createData()
+        pin.forwardKinematics(m, d, _set_q0(robot, scene))
+        og = object_geometry(scene)
+        oMo = pin.SE3(scene.object.rotation, scene.object.position)
+        for name, theta in angles.items():
+            jid = m.getJointId(name)
+            j = m.joints[jid]
+            ends = (
+                spec.closing["joints"][name],
+                m.lowerPositionLimit[j.idx_q],
+                m.upperPositionLimit[j.idx_q],
+            )
+            if min(abs(theta - e) for e in ends) < 1e-9:
+                continue
+            dist = min(
+                _distance(g.geometry, _geom_placement(robot, d, i), og, oMo)[0]
+                for i, g in enumerate(cm.geometryObjects)
+                if g.parentJoint == jid
+            )
+            # Brent's xtol 1e-5 rad moves a phalanx point by at most ~1 µm
+            assert abs(dist + pen) < 2e-6, (gid, name, dist)
+            inside += 1
+    assert inside >= 20  # most joints close onto the object
