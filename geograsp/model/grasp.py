@@ -184,17 +184,17 @@ def _set_q0(robot: Robot, scene: Scene) -> Array:
 
     model = robot._model
     q = np.array(pin.neutral(model)) if robot.reference_q is None else robot.reference_q.copy()
-    names = robot.joint_names
+    index = robot.joint_index
     for jname, val in scene.robot.q0.items():
-        if jname not in names:
+        if jname not in index:
             raise SceneError(
-                f"robot.q0.{jname}", jname, f"a joint of the robot: {', '.join(names)}"
+                f"robot.q0.{jname}", jname, f"a joint of the robot: {', '.join(robot.joint_names)}"
             )
-        j = model.joints[model.getJointId(jname)]
-        if j.nq == 1:
-            q[j.idx_q] = val
-        elif j.nq == 2 and j.nv == 1:
-            q[j.idx_q : j.idx_q + 2] = [np.cos(val), np.sin(val)]
+        jid, iq, nq = index[jname]
+        if nq == 1:
+            q[iq] = val
+        elif nq == 2 and model.joints[jid].nv == 1:
+            q[iq : iq + 2] = [np.cos(val), np.sin(val)]
         else:
             raise SceneError(f"robot.q0.{jname}", val, "a joint with one coordinate")
     return q
@@ -316,6 +316,25 @@ class DistanceQuery:
             "a finite distance (the geometries interpenetrate too deeply?)",
         )
 
+    def witness(self) -> tuple[Array, Array, Array]:
+        """Of the last query: the nearest points (on the geometry, on the shape; world) [m] and
+        the unit normal from the first towards the second (coal's convention), as
+        :func:`_distance` returns them (the normal from the points when coal gives none)."""
+        r = self.result
+        p1, p2, n = (
+            np.array(r.getNearestPoint1()),
+            np.array(r.getNearestPoint2()),
+            np.array(r.normal),
+        )
+        d = float(r.min_distance)
+        if not np.all(np.isfinite(p1)) or not np.all(np.isfinite(p2)):
+            raise SceneError(
+                "contacts", "a coal distance query without witness points", "finite points"
+            )
+        if not np.all(np.isfinite(n)) and abs(d) > 1e-12:
+            n = (p2 - p1) / d
+        return p1, p2, n
+
 
 def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
     """Signed distance, witness points (on shape 1, on shape 2) and normal (1 → 2) from coal.
@@ -397,9 +416,10 @@ def build_model(scene: Scene) -> GraspModel:
             if allowed is not None and link not in allowed:
                 continue
             placement = _geom_placement(robot, data, gid)
-            if near(go.geometry, placement) >= a.threshold:
-                continue  # distance alone (cheap); witness points only for the touching ones
-            dauto, p1, _p2, n = _distance(go.geometry, placement, ogeom, oMo)
+            dauto = near(go.geometry, placement)
+            if dauto >= a.threshold:
+                continue
+            p1, _p2, n = near.witness()  # of that same query
             if dauto < a.threshold and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
                 raise SceneError(
                     f"contacts.auto[{go.name}]",

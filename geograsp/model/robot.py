@@ -13,9 +13,10 @@ from __future__ import annotations
 import contextlib
 import difflib
 import os
+import stat
 import sys
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -108,14 +109,33 @@ class Robot:
     @property
     def link_names(self) -> list[str]:
         """Body frame names (URDF links)."""
-        import pinocchio as pin
-
-        return [f.name for f in self._model.frames if f.type == pin.FrameType.BODY]
+        return list(self._link_names)
 
     @property
     def joint_names(self) -> list[str]:
         """Joint names except the universe."""
-        return list(self._model.names)[1:]
+        return list(self._joint_names)
+
+    @cached_property
+    def _joint_names(self) -> tuple[str, ...]:
+        return tuple(self._model.names)[1:]
+
+    @cached_property
+    def _link_names(self) -> tuple[str, ...]:
+        import pinocchio as pin
+
+        return tuple(f.name for f in self._model.frames if f.type == pin.FrameType.BODY)
+
+    @cached_property
+    def joint_index(self) -> dict[str, tuple[int, int, int]]:
+        """Joint name → (joint id, idx_q, nq), for the joints except the universe (do not
+        modify: it is shared by every user of the cached robot)."""
+        m = self._model
+        return {
+            name: (i, int(m.joints[i].idx_q), int(m.joints[i].nq))
+            for i, name in enumerate(m.names)
+            if i > 0
+        }
 
 
 class _Quiet:
@@ -201,19 +221,28 @@ def load_robot(urdf: Path | None = None, name: str | None = None, collision: boo
         urdf, srdf, posture = resolve_erd(name)
     if urdf is None:
         raise RobotError("robot", "nothing", "robot.urdf or robot.name")
-    if not urdf.is_file():
+    try:
+        st = os.stat(urdf)
+    except OSError:
+        st = None
+    if st is None or not stat.S_ISREG(st.st_mode):
         raise RobotError("robot.urdf", str(urdf), "an existing URDF file")
-    pkgs = [str(urdf.parent), str(urdf.parent.parent)]
+    resolved, pkgs = _resolved(str(urdf))
+    return _load_cached(
+        resolved, st.st_mtime, pkgs, collision, str(srdf) if srdf else None, posture
+    )
+
+
+@lru_cache(maxsize=256)
+def _resolved(urdf: str) -> tuple[str, tuple[str, ...]]:
+    """Absolute path and ``package://`` search folders of a URDF path (cached: resolving walks
+    every path component, and a batch asks for the same robot twice per grasp; the file's
+    modification time is still checked on every call)."""
+    p = Path(urdf)
+    pkgs = [str(p.parent), str(p.parent.parent)]
     with contextlib.suppress(ImportError, OSError):
         pkgs.append(str(erd_share_dir()))
-    return _load_cached(
-        str(urdf.resolve()),
-        urdf.stat().st_mtime,
-        tuple(pkgs),
-        collision,
-        str(srdf) if srdf else None,
-        posture,
-    )
+    return str(p.resolve()), tuple(pkgs)
 
 
 __all__ = ["Robot", "erd_robot_names", "erd_share_dir", "load_robot", "resolve_erd"]
