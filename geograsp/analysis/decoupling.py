@@ -42,6 +42,8 @@ def theorem1_subspace(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) 
     MGKJ = np.linalg.solve(lin.Mo, lin.G @ lin.K @ lin.J)
     X = ss.inverse_image(MGKJ, Y, rtol) if Y.shape[1] < d else np.eye(nv)
     kx, ky = X.shape[1], Y.shape[1]
+    if kx == nv and ky == d:
+        return np.eye(lin.n)  # no coordinated rigid motion: S is the whole state space
     sl = lin.slices()
     S = np.zeros((lin.n, 2 * (kx + ky)))
     S[sl["dq"], :kx] = X
@@ -79,7 +81,8 @@ class VstarTest:
 def output_reachable_rank(E_ti: Array, R: Array, rtol: float = ss.RTOL) -> tuple[int, int, float]:
     """``(dim E_ti R, dim im E_ti, gap)``: ranks relative to ``‖E_ti‖`` and the projector gap."""
     if R.shape[1] == R.shape[0]:  # R is the whole state space: E_ti R = im E_ti
-        rank = ss.orth(E_ti, rtol).shape[1]
+        s = np.linalg.svd(E_ti, compute_uv=False) if E_ti.size else np.zeros(0)
+        rank = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
         return rank, rank, 0.0
     scale = float(np.linalg.norm(E_ti, 2)) or 1.0
     target = ss.orth(E_ti / scale, rtol)

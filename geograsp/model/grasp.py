@@ -295,7 +295,6 @@ class DistanceQuery:
             self.requests.append(req)
         self.result = coal.DistanceResult()
         self._distance = coal.distance
-        self._transform = coal.Transform3s
 
     def __call__(self, geometry: Any, M: Any) -> float:
         """Signed distance from ``geometry`` placed at the SE3 ``M`` (world) to the shape.
@@ -303,11 +302,11 @@ class DistanceQuery:
         Raises:
             SceneError: coal could not compute the distance (non-finite result).
         """
-        T = self._transform(M.rotation, M.translation)
         d = math.inf
         for req in self.requests:
             self.result.clear()
-            d = float(self._distance(geometry, T, self.shape, self.T, req, self.result))
+            # coal takes a Pinocchio SE3 as its transform (one conversion less a query)
+            d = float(self._distance(geometry, M, self.shape, self.T, req, self.result))
             if abs(d) < 1e3:
                 return d
         raise SceneError(
