@@ -776,7 +776,9 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     rho = (_norm2(bn) / om) ** 2 or 1.0
     R = rho * np.eye(b.shape[1])
     Q = np.eye(n)
-    got = _care_sda(ab, bn @ bn.T / rho, Q, om + alpha)
+    # γ = 0.3 ω: the fewest doubling steps over the shipped scenes and batch families (8 on
+    # the Allegro grasps against 10 at γ = ω)
+    got = _care_sda(ab, bn @ bn.T / rho, Q, 0.3 * (om + alpha))
     if got is None:
         got = _care(ab, bn, Q, R)
     if got is None:
