@@ -791,9 +791,16 @@ def _execute(
 
 
 def _warm(spec: BatchSpec) -> None:
+    """Before forking the workers: import what every grasp needs and parse the robot once, so
+    that each worker inherits them instead of paying for them (imports are ~0.3 s a process,
+    a tenth of a 400-grasp batch)."""
+    import importlib
+
     from geograsp.model import parse_scene
     from geograsp.model.robot import load_robot
 
+    for module in ("clarabel", "scipy.optimize", "geograsp.analysis.synthesis", "pyarrow"):
+        importlib.import_module(module)
     try:
         if spec.scenes:
             return
