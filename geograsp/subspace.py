@@ -821,11 +821,13 @@ def _care_sda(
 
     then :math:`E_{k+1} = E_k (I + G_k H_k)^{-1} E_k`, :math:`G_{k+1} = G_k + E_k (I + G_k
     H_k)^{-1} G_k E_k^T`, :math:`H_{k+1} = H_k + E_k^T H_k (I + G_k H_k)^{-1} E_k \to X`,
-    quadratically (``E_k ~ S^{2^k}`` with ``S`` the Cayley image of the closed loop). About ten
-    steps on the shipped grasps, 2–3 times faster than the ordered Schur form of the 2n × 2n
-    Hamiltonian. ``gamma``: the problem's time scale [1/s]. Returns ``(X, eig(A − G X))``, or
-    ``None`` (use the Schur method) when a step is ill-conditioned, it does not converge, the
-    residual is not small or the closed loop is not stable.
+    quadratically (``E_k ~ S^{2^k}`` with ``S`` the Cayley image of the closed loop): 6–10
+    steps on the shipped grasps, about 3 times faster than the ordered Schur form of the
+    2n × 2n Hamiltonian. ``gamma`` [1/s]: the Cayley shift (:func:`lqr` uses 0.3 ω).
+
+    Returns ``(X, eig(A − G X))``, or ``None`` (use the Schur method) when a step is
+    ill-conditioned, it does not converge, the residual is not small or the closed loop is not
+    stable.
     """
     n = A.shape[0]
     eye = np.eye(n)
