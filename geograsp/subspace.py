@@ -261,10 +261,16 @@ def _intersect(v: Array, w: Array, rtol: float) -> Array:
         return w.copy()
     if w.shape[1] == n:
         return v.copy()
-    # x = v a with w_perp^T v a = 0
-    wp = complement(w, rtol=rtol)
-    a = _kernel_abs(wp.T @ v, rtol)
-    return _orth_abs(v @ a, rtol)
+    # x = v a with (I − P_w) v a = 0: the singular values of (I − P_w) v are those of w⊥ᵀ v
+    # (the sines of the principal angles), without building w⊥
+    a = _kernel_abs(_off(w, v), rtol)
+    x = v @ a  # orthonormal: v and a are
+    return x if _is_orthonormal(x) else _orth_abs(x, rtol)
+
+
+def _off(w: Array, x: Array) -> Array:
+    """``(I − P_w) x`` for an orthonormal ``w``: the part of ``x`` off ``im w``."""
+    return x - w @ (w.T @ x)
 
 
 def image(A: object, V: object, rtol: float = RTOL) -> Array:
@@ -284,8 +290,7 @@ def inverse_image(A: object, W: object, rtol: float = RTOL) -> Array:
 def _inverse_image(a: Array, w: Array, rtol: float, scale: float) -> Array:
     if w.shape[1] == a.shape[0]:
         return np.eye(a.shape[1])
-    wp = complement(w, rtol=rtol)
-    return _kernel_abs(wp.T @ a, rtol * scale)
+    return _kernel_abs(_off(w, a), rtol * scale)  # ‖(I − P_w) a x‖ = ‖w⊥ᵀ a x‖
 
 
 def contains(V: object, W: object, rtol: float = 1e-7) -> bool:
@@ -463,8 +468,7 @@ def input_selection(B: object, V: object, rtol: float = RTOL) -> Array:
     scale = _norm2(b)
     if b.shape[1] == 0 or scale == 0:
         return np.zeros((b.shape[1], 0))
-    vp = complement(v, rtol=rtol)
-    N = _kernel_abs(vp.T @ b, rtol * scale)
+    N = _kernel_abs(_off(v, b), rtol * scale) if v.shape[1] else _kernel_abs(b, rtol * scale)
     if N.shape[1] == 0:
         return N
     # drop directions of ker B: keep the row-space component of N
@@ -1072,8 +1076,7 @@ def _friend_core(
     if whole or not m:
         Usel = row if m else np.zeros((0, 0))
     else:
-        vp = complement(v)
-        N = _kernel_abs(vp.T @ b, rtol * float(sb[0]))
+        N = _kernel_abs(_off(v, b) if k else b, rtol * float(sb[0]))
         Usel = _orth_abs(row @ (row.T @ N), rtol) if N.shape[1] else N
     r = R.shape[1]
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
