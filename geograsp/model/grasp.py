@@ -231,14 +231,12 @@ def object_geometry(scene: Scene) -> Any:
 def _link_geoms(robot: Robot, frame_id: int) -> list[int]:
     if robot._collision is None:
         return []
-    return [
-        i for i, go in enumerate(robot._collision.geometryObjects) if go.parentFrame == frame_id
-    ]
+    return [g.index for g in robot.geometries if g.frame == frame_id]
 
 
 def _geom_placement(robot: Robot, data: Any, gid: int) -> Any:
-    go = robot._collision.geometryObjects[gid]
-    return data.oMi[go.parentJoint] * go.placement
+    g = robot.geometries[gid]
+    return data.oMi[g.joint] * g.placement
 
 
 def _point_distance(shape: Any, M: Any, p: Array) -> float:
@@ -401,7 +399,7 @@ def build_model(scene: Scene) -> GraspModel:
         a = scene.auto
         if ogeom is None:
             raise SceneError("object.shape", None, "a primitive shape for contacts: {auto: ...}")
-        if robot._collision is None or not len(robot._collision.geometryObjects):
+        if not robot.geometries:
             raise SceneError(
                 "contacts.auto", "a robot without collision geometry", "collision geometry"
             )
@@ -410,11 +408,11 @@ def build_model(scene: Scene) -> GraspModel:
             for ln in allowed:
                 _link_frame(robot, ln, "contacts.auto.links")
         near = DistanceQuery(ogeom, oMo)
-        for gid, go in enumerate(robot._collision.geometryObjects):
-            link = model.frames[go.parentFrame].name
+        for go in robot.geometries:
+            link = go.link
             if allowed is not None and link not in allowed:
                 continue
-            placement = _geom_placement(robot, data, gid)
+            placement = data.oMi[go.joint] * go.placement
             dauto = near(go.geometry, placement)
             if dauto >= a.threshold:
                 continue
@@ -429,7 +427,7 @@ def build_model(scene: Scene) -> GraspModel:
                 specs.append(
                     (
                         link,
-                        go.parentFrame,
+                        go.frame,
                         p1,
                         frame_from_normal(n),
                         True,
@@ -461,7 +459,7 @@ def build_model(scene: Scene) -> GraspModel:
             best = min(
                 (
                     _distance(
-                        robot._collision.geometryObjects[g].geometry,
+                        robot.geometries[g].geometry,
                         _geom_placement(robot, data, g),
                         ogeom,
                         oMo,
@@ -499,7 +497,7 @@ def build_model(scene: Scene) -> GraspModel:
                 dmin = min(
                     abs(
                         _point_distance(
-                            robot._collision.geometryObjects[g].geometry,
+                            robot.geometries[g].geometry,
                             _geom_placement(robot, data, g),
                             p,
                         )

@@ -75,6 +75,27 @@ def resolve_erd(name: str) -> tuple[Path, Path | None, str | None]:
 
 
 @dataclass(frozen=True)
+class CollisionGeometry:
+    """One collision geometry of a robot, read once from Pinocchio's GeometryModel (each
+    ``geometryObjects[i]`` access builds a new Python wrapper: 3 µs, which adds up over the
+    hundreds of distance queries of a batch grasp).
+
+    Attributes:
+        index: its index in the GeometryModel. name: its name. geometry: the coal shape.
+        placement: its pose in its parent joint's frame (pin.SE3). joint: the parent joint id.
+        frame: the parent frame id. link: the parent frame's (link's) name.
+    """
+
+    index: int
+    name: str
+    geometry: Any = field(repr=False)
+    placement: Any = field(repr=False)
+    joint: int
+    frame: int
+    link: str
+
+
+@dataclass(frozen=True)
 class Robot:
     """A parsed robot: Pinocchio model (and collision model), never modified after loading.
 
@@ -115,6 +136,25 @@ class Robot:
     def joint_names(self) -> list[str]:
         """Joint names except the universe."""
         return list(self._joint_names)
+
+    @cached_property
+    def geometries(self) -> tuple[CollisionGeometry, ...]:
+        """The collision geometries (empty without collision geometry)."""
+        if self._collision is None:
+            return ()
+        frames = self._model.frames
+        return tuple(
+            CollisionGeometry(
+                index=i,
+                name=go.name,
+                geometry=go.geometry,
+                placement=go.placement,
+                joint=int(go.parentJoint),
+                frame=int(go.parentFrame),
+                link=frames[go.parentFrame].name,
+            )
+            for i, go in enumerate(self._collision.geometryObjects)
+        )
 
     @cached_property
     def _joint_names(self) -> tuple[str, ...]:
@@ -245,4 +285,11 @@ def _resolved(urdf: str) -> tuple[str, tuple[str, ...]]:
     return str(p.resolve()), tuple(pkgs)
 
 
-__all__ = ["Robot", "erd_robot_names", "erd_share_dir", "load_robot", "resolve_erd"]
+__all__ = [
+    "CollisionGeometry",
+    "Robot",
+    "erd_robot_names",
+    "erd_share_dir",
+    "load_robot",
+    "resolve_erd",
+]

@@ -298,12 +298,9 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     )
     pen = float(spec.closing.get("penetration", 0.001))
     angles: dict[str, float] = {}
-    cm = robot._collision
     carried: dict[int, list[tuple[Any, Any, int]]] = {}  # joint → (geometry, placement, joint)
-    for go in cm.geometryObjects:
-        carried.setdefault(int(go.parentJoint), []).append(
-            (go.geometry, go.placement, int(go.parentJoint))
-        )
+    for go in robot.geometries:
+        carried.setdefault(go.joint, []).append((go.geometry, go.placement, go.joint))
     for jname, open_value in spec.closing["joints"].items():
         if not m.existJointName(jname):
             raise InputError(
