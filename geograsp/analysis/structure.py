@@ -163,7 +163,8 @@ def internal_forces(
     P = internal_force_projector(G, K)
     basis = ss.orth(P @ K @ J, rtol) if J.size else np.zeros((K.shape[0], 0))
     kG = ker_G if ker_G is not None else ss.kernel(G, rtol)
-    unreachable = ss.intersection(kG, ss.complement(basis), rtol) if kG.shape[1] else kG
+    # ker G ∩ R_ti⊥ = {kG a : basisᵀ kG a = 0} (both bases orthonormal)
+    unreachable = kG @ ss.kernel(basis.T @ kG, rtol) if kG.shape[1] and basis.shape[1] else kG
     E = P @ C_t if C_t is not None else None
     return InternalForces(P_NG=P, basis=basis, unreachable=unreachable, E_ti=E)
 

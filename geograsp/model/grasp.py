@@ -48,13 +48,16 @@ def frame_from_normal(n: Array, planar: bool = False) -> Array:
     """
     n = np.asarray(n, dtype=float)
     n = n / math.sqrt(float(n @ n))
+    R = np.empty((3, 3))
     if planar:
         y = np.array([0.0, 0.0, 1.0])
-        return np.column_stack([_cross(y, n), y, n])
+        R[:, 0], R[:, 1], R[:, 2] = _cross(y, n), y, n
+        return R
     a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
     x = _cross(a, n)
     x /= math.sqrt(float(x @ x))
-    return np.column_stack([x, _cross(n, x), n])
+    R[:, 0], R[:, 1], R[:, 2] = x, _cross(n, x), n
+    return R
 
 
 def _cross(a: Array, b: Array) -> Array:
