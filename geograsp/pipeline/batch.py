@@ -683,6 +683,19 @@ def _chunks(ids: list[int], size: int) -> Iterator[list[int]]:
         yield ids[i : i + size]
 
 
+def _guided_chunks(ids: list[int], workers: int, cap: int = 64, least: int = 4) -> list[list[int]]:
+    """Chunks that shrink as the batch drains (guided scheduling): each is a quarter of the
+    remaining work per worker (between ``least`` and ``cap`` grasps), so the workers finish
+    together instead of one idling through the last big chunk, with few parts overall."""
+    out: list[list[int]] = []
+    i = 0
+    while i < len(ids):
+        size = max(least, min(cap, math.ceil((len(ids) - i) / (4 * workers))))
+        out.append(ids[i : i + size])
+        i += size
+    return out
+
+
 def _progress(total: int, quiet: bool) -> Any:
     from tqdm import tqdm
 
@@ -730,13 +743,15 @@ def run_batch(
         record_dir.mkdir(parents=True, exist_ok=True)
         rec = str(record_dir)
         _write_robot_asset(spec, record_dir)
-    size = chunk_size or max(1, min(64, math.ceil(len(todo) / (8 * max(workers, 1))) or 1))
+    chunks = (
+        list(_chunks(todo, chunk_size)) if chunk_size else _guided_chunks(todo, max(workers, 1))
+    )
     pd = parts_dir(out)
     pd.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     bar = _progress(len(todo), quiet)
     try:
-        for rows in _execute(spec, list(_chunks(todo, size)), workers, scheduler, simulate, rec):
+        for rows in _execute(spec, chunks, workers, scheduler, simulate, rec):
             _atomic_write(_table(rows), pd / f"part-{rows[0]['grasp_id']:09d}.parquet")
             bar.update(len(rows))
             if on_chunk is not None:
