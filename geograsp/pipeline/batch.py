@@ -27,7 +27,7 @@ optional recording). Parameters are drawn from ``numpy.random.default_rng([seed,
 so a grasp does not depend on which worker runs it or in which order: the same spec and seed give
 the same table (apart from timings).
 
-Crash safety: grasps run in chunks; each finished chunk is written as its own Parquet part
+Crash safety: grasps run in chunks (shrinking as the batch drains); each finished chunk is written as its own Parquet part
 (``<out>.parts/part-<first id>.parquet``, written to a temporary name and renamed atomically).
 The final table is assembled from the parts (deduplicated by ``grasp_id``), written atomically,
 and only then are the parts removed. Re-running with the same ``--out`` skips the grasps already
