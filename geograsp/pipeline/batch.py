@@ -27,8 +27,9 @@ optional recording). Parameters are drawn from ``numpy.random.default_rng([seed,
 so a grasp does not depend on which worker runs it or in which order: the same spec and seed give
 the same table (apart from timings).
 
-Crash safety: grasps run in chunks (shrinking as the batch drains); each finished chunk is written as its own Parquet part
-(``<out>.parts/part-<first id>.parquet``, written to a temporary name and renamed atomically).
+Crash safety: grasps run in chunks (shrinking as the batch drains); each finished chunk is
+written as its own Parquet part (``<out>.parts/part-<first id>.parquet``, written to a
+temporary name and renamed atomically).
 The final table is assembled from the parts (deduplicated by ``grasp_id``), written atomically,
 and only then are the parts removed. Re-running with the same ``--out`` skips the grasps already
 in the table or in a part, so a SIGKILL loses at most the chunks in flight and never corrupts or
@@ -510,9 +511,7 @@ def _schema(rows: list[dict[str, Any]]) -> Any:
 def _table(rows: list[dict[str, Any]]) -> Any:
     import pyarrow as pa
 
-    schema = _schema(rows)
-    cols = {f.name: [r.get(f.name) for r in rows] for f in schema}
-    return pa.table({k: pa.array(v, type=schema.field(k).type) for k, v in cols.items()})
+    return pa.Table.from_pylist(rows, schema=_schema(rows))  # missing keys become nulls
 
 
 def _atomic_write(table: Any, path: Path) -> None:
