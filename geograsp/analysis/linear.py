@@ -60,6 +60,16 @@ class GraspDimensions:
         return int(self.J.shape[0])
 
 
+def _positive_definite(M: Array) -> bool:
+    """A symmetric ``M`` is positive definite iff its Cholesky factorization exists (a fifth of
+    the cost of its eigenvalues)."""
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
 @dataclass(frozen=True)
 class LinearModel(GraspDimensions):
     """Linearized grasp dynamics ``ẋ = A x + B_tau τ + B_w w``, ``t = C_t x``.
@@ -141,7 +151,7 @@ class LinearModel(GraspDimensions):
         for name, M in (("K", Km), ("Mh", Mhm), ("Mo", Mom)):
             if M.size and np.linalg.norm(M - M.T) > 1e-9 * max(float(np.linalg.norm(M)), 1e-300):
                 raise InputError(name, "a non-symmetric matrix", "a symmetric matrix")
-            if M.size and np.min(np.linalg.eigvalsh((M + M.T) / 2)) <= 0:
+            if M.size and not _positive_definite((M + M.T) / 2):
                 raise InputError(
                     name,
                     f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}",

@@ -103,10 +103,10 @@ def row_directions(R: Array, model: str, planar: bool) -> Array:
         "complete": [0, 1, 2],
     }[model]
     ang = {"frictionless": [], "hard_finger": [], "soft_finger": [2], "complete": [0, 1, 2]}[model]
-    rows = [np.concatenate([R[:, k], z6]) for k in lin] + [
-        np.concatenate([z6, R[:, k]]) for k in ang
-    ]
-    return np.array(rows)
+    D = np.zeros((len(lin) + len(ang), 6))
+    D[: len(lin), :3] = R[:, lin].T  # forces along the contact axes
+    D[len(lin) :, 3:] = R[:, ang].T  # torques about them
+    return D
 
 
 @dataclass(frozen=True)
