@@ -211,6 +211,12 @@ def _basis(V: object, name: str, n: int | None = None, rtol: float = RTOL) -> Ar
     return v if _is_orthonormal(v) else _orth_rel(v, rtol)
 
 
+def basis(V: object, rtol: float = RTOL) -> Array:
+    """Orthonormal basis of the span of ``V``: ``V`` itself when its columns are orthonormal
+    already (``‖VᵀV − I‖_max ≤ 1e-13``), else rebuilt by one SVD (:func:`orth`)."""
+    return _basis(V, "V", rtol=rtol)
+
+
 def canonical_basis(V: object, rtol: float = RTOL) -> Array:
     """The orthonormal basis of ``im V`` nearest the coordinate axes, a function of the subspace
     alone: Gram–Schmidt of the columns of ``P_V = V Vᵀ`` in the order a column-pivoted QR picks
@@ -483,8 +489,7 @@ def input_selection(B: object, V: object, rtol: float = RTOL) -> Array:
 def _sorted_eigs(M: Array) -> Array:
     if M.size == 0:
         return np.zeros(0, dtype=complex)
-    ev = np.linalg.eigvals(M)
-    return ev[np.lexsort((ev.imag, ev.real))]
+    return _sorted(np.linalg.eigvals(M))
 
 
 def spectrum_error(achieved: Array, requested: Sequence[complex] | Array) -> float:
@@ -865,18 +870,9 @@ def _care_sda(
     else:
         return None
     X = (Hk + Hk.T) / 2
-    if not np.all(np.isfinite(X)):
-        return None
     # the accuracy the problem allows, as for the Schur method: ~ eps · cond([I; X]) ≈ eps ‖X‖
-    res = A.T @ X + X @ A - X @ G @ X + Q
-    scale = np.linalg.norm(A.T @ X, 1) + np.linalg.norm(Q, 1) + 1e-300
-    kappa = max(1.0, float(np.linalg.norm(X, 1)))
-    if np.linalg.norm(res, 1) > max(1e-10, 100 * eps * kappa) * scale:
-        return None
-    ev = np.linalg.eigvals(A - G @ X)
-    if not np.all(ev.real < 0):
-        return None
-    return X, ev
+    kappa = max(1.0, float(np.linalg.norm(X, 1))) if np.all(np.isfinite(X)) else 1.0
+    return _riccati_accept(A, G, Q, X, kappa)
 
 
 def _inverse(M: Array, rcond_min: float) -> Array | None:
@@ -901,7 +897,8 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     or ``None`` (use scipy) when the stable subspace has the wrong dimension, the residual is not
     small or the regulator is not stabilizing."""
     n = A.shape[0]
-    H = np.block([[A, -B @ np.linalg.solve(R, B.T)], [-Q, -A.T]])
+    G = B @ np.linalg.solve(R, B.T)
+    H = np.block([[A, -G], [-Q, -A.T]])
     try:
         _, Z, sdim = sla.schur(H, output="real", sort="lhp")
         if sdim != n:
@@ -911,21 +908,30 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
         rcond, _ = sla.lapack.dgecon(lu[0], np.linalg.norm(Z[:n, :n], 1), norm="1")
     except (np.linalg.LinAlgError, ValueError):
         return None
-    P = (P + P.T) / 2
-    if not np.all(np.isfinite(P)) or rcond <= 0:
+    if rcond <= 0:
         return None
-    # accuracy the problem allows: ~ eps · cond(Z11) (scipy's QZ solver does no better)
-    K = np.linalg.solve(R, B.T @ P)
-    res = A.T @ P + P @ A - P @ B @ K + Q
-    scale = np.linalg.norm(A.T @ P, 1) + np.linalg.norm(Q, 1) + 1e-300
-    if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps / rcond) * scale:
+    # accuracy the problem allows: ~ eps · cond(Z11) (scipy's QZ solver does no better); the
+    # spectrum is that of the closed loop the gain from this P gives (the stable eigenvalues
+    # of H, in T11, can differ from it by the conditioning of P)
+    return _riccati_accept(A, G, Q, (P + P.T) / 2, 1.0 / rcond)
+
+
+def _riccati_accept(
+    A: Array, G: Array, Q: Array, X: Array, kappa: float
+) -> tuple[Array, Array] | None:
+    """``(X, eig(A − G X))`` when ``X`` solves ``AᵀX + XA − XGX + Q = 0`` to the accuracy the
+    problem allows (``max(1e-10, 100 eps κ)`` relative, ``κ`` a condition estimate) and the
+    closed loop is stable; else None."""
+    if not np.all(np.isfinite(X)):
         return None
-    # the spectrum of the closed loop the gain from this P gives (the stable eigenvalues of H,
-    # in T11, can differ from it by the conditioning of P)
-    ev = np.linalg.eigvals(A - B @ K)
+    res = A.T @ X + X @ A - X @ G @ X + Q
+    scale = np.linalg.norm(A.T @ X, 1) + np.linalg.norm(Q, 1) + 1e-300
+    if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps * kappa) * scale:
+        return None
+    ev = np.linalg.eigvals(A - G @ X)
     if not np.all(ev.real < 0):
         return None
-    return np.asarray(P), ev
+    return np.asarray(X), ev
 
 
 def time_scale(M: Array) -> float:
@@ -1084,14 +1090,7 @@ def _friend_core(
         raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
     p_int = np.zeros(0, dtype=complex)
     if r and assign:
-        A_R = R.T @ Acl @ R
-        B_R = R.T @ b @ Usel
-        if req_int is None and lqr:
-            Gr = lqr_gain(A_R, B_R)
-            p_int = _sorted_eigs(A_R + B_R @ Gr)
-        else:
-            p_int = req_int if req_int is not None else _default_poles(A_R)
-            Gr = place(A_R, B_R, p_int)
+        Gr, p_int = _assign_block(R.T @ Acl @ R, R.T @ b @ Usel, req_int, lqr)
         F = F + Usel @ Gr @ R.T
         Acl = a + b @ F
     # quotient V / R_V
@@ -1112,14 +1111,7 @@ def _friend_core(
         )
     p_ext = np.zeros(0, dtype=complex)
     if nc and assign:
-        A_c = Rc.T @ A_Z @ Rc
-        B_c = Rc.T @ B_Z
-        if req_ext is None and lqr:
-            Gc = lqr_gain(A_c, B_c)
-            p_ext = _sorted_eigs(A_c + B_c @ Gc)
-        else:
-            p_ext = req_ext if req_ext is not None else _default_poles(A_c)
-            Gc = place(A_c, B_c, p_ext)
+        Gc, p_ext = _assign_block(Rc.T @ A_Z @ Rc, Rc.T @ B_Z, req_ext, lqr)
         F = F + Gc @ Rc.T @ Z.T
         Acl = a + b @ F
         A_Z = Z.T @ Acl @ Z
@@ -1142,6 +1134,16 @@ def _friend_core(
         external_fixed=ext_fixed,
         spectrum_error=err,
     )
+
+
+def _assign_block(A: Array, B: Array, requested: Array | None, lqr: bool) -> tuple[Array, Array]:
+    """Gain and target spectrum for one block of a friend: the requested eigenvalues placed, or
+    without a list the LQR default (its achieved spectrum is the target) or the Butterworth one."""
+    if requested is None and lqr:
+        G = lqr_gain(A, B)
+        return G, _sorted_eigs(A + B @ G)
+    p = requested if requested is not None else _default_poles(A)
+    return place(A, B, p), p
 
 
 def internal_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
@@ -1252,6 +1254,7 @@ __all__ = [
     "DecouplingTest",
     "Friend",
     "Regulator",
+    "basis",
     "butterworth",
     "canonical_basis",
     "complement",

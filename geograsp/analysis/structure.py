@@ -112,9 +112,7 @@ def classify(
         dim_ker_GT=k.GT.shape[1],
         dim_ker_G=k.G.shape[1],
         dim_ker_JT=k.JT.shape[1],
-        dim_ker_JT_cap_ker_G=ss.intersection(k.JT, k.G, rtol).shape[1]
-        if k.JT.shape[1] and k.G.shape[1]
-        else 0,
+        dim_ker_JT_cap_ker_G=ss.intersection(k.JT, k.G, rtol).shape[1],
     )
 
 

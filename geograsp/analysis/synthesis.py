@@ -117,13 +117,9 @@ def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
     """``‖(I − P_S)(A + B_τ F) S‖₂ / ‖A‖₂`` (S orthonormalized): 0 when F keeps S invariant."""
     if S.shape[1] in (0, S.shape[0]):
         return 0.0  # the zero subspace and the whole space are invariant under every map
-    So = S if _orthonormal(S) else ss.orth(S)
+    So = ss.basis(S)
     AS = (lin.A + lin.B_tau @ F) @ So
     return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / np.linalg.norm(lin.A, 2))
-
-
-def _orthonormal(S: Array) -> bool:
-    return bool(np.allclose(S.T @ S, np.eye(S.shape[1]), rtol=0.0, atol=1e-13))
 
 
 def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:

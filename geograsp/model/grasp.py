@@ -250,28 +250,53 @@ def _point_distance(shape: Any, M: Any, p: Array) -> float:
     import pinocchio as pin
 
     r = 1e-4
-    probe = coal.Sphere(r)
-    P = pin.SE3(np.eye(3), np.asarray(p, dtype=float))
+    probe = DistanceQuery(coal.Sphere(r), pin.SE3(np.eye(3), np.asarray(p, dtype=float)))
+    try:
+        return probe(shape, M) + r
+    except SceneError:
+        raise SceneError(
+            "contacts.point",
+            np.asarray(p).tolist(),
+            "a point coal can measure against its link (non-finite distance)",
+        ) from None
+
+
+def _requests() -> list[Any]:
+    """Coal distance requests: tolerances 1e-8 (accurate gradients, Pinocchio notes), then the
+    default 1e-6 for the retry when the EPA fails on a deep penetration."""
+    import coal
+
+    out = []
     for tol in (1e-8, 1e-6):
         req = coal.DistanceRequest()
         req.gjk_tolerance = tol
         req.epa_tolerance = tol
-        res = coal.DistanceResult()
-        coal.distance(
-            shape,
-            coal.Transform3s(M.rotation, M.translation),
-            probe,
-            coal.Transform3s(P.rotation, P.translation),
-            req,
-            res,
-        )
-        d = float(res.min_distance)
-        if abs(d) < 1e3:
-            return d + r
-    raise SceneError(
-        "contacts.point",
-        np.asarray(p).tolist(),
-        "a point coal can measure against its link (non-finite distance)",
+        out.append(req)
+    return out
+
+
+def _witness(res: Any) -> tuple[float, Array, Array, Array] | None:
+    """Distance, witness points and normal of a coal result, or None when not finite (coal's
+    EPA can return −1.8e308 with infinite points). The normal comes from the points when coal
+    gives none (``p2 − p1 = d n``, coal's convention)."""
+    d = float(res.min_distance)
+    p1, p2, n = (
+        np.array(res.getNearestPoint1()),
+        np.array(res.getNearestPoint2()),
+        np.array(res.normal),
+    )
+    if not (abs(d) < 1e3 and np.all(np.isfinite(p1)) and np.all(np.isfinite(p2))):
+        return None
+    if not np.all(np.isfinite(n)) and abs(d) > 1e-12:
+        n = (p2 - p1) / d
+    return d, p1, p2, n
+
+
+def _no_distance(d: float) -> SceneError:
+    return SceneError(
+        "contacts",
+        f"a coal distance query returning {d:.3g}",
+        "a finite distance (the geometries interpenetrate too deeply?)",
     )
 
 
@@ -288,12 +313,7 @@ class DistanceQuery:
 
         self.shape = shape
         self.T = coal.Transform3s(M.rotation, M.translation)
-        self.requests = []
-        for tol in (1e-8, 1e-6):
-            req = coal.DistanceRequest()
-            req.gjk_tolerance = tol
-            req.epa_tolerance = tol
-            self.requests.append(req)
+        self.requests = _requests()
         self.result = coal.DistanceResult()
         self._distance = coal.distance
 
@@ -310,30 +330,18 @@ class DistanceQuery:
             d = float(self._distance(geometry, M, self.shape, self.T, req, self.result))
             if abs(d) < 1e3:
                 return d
-        raise SceneError(
-            "contacts",
-            f"a coal distance query returning {d:.3g}",
-            "a finite distance (the geometries interpenetrate too deeply?)",
-        )
+        raise _no_distance(d)
 
     def witness(self) -> tuple[Array, Array, Array]:
         """Of the last query: the nearest points (on the geometry, on the shape; world) [m] and
         the unit normal from the first towards the second (coal's convention), as
         :func:`_distance` returns them (the normal from the points when coal gives none)."""
-        r = self.result
-        p1, p2, n = (
-            np.array(r.getNearestPoint1()),
-            np.array(r.getNearestPoint2()),
-            np.array(r.normal),
-        )
-        d = float(r.min_distance)
-        if not np.all(np.isfinite(p1)) or not np.all(np.isfinite(p2)):
+        w = _witness(self.result)
+        if w is None:
             raise SceneError(
                 "contacts", "a coal distance query without witness points", "finite points"
             )
-        if not np.all(np.isfinite(n)) and abs(d) > 1e-12:
-            n = (p2 - p1) / d
-        return p1, p2, n
+        return w[1], w[2], w[3]
 
 
 def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
@@ -350,27 +358,15 @@ def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array,
 
     T1 = coal.Transform3s(M1.rotation, M1.translation)
     T2 = coal.Transform3s(M2.rotation, M2.translation)
-    for tol in (1e-8, 1e-6):
-        req = coal.DistanceRequest()
-        req.gjk_tolerance = tol
-        req.epa_tolerance = tol
+    d = math.inf
+    for req in _requests():
         res = coal.DistanceResult()
         coal.distance(shape1, T1, shape2, T2, req, res)
+        w = _witness(res)
+        if w is not None:
+            return w
         d = float(res.min_distance)
-        p1, p2, n = (
-            np.array(res.getNearestPoint1()),
-            np.array(res.getNearestPoint2()),
-            np.array(res.normal),
-        )
-        if abs(d) < 1e3 and np.all(np.isfinite(p1)) and np.all(np.isfinite(p2)):
-            if not np.all(np.isfinite(n)) and abs(d) > 1e-12:
-                n = (p2 - p1) / d  # p2 − p1 = d n (coal's convention)
-            return d, p1, p2, n
-    raise SceneError(
-        "contacts",
-        f"a coal distance query returning {d:.3g}",
-        "a finite distance (the geometries interpenetrate too deeply?)",
-    )
+    raise _no_distance(d)
 
 
 def build_model(scene: Scene) -> GraspModel:
