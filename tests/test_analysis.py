@@ -286,6 +286,35 @@ def test_repair_is_independent_of_what_was_solved_before() -> None:
     assert np.array_equal(first.K, again.K)
 
 
+def test_repair_slots_group_by_size_and_pad() -> None:
+    from geograsp.analysis.analyze import _slots
+
+    slots, where = _slots([3, 6, 3, 3, 3, 3, 6])
+    assert slots == (3,) * 8 + (6,) * 4
+    assert where == [0, 8, 1, 2, 3, 4, 9]
+
+
+def test_repair_padding_does_not_change_the_optimum(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The padding slots decouple from the grasp's blocks (own objective terms and cones, no
+    constraint columns): the repair without padding and padded to multiples of 5 slots agree
+    to the solver's tolerance."""
+    from geograsp.analysis import analyze as an
+
+    gm, a = _scene_analysis("panda_embrace")
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    got = {}
+    for pad in (1, 5):
+        monkeypatch.setattr(an, "_PAD", pad)
+        slots = an._slots(sizes)[0]
+        assert all(slots.count(r) % pad == 0 for r in set(sizes)) and len(slots) > len(sizes) - pad
+        got[pad] = an.repair_stiffness(lin, a.rigid.Gamma_uc, sizes)
+    K1, K5 = got[1].K, got[5].K
+    assert K1 is not None and K5 is not None
+    assert np.linalg.norm(K1 - K5) < 1e-5 * np.linalg.norm(K1)
+    assert abs(got[1].relative_change - got[5].relative_change) < 1e-5
+
+
 def test_kernels_from_one_svd_equal_the_separate_ones() -> None:
     from geograsp.analysis.structure import kernels
 

@@ -106,54 +106,89 @@ def _blocks_from_K(K: Array, sizes: list[int]) -> list[Array]:
 
 @dataclass(frozen=True)
 class _RepairProgram:
-    """The repair QP/SDP for one block structure, with the grasp's numbers as cvxpy
-    parameters (DPP): cvxpy canonicalizes it once, later grasps of the same structure only
-    substitute their data (a batch solves it thousands of times)."""
+    """The repair QP/SDP for one slot layout, with the grasp's numbers as cvxpy parameters
+    (DPP): cvxpy canonicalizes it once, later grasps only substitute their data (a batch solves
+    it thousands of times).
+
+    The unknowns are one vector ``x``: per slot the upper triangle of a symmetric r × r block
+    (or its diagonal), mapped to the column-major vec of the block by the constant ``maps[i]``.
+    One parameter of each kind covers all slots, which keeps cvxpy's per-solve work small.
+    Slots beyond the grasp's contacts are padding: target I, weight 1, floor 0 and no constraint
+    columns, so their optimum is the interior point K = I and the real blocks' optimum is the
+    unpadded one (the programs decouple)."""
 
     problem: Any = field(repr=False)
-    blocks: tuple[Any, ...]  # cp.Variable per contact: r × r symmetric, or r (diagonal)
-    weight: tuple[Any, ...]  # 1/‖K_i⁰‖_F
-    target: tuple[Any, ...]  # K_i⁰/‖K_i⁰‖_F
-    floor: tuple[Any, ...]  # κ_i
-    constraint: tuple[Any, ...]  # M_i: rows × (r² or r), Σ M_i vec(K_i) = 0
+    slots: tuple[int, ...]  # block size r of each slot
+    x: Any  # cp.Variable: the stacked block parameters
+    weight: Any  # Σ r² per-entry weights 1/‖K_i⁰‖_F
+    target: Any  # Σ r² stacked vec(K_i⁰)/‖K_i⁰‖_F
+    floor: Any  # per slot κ_i
+    constraint: Any  # rows × len(x): Σ M_i S_i x_i = 0
+    maps: tuple[Array, ...]  # S_i: r² × (r(r+1)/2 or r)
+    offsets: tuple[int, ...]  # start of slot i in x
+    entries: tuple[int, ...]  # start of slot i in weight and target
+
+    def block(self, i: int, x: Array) -> Array:
+        """Slot i's r × r block from a value of x."""
+        S, o, r = self.maps[i], self.offsets[i], self.slots[i]
+        return (S @ x[o : o + S.shape[1]]).reshape(r, r, order="F")
+
+
+def _block_map(r: int, diagonal: bool) -> Array:
+    """S with vec(K) = S p for the free parameters p of a block: the diagonal, or the upper
+    triangle column by column."""
+    idx = (
+        [(i, i) for i in range(r)] if diagonal else [(i, j) for j in range(r) for i in range(j + 1)]
+    )
+    S = np.zeros((r * r, len(idx)))
+    for k, (i, j) in enumerate(idx):
+        S[j * r + i, k] = S[i * r + j, k] = 1.0
+    return S
+
+
+_PAD = 4  # contacts per padding step of the repair program (see _slots)
+
+
+def _slots(sizes: list[int]) -> tuple[tuple[int, ...], list[int]]:
+    """The padded slot layout of a block structure and the slot of each contact: contacts are
+    grouped by block size (ascending) and each group is padded to a multiple of ``_PAD``, so
+    that the few layouts of a batch share compiled programs (the contact count varies)."""
+    slots: list[int] = []
+    where = [0] * len(sizes)
+    for r in sorted(set(sizes)):
+        members = [i for i, s in enumerate(sizes) if s == r]
+        for k, i in enumerate(members):
+            where[i] = len(slots) + k
+        slots += [r] * (-(-len(members) // _PAD) * _PAD)
+    return tuple(slots), where
 
 
 @lru_cache(maxsize=64)
-def _repair_program(sizes: tuple[int, ...], rows: int, diagonal: bool) -> _RepairProgram:
+def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _RepairProgram:
     import cvxpy as cp
+    import scipy.sparse as sp
 
-    blocks, weight, target, floor, cmat = [], [], [], [], []
-    obj: Any = 0
+    maps = tuple(_block_map(r, diagonal) for r in slots)
+    offsets = tuple(int(o) for o in np.cumsum([0] + [S.shape[1] for S in maps[:-1]]))
+    n_x = sum(S.shape[1] for S in maps)
+    x = cp.Variable(n_x)
+    weight = cp.Parameter(sum(r * r for r in slots), nonneg=True)
+    target = cp.Parameter(weight.shape)
+    floor = cp.Parameter(len(slots), nonneg=True)
+    vec = sp.block_diag(maps, format="csr") @ x
     cons: list[Any] = []
-    lhs: Any = 0
-    for r in sizes:
-        w = cp.Parameter(nonneg=True)
-        T = cp.Parameter((r, r))
-        f = cp.Parameter(nonneg=True)
+    for i, (r, S, o) in enumerate(zip(slots, maps, offsets, strict=True)):
+        xi = x[o : o + S.shape[1]]
         if diagonal:
-            v = cp.Variable(r)
-            Kv: Any = cp.diag(v)
-            cons.append(v >= f)
-            M = cp.Parameter((rows, r))
-            lhs = lhs + M @ v
+            cons.append(xi >= floor[i])
         else:
-            v = cp.Variable((r, r), symmetric=True)
-            Kv = v
-            cons.append(v - f * np.eye(r) >> 0)
-            M = cp.Parameter((rows, r * r))
-            lhs = lhs + M @ cp.vec(v, order="F")
-        obj = obj + cp.sum_squares(w * Kv - T)
-        blocks.append(v)
-        weight.append(w)
-        target.append(T)
-        floor.append(f)
-        cmat.append(M)
-    if rows:
-        cons.append(lhs == 0)
-    prob = cp.Problem(cp.Minimize(obj), cons)
-    return _RepairProgram(
-        prob, tuple(blocks), tuple(weight), tuple(target), tuple(floor), tuple(cmat)
-    )
+            cons.append(cp.reshape(S @ xi, (r, r), order="F") - floor[i] * np.eye(r) >> 0)
+    constraint = cp.Parameter((rows, n_x)) if rows else None
+    if constraint is not None:
+        cons.append(constraint @ x == 0)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(weight, vec) - target)), cons)
+    entries = tuple(int(o) for o in np.cumsum([0] + [r * r for r in slots[:-1]]))
+    return _RepairProgram(prob, slots, x, weight, target, floor, constraint, maps, offsets, entries)
 
 
 def repair_stiffness(
@@ -167,32 +202,34 @@ def repair_stiffness(
 
     H2's condition :math:`C_L K C_R = 0` with :math:`C_L = \Gamma_{uc}^T M_o^{-1} G` and
     :math:`C_R = G^T N` is linear in the blocks: :math:`\sum_i (C_{R,i}^T \otimes C_{L,i})
-    \operatorname{vec} K_i = 0` (column-major vec), with rows scaled to unit largest norm."""
+    \operatorname{vec} K_i = 0` (column-major vec), scaled to a unit largest entry."""
     import cvxpy as cp
 
     K0 = _blocks_from_K(lin.K, sizes)
     N = ss.complement(Gamma_uc) if Gamma_uc.shape[1] else np.eye(lin.d)
     CL = Gamma_uc.T @ np.linalg.solve(lin.Mo, lin.G)
     CR = lin.G.T @ N
-    Ms: list[Array] = []
-    k = 0
-    for r in sizes:
-        Mi = np.kron(CR[k : k + r].T, CL[:, k : k + r])
-        if diagonal:
-            Mi = Mi[:, [i * r + i for i in range(r)]]  # vec(diag v) picks the diagonal
-        Ms.append(Mi)
-        k += r
     rows = CL.shape[0] * CR.shape[1]
-    scale = max((float(np.max(np.abs(M))) for M in Ms if M.size), default=0.0) or 1.0
-    prog = _repair_program(tuple(sizes), rows, diagonal)
-    for Ki, w, T, f, M, Mi in zip(
-        K0, prog.weight, prog.target, prog.floor, prog.constraint, Ms, strict=True
-    ):
+    slots, where = _slots(sizes)
+    prog = _repair_program(slots, rows, diagonal)
+    w = np.ones(prog.weight.shape)
+    T = np.concatenate([np.eye(r).ravel() for r in slots])  # padding: K = I
+    f = np.zeros(len(slots))
+    A = np.zeros((rows, prog.x.shape[0]))
+    k = 0
+    for r, Ki, s in zip(sizes, K0, where, strict=True):
+        S, o, e = prog.maps[s], prog.offsets[s], prog.entries[s]
         nrm = float(np.linalg.norm(Ki, "fro"))
-        w.value = 1.0 / nrm
-        T.value = Ki / nrm
-        f.value = floor_ratio * float(np.min(np.linalg.eigvalsh(Ki)))
-        M.value = Mi / scale
+        w[e : e + r * r] = 1.0 / nrm
+        T[e : e + r * r] = Ki.ravel(order="F") / nrm
+        f[s] = floor_ratio * float(np.linalg.eigvalsh(Ki)[0])
+        A[:, o : o + S.shape[1]] = np.kron(CR[k : k + r].T, CL[:, k : k + r]) @ S
+        k += r
+    prog.weight.value = w
+    prog.target.value = T
+    prog.floor.value = f
+    if prog.constraint is not None:
+        prog.constraint.value = A / (float(np.max(np.abs(A))) or 1.0)
     prob = prog.problem
     try:
         # no warm start (cvxpy's default would reuse the previous grasp's solver state, which
@@ -214,9 +251,8 @@ def repair_stiffness(
             diagonal,
             None,
         )
-    vals = [np.asarray(v.value, dtype=float) for v in prog.blocks]
-    Kn = sla.block_diag(*[np.diag(v) if diagonal else v for v in vals])
-    Kn = (Kn + Kn.T) / 2
+    xv = np.asarray(prog.x.value, dtype=float)
+    Kn = sla.block_diag(*[prog.block(s, xv) for s in where])  # symmetric by construction
     per = tuple(
         float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))
         for a, b in zip(_blocks_from_K(Kn, sizes), K0, strict=True)
