@@ -298,6 +298,7 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
         object_geometry(scene), pin.SE3(scene.object.rotation, scene.object.position)
     )
     pen = float(spec.closing.get("penetration", 0.001))
+    fk, oMi = pin.forwardKinematics, d.oMi
     angles: dict[str, float] = {}
     carried: dict[int, list[tuple[Any, Any, int]]] = {}  # joint → (geometry, placement, joint)
     for go in robot.geometries:
@@ -322,8 +323,11 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
 
         def f(a: float, iq: int = iq, geoms: list[tuple[Any, Any, int]] = geoms) -> float:
             q[iq] = a
-            pin.forwardKinematics(m, d, q)
-            return min(dist(g, d.oMi[jj] * M) for g, M, jj in geoms) + pen
+            fk(m, d, q)
+            if len(geoms) == 1:  # the common case, without a generator (~100 calls a grasp)
+                g, M, jj = geoms[0]
+                return dist(g, oMi[jj] * M) + pen
+            return min(dist(g, oMi[jj] * M) for g, M, jj in geoms) + pen
 
         f0, f1 = f(start), f(far)
         if f0 <= 0:  # already touching
