@@ -863,7 +863,9 @@ def _care_sda(
         step = np.linalg.norm(dH, 1)
         if not np.isfinite(step):
             return None
-        if step <= 1e-14 * np.linalg.norm(Hk, 1):
+        # quadratic convergence: what the later steps would add is ~ step² (relative), so a
+        # step of 1e-10 leaves X converged (1e-17 from iterating on to 1e-14: one step less)
+        if step <= 1e-10 * np.linalg.norm(Hk, 1):
             break
         Gk = Gk + E @ (Mi @ Gk) @ E.T
         E = E @ ME
