@@ -179,7 +179,7 @@ def _check_gradient(gm: GraspModel, c: object, cm: object, og: object, oMo: obje
 
 def test_fast_helpers_agree_with_the_library_ones() -> None:
     """The distance-only query equals coal's full query; block_diag and _csc equal scipy's;
-    frame_from_normal is a rotation with z along the normal."""
+    frame_from_normal(s) are rotations with z along the normal (y world z in a plane)."""
     import scipy.linalg as sla
 
     from geograsp.model.grasp import (
@@ -189,6 +189,7 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
         _geom_placement,
         block_diag,
         frame_from_normal,
+        frames_from_normals,
         object_geometry,
     )
 
@@ -215,6 +216,18 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-14)
         assert np.linalg.det(R) == pytest.approx(1.0)
         np.testing.assert_allclose(R[:, 2], n / np.linalg.norm(n), atol=1e-15)
+    N = rng.standard_normal((20, 3)) * rng.choice([1e-3, 1.0, 1e3], (20, 1))
+    for planar in (False, True):
+        if planar:
+            N[:, 2] = 0.0  # in-plane normals
+        Rs = frames_from_normals(N, planar)
+        np.testing.assert_allclose(
+            Rs.transpose(0, 2, 1) @ Rs, np.broadcast_to(np.eye(3), Rs.shape), atol=1e-14
+        )
+        np.testing.assert_allclose(np.linalg.det(Rs), 1.0, atol=1e-14)
+        np.testing.assert_allclose(Rs[:, :, 2], N / np.linalg.norm(N, axis=1)[:, None], atol=1e-15)
+        if planar:
+            np.testing.assert_array_equal(Rs[:, :, 1], np.broadcast_to([0.0, 0.0, 1.0], (20, 3)))
 
 
 def yaml_of(text: str) -> dict:  # type: ignore[type-arg]

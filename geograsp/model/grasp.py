@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -46,17 +47,27 @@ def frame_from_normal(n: Array, planar: bool = False) -> Array:
 
     In a plane the y axis is world z, so x and z stay in the plane.
     """
-    n = np.asarray(n, dtype=float)
-    n = n / math.sqrt(float(n @ n))
-    R = np.empty((3, 3))
+    return frames_from_normals(np.asarray(n, dtype=float)[None], planar)[0]
+
+
+def frames_from_normals(N: Array, planar: bool = False) -> Array:
+    """:func:`frame_from_normal` of each row of ``N`` (k × 3): k × 3 × 3 rotations. The x axis
+    is ``e × n`` normalized, with ``e`` the world x axis (world y when ``|n_x| ≥ 0.9``)."""
+    N = N / np.sqrt(np.einsum("ki,ki->k", N, N))[:, None]
+    R = np.empty((N.shape[0], 3, 3))
+    R[:, :, 2] = N
     if planar:
-        y = np.array([0.0, 0.0, 1.0])
-        R[:, 0], R[:, 1], R[:, 2] = _cross(y, n), y, n
+        R[:, :, 1] = (0.0, 0.0, 1.0)
+        R[:, :, 0] = np.cross(R[:, :, 1], N)
         return R
-    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    x = _cross(a, n)
-    x /= math.sqrt(float(x @ x))
-    R[:, 0], R[:, 1], R[:, 2] = x, _cross(n, x), n
+    E = np.zeros_like(N)
+    far = np.abs(N[:, 0]) < 0.9
+    E[far, 0] = 1.0
+    E[~far, 1] = 1.0
+    X = np.cross(E, N)
+    X /= np.sqrt(np.einsum("ki,ki->k", X, X))[:, None]
+    R[:, :, 0] = X
+    R[:, :, 1] = np.cross(N, X)
     return R
 
 
@@ -280,14 +291,11 @@ def _witness(res: Any) -> tuple[float, Array, Array, Array] | None:
     EPA can return −1.8e308 with infinite points). The normal comes from the points when coal
     gives none (``p2 − p1 = d n``, coal's convention)."""
     d = float(res.min_distance)
-    p1, p2, n = (
-        np.array(res.getNearestPoint1()),
-        np.array(res.getNearestPoint2()),
-        np.array(res.normal),
-    )
-    if not (abs(d) < 1e3 and np.all(np.isfinite(p1)) and np.all(np.isfinite(p2))):
+    W = np.array((res.getNearestPoint1(), res.getNearestPoint2(), res.normal))
+    if not (abs(d) < 1e3 and np.isfinite(W[:2]).all()):
         return None
-    if not np.all(np.isfinite(n)) and abs(d) > 1e-12:
+    p1, p2, n = W
+    if not np.isfinite(n).all() and abs(d) > 1e-12:
         n = (p2 - p1) / d
     return d, p1, p2, n
 
@@ -407,28 +415,30 @@ def build_model(scene: Scene) -> GraspModel:
             for ln in allowed:
                 _link_frame(robot, ln, "contacts.auto.links")
         near = DistanceQuery(ogeom, oMo)
+        found: list[tuple[Any, float, Array, Array]] = []  # geometry, distance, point, normal
         for go in robot.geometries:
-            link = go.link
-            if allowed is not None and link not in allowed:
+            if allowed is not None and go.link not in allowed:
                 continue
-            placement = data.oMi[go.joint] * go.placement
-            dauto = near(go.geometry, placement)
-            if dauto >= a.threshold:
-                continue
-            p1, _p2, n = near.witness()  # of that same query
-            if dauto < a.threshold and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
+            dauto = near(go.geometry, data.oMi[go.joint] * go.placement)
+            if dauto < a.threshold:
+                p1, _p2, n = near.witness()  # of that same query
+                found.append((go, dauto, p1, n))
+        if found:
+            N = np.array([f[3] for f in found])
+            bad = ~(np.isfinite(N).all(axis=1) & (np.einsum("ki,ki->k", N, N) > 0.25))
+            if bad.any():
                 raise SceneError(
-                    f"contacts.auto[{go.name}]",
+                    f"contacts.auto[{found[int(np.argmax(bad))][0].name}]",
                     "no contact normal from coal",
                     "a geometry that touches the object at a regular point",
                 )
-            if dauto < a.threshold:
+            for (go, dauto, p1, _), R in zip(found, frames_from_normals(N), strict=True):
                 specs.append(
                     (
-                        link,
+                        go.link,
                         go.frame,
                         p1,
-                        frame_from_normal(n),
+                        R,
                         True,
                         a.model,
                         a.stiffness,
@@ -526,52 +536,8 @@ def build_model(scene: Scene) -> GraspModel:
             )
         )
 
-    contacts: list[Contact] = []
-    Jrows: list[Array] = []
-    GTrows: list[Array] = []
-    Kb: list[Array] = []
-    Bb: list[Array] = []
+    contacts, J, G, K, B = _assemble(model, data, specs, Ro, po, planar)
     dofs = PLANAR_DOFS if planar else list(range(6))
-    for link, fid, p, R, normal_defined, cmodel, stiff, damp, mu, cdist, fld in specs:
-        frame = model.frames[fid]
-        jid = int(frame.parentJoint)
-        oMi = data.oMi[jid]
-        p_j = oMi.actInv(p)
-        Jp = pin.getFrameJacobian(
-            model, data, jid, pin.SE3(np.eye(3), p_j), pin.LOCAL_WORLD_ALIGNED
-        )
-        D = row_directions(R, cmodel, planar)
-        Ad = np.zeros((6, 6))
-        Ad[:3, :3] = Ro
-        Ad[:3, 3:] = -skew(p - po) @ Ro
-        Ad[3:, 3:] = Ro
-        rows = model_rows(cmodel, planar)
-        Ki, Bi = contact_matrices(stiff, damp, rows, fld)
-        Jrows.append(D @ Jp)
-        GTrows.append((D @ Ad)[:, dofs])
-        Kb.append(Ki)
-        Bb.append(Bi)
-        contacts.append(
-            Contact(
-                link=link,
-                joint=jid,
-                model=cmodel,
-                rows=rows,
-                point=p,
-                rotation=R,
-                point_in_joint=np.array(p_j),
-                directions=D,
-                K=Ki,
-                B=Bi,
-                friction=mu,
-                normal_defined=normal_defined,
-                distance=cdist,
-            )
-        )
-    J = np.vstack(Jrows)
-    G = np.vstack(GTrows).T
-    K = block_diag(Kb)
-    B = block_diag(Bb)
     Mh = (
         np.eye(model.nv)
         if scene.robot.inertia == "identity"
@@ -607,6 +573,91 @@ def build_model(scene: Scene) -> GraspModel:
     )
 
 
+# the rows of each spatial contact model among the six of [Rᵀ v; Rᵀ ω] (forces along the contact
+# axes, then torques about them)
+_SPATIAL_ROWS = {
+    "frictionless": (2,),
+    "hard_finger": (0, 1, 2),
+    "soft_finger": (0, 1, 2, 5),
+    "complete": (0, 1, 2, 3, 4, 5),
+}
+
+
+def _assemble(
+    model: Any, data: Any, specs: list[Any], Ro: Array, po: Array, planar: bool
+) -> tuple[tuple[Contact, ...], Array, Array, Array, Array]:
+    r"""Contacts, J, G, K and B of the contact specs, all contacts at once (module docstring).
+
+    The point Jacobians come from one ``LOCAL_WORLD_ALIGNED`` joint Jacobian per joint,
+    shifted to each point: :math:`J_{p,v} = J_v + J_\omega \times (p - o_j)` column by column
+    (``computeJointJacobians`` must have run on ``data``)."""
+    import pinocchio as pin
+
+    k = len(specs)
+    P = np.array([sp[2] for sp in specs], dtype=float).reshape(k, 3)
+    Rs = np.array([sp[3] for sp in specs], dtype=float).reshape(k, 3, 3)
+    jids = [int(model.frames[sp[1]].parentJoint) for sp in specs]
+    joints = list(dict.fromkeys(jids))
+    which = np.array([joints.index(j) for j in jids], dtype=int)
+    Jj = np.array([pin.getJointJacobian(model, data, j, pin.LOCAL_WORLD_ALIGNED) for j in joints])[
+        which
+    ]
+    Oj = np.array([data.oMi[j].translation for j in joints])[which]
+    Rj = np.array([data.oMi[j].rotation for j in joints])[which]
+    r = P - Oj
+    Jp = np.concatenate([Jj[:, :3] + np.cross(Jj[:, 3:], r[:, :, None], axis=1), Jj[:, 3:]], 1)
+    Ad = np.zeros((k, 6, 6))
+    Ad[:, :3, :3] = Ro
+    Ad[:, :3, 3:] = np.cross(Ro[None], (P - po)[:, :, None], axis=1)  # −[p − o]× R_o
+    Ad[:, 3:, 3:] = Ro
+    models = [sp[5] for sp in specs]
+    if planar:
+        Ds = [row_directions(R, m, planar) for R, m in zip(Rs, models, strict=True)]
+    else:
+        RT = Rs.transpose(0, 2, 1)
+        full = np.zeros((k, 6, 6))
+        full[:, :3, :3] = RT
+        full[:, 3:, 3:] = RT
+        Ds = [full[i, _SPATIAL_ROWS[m]] for i, m in enumerate(models)]
+    D = np.concatenate(Ds)
+    ci = np.repeat(np.arange(k), [len(Di) for Di in Ds])
+    J = np.einsum("ra,ran->rn", D, Jp[ci])
+    G = np.einsum("ra,rab->rb", D, Ad[ci])[:, PLANAR_DOFS if planar else slice(None)].T
+    P_j = np.einsum("kji,kj->ki", Rj, r)  # the points in their joint frames
+    matrices: dict[tuple[int, int, int], tuple[Array, Array]] = {}
+    contacts: list[Contact] = []
+    for i, (link, _fid, _p, _R, normal_defined, cmodel, stiff, damp, mu, cdist, fld) in enumerate(
+        specs
+    ):
+        rows = len(Ds[i])
+        if rows != model_rows(cmodel, planar):
+            raise SceneError(f"{fld}.normal", Rs[i][:, 2].tolist(), "an in-plane contact frame")
+        key = (id(stiff), id(damp), rows)  # automatic contacts share one stiffness
+        if key not in matrices:
+            matrices[key] = contact_matrices(stiff, damp, rows, fld)
+        Ki, Bi = matrices[key]
+        contacts.append(
+            Contact(
+                link=link,
+                joint=jids[i],
+                model=cmodel,
+                rows=rows,
+                point=P[i],
+                rotation=Rs[i],
+                point_in_joint=P_j[i],
+                directions=Ds[i],
+                K=Ki,
+                B=Bi,
+                friction=mu,
+                normal_defined=normal_defined,
+                distance=cdist,
+            )
+        )
+    K = block_diag([c.K for c in contacts])
+    B = block_diag([c.B for c in contacts])
+    return tuple(contacts), J, G, K, B
+
+
 def spatial_inertia(mass: float, com: Array, I_c: Array) -> Array:
     """6 × 6 spatial inertia at the object origin in object axes, for twists ``[v; ω]``:
     ``[[m I, −m [c]×], [m [c]×, I_c − m [c]×²]]`` [kg, kg·m, kg·m²]."""
@@ -628,8 +679,8 @@ def preload(
     A second-order-cone QP, :math:`\min \|t\|^2` with the balance as a zero cone, the normal
     bounds as a non-negative cone and one Lorentz cone :math:`(\mu f_z, f_x, f_y)` per
     contact with friction (two half-planes :math:`\mu f_n \pm f_t \ge 0` in a plane), solved
-    with Clarabel directly (about 1 ms; through cvxpy's canonicalization it took ten times
-    longer, which dominated building a grasp in a batch).
+    with Clarabel directly (0.5 ms for 15 contacts; through cvxpy's canonicalization it took
+    twenty times longer, which dominated building a grasp in a batch).
 
     Raises:
         SolverError: the balance cannot be met inside the cones (names the constraint).
@@ -638,51 +689,44 @@ def preload(
     if squeeze == 0 and not np.any(w):
         return np.zeros(t)
     import clarabel
-    import scipy.sparse as sp
 
-    rows: list[Array] = []
-    rhs: list[float] = []
-    cones: list[Any] = [clarabel.ZeroConeT(G.shape[0])]
-    for r in range(G.shape[0]):
-        rows.append(G[r])
-        rhs.append(-float(w[r]))
-    nonneg: list[tuple[Array, float]] = []
-    socs: list[list[Array]] = []
+    # A x + s = b, s in the cones: the balance (zero cone), then per contact with a defined
+    # normal −f_n + s = −squeeze (non-negative), then the friction rows: in a plane two
+    # half-planes μ f_n ∓ f_t ≥ 0 (non-negative), in space the Lorentz cone (μ f_n, f_x, f_y)
+    d = G.shape[0]
+    normal: list[int] = []  # column of each bounded normal force
+    planar_rows: list[tuple[int, int, float]] = []  # tangent column, normal column, μ
+    cones_3d: list[tuple[int, int, float]] = []
     k = 0
     for c in contacts:
         if c.normal_defined:
             rn = k + (0 if c.model == "frictionless" else (1 if planar else 2))
-            e = np.zeros(t)
-            e[rn] = -1.0
-            nonneg.append((e, -squeeze))  # -f_n + s = -squeeze, s >= 0
+            normal.append(rn)
             if c.model != "frictionless":
-                if planar:
-                    for sign in (1.0, -1.0):
-                        a = np.zeros(t)
-                        a[k] = sign
-                        a[rn] = -c.friction
-                        nonneg.append((a, 0.0))  # mu f_n - (+/-) f_t >= 0
-                else:
-                    cone = []
-                    for idx, coef in ((rn, -c.friction), (k, -1.0), (k + 1, -1.0)):
-                        a = np.zeros(t)
-                        a[idx] = coef
-                        cone.append(a)
-                    socs.append(cone)
+                (planar_rows if planar else cones_3d).append((k, rn, c.friction))
         k += c.rows
-    if nonneg:
-        cones.append(clarabel.NonnegativeConeT(len(nonneg)))
-        rows += [a for a, _ in nonneg]
-        rhs += [b for _, b in nonneg]
-    for cone in socs:
-        cones.append(clarabel.SecondOrderConeT(3))
-        rows += cone
-        rhs += [0.0, 0.0, 0.0]
-    A = _csc(np.array(rows))
-    P = sp.csc_matrix((np.full(t, 2.0), np.arange(t), np.arange(t + 1)), shape=(t, t))
+    n_nn = len(normal) + 2 * len(planar_rows)
+    A = np.zeros((d + n_nn + 3 * len(cones_3d), t))
+    b = np.zeros(A.shape[0])
+    A[:d] = G
+    b[:d] = -w
+    i = d + np.arange(len(normal))
+    A[i, normal] = -1.0
+    b[i] = -squeeze
+    for j, (kt, rn, mu) in enumerate(planar_rows):
+        r0 = d + len(normal) + 2 * j
+        A[r0, kt], A[r0 + 1, kt] = 1.0, -1.0
+        A[r0, rn] = A[r0 + 1, rn] = -mu
+    for j, (kt, rn, mu) in enumerate(cones_3d):
+        r0 = d + n_nn + 3 * j
+        A[r0, rn], A[r0 + 1, kt], A[r0 + 2, kt + 1] = -mu, -1.0, -1.0
+    cones: list[Any] = [clarabel.ZeroConeT(d)]
+    if n_nn:
+        cones.append(clarabel.NonnegativeConeT(n_nn))
+    cones += [clarabel.SecondOrderConeT(3) for _ in cones_3d]
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    solver = clarabel.DefaultSolver(P, np.zeros(t), A, np.array(rhs), cones, settings)
+    solver = clarabel.DefaultSolver(_identity2(t), np.zeros(t), _csc(A), b, cones, settings)
     sol = solver.solve()
     if str(sol.status) not in ("Solved", "AlmostSolved"):
         raise SolverError(
@@ -690,6 +734,14 @@ def preload(
             f"with normal forces ≥ {squeeze} N inside the friction cones ({sol.status})"
         )
     return np.asarray(sol.x, dtype=float)
+
+
+@lru_cache(maxsize=16)
+def _identity2(t: int) -> Any:
+    """``2 I`` (t × t) in CSC form: the preload's quadratic cost (Clarabel copies it)."""
+    import scipy.sparse as sp
+
+    return sp.csc_matrix((np.full(t, 2.0), np.arange(t), np.arange(t + 1)), shape=(t, t))
 
 
 def _csc(M: Array) -> Any:
@@ -791,6 +843,7 @@ __all__ = [
     "dumps",
     "format_model",
     "frame_from_normal",
+    "frames_from_normals",
     "geometric_share",
     "model_to_json",
     "preload",
