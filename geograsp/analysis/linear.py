@@ -160,14 +160,20 @@ class LinearModel(GraspDimensions):
         m = nv + d
         Kg = np.zeros((m, m)) if K_geo is None else _mat(K_geo, "K_geo", (m, m))
         S = np.hstack([Jm, -Gm.T])
-        Minv = np.linalg.inv(np.block([[Mhm, np.zeros((nv, d))], [np.zeros((d, nv)), Mom]]))
-        Lk = -Minv @ (S.T @ Km @ S + Kg)
-        Lb = -Minv @ (S.T @ Bm @ S)
-        A = np.block([[np.zeros((m, m)), np.eye(m)], [Lk, Lb]])
+        # M = diag(Mh, Mo): invert the blocks (assembled by slicing: np.block costs more than
+        # the products at these sizes)
+        Mhi, Moi = np.linalg.inv(Mhm), np.linalg.inv(Mom)
+        A = np.zeros((2 * m, 2 * m))
+        A[:m, m:] = np.eye(m)
+        SK, SB = S.T @ Km @ S + Kg, S.T @ Bm @ S
+        A[m : m + nv, :m] = -Mhi @ SK[:nv]
+        A[m + nv :, :m] = -Moi @ SK[nv:]
+        A[m : m + nv, m:] = -Mhi @ SB[:nv]
+        A[m + nv :, m:] = -Moi @ SB[nv:]
         B_tau = np.zeros((2 * m, nv))
-        B_tau[m : m + nv] = Minv[:nv, :nv]
+        B_tau[m : m + nv] = Mhi
         B_w = np.zeros((2 * m, d))
-        B_w[m + nv :] = Minv[nv:, nv:]
+        B_w[m + nv :] = Moi
         C_t = np.hstack([Km @ Jm, -Km @ Gm.T, Bm @ Jm, -Bm @ Gm.T])
         arrays = {"A": A, "B_tau": B_tau, "B_w": B_w, "C_t": C_t, "K_geo": Kg}
         for a in arrays.values():
