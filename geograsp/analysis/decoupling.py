@@ -103,7 +103,7 @@ def vstar_test(
     V = ss.max_controlled_invariant(lin.A, lin.B_tau, kerE, rtol)
     fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol, assign=False)
     got, target, gap = output_reachable_rank(E_ti, fr.R, rtol)
-    scale = float(np.linalg.norm(lin.A, 2))
+    scale = lin.norm_A
     return VstarTest(
         Vstar=V,
         R_Vstar=fr.R,

@@ -18,6 +18,7 @@ axes [N, N·m].
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -112,6 +113,12 @@ class LinearModel(GraspDimensions):
             "qdot": slice(nv + d, 2 * nv + d),
             "udot": slice(2 * nv + d, 2 * (nv + d)),
         }
+
+    @cached_property
+    def norm_A(self) -> float:
+        """``‖A‖₂`` [1/s]: the scale of the stability and invariance tests (computed once: the
+        analysis and the synthesis of a grasp each need it)."""
+        return float(np.linalg.norm(self.A, 2))
 
     @property
     def S(self) -> Array:

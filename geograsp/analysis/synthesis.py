@@ -94,7 +94,7 @@ class Controller:
 
     def check(self, rtol: float = 1e-8) -> bool:
         """Stable with a margin and, for the decoupled controller, S invariant."""
-        scale = float(np.linalg.norm(self.linear.A, 2))
+        scale = self.linear.norm_A
         ok = ss.is_stable(self.eigenvalues, scale)
         if self.invariance_residual is not None:
             ok = ok and self.invariance_residual <= rtol
@@ -119,7 +119,7 @@ def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
         return 0.0  # the zero subspace and the whole space are invariant under every map
     So = ss.basis(S)
     AS = (lin.A + lin.B_tau @ F) @ So
-    return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / np.linalg.norm(lin.A, 2))
+    return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / lin.norm_A)
 
 
 def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
@@ -314,7 +314,7 @@ def baseline(
         # the integral gain that makes the augmented loop most stable (log grid)
         grid = [make(kp * 2.0**j) for j in range(-40, 5)]
         best = min(grid, key=lambda c: c.spectral_abscissa())
-        if not ss.is_stable(best.eigenvalues, float(np.linalg.norm(lin.A, 2))):
+        if not ss.is_stable(best.eigenvalues, lin.norm_A):
             raise SolverError("baseline: no integral gain keeps the force loop stable")
         return best
     return make(ki)

@@ -65,7 +65,7 @@ def run_case_study(poles: Array | None = None) -> CaseStudy:
     fr = ss.friend(lin.A, lin.B_tau, S, internal=p[:r], external=p[r:])
     Acl = lin.A + lin.B_tau @ PAPER_F
     AS = Acl @ S
-    res = float(np.linalg.norm(AS - S @ (S.T @ AS), 2) / np.linalg.norm(lin.A, 2))
+    res = float(np.linalg.norm(AS - S @ (S.T @ AS), 2) / lin.norm_A)
     ev = np.linalg.eigvals(Acl)
     return CaseStudy(
         R_ti=itf.basis,
