@@ -104,7 +104,11 @@ def _balance(A: Array) -> Array:
     """
     if A.size == 0:
         return np.ones(A.shape[0])
-    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    # LAPACK gebal (scaling only) directly: scipy's matrix_balance wrapper doubles its cost
+    gebal = sla.lapack.get_lapack_funcs("gebal", (A,))
+    _, _, _, scale, info = gebal(A, scale=1, permute=0)
+    if info != 0:
+        return np.ones(A.shape[0])
     return np.asarray(scale, dtype=float)
 
 
