@@ -96,6 +96,27 @@ def test_resume_after_sigkill(tmp_path: Path) -> None:
     assert len(pq.read_table(out)) == 24
 
 
+def test_resume_reads_arrow_and_legacy_parquet_parts(tmp_path: Path) -> None:
+    """Committed parts in either format count as finished (nothing is recomputed) and end up
+    in the table once."""
+    from geograsp.pipeline.batch import _atomic_write, _table, run_chunk
+
+    spec = load_spec(ALLEGRO)
+    out = tmp_path / "r.parquet"
+    pd = parts_dir(out)
+    pd.mkdir()
+    first, second = run_chunk(spec, [0, 1], False, None), run_chunk(spec, [2], False, None)
+    for rows in (first, second):
+        rows[0]["error"] = "from the part"  # a mark a recomputation would not reproduce
+    _atomic_write(_table(first), pd / "part-000000000.parquet")
+    _atomic_write(_table(second), pd / "part-000000002.arrow")
+    assert finished_ids(out) == {0, 1, 2}
+    rows, _ = run_batch(spec, out, limit=4, quiet=True)
+    assert [r["grasp_id"] for r in rows] == [0, 1, 2, 3]
+    assert [r["error"] for r in rows[:3]] == ["from the part", None, "from the part"]
+    assert not pd.exists()
+
+
 def test_dask_path_equals_local(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     spec = load_spec(ALLEGRO)

@@ -28,8 +28,8 @@ so a grasp does not depend on which worker runs it or in which order: the same s
 the same table (apart from timings).
 
 Crash safety: grasps run in chunks (shrinking as the batch drains); each finished chunk is
-written as its own Parquet part (``<out>.parts/part-<first id>.parquet``, written to a
-temporary name and renamed atomically).
+written as its own part (``<out>.parts/part-<first id>.arrow``, an Arrow IPC file written to a
+temporary name, fsynced and renamed atomically).
 The final table is assembled from the parts (deduplicated by ``grasp_id``), written atomically,
 and only then are the parts removed. Re-running with the same ``--out`` skips the grasps already
 in the table or in a part, so a SIGKILL loses at most the chunks in flight and never corrupts or
@@ -519,24 +519,46 @@ def _table(rows: list[dict[str, Any]]) -> Any:
 
 
 def _atomic_write(table: Any, path: Path) -> None:
+    """Write ``table`` to ``path`` crash-safely: a temporary name, fsync, rename. Parquet for
+    the results table; an Arrow IPC file for a part (``.arrow``: a third of Parquet's encoding
+    CPU, which the parent spends while the workers need both cores)."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    pq.write_table(table, tmp)
+    if path.suffix == ".arrow":
+        with pa.OSFile(str(tmp), "wb") as sink, pa.ipc.new_file(sink, table.schema) as writer:
+            writer.write_table(table)
+    else:
+        pq.write_table(table, tmp)
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
 
 
 def _read_rows(path: Path) -> list[dict[str, Any]]:
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     try:
+        if path.suffix == ".arrow":
+            with pa.memory_map(str(path)) as src:
+                return list(pa.ipc.open_file(src).read_all().to_pylist())
         return list(pq.read_table(path).to_pylist())
     except Exception as e:  # a foreign or damaged file: say which
+        what = "an Arrow part" if path.suffix == ".arrow" else "a Parquet table"
         raise InputError(
-            "--out", str(path), f"a Parquet table written by geograsp ({type(e).__name__})"
+            "--out", str(path), f"{what} written by geograsp ({type(e).__name__})"
         ) from None
+
+
+def _parts(out: Path) -> list[Path]:
+    """The committed parts of a batch, in grasp order (``.parquet`` parts, written by earlier
+    versions, are still read on resume)."""
+    pd = parts_dir(out)
+    if not pd.is_dir():
+        return []
+    return sorted([*pd.glob("part-*.arrow"), *pd.glob("part-*.parquet")], key=lambda p: p.stem)
 
 
 def parts_dir(out: Path) -> Path:
@@ -549,10 +571,8 @@ def finished_ids(out: Path) -> set[int]:
     done: set[int] = set()
     if out.is_file():
         done |= {int(r["grasp_id"]) for r in _read_rows(out)}
-    pd = parts_dir(out)
-    if pd.is_dir():
-        for part in sorted(pd.glob("part-*.parquet")):
-            done |= {int(r["grasp_id"]) for r in _read_rows(part)}
+    for part in _parts(out):
+        done |= {int(r["grasp_id"]) for r in _read_rows(part)}
     return done
 
 
@@ -562,8 +582,7 @@ def _assemble(out: Path) -> list[dict[str, Any]]:
         for r in _read_rows(out):
             rows[int(r["grasp_id"])] = r
     pd = parts_dir(out)
-    parts = sorted(pd.glob("part-*.parquet")) if pd.is_dir() else []
-    for part in parts:
+    for part in _parts(out):
         for r in _read_rows(part):
             rows.setdefault(int(r["grasp_id"]), r)
     ordered = [rows[k] for k in sorted(rows)]
@@ -755,7 +774,7 @@ def run_batch(
     bar = _progress(len(todo), quiet)
     try:
         for rows in _execute(spec, chunks, workers, scheduler, simulate, rec):
-            _atomic_write(_table(rows), pd / f"part-{rows[0]['grasp_id']:09d}.parquet")
+            _atomic_write(_table(rows), pd / f"part-{rows[0]['grasp_id']:09d}.arrow")
             bar.update(len(rows))
             if on_chunk is not None:
                 on_chunk(len(rows))
