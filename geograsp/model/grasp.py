@@ -634,7 +634,10 @@ def _assemble(
             raise SceneError(f"{fld}.normal", Rs[i][:, 2].tolist(), "an in-plane contact frame")
         key = (id(stiff), id(damp), rows)  # automatic contacts share one stiffness
         if key not in matrices:
-            matrices[key] = contact_matrices(stiff, damp, rows, fld)
+            Ki, Bi = contact_matrices(stiff, damp, rows, fld)
+            Ki.setflags(write=False)  # shared between contacts: read-only, never aliased
+            Bi.setflags(write=False)
+            matrices[key] = Ki, Bi
         Ki, Bi = matrices[key]
         contacts.append(
             Contact(
