@@ -26,7 +26,7 @@ from geograsp.pipeline.batch import load_spec, run_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 FAMILIES = ("allegro_cylinders", "arm_cylinders")
-REPEATS = 3
+REPEATS = 5
 
 
 def main() -> None:
