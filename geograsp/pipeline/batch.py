@@ -815,18 +815,33 @@ def _execute(
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures import as_completed as cf_completed
 
-    # the first grasp runs here, before forking: every worker then inherits what a grasp needs
-    # (the imports, among them cvxpy's 0.7 s when a repair runs; the parsed robot; a compiled
-    # repair program) instead of paying for it, whatever the spec asks for
-    yield run_chunk(spec, chunks[0][:1], simulate, rec)
-    rest = [c for c in (chunks[0][1:], *chunks[1:]) if c]
-    if not rest:
-        return
+    # warm the robot cache before forking, so that every worker inherits the parsed robot
+    _warm(spec)
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = [ex.submit(run_chunk, spec, c, simulate, rec) for c in rest]
+        futs = [ex.submit(run_chunk, spec, c, simulate, rec) for c in chunks]
         for f in cf_completed(futs):
             yield f.result()
+
+
+def _warm(spec: BatchSpec) -> None:
+    """Before forking the workers: import what every grasp needs and parse the robot once, so
+    that each worker inherits them instead of paying for them (imports are ~0.3 s a process,
+    a tenth of a 400-grasp batch)."""
+    import importlib
+
+    from geograsp.model import parse_scene
+    from geograsp.model.robot import load_robot
+
+    for module in ("clarabel", "scipy.optimize", "geograsp.analysis.synthesis", "pyarrow"):
+        importlib.import_module(module)
+    try:
+        if spec.scenes:
+            return
+        scene = parse_scene(spec.base_data, spec.base)
+        load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    except GeograspError:
+        pass
 
 
 def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
