@@ -220,10 +220,11 @@ def _draw(rng: np.random.Generator, lohi: tuple[float, float]) -> float:
 def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, float | str]]:
     """Scene data (a mapping for :func:`geograsp.model.parse_scene`) and the generated
     parameters of grasp ``grasp_id``."""
-    import copy
+    import pickle
 
     rng = np.random.default_rng([spec.seed, grasp_id])
-    data = copy.deepcopy(spec.base_data)
+    # a deep copy of the plain YAML data: a pickle round trip takes a third of copy.deepcopy
+    data = pickle.loads(pickle.dumps(spec.base_data, pickle.HIGHEST_PROTOCOL))
     obj = data.setdefault("object", {})
     params: dict[str, float | str] = {"shape": spec.object["shape"]}
     shape = spec.object["shape"]
