@@ -11,8 +11,10 @@ Two rates are printed for each run:
   final table assembly and the histogram PNG (a fixed cost of a few tenths of a second).
 
 One short warm-up batch runs first so that imports and the robot parse are not charged to the
-first family. Each configuration runs ``REPEATS`` times and the best run is printed: on a shared
-2-core VM the same run varies by ±30 % with what the neighbours do.
+first family. A probe (small LAPACK calls and Python loops) run in one process and in two at
+once prints the machine's own ceiling for the speed-up: 2.0 on two idle cores, less on a VM
+whose vCPUs slow each other down. Each configuration runs ``REPEATS`` times and the best run
+is printed: on a shared 2-core VM the same run varies by ±30 % with what the neighbours do.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from geograsp.pipeline.batch import load_spec, run_batch
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,8 +33,33 @@ FAMILIES = ("allegro_cylinders", "arm_cylinders")
 REPEATS = 5
 
 
+def _probe(_: int = 0) -> float:
+    """Seconds for a fixed mix of small LAPACK calls and Python loops (like a grasp's)."""
+    from threadpoolctl import threadpool_limits
+
+    a = np.random.default_rng(0).standard_normal((44, 44))
+    with threadpool_limits(1):
+        t0 = time.perf_counter()
+        for _ in range(2500):
+            np.linalg.svd(a[:, :16], full_matrices=False)
+            sum(i * i for i in range(2000))
+        return time.perf_counter() - t0
+
+
+def machine_ceiling() -> float:
+    """The speed-up two processes of the probe reach on this machine (2.0 on two idle cores):
+    the ceiling the batch's 1 -> 2 worker speed-up is measured against (best of 3)."""
+    import multiprocessing as mp
+
+    alone = min(_probe() for _ in range(3))
+    with mp.get_context("fork").Pool(2) as pool:
+        both = min(max(pool.map(_probe, range(2))) for _ in range(3))
+    return 2.0 * alone / both
+
+
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 400
+    print(f"machine: two processes of a grasp-like probe run {machine_ceiling():.2f}x one")
     for fam in FAMILIES:  # warm-up: imports, robot parse, matplotlib
         with tempfile.TemporaryDirectory() as d:
             spec = load_spec(ROOT / "urdf" / "batches" / f"{fam}.yaml")
