@@ -189,6 +189,20 @@ def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["batch", str(f), "--out", str(tmp_path / "o.parquet")]) == 2
     assert "count: got -2" in capsys.readouterr().err
     assert main(["batch", str(ALLEGRO), "--out", str(tmp_path / "o.csv")]) == 2
+    # the base scene gets the scene file's checks: one line, exit code 2, no traceback
+    base = tmp_path / "base.yaml"
+    f.write_text("base: base.yaml\ncount: 2\n")
+    base.write_text("robot: [unclosed\n")
+    with pytest.raises(InputError, match=r"base: got .base.yaml: invalid YAML at line 2."):
+        load_spec(f)
+    assert main(["batch", str(f), "--out", str(tmp_path / "o.parquet")]) == 2
+    assert "base: got 'base.yaml: invalid YAML" in capsys.readouterr().err
+    base.write_text("- a list\n")
+    with pytest.raises(InputError, match=r"base: got .base.yaml: list., expected a scene mapping"):
+        load_spec(f)
+    f.write_text("scenes: [unclosed\n")
+    with pytest.raises(InputError, match=r"spec: got .s.yaml: invalid YAML at line 2."):
+        load_spec(f)
 
 
 def test_closing_rule_finds_the_touching_angle() -> None:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from geograsp.errors import SceneError
+from geograsp.errors import InputError, SceneError
 
 CONTACT_MODELS: tuple[str, ...] = ("frictionless", "hard_finger", "soft_finger", "complete")
 SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "capsule")
@@ -569,6 +569,29 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     )
 
 
+def read_yaml_file(
+    path: Path, fld: str, what: str, max_bytes: int, error: type[InputError] = SceneError
+) -> tuple[str, Any]:
+    """The text and the parsed YAML of a user's file, or one clear ``error`` naming ``fld``:
+    missing, larger than ``max_bytes``, not UTF-8, or invalid YAML (with its line). Safe
+    loading only (no Python objects)."""
+    if not path.is_file():
+        raise error(fld, str(path), f"an existing {what}")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise error(fld, f"{path} ({size} bytes)", f"at most {max_bytes} bytes")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise error(fld, str(path), f"a readable UTF-8 file ({type(e).__name__})") from None
+    try:
+        return text, yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise error(fld, f"{path.name}: invalid YAML{where}", "a YAML mapping") from None
+
+
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file.
 
@@ -576,22 +599,7 @@ def load_scene(path: str | Path) -> Scene:
         SceneError: missing or unreadable file, YAML syntax error, or any invalid field.
     """
     p = Path(path)
-    if not p.is_file():
-        raise SceneError("scene", str(p), "an existing scene file")
-    if p.stat().st_size > MAX_SCENE_BYTES:
-        raise SceneError(
-            "scene", f"{p} ({p.stat().st_size} bytes)", f"at most {MAX_SCENE_BYTES} bytes"
-        )
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SceneError("scene", str(p), f"a readable UTF-8 file ({type(e).__name__})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SceneError("scene", f"{p.name}: invalid YAML{where}", "a YAML mapping") from None
+    text, data = read_yaml_file(p, "scene", "scene file", MAX_SCENE_BYTES)
     return parse_scene(data, p.resolve(), text)
 
 
@@ -606,4 +614,5 @@ __all__ = [
     "load_scene",
     "model_rows",
     "parse_scene",
+    "read_yaml_file",
 ]

@@ -51,7 +51,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from geograsp.errors import GeograspError, InputError
 
@@ -114,17 +113,10 @@ def load_spec(path: str | Path) -> BatchSpec:
     Raises:
         InputError: missing file, invalid YAML, unknown keys, bad ranges or counts.
     """
+    from geograsp.model.scene import MAX_SCENE_BYTES, read_yaml_file
+
     p = Path(path)
-    if not p.is_file():
-        raise InputError("spec", str(p), "an existing batch spec file")
-    if p.stat().st_size > MAX_SPEC_BYTES:
-        raise InputError(
-            "spec", f"{p} ({p.stat().st_size} bytes)", f"at most {MAX_SPEC_BYTES} bytes"
-        )
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise InputError("spec", p.name, "a valid YAML mapping") from None
+    _, data = read_yaml_file(p, "spec", "batch spec file", MAX_SPEC_BYTES, InputError)
     d = _check_keys(
         data,
         "",
@@ -154,9 +146,10 @@ def load_spec(path: str | Path) -> BatchSpec:
     if "base" not in d or not isinstance(d["base"], str):
         raise InputError("base", d.get("base"), "a base scene file (or scenes: [...])")
     base = (base_dir / d["base"]).resolve()
-    if not base.is_file():
-        raise InputError("base", str(base), "an existing scene file")
-    base_data = yaml.safe_load(base.read_text(encoding="utf-8"))
+    # the base scene gets the scene file's checks (size, encoding, YAML) under this field
+    _, base_data = read_yaml_file(base, "base", "scene file", MAX_SCENE_BYTES, InputError)
+    if not isinstance(base_data, dict):
+        raise InputError("base", f"{base.name}: {type(base_data).__name__}", "a scene mapping")
     count = d.get("count")
     if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
         raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
