@@ -23,20 +23,30 @@ SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "capsule")
 MAX_SCENE_BYTES = 1 << 20
 
 
+def check_keys(
+    data: Any,
+    path: str,
+    allowed: tuple[str, ...],
+    error: type[InputError] = SceneError,
+    root: str = "scene",
+) -> dict[str, Any]:
+    """``data`` as a mapping whose keys are all ``allowed``, else one ``error`` naming the
+    dotted field (``root`` for the top level) and the nearest allowed key."""
+    if not isinstance(data, dict):
+        raise error(path or root, _short(data), "a mapping")
+    for k in data:
+        if not isinstance(k, str) or k not in allowed:
+            near = difflib.get_close_matches(str(k), allowed, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise error(_join(path, str(k)), "an unknown key", f"one of {sorted(allowed)}{hint}")
+    return data
+
+
 class _Node:
     """A mapping read from YAML, with its dotted path for error messages."""
 
     def __init__(self, data: Any, path: str, allowed: tuple[str, ...]) -> None:
-        if not isinstance(data, dict):
-            raise SceneError(path or "scene", _short(data), "a mapping")
-        for k in data:
-            if not isinstance(k, str) or k not in allowed:
-                near = difflib.get_close_matches(str(k), allowed, n=1)
-                hint = f" (did you mean '{near[0]}'?)" if near else ""
-                raise SceneError(
-                    _join(path, str(k)), "an unknown key", f"one of {sorted(allowed)}{hint}"
-                )
-        self.data = data
+        self.data = check_keys(data, path, allowed)
         self.path = path
 
     def has(self, key: str) -> bool:
@@ -610,6 +620,7 @@ __all__ = [
     "ObjectSpec",
     "RobotSpec",
     "Scene",
+    "check_keys",
     "contact_matrices",
     "load_scene",
     "model_rows",

@@ -93,18 +93,9 @@ def _range(v: Any, fld: str) -> tuple[float, float]:
 
 
 def _check_keys(d: Any, fld: str, allowed: tuple[str, ...]) -> dict[str, Any]:
-    import difflib
+    from geograsp.model.scene import check_keys
 
-    if not isinstance(d, dict):
-        raise InputError(fld or "spec", repr(d)[:60], "a mapping")
-    for k in d:
-        if k not in allowed:
-            near = difflib.get_close_matches(str(k), allowed, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise InputError(
-                f"{fld}.{k}" if fld else str(k), "an unknown key", f"one of {sorted(allowed)}{hint}"
-            )
-    return d
+    return check_keys(d, fld, allowed, InputError, "spec")
 
 
 def load_spec(path: str | Path) -> BatchSpec:
