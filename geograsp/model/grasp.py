@@ -91,6 +91,16 @@ def block_diag(blocks: list[Array]) -> Array:
     return out
 
 
+# the rows of each spatial contact model among the six of [Rᵀ v; Rᵀ ω] (forces along the contact
+# axes, then torques about them)
+_SPATIAL_ROWS = {
+    "frictionless": (2,),
+    "hard_finger": (0, 1, 2),
+    "soft_finger": (0, 1, 2, 5),
+    "complete": (0, 1, 2, 3, 4, 5),
+}
+
+
 def row_directions(R: Array, model: str, planar: bool) -> Array:
     """``D_i`` (r × 6): the rows of a contact model as directions on a world twist/wrench."""
     rows: list[Array] = []
@@ -107,17 +117,9 @@ def row_directions(R: Array, model: str, planar: bool) -> Array:
         if model in ("soft_finger", "complete"):
             rows.append(np.array([0, 0, 0, 0, 0, 1.0]))
         return np.array(rows)
-    lin = {
-        "frictionless": [2],
-        "hard_finger": [0, 1, 2],
-        "soft_finger": [0, 1, 2],
-        "complete": [0, 1, 2],
-    }[model]
-    ang = {"frictionless": [], "hard_finger": [], "soft_finger": [2], "complete": [0, 1, 2]}[model]
-    D = np.zeros((len(lin) + len(ang), 6))
-    D[: len(lin), :3] = R[:, lin].T  # forces along the contact axes
-    D[len(lin) :, 3:] = R[:, ang].T  # torques about them
-    return D
+    full = np.zeros((6, 6))
+    full[:3, :3] = full[3:, 3:] = R.T
+    return full[list(_SPATIAL_ROWS[model])]
 
 
 @dataclass(frozen=True)
@@ -571,16 +573,6 @@ def build_model(scene: Scene) -> GraspModel:
         object_position=po,
         object_rotation=Ro,
     )
-
-
-# the rows of each spatial contact model among the six of [Rᵀ v; Rᵀ ω] (forces along the contact
-# axes, then torques about them)
-_SPATIAL_ROWS = {
-    "frictionless": (2,),
-    "hard_finger": (0, 1, 2),
-    "soft_finger": (0, 1, 2, 5),
-    "complete": (0, 1, 2, 3, 4, 5),
-}
 
 
 def _assemble(
