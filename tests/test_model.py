@@ -392,3 +392,25 @@ def test_geometric_linearization_matches_finite_differences(
     M = np.block([[gm.Mh, np.zeros((gm.nv, gm.d))], [np.zeros((gm.d, gm.nv)), gm.Mo]])
     dropped = -np.linalg.solve(M, lin_geo.K_geo)
     np.testing.assert_allclose(A_fd[m:, :m] - lin.A[m:, :m], dropped, atol=1e-6 * scale)
+
+
+def test_planar_nearest_point_contact_lies_in_the_plane() -> None:
+    """A nearest-point contact in a plane: coal's normal (rounding out of the plane included)
+    is projected onto it, so the frame lies exactly in the plane and the contact keeps its
+    two rows; a normal that is mostly out of the plane is one clear error."""
+    import yaml
+
+    path = ROOT / "urdf" / "scenes" / "planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"] = [
+        {"link": "link1", "point": "nearest", "model": "hard_finger", "stiffness": 1.0}
+    ]
+    gm = build_model(parse_scene(data, path))
+    (c,) = gm.contacts
+    assert c.rows == 2 and gm.J.shape == (2, 2) and gm.G.shape == (3, 2)
+    np.testing.assert_array_equal(c.rotation[2], [0.0, 1.0, 0.0])  # y = world z, x, z in plane
+    np.testing.assert_allclose(c.rotation.T @ c.rotation, np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(c.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-5)  # link1 → object
+    data["object"]["pose"]["position"] = [1.0, 2.0, 0.3]  # above link1: the normal is along z
+    with pytest.raises(SceneError, match=r"contacts\[0\]\.point: got .nearest, with a normal"):
+        build_model(parse_scene(data, path))

@@ -30,7 +30,7 @@ import numpy as np
 from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError, SolverError
 from geograsp.model.robot import Robot, load_robot
-from geograsp.model.scene import Scene, contact_matrices, model_rows
+from geograsp.model.scene import Scene, contact_matrices
 
 Array = np.ndarray
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -45,14 +45,18 @@ def skew(p: Array) -> Array:
 def frame_from_normal(n: Array, planar: bool = False) -> Array:
     """Rotation (columns x, y, z) whose z axis is the unit normal ``n``.
 
-    In a plane the y axis is world z, so x and z stay in the plane.
+    In a plane the normal is first projected onto it (a coal normal carries rounding out of
+    the plane) and the y axis is world z, so x and z lie exactly in the plane.
     """
     return frames_from_normals(np.asarray(n, dtype=float)[None], planar)[0]
 
 
 def frames_from_normals(N: Array, planar: bool = False) -> Array:
     """:func:`frame_from_normal` of each row of ``N`` (k × 3): k × 3 × 3 rotations. The x axis
-    is ``e × n`` normalized, with ``e`` the world x axis (world y when ``|n_x| ≥ 0.9``)."""
+    is ``e × n`` normalized, with ``e`` the world x axis (world y when ``|n_x| ≥ 0.9``); in a
+    plane it is ``z_world × n``."""
+    if planar:
+        N = N * (1.0, 1.0, 0.0)
     N = N / np.sqrt(np.einsum("ki,ki->k", N, N))[:, None]
     R = np.empty((N.shape[0], 3, 3))
     R[:, :, 2] = N
@@ -487,6 +491,12 @@ def build_model(scene: Scene) -> GraspModel:
                     "a link that does not touch the object at a single point, or "
                     "an explicit normal",
                 )
+            if c.normal is None and planar and math.hypot(n[0], n[1]) < 0.5 * np.linalg.norm(n):
+                raise SceneError(
+                    f"{fld}.point",
+                    f"nearest, with a normal {np.round(n, 3).tolist()} out of the plane",
+                    "a link that touches the object within the plane, or an explicit normal",
+                )
             R = (
                 frame_from_normal(n, planar)
                 if c.normal is None
@@ -621,9 +631,7 @@ def _assemble(
     for i, (link, _fid, _p, _R, normal_defined, cmodel, stiff, damp, mu, cdist, fld) in enumerate(
         specs
     ):
-        rows = len(Ds[i])
-        if rows != model_rows(cmodel, planar):
-            raise SceneError(f"{fld}.normal", Rs[i][:, 2].tolist(), "an in-plane contact frame")
+        rows = len(Ds[i])  # = model_rows(cmodel, planar): planar frames lie in the plane
         key = (id(stiff), id(damp), rows)  # automatic contacts share one stiffness
         if key not in matrices:
             Ki, Bi = contact_matrices(stiff, damp, rows, fld)
