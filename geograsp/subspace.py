@@ -387,8 +387,6 @@ def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL
 
 
 def _vstar(a: Array, b: Array, k: Array, rtol: float) -> Array:
-    if k.shape[1] == a.shape[0]:
-        return k  # the whole space is invariant
     v = k
     while True:
         pre = _inverse_image(a, _orth_abs(np.hstack([v, b]), rtol), rtol, 1.0)
