@@ -67,3 +67,18 @@ def test_cli_paper_prints_report(capsys: object) -> None:
     out = capsys.readouterr().out  # type: ignore[attr-defined]
     for word in ("R_ti", "Gamma_uc", "S (section 7", "U (im B_tau U", "invariance residual"):
         assert word in out
+
+
+def test_format_spectrum_hand_cases() -> None:
+    """Round-off imaginary parts vanish, pairs print once, repeats are counted."""
+    from geograsp._text import format_spectrum
+
+    assert format_spectrum([-4 - 0j, -4 + 0j, -1 - 1j, -1 + 1j, -0.5]) == "-4 (×2), -1 ± 1j, -0.5"
+    assert format_spectrum([-100] * 4 + [-100 - 1.2e-12j, -100 + 1.2e-12j]) == "-100 (×6)"
+    assert format_spectrum([1 - 2j]) == "1 - 2j"  # an unpaired value keeps its sign
+    assert format_spectrum([1 + 2j, 1 - 2j, 1 - 2j]) == "1 ± 2j, 1 - 2j"
+    assert format_spectrum([-0.0]) == "0"
+    assert format_spectrum([]) == "none"
+    # a repeated pole split by round-off is one value; a small but visible pair is kept
+    assert format_spectrum([-4 + 2e-7j, -4 - 2e-7j]) == "-4 (×2)"
+    assert format_spectrum([-1 + 1e-4j, -1 - 1e-4j]) == "-1 ± 0.0001j"

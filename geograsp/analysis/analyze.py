@@ -25,6 +25,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp import subspace as ss
+from geograsp._text import format_spectrum
 from geograsp.analysis.decoupling import VstarTest, vstar_test
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import (
@@ -429,7 +430,7 @@ def format_analysis(a: GraspAnalysis) -> str:
         f"{a.H2.value:.3g} (tol {a.H2.tol:g})",
         f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
         f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
-        f"eigenvalues {np.array2string(a.vstar.fixed_internal, precision=4)}",
+        f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}",
         f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "
         f"{'yes' if a.by_Vstar else 'no'}",
     ]

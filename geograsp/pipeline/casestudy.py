@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._text import format_spectrum
 from geograsp.analysis import LinearModel, internal_forces, rigid_body, theorem1_subspace
 
 Array = np.ndarray
@@ -95,11 +96,11 @@ def format_case_study(cs: CaseStudy) -> str:
         f"U (im B_tau U = im B_tau ∩ S):\n{_fmt(cs.U.T)}",
         f"F (friend of S):\n{_fmt(fr.F)}",
         f"  invariance residual ‖(I−P_S)(A+B_tau F)S‖/‖A‖ = {fr.invariance_residual:.2e}",
-        f"  eigenvalues: {_fmt(fr.eigenvalues)}",
-        f"  fixed internal (on S/R_S): {_fmt(fr.internal_fixed)}",
+        f"  eigenvalues: {format_spectrum(fr.eigenvalues)}",
+        f"  fixed internal (on S/R_S): {format_spectrum(fr.internal_fixed)}",
         f"  spectrum error {fr.spectrum_error:.1e}, gain norm {fr.gain_norm:.3g}",
         f"paper's F: invariance residual {cs.paper_F_residual:.2e}, eigenvalues "
-        f"{_fmt(cs.paper_F_eigenvalues)}",
+        f"{format_spectrum(cs.paper_F_eigenvalues)}",
     ]
     return "\n".join(lines)
 
