@@ -652,6 +652,7 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
     instead of a patch per bin: a third of the time, which matters at the end of a short batch.
     """
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     keys = [
         ("dim_ker_JT", "dim ker Jᵀ (defectiveness)"),
@@ -663,19 +664,32 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
         ("e_uc_max", "max ‖e_uc‖ (simulated)"),
     ]
+    whole_keys = {"dim_ker_JT", "dim_internal_forces", "dim_coordinated", "n_contacts"}
     fig = Figure(figsize=(16, 7), dpi=90)
     axes = fig.subplots(2, 4)
     for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
         vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
         if vals:
             x = np.asarray(vals, dtype=float)
-            whole = bool(np.all(x == np.round(x))) and np.ptp(x) <= 60
+            whole = k in whole_keys and np.ptp(x) <= 60
             # whole-number columns (dimensions, counts): one bar per value
             bins: Any = np.arange(x.min() - 0.5, x.max() + 1.5) if whole else 30
             counts, edges = np.histogram(x, bins=bins)
             ax.stairs(counts, edges, fill=True, color="#4477aa")
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of grasps
+            if whole:
+                ax.set_xlim(x.min() - 1.5, x.max() + 1.5)
+                ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
         else:
-            ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
+            why = "no values"
+            if any(r.get("status") == "ok" for r in rows):
+                why = {
+                    "e_uc_max": "not simulated (--simulate)",
+                    "stiffness_repair_change": "no repair: H2 held in every grasp",
+                }.get(k, why)
+            ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
         ax.set_title(title)
         ax.grid(alpha=0.3)
     n_ok = sum(1 for r in rows if r.get("status") == "ok")
