@@ -117,6 +117,43 @@ def test_resume_reads_arrow_and_legacy_parquet_parts(tmp_path: Path) -> None:
     assert not pd.exists()
 
 
+def test_part_bytes_hold_the_chunks_rows() -> None:
+    """A worker's Part decodes to exactly the rows run_chunk returns (types included: ints stay
+    ints, nulls stay nulls), and column types follow the values whatever their Python type."""
+    import numpy as np
+    import pyarrow as pa
+
+    from geograsp.pipeline.batch import _table, run_chunk, run_part
+
+    spec = load_spec(ALLEGRO)
+    part = run_part(spec, [3, 4], False, None)
+    decoded = pa.ipc.open_file(pa.py_buffer(part.data)).read_all()
+    assert (part.first_id, part.n_rows) == (3, 2)
+    rows = _table(run_chunk(spec, [3, 4], False, None))
+    untimed = [c for c in decoded.column_names if not c.startswith("t_")]
+    assert decoded.schema == rows.schema
+    assert decoded.select(untimed).to_pylist() == rows.select(untimed).to_pylist()
+    assert [r["grasp_id"] for r in decoded.to_pylist()] == [3, 4]
+    t = _table(
+        [
+            {"a": 1, "b": np.int64(2), "c": 1.5, "d": True, "e": None, "error": None},
+            {"a": None, "b": 3, "c": np.float64(2), "d": False, "e": None, "error": None},
+            {"a": 2, "b": 4, "c": 3, "d": 1},
+        ]
+    )
+    types = {f.name: str(f.type) for f in t.schema}
+    assert types == {
+        "a": "int64",
+        "b": "int64",
+        "c": "double",
+        "d": "string",
+        "e": "double",
+        "error": "string",
+    }
+    assert t.column("a").to_pylist() == [1, None, 2]
+    assert t.column("d").to_pylist() == ["True", "False", "1"]
+
+
 def test_dask_path_equals_local(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     spec = load_spec(ALLEGRO)

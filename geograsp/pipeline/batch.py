@@ -461,6 +461,25 @@ def run_chunk(
         return [evaluate(spec, i, simulate, record_dir) for i in ids]
 
 
+@dataclass(frozen=True)
+class Part:
+    """A finished chunk as it travels from a worker to the parent: the Arrow IPC bytes of its
+    rows, encoded by the worker, so the parent (which shares the cores with the workers) only
+    writes bytes to disk."""
+
+    first_id: int
+    """The chunk's first grasp id (its part's file name)."""
+    n_rows: int
+    data: bytes
+    """An Arrow IPC file of the chunk's rows."""
+
+
+def run_part(spec: BatchSpec, ids: list[int], simulate: bool, record_dir: str | None) -> Part:
+    """:func:`run_chunk`, encoded as a :class:`Part` (the task every execution path runs)."""
+    rows = run_chunk(spec, ids, simulate, record_dir)
+    return Part(first_id=int(rows[0]["grasp_id"]), n_rows=len(rows), data=_ipc_bytes(_table(rows)))
+
+
 # ----------------------------------------------------------------------------------------------
 # the table
 
@@ -470,55 +489,78 @@ TEXT_COLUMNS = frozenset({"status", "error", "scene", "shape", "route", "stiffne
 and must not become a float column there)."""
 
 
-def _schema(rows: list[dict[str, Any]]) -> Any:
+def _column_type(k: str, vals: list[Any]) -> Any:
+    """The Arrow type of column ``k`` from its non-null values."""
     import pyarrow as pa
 
-    keys: list[str] = []
-    for r in rows:
-        for k in r:
-            if k not in keys:
-                keys.append(k)
-    fields = []
-    for k in keys:
-        vals = [r.get(k) for r in rows if r.get(k) is not None]
-        if k in TEXT_COLUMNS:
-            t = pa.string()
-        elif not vals:
-            t = pa.float64()
-        elif all(isinstance(v, bool) for v in vals):
-            t = pa.bool_()
-        elif all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
-            t = pa.int64()
-        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
-            t = pa.float64()
-        else:
-            t = pa.string()
-        fields.append(pa.field(k, t))
-    return pa.schema(fields)
+    if k in TEXT_COLUMNS:
+        return pa.string()
+    if not vals:
+        return pa.float64()
+    kinds = {type(v) for v in vals}
+    if kinds == {bool}:
+        return pa.bool_()
+    if kinds <= {int, float, np.int64, np.float64}:
+        return pa.int64() if kinds <= {int, np.int64} else pa.float64()
+    return pa.string()
 
 
 def _table(rows: list[dict[str, Any]]) -> Any:
+    """The rows as an Arrow table, built column by column; a key missing from a row is null
+    there, and a column's type follows its values (:func:`_column_type`; a column of mixed
+    kinds becomes text instead of failing the part)."""
     import pyarrow as pa
 
-    return pa.Table.from_pylist(rows, schema=_schema(rows))  # missing keys become nulls
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    arrays, fields = [], []
+    for k in keys:
+        col = [r.get(k) for r in rows]
+        t = _column_type(k, [v for v in col if v is not None])
+        if t == pa.string():  # text columns, and mixed ones, which hold their values' text
+            col = [v if v is None or isinstance(v, str) else str(v) for v in col]
+        arrays.append(pa.array(col, type=t))
+        fields.append(pa.field(k, t))
+    return pa.Table.from_arrays(arrays, schema=pa.schema(fields))
+
+
+def _ipc_bytes(table: Any) -> bytes:
+    """``table`` as the bytes of an Arrow IPC file (the format of a part)."""
+    import pyarrow as pa
+
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_file(sink, table.schema) as writer:
+        writer.write_table(table)
+    return bytes(sink.getvalue().to_pybytes())
 
 
 def _atomic_write(table: Any, path: Path) -> None:
-    """Write ``table`` to ``path`` crash-safely: a temporary name, fsync, rename. Parquet for
-    the results table; an Arrow IPC file for a part (``.arrow``: a third of Parquet's encoding
-    CPU, which the parent spends while the workers need both cores)."""
-    import pyarrow as pa
+    """Write ``table`` to ``path`` crash-safely: Parquet for the results table, an Arrow IPC
+    file for a part (``.arrow``: a third of Parquet's encoding CPU)."""
     import pyarrow.parquet as pq
 
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     if path.suffix == ".arrow":
-        with pa.OSFile(str(tmp), "wb") as sink, pa.ipc.new_file(sink, table.schema) as writer:
-            writer.write_table(table)
-    else:
-        pq.write_table(table, tmp)
+        _atomic_write_bytes(_ipc_bytes(table), path)
+        return
+    tmp = _tmp_name(path)
+    pq.write_table(table, tmp)
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def _atomic_write_bytes(data: bytes, path: Path) -> None:
+    """Write ``data`` to ``path`` crash-safely: a temporary name, fsync, rename (a reader,
+    or a resumed batch after a SIGKILL, sees the whole file or none of it)."""
+    tmp = _tmp_name(path)
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _tmp_name(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
 
 
 def _read_rows(path: Path) -> list[dict[str, Any]]:
@@ -772,11 +814,11 @@ def run_batch(
     t_start = time.perf_counter()
     bar = _progress(len(todo), quiet)
     try:
-        for rows in _execute(spec, chunks, workers, scheduler, simulate, rec):
-            _atomic_write(_table(rows), pd / f"part-{rows[0]['grasp_id']:09d}.arrow")
-            bar.update(len(rows))
+        for part in _execute(spec, chunks, workers, scheduler, simulate, rec):
+            _atomic_write_bytes(part.data, pd / f"part-{part.first_id:09d}.arrow")
+            bar.update(part.n_rows)
             if on_chunk is not None:
-                on_chunk(len(rows))
+                on_chunk(part.n_rows)
     finally:
         bar.close()
     elapsed = time.perf_counter() - t_start
@@ -794,21 +836,21 @@ def _execute(
     scheduler: str | None,
     simulate: bool,
     rec: str | None,
-) -> Iterable[list[dict[str, Any]]]:
-    """Results of the chunks as they complete: in process, on local processes, or on Dask."""
+) -> Iterable[Part]:
+    """The chunks' parts as they complete: in process, on local processes, or on Dask."""
     if not chunks:
         return
     if scheduler is not None:
         from distributed import Client, as_completed
 
         with Client(scheduler) as client:
-            futures = [client.submit(run_chunk, spec, c, simulate, rec, pure=False) for c in chunks]
+            futures = [client.submit(run_part, spec, c, simulate, rec, pure=False) for c in chunks]
             for f in as_completed(futures):
                 yield f.result()
         return
     if workers == 1:
         for c in chunks:
-            yield run_chunk(spec, c, simulate, rec)
+            yield run_part(spec, c, simulate, rec)
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
@@ -818,7 +860,7 @@ def _execute(
     _warm(spec)
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = [ex.submit(run_chunk, spec, c, simulate, rec) for c in chunks]
+        futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
         for f in cf_completed(futs):
             yield f.result()
 
@@ -871,6 +913,7 @@ def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
 
 __all__ = [
     "BatchSpec",
+    "Part",
     "Summary",
     "evaluate",
     "finished_ids",
@@ -880,5 +923,6 @@ __all__ = [
     "parts_dir",
     "run_batch",
     "run_chunk",
+    "run_part",
     "summarize",
 ]
