@@ -218,6 +218,25 @@ def test_bad_batch_file(tmp_path: Path) -> None:
     assert r.stderr.count("\n") == 1
 
 
+def test_bad_scheduler_address(tmp_path: Path) -> None:
+    """A malformed address, or one where no scheduler answers, is one line and exit 2 (it was
+    an internal error after distributed's 30 s connect timeout)."""
+    pytest.importorskip("distributed")
+    import dask
+
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    spec = ROOT / "urdf/batches/allegro_cylinders.yaml"
+    r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"), "--scheduler", "nonsense")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert "--scheduler: got 'nonsense', expected the address of a running Dask" in r.stderr
+    with (
+        dask.config.set({"distributed.comm.timeouts.connect": "0.5s"}),
+        pytest.raises(InputError, match=r"--scheduler: got 'tcp://127.0.0.1:1'"),
+    ):
+        run_batch(load_spec(spec), tmp_path / "p.parquet", scheduler="tcp://127.0.0.1:1", limit=2)
+
+
 def test_pinocchio_trap_unreachable() -> None:
     """Adding a frame to the model a user gets does not touch the cached model or its Data."""
     import pinocchio as pin

@@ -841,9 +841,9 @@ def _execute(
     if not chunks:
         return
     if scheduler is not None:
-        from distributed import Client, as_completed
+        from distributed import as_completed
 
-        with Client(scheduler) as client:
+        with _connect(scheduler) as client:
             futures = [client.submit(run_part, spec, c, simulate, rec, pure=False) for c in chunks]
             for f in as_completed(futures):
                 yield f.result()
@@ -863,6 +863,20 @@ def _execute(
         futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
         for f in cf_completed(futs):
             yield f.result()
+
+
+def _connect(address: str) -> Any:
+    """A Dask client on the scheduler at ``address``; an address that is malformed or where no
+    scheduler answers (within distributed's connect timeout) is the user's mistake."""
+    from distributed import Client
+
+    try:
+        return Client(address)
+    except (OSError, ValueError, TypeError) as e:
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise InputError(
+            "--scheduler", address, f"the address of a running Dask scheduler ({reason})"
+        ) from None
 
 
 def _warm(spec: BatchSpec) -> None:
