@@ -96,6 +96,46 @@ def test_resume_after_sigkill(tmp_path: Path) -> None:
     assert len(pq.read_table(out)) == 24
 
 
+def _allegro_spec(folder: Path, **changes: object) -> Path:
+    """A copy of the shipped Allegro spec with some top-level values changed."""
+    import yaml
+
+    data = yaml.safe_load(ALLEGRO.read_text())
+    data["base"] = str(ALLEGRO.parent / data["base"])
+    data.update(changes)
+    path = folder / f"spec-{len(list(folder.glob('spec-*')))}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_resume_refuses_another_spec_and_extends_by_count(tmp_path: Path) -> None:
+    """A table (or its parts) written for one spec is not resumed with another (it would mix
+    two batches' rows): one error naming --out, exit 2, nothing touched. Raising only the count
+    resumes: the finished grasps are kept and the new ones added."""
+    out = tmp_path / "r.parquet"
+    run_batch(load_spec(_allegro_spec(tmp_path, count=3)), out, quiet=True)
+    before = out.read_bytes()
+    other = _allegro_spec(tmp_path, count=3, seed=8)
+    with pytest.raises(InputError, match=r"^--out: .*another spec"):
+        run_batch(load_spec(other), out, quiet=True)
+    assert main(["batch", str(other), "--out", str(out)]) == 2
+    assert out.read_bytes() == before
+    # the same refusal from a part left by a killed run
+    parts_out = tmp_path / "p.parquet"
+    from geograsp.pipeline.batch import _atomic_write_bytes, run_part
+
+    part = run_part(load_spec(_allegro_spec(tmp_path)), [0], False, None)
+    parts_dir(parts_out).mkdir()
+    _atomic_write_bytes(part.data, parts_dir(parts_out) / "part-000000000.arrow")
+    with pytest.raises(InputError, match="another spec"):
+        run_batch(load_spec(other), parts_out, quiet=True)
+    # a larger count is the same batch, extended
+    rows, _ = run_batch(load_spec(_allegro_spec(tmp_path, count=5)), out, quiet=True)
+    assert [r["grasp_id"] for r in rows] == [0, 1, 2, 3, 4]
+    run_batch(load_spec(_allegro_spec(tmp_path, count=5)), tmp_path / "f.parquet", quiet=True)
+    assert _table(out) == _table(tmp_path / "f.parquet")
+
+
 def test_resume_reads_arrow_and_legacy_parquet_parts(tmp_path: Path) -> None:
     """Committed parts in either format count as finished (nothing is recomputed) and end up
     in the table once."""

@@ -33,8 +33,10 @@ temporary name, fsynced and renamed atomically).
 The final table is assembled from the parts (deduplicated by ``grasp_id``), written atomically,
 and only then are the parts removed. Re-running with the same ``--out`` skips the grasps already
 in the table or in a part, so a SIGKILL loses at most the chunks in flight and never corrupts or
-duplicates a row. A grasp that fails becomes a row with ``status = failed`` and its one-line
-``error``.
+duplicates a row. The table and its parts carry the spec's fingerprint
+(:attr:`BatchSpec.fingerprint`, which leaves out the count): resuming with another spec is
+refused, raising the count extends the batch. A grasp that fails becomes a row with
+``status = failed`` and its one-line ``error``.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +79,36 @@ class BatchSpec:
 
     def __len__(self) -> int:
         return len(self.scenes) if self.scenes else self.count
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """A hash of everything that decides the rows (16 hex digits): the scene files' bytes,
+        or the base scene's data, the object, pose, closing and contact rules and the seed.
+        ``count`` is left out, so a generator batch can be extended by raising its count and
+        resumed into the same table; geograsp's version is left out too. A table and its parts
+        carry it (schema metadata ``geograsp.spec``), and resuming refuses a table written
+        for another fingerprint instead of mixing two batches' rows."""
+        import hashlib
+        import json
+
+        h = hashlib.sha256()
+        if self.scenes:
+            for sc in self.scenes:
+                try:
+                    h.update(hashlib.sha256(sc.read_bytes()).digest())
+                except OSError:  # a missing scene fails its own row; its name stands in
+                    h.update(str(sc).encode())
+        else:
+            rules = {
+                "base": self.base_data,
+                "object": self.object,
+                "pose": self.pose,
+                "closing": self.closing,
+                "contacts": self.contacts,
+                "seed": self.seed,
+            }
+            h.update(json.dumps(rules, sort_keys=True, default=str).encode())
+        return h.hexdigest()[:16]
 
 
 def _range(v: Any, fld: str) -> tuple[float, float]:
@@ -477,7 +510,8 @@ class Part:
 def run_part(spec: BatchSpec, ids: list[int], simulate: bool, record_dir: str | None) -> Part:
     """:func:`run_chunk`, encoded as a :class:`Part` (the task every execution path runs)."""
     rows = run_chunk(spec, ids, simulate, record_dir)
-    return Part(first_id=int(rows[0]["grasp_id"]), n_rows=len(rows), data=_ipc_bytes(_table(rows)))
+    table = _table(rows, spec.fingerprint)
+    return Part(first_id=int(rows[0]["grasp_id"]), n_rows=len(rows), data=_ipc_bytes(table))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -505,10 +539,15 @@ def _column_type(k: str, vals: list[Any]) -> Any:
     return pa.string()
 
 
-def _table(rows: list[dict[str, Any]]) -> Any:
+SPEC_KEY = b"geograsp.spec"
+"""The schema-metadata key of a table's or part's spec fingerprint."""
+
+
+def _table(rows: list[dict[str, Any]], fingerprint: str | None = None) -> Any:
     """The rows as an Arrow table, built column by column; a key missing from a row is null
     there, and a column's type follows its values (:func:`_column_type`; a column of mixed
-    kinds becomes text instead of failing the part)."""
+    kinds becomes text instead of failing the part). ``fingerprint``: the spec's, kept in the
+    schema metadata."""
     import pyarrow as pa
 
     keys = list(dict.fromkeys(k for r in rows for k in r))
@@ -520,7 +559,8 @@ def _table(rows: list[dict[str, Any]]) -> Any:
             col = [v if v is None or isinstance(v, str) else str(v) for v in col]
         arrays.append(pa.array(col, type=t))
         fields.append(pa.field(k, t))
-    return pa.Table.from_arrays(arrays, schema=pa.schema(fields))
+    meta = {SPEC_KEY: fingerprint.encode()} if fingerprint else None
+    return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
 
 
 def _ipc_bytes(table: Any) -> bytes:
@@ -603,7 +643,45 @@ def finished_ids(out: Path) -> set[int]:
     return done
 
 
-def _assemble(out: Path) -> list[dict[str, Any]]:
+def _fingerprint_of(path: Path) -> str | None:
+    """The spec fingerprint a table or part was written for (None: written before geograsp
+    recorded it)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        if path.suffix == ".arrow":
+            with pa.memory_map(str(path)) as src:
+                meta = pa.ipc.open_file(src).schema.metadata
+        else:
+            meta = pq.read_schema(path).metadata
+    except Exception as e:  # a foreign or damaged file: say which
+        raise InputError(
+            "--out", str(path), f"a file written by geograsp ({type(e).__name__})"
+        ) from None
+    value = (meta or {}).get(SPEC_KEY)
+    return value.decode() if value else None
+
+
+def check_same_spec(spec: BatchSpec, out: Path) -> None:
+    """Refuse to resume into ``out`` (or its parts) when it was written for another spec.
+
+    Raises:
+        InputError: naming ``--out``, when a recorded fingerprint differs from the spec's.
+    """
+    for path in ([out] if out.is_file() else []) + _parts(out):
+        found = _fingerprint_of(path)
+        if found is not None and found != spec.fingerprint:
+            raise InputError(
+                "--out",
+                str(out),
+                f"a table of this spec to resume (it holds grasps of another spec, {found}, "
+                f"not {spec.fingerprint}: seed, object, pose, closing, contacts or scenes "
+                "differ); choose a new --out, or delete it and its .parts",
+            )
+
+
+def _assemble(out: Path, fingerprint: str | None = None) -> list[dict[str, Any]]:
     rows: dict[int, dict[str, Any]] = {}
     if out.is_file():
         for r in _read_rows(out):
@@ -614,7 +692,7 @@ def _assemble(out: Path) -> list[dict[str, Any]]:
             rows.setdefault(int(r["grasp_id"]), r)
     ordered = [rows[k] for k in sorted(rows)]
     if ordered:
-        _atomic_write(_table(ordered), out)
+        _atomic_write(_table(ordered, fingerprint), out)
     if pd.is_dir():
         shutil.rmtree(pd)
     return ordered
@@ -799,6 +877,7 @@ def run_batch(
         raise InputError("--out", str(out), "a path ending in .parquet")
     out.parent.mkdir(parents=True, exist_ok=True)
     n = len(spec) if limit is None else min(limit, len(spec))
+    check_same_spec(spec, out)
     done = finished_ids(out)
     todo = [i for i in range(n) if i not in done]
     rec = None
@@ -822,7 +901,7 @@ def run_batch(
     finally:
         bar.close()
     elapsed = time.perf_counter() - t_start
-    all_rows = _assemble(out)
+    all_rows = _assemble(out, spec.fingerprint)
     summary = summarize(all_rows, len(todo) / elapsed if elapsed > 0 and todo else 0.0)
     if all_rows:
         histograms(all_rows, out.with_suffix(".png"))
@@ -929,6 +1008,7 @@ __all__ = [
     "BatchSpec",
     "Part",
     "Summary",
+    "check_same_spec",
     "evaluate",
     "finished_ids",
     "generate",
