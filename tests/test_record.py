@@ -187,6 +187,13 @@ def test_batch_robot_asset_and_small_grasp_files(tmp_path: Path) -> None:
     paths = set(rerun_chunk.RrdReader(str(grasp)).store().schema().entity_paths())
     assert "/world/grasp/tf/joint_1.0" in paths and "/world/grasp/object" in paths
     assert grasp.stat().st_size < asset.stat().st_size / 2
+    # `geograsp view` puts the robot back: one --asset for the batch's grasp files
+    from geograsp.pipeline.record import view_command
+
+    other = tmp_path / "rec" / "grasp_000001.rrd"
+    cmd = view_command([str(grasp), str(other)])
+    assert cmd[1:] == ["--asset", str(asset), str(grasp), str(other)]
+    assert view_command([str(asset)])[1:] == [str(asset)]  # the asset alone: as given
 
 
 def test_demo_writes_a_recording(tmp_path: Path) -> None:

@@ -466,6 +466,7 @@ def evaluate(
                 robot=False,
                 recording_id=f"grasp-{grasp_id:06d}",
                 analysis_name="grasp",
+                title=f"grasp {grasp_id} of {spec.path.name if spec.path else 'batch'}",
             )
             times["record"] = time.perf_counter() - t0
     except GeograspError as e:

@@ -252,9 +252,11 @@ def _configurations(
     return s.time[idx], q, pos, quat
 
 
-def _report(gm: GraspModel, analysis: GraspAnalysis, runs: dict[str, Run], scale: float) -> str:
+def _report(
+    title: str, gm: GraspModel, analysis: GraspAnalysis, runs: dict[str, Run], scale: float
+) -> str:
     lines = [
-        f"# geograsp: {gm.scene.path.name if gm.scene.path else 'scene'}",
+        f"# geograsp: {title}",
         "",
         "## Analysis",
         "",
@@ -284,13 +286,15 @@ def write_recording(
     recording_id: str | None = None,
     max_rate: float = 100.0,
     analysis_name: str = "analysis",
+    title: str | None = None,
 ) -> Path:
     """Write one .rrd with the grasp, its analysis and the given runs (see module docstring).
 
     ``robot=False`` leaves the robot's meshes and static transforms out (a batch writes them
     once to ``robot.rrd``, for ``rerun --asset robot.rrd grasp_*.rrd``); its joints are still
     animated. Arrows are logged at most ``max_rate`` [Hz]; series at every simulation step.
-    ``analysis_name``: the subtree of a recording without runs.
+    ``analysis_name``: the subtree of a recording without runs. ``title``: the recording's name
+    in the viewer and the report's heading (default: the scene file's name).
     """
     import rerun as rr
 
@@ -299,13 +303,14 @@ def write_recording(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rid = recording_id or f"grasp-{path.stem}"
+    title = title or (gm.scene.path.name if gm.scene.path else rid)
     rec = rr.RecordingStream(APP_ID, recording_id=rid)
     with _sigterm_exits():
         try:
             # collision geometry hidden only when the robot has visual meshes to show instead
             robot_names = [_robot_name(gm) if _has_visuals(gm) else ""] * len(names)
             rec.save(str(path), default_blueprint=blueprint(names, robot_names))
-            rec.send_recording_name(ascii_text(str(gm.scene.path.name if gm.scene.path else rid)))
+            rec.send_recording_name(ascii_text(title))
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             size = _scene_size(gm)
             rec.log(
@@ -337,7 +342,7 @@ def write_recording(
             rec.log(
                 "/report",
                 rr.TextDocument(
-                    ascii_text(_report(gm, analysis, runs, scale)),
+                    ascii_text(_report(title, gm, analysis, runs, scale)),
                     media_type=rr.MediaType.MARKDOWN,
                 ),
                 static=True,
@@ -581,16 +586,34 @@ def _normal_rows(gm: GraspModel) -> list[int]:
     return rows
 
 
-def view(paths: Sequence[str]) -> int:
-    """Open the Rerun viewer on recordings (the real binary, so it exits with us)."""
-    import subprocess
-
+def view_command(paths: Sequence[str]) -> list[str]:
+    """The viewer command line for ``paths``: the real Rerun binary (so it exits with us), and
+    for batch recordings (``grasp_*.rrd`` next to the batch's ``robot.rrd``) ``--asset
+    robot.rrd``, which puts the robot the grasp files leave out back into every one of them."""
     import rerun_cli
 
     binary = Path(rerun_cli.__file__).parent / "rerun"
+    given = {Path(p).resolve() for p in paths}
+    assets: list[str] = []
+    for p in map(Path, paths):
+        robot = p.with_name("robot.rrd")
+        if (
+            p.name.startswith("grasp_")
+            and robot.is_file()
+            and robot.resolve() not in given
+            and str(robot) not in assets
+        ):
+            assets.append(str(robot))
+    return [str(binary), *(a for r in assets for a in ("--asset", r)), *paths]
+
+
+def view(paths: Sequence[str]) -> int:
+    """Open the Rerun viewer on recordings (see :func:`view_command`)."""
+    import subprocess
+
     return subprocess.call(
-        [str(binary), *paths], stdin=subprocess.DEVNULL if not sys.stdin.isatty() else None
+        view_command(paths), stdin=subprocess.DEVNULL if not sys.stdin.isatty() else None
     )
 
 
-__all__ = ["blueprint", "view", "write_recording"]
+__all__ = ["blueprint", "view", "view_command", "write_recording"]
