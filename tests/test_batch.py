@@ -326,3 +326,42 @@ def test_closing_rule_finds_the_touching_angle() -> None:
             assert abs(dist + pen) < 2e-6, (gid, name, dist)
             inside += 1
     assert inside >= 20  # most joints close onto the object
+
+
+def test_cli_batch_uses_every_core_by_default(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Without --workers the CLI runs one local worker per available core."""
+    import geograsp.pipeline.batch as batch
+
+    seen: list[int] = []
+    real = batch._execute
+
+    def spy(spec, chunks, workers, *rest):  # type: ignore[no-untyped-def]
+        seen.append(workers)
+        return real(spec, chunks, workers, *rest)
+
+    monkeypatch.setattr(batch, "_execute", spy)
+    out = tmp_path / "r.parquet"
+    assert main(["batch", str(ALLEGRO), "--out", str(out), "--limit", "3"]) == 0
+    assert "3 grasps: 3 ok" in capsys.readouterr().out
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert seen == [max(1, cores or 1)]
+    assert (
+        main(
+            [
+                "batch",
+                str(ALLEGRO),
+                "--out",
+                str(tmp_path / "s.parquet"),
+                "--limit",
+                "1",
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
+    assert seen[-1] == 1

@@ -138,7 +138,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     _, summary = run_batch(
         spec,
         Path(args.out),
-        workers=args.workers,
+        workers=args.workers if args.workers is not None else _available_cores(),
         scheduler=args.scheduler,
         record_dir=Path(args.record) if args.record else None,
         simulate=args.simulate,
@@ -148,6 +148,16 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     print(summary.format())
     print(f"table: {args.out}; histograms: {Path(args.out).with_suffix('.png')}")
     return 0
+
+
+def _available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, e.g. a container's limit)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -262,7 +272,12 @@ def build_parser() -> argparse.ArgumentParser:
     sb = sub.add_parser("batch", help="evaluate many grasps into a Parquet table")
     sb.add_argument("spec", help="batch spec YAML (scene list or generator)")
     sb.add_argument("--out", required=True, help="results table (.parquet); re-run to resume")
-    sb.add_argument("--workers", type=int, default=1, help="local worker processes")
+    sb.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: one per available core; 1 runs in this process)",
+    )
     sb.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
     sb.add_argument(
         "--record",
