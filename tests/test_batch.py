@@ -195,11 +195,13 @@ def test_part_bytes_hold_the_chunks_rows() -> None:
 
 
 def test_dask_path_equals_local(tmp_path: Path) -> None:
+    """The same chunks on a LocalCluster of two worker processes (the spec and the parts cross
+    process boundaries, as on a real cluster) give the local table."""
     distributed = pytest.importorskip("distributed")
     spec = load_spec(ALLEGRO)
     run_batch(spec, tmp_path / "local.parquet", limit=6, quiet=True)
     with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
         run_batch(
             spec,
