@@ -14,7 +14,8 @@ One short warm-up batch runs first so that imports and the robot parse are not c
 first family. A probe (small LAPACK calls and Python loops) run in one process and in two at
 once prints the machine's own ceiling for the speed-up: 2.0 on two idle cores, less on a VM
 whose vCPUs slow each other down. Each configuration runs ``REPEATS`` times and the best run
-is printed: on a shared 2-core VM the same run varies by ±30 % with what the neighbours do.
+is printed, with the median of the runs beside it: on a shared 2-core VM the same run varies
+by ±30 % with what the neighbours do.
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def main() -> None:
         spec = load_spec(ROOT / "urdf" / "batches" / f"{fam}.yaml")
         n_fam = min(n, len(spec))
         rates: dict[int, float] = {}
+        medians: dict[int, float] = {}
         for workers in (1, 2):
             runs = []
             for _ in range(REPEATS):
@@ -79,15 +81,19 @@ def main() -> None:
                     runs.append((summ.rate, time.perf_counter() - t0, summ))
             _, wall, summary = max(runs, key=lambda r: r[0])
             rates[workers] = summary.rate
+            medians[workers] = float(np.median([r[0] for r in runs]))
             stages = ", ".join(
                 f"{k} {v * 1e3:.1f}" for k, v in summary.stage_means.items() if v > 0
             )
             print(
-                f"{fam:<18} workers {workers}: batch {summary.rate:6.1f} grasps/s, "
-                f"end-to-end {n_fam / wall:6.1f} grasps/s ({summary.ok}/{summary.total} ok; "
-                f"per grasp [ms]: {stages})"
+                f"{fam:<18} workers {workers}: batch {summary.rate:6.1f} grasps/s "
+                f"(median {medians[workers]:.1f}), end-to-end {n_fam / wall:6.1f} grasps/s "
+                f"({summary.ok}/{summary.total} ok; per grasp [ms]: {stages})"
             )
-        print(f"{fam:<18} speed-up 1 -> 2 workers: {rates[2] / rates[1]:.2f}x")
+        print(
+            f"{fam:<18} speed-up 1 -> 2 workers: {rates[2] / rates[1]:.2f}x "
+            f"(of the medians: {medians[2] / medians[1]:.2f}x)"
+        )
 
 
 if __name__ == "__main__":
