@@ -485,7 +485,8 @@ def evaluate(
 def run_chunk(
     spec: BatchSpec, ids: list[int], simulate: bool, record_dir: str | None
 ) -> list[dict[str, Any]]:
-    """Evaluate a chunk of grasps (the unit of work sent to a worker).
+    """Evaluate a chunk of grasps: their rows, in order (:func:`run_part` encodes them for the
+    trip to the parent).
 
     BLAS runs single-threaded here: on these small matrices OpenBLAS threads cost three times
     the work on one core, and workers already use every core."""
