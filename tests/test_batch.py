@@ -96,6 +96,43 @@ def test_resume_after_sigkill(tmp_path: Path) -> None:
     assert len(pq.read_table(out)) == 24
 
 
+def _alive(pid: int) -> bool:
+    """A process that still runs or sleeps (a zombie waiting to be reaped does not count)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_sigkill_leaves_no_orphan_workers(tmp_path: Path) -> None:
+    """Killing a 2-worker batch ends its workers too (they waited for work forever, each with
+    a copy of the parent's memory); the resume then completes the table."""
+    out = tmp_path / "k.parquet"
+    script = textwrap.dedent(f"""
+        import multiprocessing as mp
+        from pathlib import Path
+        from geograsp.pipeline.batch import load_spec, run_batch
+        def tick(n):
+            print(*[p.pid for p in mp.active_children()], flush=True)
+        run_batch(load_spec({str(ARM)!r}), Path({str(out)!r}), workers=2, limit=40,
+                  chunk_size=2, quiet=True, on_chunk=tick)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    workers = [int(x) for x in p.stdout.readline().split()]
+    assert len(workers) == 2 and all(_alive(w) for w in workers)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=30)
+    deadline = time.monotonic() + 10
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
+    rows, _ = run_batch(load_spec(ARM), out, limit=40, quiet=True)
+    assert [r["grasp_id"] for r in rows] == list(range(40))
+
+
 def _allegro_spec(folder: Path, **changes: object) -> Path:
     """A copy of the shipped Allegro spec with some top-level values changed."""
     import yaml

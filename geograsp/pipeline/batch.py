@@ -940,10 +940,38 @@ def _execute(
     # warm the robot cache before forking, so that every worker inherits the parsed robot
     _warm(spec)
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
+    ) as ex:
         futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
         for f in cf_completed(futs):
             yield f.result()
+
+
+def _die_with_parent(parent: int) -> None:
+    """Pool-worker initializer: the worker ends when the batch's process does.
+
+    A SIGKILLed batch gives its workers no chance to stop them, and they waited for work
+    forever, each holding a copy of the parent's memory. On Linux the kernel now sends them
+    SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``); elsewhere a daemon thread
+    checks the parent every half second. Either way the grasps in flight are lost, which the
+    resume recomputes."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+    else:
+        import threading
+
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(0.5)
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True).start()
+    if os.getppid() != parent:  # it died before the signal was armed
+        os._exit(1)
 
 
 def _connect(address: str) -> Any:
