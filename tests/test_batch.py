@@ -404,3 +404,29 @@ def test_cli_batch_uses_every_core_by_default(
         == 0
     )
     assert seen[-1] == 1
+
+
+def test_a_full_disk_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A part that cannot be written (disk full) stops the batch with one line naming --out;
+    the parts committed before it stay, and the re-run resumes from them."""
+    import errno
+
+    import geograsp.pipeline.batch as batch
+
+    real = batch._atomic_write_bytes
+    calls = []
+
+    def full_after_one(data: bytes, path: Path) -> None:
+        calls.append(path)
+        if len(calls) > 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(data, path)
+
+    monkeypatch.setattr(batch, "_atomic_write_bytes", full_after_one)
+    out = tmp_path / "r.parquet"
+    with pytest.raises(InputError, match=r"^--out: .*room to write its parts \(No space left"):
+        run_batch(load_spec(ALLEGRO), out, limit=4, chunk_size=2, quiet=True)
+    assert finished_ids(out) == {0, 1}
+    monkeypatch.setattr(batch, "_atomic_write_bytes", real)
+    rows, _ = run_batch(load_spec(ALLEGRO), out, limit=4, chunk_size=2, quiet=True)
+    assert [r["grasp_id"] for r in rows] == [0, 1, 2, 3]

@@ -237,6 +237,48 @@ def test_bad_scheduler_address(tmp_path: Path) -> None:
         run_batch(load_spec(spec), tmp_path / "p.parquet", scheduler="tcp://127.0.0.1:1", limit=2)
 
 
+def test_unwritable_outputs_fail_before_the_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An output under a regular file cannot be created: one line naming the flag, exit 2,
+    before any work (they were internal errors, after the run)."""
+    from geograsp.pipeline.cli import main
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    bad = blocker / "sub"
+    scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
+    spec = str(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    cases = [
+        (["analyze", scene, "--record", str(bad / "x.rrd")], "--record"),
+        (
+            ["simulate", scene, "--controller", "decoupled", "--record", str(bad / "x.rrd")],
+            "--record",
+        ),
+        (["demo", "--out", str(bad)], "--out"),
+        (["batch", spec, "--out", str(bad / "r.parquet"), "--limit", "1"], "--out"),
+        (
+            [
+                "batch",
+                spec,
+                "--out",
+                str(tmp_path / "r.parquet"),
+                "--limit",
+                "1",
+                "--record",
+                str(bad),
+            ],
+            "--record",
+        ),
+    ]
+    for argv, flag in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith(f"geograsp: error: {flag}: got ") and err.count("\n") == 1, err
+        assert "expected a location geograsp can write to" in err
+    assert not (tmp_path / "r.parquet").exists()
+
+
 def test_pinocchio_trap_unreachable() -> None:
     """Adding a frame to the model a user gets does not touch the cached model or its Data."""
     import pinocchio as pin

@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import GeograspError, InputError
+from geograsp.pipeline._paths import writable_dir
 
 Array = np.ndarray
 MAX_SPEC_BYTES = 1 << 20
@@ -877,15 +878,14 @@ def run_batch(
     out = Path(out)
     if out.suffix != ".parquet":
         raise InputError("--out", str(out), "a path ending in .parquet")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    writable_dir(out.parent, "--out", out)
     n = len(spec) if limit is None else min(limit, len(spec))
     check_same_spec(spec, out)
     done = finished_ids(out)
     todo = [i for i in range(n) if i not in done]
     rec = None
     if record_dir is not None:
-        record_dir.mkdir(parents=True, exist_ok=True)
-        rec = str(record_dir)
+        rec = str(writable_dir(record_dir, "--record", record_dir))
         _write_robot_asset(spec, record_dir)
     chunks = (
         list(_chunks(todo, chunk_size)) if chunk_size else _guided_chunks(todo, max(workers, 1))
@@ -896,7 +896,12 @@ def run_batch(
     bar = _progress(len(todo), quiet)
     try:
         for part in _execute(spec, chunks, workers, scheduler, simulate, rec):
-            _atomic_write_bytes(part.data, pd / f"part-{part.first_id:09d}.arrow")
+            try:
+                _atomic_write_bytes(part.data, pd / f"part-{part.first_id:09d}.arrow")
+            except OSError as e:  # disk full, the folder removed under us: say so, keep parts
+                raise InputError(
+                    "--out", str(out), f"room to write its parts ({e.strerror or e})"
+                ) from None
             bar.update(part.n_rows)
             if on_chunk is not None:
                 on_chunk(part.n_rows)

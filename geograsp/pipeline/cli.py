@@ -45,14 +45,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from geograsp.analysis.analyze import analysis_to_json, analyze, format_analysis
     from geograsp.model import build_model, dumps, load_scene
 
+    record = None if args.record is None else _record_path(args.record, args.scene, "analysis")
     gm = build_model(load_scene(args.scene))
     sizes = [c.rows for c in gm.contacts]
     lin = gm.linearize(geometric=args.geometric)
     a = analyze(lin, sizes, repair=True, diagonal=args.diagonal)
-    if args.record is not None:
+    if record is not None:
         from geograsp.pipeline.record import write_recording
 
-        write_recording(_record_path(args.record, args.scene, "analysis"), gm, a)
+        write_recording(record, gm, a)
     doc = analysis_to_json(a)
     text = format_analysis(a)
     if args.repair and a.repair is not None and a.repair.K is not None:
@@ -92,6 +93,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from geograsp.model import dumps
     from geograsp.pipeline.run import format_run, run_scene, run_to_json
 
+    tag = f"{args.controller}_{args.plant}"
+    record = None if args.record is None else _record_path(args.record, args.scene, tag)
     run = run_scene(
         args.scene,
         controller=args.controller,
@@ -103,12 +106,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         geometric=True if args.geometric else None,
         wrench=None if args.wrench is None else _numbers(args.wrench, "--wrench"),
     )
-    if args.record is not None:
+    if record is not None:
         from geograsp.pipeline.record import write_recording
 
-        tag = f"{args.controller}_{args.plant}"
         write_recording(
-            _record_path(args.record, args.scene, tag),
+            record,
             run.model,
             run.analysis,
             {args.controller: run},
@@ -118,14 +120,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _record_path(value: str, scene: str, tag: str) -> Path:
-    """``--record`` with no value: ``recordings/<scene>_<tag>.rrd``."""
+    """The recording path of ``--record`` (no value: ``recordings/<scene>_<tag>.rrd``), checked
+    before the run: a path ending in .rrd in a folder geograsp can write to."""
     from geograsp.errors import InputError
+    from geograsp.pipeline._paths import writable_dir
 
-    if value == "":
-        return Path("recordings") / f"{Path(scene).stem}_{tag}.rrd"
-    p = Path(value)
+    p = Path("recordings") / f"{Path(scene).stem}_{tag}.rrd" if value == "" else Path(value)
     if p.suffix != ".rrd":
         raise InputError("--record", value, "a path ending in .rrd")
+    writable_dir(p.parent, "--record", value or str(p))
     return p
 
 
@@ -173,9 +176,17 @@ def _cmd_view(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from geograsp.errors import InputError
+    from geograsp.pipeline._paths import writable_dir
     from geograsp.pipeline.demo import run_demo
 
-    print(run_demo(Path(args.out), Path(args.record) if args.record else None))
+    writable_dir(Path(args.out), "--out", args.out)
+    record = Path(args.record) if args.record else None
+    if record is not None:
+        if record.suffix != ".rrd":
+            raise InputError("--record", args.record, "a path ending in .rrd")
+        writable_dir(record.parent, "--record", args.record)
+    print(run_demo(Path(args.out), record))
     return 0
 
 
