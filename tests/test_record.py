@@ -160,6 +160,27 @@ def test_cli_record_flags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert main(["simulate", scene, "--duration", "1", "--record", str(tmp_path / "x.txt")]) == 2
     assert "--record: got" in capsys.readouterr().err
     assert main(["view", str(tmp_path / "missing.rrd")]) == 2
+    (tmp_path / "notes.txt").write_text("x")
+    assert main(["view", str(tmp_path / "notes.txt")]) == 2  # not a recording
+    assert "view: got" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="X11/Wayland variables")
+def test_view_without_a_display_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a headless machine `geograsp view` is one line with what to do instead (the viewer
+    failed with a winit EventLoopError and exit 1)."""
+    out = tmp_path / "a.rrd"
+    assert (
+        main(["analyze", str(ROOT / "urdf/scenes/planar_squeeze.yaml"), "--record", str(out)]) == 0
+    )
+    capsys.readouterr()
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("geograsp: error: view: got 'no display") and "--web-viewer" in err
 
 
 def test_recording_text_is_ascii() -> None:

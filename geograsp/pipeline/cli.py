@@ -7,6 +7,7 @@ with code 2, without a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -133,8 +134,6 @@ def _record_path(value: str, scene: str, tag: str) -> Path:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    import os
-
     from geograsp.pipeline.batch import load_spec, run_batch
 
     spec = load_spec(args.spec)
@@ -155,8 +154,6 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
 def _available_cores() -> int:
     """The cores this process may run on (its CPU affinity, e.g. a container's limit)."""
-    import os
-
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
@@ -168,8 +165,17 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from geograsp.pipeline.record import view
 
     for p in args.paths:
-        if not Path(p).is_file():
+        if not Path(p).is_file() or Path(p).suffix != ".rrd":
             raise InputError("view", p, "an existing .rrd file")
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise InputError(
+            "view",
+            "no display (DISPLAY and WAYLAND_DISPLAY unset)",
+            "a graphical session; on a headless machine copy the .rrd files to one with a "
+            "screen, or serve one with `rerun --web-viewer FILE.rrd`",
+        )
     return view(args.paths)
 
 
