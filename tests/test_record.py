@@ -217,6 +217,27 @@ def test_batch_robot_asset_and_small_grasp_files(tmp_path: Path) -> None:
     assert view_command([str(asset)])[1:] == [str(asset)]  # the asset alone: as given
 
 
+def test_scene_list_batch_recordings_carry_their_own_robot(tmp_path: Path) -> None:
+    """A list of scene files may mix robots: each grasp file then holds its own robot and no
+    shared robot.rrd is written (one asset would have put the first robot into every file)."""
+    from geograsp.pipeline.batch import load_spec, run_batch
+    from geograsp.pipeline.record import view_command
+
+    spec = tmp_path / "list.yaml"
+    spec.write_text(
+        f"scenes: [{ROOT / 'urdf/scenes/planar_squeeze.yaml'}, "
+        f"{ROOT / 'urdf/scenes/panda_embrace.yaml'}]\n"
+    )
+    rec = tmp_path / "rec"
+    run_batch(load_spec(spec), tmp_path / "r.parquet", record_dir=rec, quiet=True)
+    assert not (rec / "robot.rrd").exists()
+    panda = rec / "grasp_000001.rrd"
+    assert verify(panda)
+    meshes = rerun_chunk.RrdReader(str(panda)).stream().filter(components="Asset3D:blob")
+    assert len(meshes.to_chunks()) > 0
+    assert view_command([str(panda)])[1:] == [str(panda)]
+
+
 def test_demo_writes_a_recording(tmp_path: Path) -> None:
     out = tmp_path / "demo.rrd"
     assert main(["demo", "--out", str(tmp_path), "--record", str(out)]) == 0

@@ -81,6 +81,13 @@ class BatchSpec:
     def __len__(self) -> int:
         return len(self.scenes) if self.scenes else self.count
 
+    @property
+    def shares_robot(self) -> bool:
+        """Whether every grasp has the same robot: a generator's grasps share its base scene's,
+        a list of scene files may name a different robot in each. Recordings of a batch that
+        shares its robot keep it once in ``robot.rrd``; the others carry their own."""
+        return not self.scenes
+
     @cached_property
     def fingerprint(self) -> str:
         """A hash of everything that decides the rows (16 hex digits): the scene files' bytes,
@@ -464,7 +471,7 @@ def evaluate(
                 gm,
                 a,
                 {"grasp": run} if run is not None else None,
-                robot=False,
+                robot=not spec.shares_robot,
                 recording_id=f"grasp-{grasp_id:06d}",
                 analysis_name="grasp",
                 title=f"grasp {grasp_id} of {spec.path.name if spec.path else 'batch'}",
@@ -886,7 +893,8 @@ def run_batch(
     rec = None
     if record_dir is not None:
         rec = str(writable_dir(record_dir, "--record", record_dir))
-        _write_robot_asset(spec, record_dir)
+        if spec.shares_robot:
+            _write_robot_asset(spec, record_dir)
     chunks = (
         list(_chunks(todo, chunk_size)) if chunk_size else _guided_chunks(todo, max(workers, 1))
     )
@@ -1014,14 +1022,12 @@ def _warm(spec: BatchSpec) -> None:
 
 
 def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
-    """The robot once, for ``rerun --asset robot.rrd grasp_*.rrd``."""
-    from geograsp.model import build_model, load_scene, parse_scene
+    """The robot once, for ``rerun --asset robot.rrd grasp_*.rrd`` (a batch whose grasps share
+    it: :attr:`BatchSpec.shares_robot`)."""
+    from geograsp.model import build_model, parse_scene
 
     try:
-        scene = (
-            load_scene(spec.scenes[0]) if spec.scenes else parse_scene(spec.base_data, spec.base)
-        )
-        gm = build_model(scene)
+        gm = build_model(parse_scene(spec.base_data, spec.base))
     except GeograspError:
         return
     import rerun as rr
