@@ -91,9 +91,12 @@ def test_resume_after_sigkill(tmp_path: Path) -> None:
     assert _table(out) == _table(tmp_path / "fresh.parquet")
     # a re-run with the same --out does nothing new
     t0 = time.perf_counter()
-    run_batch(load_spec(ARM), out, limit=24, quiet=True)
+    _, again = run_batch(load_spec(ARM), out, limit=24, quiet=True)
     assert time.perf_counter() - t0 < 5.0
     assert len(pq.read_table(out)) == 24
+    assert again.evaluated == 0 and "nothing left to evaluate: all 24" in again.format()
+    _, more = run_batch(load_spec(ARM), out, limit=26, quiet=True)
+    assert more.evaluated == 2 and "over the 2 evaluated now (24 resumed" in more.format()
 
 
 def _alive(pid: int) -> bool:

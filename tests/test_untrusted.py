@@ -279,6 +279,22 @@ def test_unwritable_outputs_fail_before_the_work(
     assert not (tmp_path / "r.parquet").exists()
 
 
+def test_output_into_a_closed_pipe_is_quiet() -> None:
+    """`geograsp ... | head` closing the pipe early is the reader's choice, not an internal
+    error: no message, exit 141 (128 + SIGPIPE)."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "geograsp.pipeline.cli", "paper"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # the reader is gone before anything is printed
+    err = p.stderr.read()
+    assert p.wait(timeout=60) == 141
+    assert err == ""
+
+
 def test_pinocchio_trap_unreachable() -> None:
     """Adding a frame to the model a user gets does not touch the cached model or its Data."""
     import pinocchio as pin

@@ -724,16 +724,29 @@ class Summary:
     repairs: int
     failures_by_cause: dict[str, int]
     rate: float
+    """Grasps per second of this run's evaluations [1/s] (0 when there were none)."""
     stage_means: dict[str, float]
+    evaluated: int | None = None
+    """Grasps this run evaluated (the rest of ``total`` came from earlier runs); None when
+    unknown (a summary of a table)."""
 
     def format(self) -> str:
         """A readable summary."""
+        stages = ", ".join(f"{k} {v * 1e3:.2f}" for k, v in self.stage_means.items())
+        if self.evaluated == 0:
+            speed = f"nothing left to evaluate: all {self.total} were in the table"
+        elif self.evaluated is not None and self.evaluated < self.total:
+            speed = (
+                f"rate {self.rate:.1f} grasps/s over the {self.evaluated} evaluated now "
+                f"({self.total - self.evaluated} resumed from earlier runs)"
+            )
+        else:
+            speed = f"rate {self.rate:.1f} grasps/s"
         lines = [
             f"{self.total} grasps: {self.ok} ok, {self.failed} failed; "
             f"{self.defective} defective, {self.h2_failures} with H2 failing, "
             f"{self.repairs} with a proposed stiffness repair",
-            f"rate {self.rate:.1f} grasps/s; mean per stage [ms]: "
-            + ", ".join(f"{k} {v * 1e3:.2f}" for k, v in self.stage_means.items()),
+            f"{speed}; mean per stage [ms]: {stages}",
         ]
         for cause, n in sorted(self.failures_by_cause.items(), key=lambda kv: -kv[1]):
             lines.append(f"  failed ({n}): {cause}")
@@ -751,7 +764,7 @@ def failure_cause(error: str) -> str:
     return head[:120]
 
 
-def summarize(rows: list[dict[str, Any]], rate: float) -> Summary:
+def summarize(rows: list[dict[str, Any]], rate: float, evaluated: int | None = None) -> Summary:
     """Counts of defective grasps, H2 failures, repairs and failures by cause."""
     ok = [r for r in rows if r.get("status") == "ok"]
     causes: dict[str, int] = {}
@@ -772,6 +785,7 @@ def summarize(rows: list[dict[str, Any]], rate: float) -> Summary:
         failures_by_cause=causes,
         rate=rate,
         stage_means=means,
+        evaluated=evaluated,
     )
 
 
@@ -917,7 +931,8 @@ def run_batch(
         bar.close()
     elapsed = time.perf_counter() - t_start
     all_rows = _assemble(out, spec.fingerprint)
-    summary = summarize(all_rows, len(todo) / elapsed if elapsed > 0 and todo else 0.0)
+    rate = len(todo) / elapsed if elapsed > 0 and todo else 0.0
+    summary = summarize(all_rows, rate, evaluated=len(todo))
     if all_rows:
         histograms(all_rows, out.with_suffix(".png"))
     return all_rows, summary

@@ -323,6 +323,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("geograsp: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `geograsp ... | head`: the reader left; the work is done
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, as a shell reports it
     except Exception as e:  # a bug, not a user mistake: one line unless asked for the trace
         if args.traceback:
             raise
