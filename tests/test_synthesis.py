@@ -17,7 +17,7 @@ from geograsp.errors import InputError
 from geograsp.model import build_model, load_scene
 from geograsp.pipeline.casestudy import PAPER_F
 from geograsp.pipeline.cli import main
-from geograsp.pipeline.run import run_scene
+from geograsp.pipeline.run import format_run, run_scene
 from geograsp.pipeline.simulate import simulate_linear
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,3 +163,24 @@ def test_disturbance_wrench_moves_the_object_on_both_plants() -> None:
     assert a > 1e-6 and abs(a - b) < 0.05 * a
     with pytest.raises(InputError, match=r"--wrench: got \[1.0, 2.0\], expected 6 finite"):
         run_scene(gm, "decoupled", "linear", duration=0.1, wrench=np.array([1.0, 2.0]))
+
+
+def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A 1 N squeeze on the soft Allegro contacts (300 N/m) drives the joints away from the
+    grasp (they drift once the squeeze passes ~0.3 N, where 0.2 N settles); the run stops at
+    the divergence with finite series and says so (it reported NaN metrics), and the JSON stays
+    valid JSON."""
+    scene = str(ROOT / "urdf/scenes/allegro_cylinder.yaml")
+    run = run_scene(scene, "decoupled", "nonlinear", reference=1.0, duration=0.5)
+    s, m = run.simulation, run.simulation.metrics
+    assert m.diverged_at is not None and 0 < m.diverged_at < 0.5
+    assert s.time[-1] < m.diverged_at and np.all(np.isfinite(s.e_ti)) and np.all(np.isfinite(s.q))
+    assert "DIVERGED at t =" in format_run(run)
+    assert main(["simulate", scene, "--plant", "nonlinear", "--duration", "0.5", "--json"]) == 0
+    text = capsys.readouterr().out
+    doc = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+    assert doc["metrics"]["diverged_at"] == pytest.approx(m.diverged_at)
+    calm = run_scene(run.model, "decoupled", "nonlinear", reference=0.2, duration=0.5)
+    assert calm.simulation.metrics.diverged_at is None

@@ -13,7 +13,7 @@ from geograsp.analysis.analyze import GraspAnalysis, analyze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError
 from geograsp.model import GraspModel, build_model, load_scene
-from geograsp.pipeline.simulate import Simulation, simulate_linear, simulate_nonlinear
+from geograsp.pipeline.simulate import DIVERGED, Simulation, simulate_linear, simulate_nonlinear
 
 Array = np.ndarray
 
@@ -100,12 +100,13 @@ def run_to_json(run: Run) -> dict[str, Any]:
         "controller": controller_to_json(run.controller),
         "reference": run.simulation.y_ref.tolist(),
         "metrics": {
-            "e_ti_final_norm": m.e_ti_final_norm,
-            "tracking_error": m.tracking_error,
+            "e_ti_final_norm": _f(m.e_ti_final_norm),
+            "tracking_error": _f(m.tracking_error),
             "settling_time": _f(m.settling_time),
-            "e_uc_max": m.e_uc_max,
-            "e_uc_final": m.e_uc_final,
-            "tau_peak": m.tau_peak,
+            "e_uc_max": _f(m.e_uc_max),
+            "e_uc_final": _f(m.e_uc_final),
+            "tau_peak": _f(m.tau_peak),
+            "diverged_at": m.diverged_at,
         },
     }
 
@@ -127,6 +128,14 @@ def format_run(run: Run) -> str:
         f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}",
         f"  peak joint torque departure {m.tau_peak:.4g} N·m",
     ]
+    if m.diverged_at is not None:
+        lines.insert(
+            2,
+            f"  DIVERGED at t = {m.diverged_at:.3g} s: a configuration deviation passed "
+            f"{DIVERGED:.3g} rad (or m), and the run stopped there (the figures below are up "
+            "to then); the squeeze is too large for the design at the equilibrium on this "
+            "plant: try a smaller --reference",
+        )
     return "\n".join(lines)
 
 

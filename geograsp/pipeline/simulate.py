@@ -39,6 +39,9 @@ class Metrics:
         settling_time: last time ``‖y − y_ref‖ > 2 % ‖y_ref‖`` [s] (NaN if never settled).
         e_uc_max, e_uc_final: max and final ``‖e_uc‖`` (object leakage, [m, rad]).
         tau_peak: peak ``|τ − τ_o|`` over joints and time [N·m].
+        diverged_at: the time [s] the nonlinear plant left the grasp (a configuration
+            deviation beyond :data:`DIVERGED`, or not finite), where the run was stopped; the
+            other figures then describe the run up to that time. None: it did not.
     """
 
     e_ti_final_norm: float
@@ -47,6 +50,7 @@ class Metrics:
     e_uc_max: float
     e_uc_final: float
     tau_peak: float
+    diverged_at: float | None = None
 
 
 @dataclass(frozen=True)
@@ -99,7 +103,20 @@ def reference(ctrl: Controller, gm: GraspModel, value: float) -> Array:
     return value * reference_direction(ctrl.linear, ctrl.W, inward_rows(gm))
 
 
-def _metrics(time: Array, y: Array, y_ref: Array, e_ti: Array, e_uc: Array, dtau: Array) -> Metrics:
+DIVERGED = np.pi
+"""A configuration deviation [rad or m] past which the nonlinear run is no longer a grasp (half
+a turn of a joint, or the object metres away) and is stopped as diverged."""
+
+
+def _metrics(
+    time: Array,
+    y: Array,
+    y_ref: Array,
+    e_ti: Array,
+    e_uc: Array,
+    dtau: Array,
+    diverged_at: float | None = None,
+) -> Metrics:
     ref = float(np.linalg.norm(y_ref)) or 1.0
     err = np.linalg.norm(y - y_ref[None, :], axis=1) / ref
     out = np.nonzero(err > 0.02)[0]
@@ -117,6 +134,7 @@ def _metrics(time: Array, y: Array, y_ref: Array, e_ti: Array, e_uc: Array, dtau
         e_uc_max=float(nuc.max()),
         e_uc_final=float(nuc[-1]),
         tau_peak=float(np.abs(dtau).max()),
+        diverged_at=diverged_at,
     )
 
 
@@ -211,7 +229,11 @@ def simulate_nonlinear(
     plant: Any = None,
 ) -> Simulation:
     """The same controller on the nonlinear plant (see the module docstring); ``wrench``: a
-    constant disturbance on the object from t = 0 (object axes, on top of the scene's)."""
+    constant disturbance on the object from t = 0 (object axes, on top of the scene's).
+
+    A squeeze too large for the design at the equilibrium can drive the plant out of the grasp:
+    once a configuration deviation passes :data:`DIVERGED` (or stops being finite) the run ends
+    there, and ``metrics.diverged_at`` says when."""
     from geograsp.analysis.structure import (
         internal_force_projector,
         object_motion_output,
@@ -243,8 +265,12 @@ def simulate_nonlinear(
     zs = np.empty((steps + 1, r))
     ts = np.empty((steps + 1, gm.t))
     x, v, z = pl.x0.copy(), np.zeros(nv), np.zeros(r)
+    diverged_at = None
     for k in range(steps + 1):
         dx = np.concatenate([pl.difference(pl.x0, x), v])
+        if not (np.all(np.isfinite(dx)) and np.abs(dx[:nv]).max() <= DIVERGED):
+            diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
+            break
         tau = gm.tau_o + ctrl.F @ dx + ctrl.K_z @ z
         acc, t = pl.step_dynamics(x, v, tau, w)
         xs[k], dxs[k], zs[k], ts[k] = x, dx, z, t
@@ -255,6 +281,7 @@ def simulate_nonlinear(
         x = pl.integrate(x, d[:nv])
         v = v + d[nv : 2 * nv]
         z = z + d[2 * nv :]
+    xs, dxs, zs, ts = xs[: steps + 1], dxs[: steps + 1], zs[: steps + 1], ts[: steps + 1]
     time = np.arange(steps + 1) * dt
     e_ti = (ts - gm.t_o[None, :]) @ P.T
     y = e_ti @ ctrl.W
@@ -272,11 +299,12 @@ def simulate_nonlinear(
         q=xs[:, :nq_r],
         u=xs[:, nq_r:],
         contact_forces=ts,
-        metrics=_metrics(time, y, y_ref, e_ti, e_uc, dtau),
+        metrics=_metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at),
     )
 
 
 __all__ = [
+    "DIVERGED",
     "Metrics",
     "Simulation",
     "inward_rows",
