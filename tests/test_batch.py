@@ -218,11 +218,12 @@ def test_part_bytes_hold_the_chunks_rows() -> None:
         [
             {"a": 1, "b": np.int64(2), "c": 1.5, "d": True, "e": None, "error": None},
             {"a": None, "b": 3, "c": np.float64(2), "d": False, "e": None, "error": None},
-            {"a": 2, "b": 4, "c": 3, "d": 1},
+            {"a": 2, "b": 4, "c": 3, "d": 1, "f": np.bool_(True)},
         ]
     )
     types = {f.name: str(f.type) for f in t.schema}
     assert types == {
+        "f": "bool",
         "a": "int64",
         "b": "int64",
         "c": "double",

@@ -542,7 +542,7 @@ def _column_type(k: str, vals: list[Any]) -> Any:
     if not vals:
         return pa.float64()
     kinds = {type(v) for v in vals}
-    if kinds == {bool}:
+    if kinds <= {bool, np.bool_}:
         return pa.bool_()
     if kinds <= {int, float, np.int64, np.float64}:
         return pa.int64() if kinds <= {int, np.int64} else pa.float64()
