@@ -434,3 +434,17 @@ def test_a_full_disk_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.Monk
     monkeypatch.setattr(batch, "_atomic_write_bytes", real)
     rows, _ = run_batch(load_spec(ALLEGRO), out, limit=4, chunk_size=2, quiet=True)
     assert [r["grasp_id"] for r in rows] == [0, 1, 2, 3]
+
+
+def test_a_misspelt_closing_joint_fails_before_the_batch(tmp_path: Path) -> None:
+    """A closing joint the robot does not have is one error up front (it was a failed row for
+    every grasp, all with the same cause)."""
+    import yaml
+
+    data = yaml.safe_load(ALLEGRO.read_text())
+    data["closing"]["joints"]["joint_99"] = 0.0
+    spec = _allegro_spec(tmp_path, closing=data["closing"])
+    out = tmp_path / "r.parquet"
+    with pytest.raises(InputError, match=r"^closing.joints: got 'joint_99', expected a joint"):
+        run_batch(load_spec(spec), out, limit=3, quiet=True)
+    assert not out.exists() and not parts_dir(out).exists()

@@ -901,6 +901,7 @@ def run_batch(
         raise InputError("--out", str(out), "a path ending in .parquet")
     writable_dir(out.parent, "--out", out)
     n = len(spec) if limit is None else min(limit, len(spec))
+    _check_closing(spec)
     check_same_spec(spec, out)
     done = finished_ids(out)
     todo = [i for i in range(n) if i not in done]
@@ -1014,6 +1015,29 @@ def _connect(address: str) -> Any:
         raise InputError(
             "--scheduler", address, f"the address of a running Dask scheduler ({reason})"
         ) from None
+
+
+def _check_closing(spec: BatchSpec) -> None:
+    """The closing rule names joints of the base scene's robot: a misspelt joint is one error
+    before the batch, not a failed row for every grasp.
+
+    Raises:
+        InputError: naming ``closing.joints``, the joint and the robot's joints.
+    """
+    from geograsp.model import parse_scene
+    from geograsp.model.robot import load_robot
+
+    if spec.closing is None or spec.scenes:
+        return
+    try:
+        scene = parse_scene(spec.base_data, spec.base)
+        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    except GeograspError:
+        return  # a base scene that does not build: each grasp reports it in its row
+    names = robot.joint_names
+    for joint in spec.closing["joints"]:
+        if joint not in names:
+            raise InputError("closing.joints", joint, f"a joint of the robot: {', '.join(names)}")
 
 
 def _warm(spec: BatchSpec) -> None:
