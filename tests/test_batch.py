@@ -436,9 +436,9 @@ def test_a_full_disk_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.Monk
     assert [r["grasp_id"] for r in rows] == [0, 1, 2, 3]
 
 
-def test_a_misspelt_closing_joint_fails_before_the_batch(tmp_path: Path) -> None:
-    """A closing joint the robot does not have is one error up front (it was a failed row for
-    every grasp, all with the same cause)."""
+def test_spec_mistakes_every_grasp_shares_fail_before_the_batch(tmp_path: Path) -> None:
+    """A closing joint the robot does not have, or a contact rule no scene accepts, is one
+    error up front (it was a failed row for every grasp, all with the same cause)."""
     import yaml
 
     data = yaml.safe_load(ALLEGRO.read_text())
@@ -448,3 +448,8 @@ def test_a_misspelt_closing_joint_fails_before_the_batch(tmp_path: Path) -> None
     with pytest.raises(InputError, match=r"^closing.joints: got 'joint_99', expected a joint"):
         run_batch(load_spec(spec), out, limit=3, quiet=True)
     assert not out.exists() and not parts_dir(out).exists()
+    # the same for the scene structure every grasp shares
+    contacts = dict(data["contacts"], auto=dict(data["contacts"]["auto"], threshold=-1))
+    bad = _allegro_spec(tmp_path, contacts=contacts)
+    with pytest.raises(InputError, match=r"^contacts.auto.threshold: got -1"):
+        run_batch(load_spec(bad), out, limit=3, quiet=True)

@@ -901,7 +901,7 @@ def run_batch(
         raise InputError("--out", str(out), "a path ending in .parquet")
     writable_dir(out.parent, "--out", out)
     n = len(spec) if limit is None else min(limit, len(spec))
-    _check_closing(spec)
+    _check_generator(spec)
     check_same_spec(spec, out)
     done = finished_ids(out)
     todo = [i for i in range(n) if i not in done]
@@ -1017,25 +1017,26 @@ def _connect(address: str) -> Any:
         ) from None
 
 
-def _check_closing(spec: BatchSpec) -> None:
-    """The closing rule names joints of the base scene's robot: a misspelt joint is one error
-    before the batch, not a failed row for every grasp.
+def _check_generator(spec: BatchSpec) -> None:
+    """What every generated grasp shares is checked once, before the batch: the scene structure
+    (the first grasp's scene must parse: only sizes, masses and poses vary, and those were
+    checked when the spec was read), the robot, and the closing rule's joints. A mistake there
+    is one error up front instead of a failed row for every grasp.
 
     Raises:
-        InputError: naming ``closing.joints``, the joint and the robot's joints.
+        InputError: the scene's own error (naming its field), the robot's, or one naming
+            ``closing.joints`` with the robot's joints.
     """
     from geograsp.model import parse_scene
     from geograsp.model.robot import load_robot
 
-    if spec.closing is None or spec.scenes:
+    if spec.scenes:
         return
-    try:
-        scene = parse_scene(spec.base_data, spec.base)
-        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-    except GeograspError:
-        return  # a base scene that does not build: each grasp reports it in its row
+    data, _ = generate(spec, 0)
+    scene = parse_scene(data, spec.base)
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
     names = robot.joint_names
-    for joint in spec.closing["joints"]:
+    for joint in (spec.closing or {}).get("joints", {}):
         if joint not in names:
             raise InputError("closing.joints", joint, f"a joint of the robot: {', '.join(names)}")
 
