@@ -184,3 +184,32 @@ def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
     assert doc["metrics"]["diverged_at"] == pytest.approx(m.diverged_at)
     calm = run_scene(run.model, "decoupled", "nonlinear", reference=0.2, duration=0.5)
     assert calm.simulation.metrics.diverged_at is None
+
+
+def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None:
+    """Ten times stiffer Allegro contacts: the default design stays within the gain budget
+    (the fixed 5 % margin asked ‖F‖‖B‖/‖A‖ = 5e5 there, and that controller lost the nonlinear
+    plant at a 0.01 N squeeze); the design holds a 1 N squeeze on the nonlinear plant, which
+    at these stiffnesses is well inside the small-motion regime."""
+    import yaml
+
+    from geograsp.analysis.synthesis import GAIN_BUDGET
+    from geograsp.model import parse_scene
+    from geograsp.pipeline.simulate import simulate_nonlinear
+
+    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
+    data = yaml.safe_load(path.read_text())
+    for c in data["contacts"]:
+        c["stiffness"] = [10 * k for k in c["stiffness"]]
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize(geometric=True)
+    sizes = [c.rows for c in gm.contacts]
+    ctrl = synthesize(lin, analyze(lin, sizes), sizes=sizes)
+    rel = np.linalg.norm(ctrl.F, 2) * np.linalg.norm(lin.B_tau, 2) / lin.norm_A
+    assert rel <= GAIN_BUDGET
+    assert ctrl.spectral_abscissa() < 0
+    sim = simulate_nonlinear(ctrl, gm, 1.0, 0.3, 1e-4)
+    assert sim.metrics.diverged_at is None and sim.metrics.tracking_error < 1e-3
+    # an explicit margin is the user's: no budget applies
+    forced = synthesize(lin, analyze(lin, sizes), sizes=sizes, margin=0.05)
+    assert np.linalg.norm(forced.F, 2) > 1e3 * np.linalg.norm(ctrl.F, 2)

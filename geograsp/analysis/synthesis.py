@@ -29,7 +29,9 @@ Baseline (section 5, fig. 4): joint PD plus an integral force loop through ``J�
 Without a pole list, each block (the augmented loop on R_S, the assignable part of X/S) gets an
 LQR gain weighted by the block's own scales with a stability margin
 (:func:`geograsp.subspace.lqr_gain`): a Butterworth pattern through few inputs needed gains
-1e2–1e5 times larger on the shipped scenes. The achieved spectrum is reported.
+1e2–1e5 times larger on the shipped scenes. The internal-force loop's margin is the largest of
+:data:`MARGINS` whose gain stays within :data:`GAIN_BUDGET` of the plant's own. The achieved
+spectrum is reported.
 """
 
 from __future__ import annotations
@@ -151,12 +153,25 @@ def _split_poles(
     return p[:n_inner], p[n_inner:]
 
 
+MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)
+"""Default stability margins of the internal-force loop, tried in turn (fractions of its RMS
+frequency): the first whose gain stays within :data:`GAIN_BUDGET` is used, else the last."""
+
+GAIN_BUDGET = 1e3
+"""Largest default gain relative to the plant's own, ``‖F‖ ‖B_τ‖ / ‖A‖`` (1–25 on the shipped
+scenes and batch families)."""
+
+
+def _norm(M: Array) -> float:
+    return float(np.linalg.norm(M, 2))
+
+
 def synthesize(
     lin: LinearModel,
     analysis: GraspAnalysis | None = None,
     poles: Array | None = None,
     allow_repair: bool = False,
-    margin: float = 0.05,
+    margin: float | None = None,
     sizes: list[int] | None = None,
 ) -> Controller:
     """The decoupling internal-force controller (route chosen as in the module docstring).
@@ -169,7 +184,11 @@ def synthesize(
             model's own time scale.
         allow_repair: use the repaired stiffness when neither H2 nor V* allows decoupling.
         margin: default design: LQR (:func:`geograsp.subspace.lqr_gain`) on each block with
-            every eigenvalue left of ``−margin ω`` (``ω`` the block's RMS frequency).
+            every eigenvalue left of ``−margin ω`` (``ω`` the block's RMS frequency). None
+            (default): the largest of :data:`MARGINS` whose gain stays within
+            :data:`GAIN_BUDGET`, ``‖F‖ ‖B_τ‖ / ‖A‖ ≤ 1e3`` (a margin tied to the fastest
+            modes can demand gains 1e5 times the plant's own where the spectrum spans decades,
+            e.g. stiffer contacts; such a design loses the nonlinear plant at a 0.01 N squeeze).
         sizes: rows per contact (for the repair).
 
     Raises:
@@ -234,7 +253,11 @@ def synthesize(
     if p_in is None:
         # the augmented matrix's nonzero eigenvalues are those of A_R: same time scale
         omega = ss.time_scale(A_R)
-        reg = ss.lqr(A_aug, B_aug, margin=margin * omega, omega=omega)
+        scale = lin.norm_A / (_norm(B) or 1.0)  # a gain of the plant's own size
+        for m in (margin,) if margin is not None else MARGINS:
+            reg = ss.lqr(A_aug, B_aug, margin=m * omega, omega=omega)
+            if _norm(F0 + U @ reg.G[:, :nR] @ R.T) <= GAIN_BUDGET * scale:
+                break
         Gaug, placed = reg.G, reg.eigenvalues
         p_in = placed
     else:
