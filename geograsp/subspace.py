@@ -758,6 +758,14 @@ class Regulator:
     margin: float
 
 
+LQR_MARGINS = (0.1, 0.03, 0.01, 0.003, 0.001)
+"""Default margins of :func:`lqr`, as fractions of the time scale ω, tried in turn."""
+
+LQR_GAIN_BUDGET = 1e3
+"""Largest default gain of :func:`lqr` relative to the plant's own, in balanced coordinates:
+``‖G_b‖ ‖B_b‖ / ‖A_b‖``."""
+
+
 def lqr(A: object, B: object, margin: float | None = None, omega: float | None = None) -> Regulator:
     r"""Linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a guaranteed
     stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
@@ -765,9 +773,13 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     Weights come from the system's own scales: with the balancing ``D`` of ``A`` (exact powers
     of two), ``Q = D⁻²`` (unit weight on the balanced state) and ``R = (‖D⁻¹B‖₂/ω)² I`` with
     ``ω`` the time scale (default :func:`time_scale` of ``A``, the RMS modulus of its nonzero
-    eigenvalues). The Riccati equation is solved for ``A + margin·I`` (default margin ``0.1 ω``).
-    This keeps gains of the order of the plant's own (a Butterworth pattern through few inputs
-    can need 1e5 times more).
+    eigenvalues). The Riccati equation is solved for ``A + margin·I``. The default margin is the
+    largest of :data:`LQR_MARGINS` ``· ω`` whose gain stays within :data:`LQR_GAIN_BUDGET` of
+    the plant's own (balanced ``‖G_b‖ ‖B_b‖ / ‖A_b‖``), else the smallest: where the spectrum
+    spans decades, ω is set by the fastest modes, and a margin of 10 % of it drags the slow
+    ones so far left that the gain grows by 1e5 and more (stiff contacts on light links). This
+    keeps gains of the order of the plant's own (a Butterworth pattern through few inputs can
+    need 1e5 times more).
 
     Raises:
         SolverError: the pair is not stabilizable with that margin.
@@ -778,18 +790,34 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     if n == 0:
         return Regulator(np.zeros((b.shape[1], 0)), np.zeros(0, dtype=complex), 0.0)
     om = time_scale(a) if omega is None else float(omega)
-    alpha = 0.1 * om if margin is None else float(margin)
     # solve in the balanced coordinates x = D x_b, where the weight is the identity: the
     # same problem as Q = D⁻² in the original ones, but a well-conditioned Hamiltonian
     d = _balance(a)
-    ab = a * (1.0 / d)[:, None] * d[None, :] + alpha * np.eye(n)
+    ab0 = a * (1.0 / d)[:, None] * d[None, :]
     bn = b / d[:, None]
-    rho = (_norm2(bn) / om) ** 2 or 1.0
-    R = rho * np.eye(b.shape[1])
+    nb = _norm2(bn)
+    rho = (nb / om) ** 2 or 1.0
+    alphas = [float(margin)] if margin is not None else [f * om for f in LQR_MARGINS]
+    budget = LQR_GAIN_BUDGET * _norm2(ab0) / (nb or 1.0)
+    for alpha in alphas:
+        Gb, ev = _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
+        if _norm2(Gb) <= budget:
+            break
+    # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
+    return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
+
+
+def _lqr_balanced(
+    ab: Array, bn: Array, rho: float, scale: float, alpha: float
+) -> tuple[Array, Array]:
+    """The LQR gain ``G_b`` of the shifted balanced problem (``Q = I``, ``R = ρ I``) and the
+    spectrum of ``ab + bn G_b``: doubling, else the Schur method, else scipy."""
+    n = ab.shape[0]
+    R = rho * np.eye(bn.shape[1])
     Q = np.eye(n)
     # γ = 0.3 ω: the fewest doubling steps over the shipped scenes and batch families (8 on
     # the Allegro grasps against 10 at γ = ω)
-    got = _care_sda(ab, bn @ bn.T / rho, Q, 0.3 * (om + alpha))
+    got = _care_sda(ab, bn @ bn.T / rho, Q, 0.3 * scale)
     if got is None:
         got = _care(ab, bn, Q, R)
     if got is None:
@@ -802,9 +830,7 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
         ev = np.linalg.eigvals(ab - bn @ (bn.T @ P) / rho)
     else:
         P, ev = got
-    Gb = -(bn.T @ P) / rho  # u = Gb x_b = Gb D⁻¹ x
-    # eig(A + B G) = eig(D⁻¹(A + B G)D) = eig of the shifted closed loop, minus the shift
-    return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
+    return -(bn.T @ P) / rho, ev
 
 
 def lqr_gain(
@@ -1253,6 +1279,8 @@ def disturbance_decoupling(
 
 
 __all__ = [
+    "LQR_GAIN_BUDGET",
+    "LQR_MARGINS",
     "RTOL",
     "STAB_RTOL",
     "DecouplingTest",

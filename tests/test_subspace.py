@@ -423,3 +423,16 @@ def test_lqr_margin_gain_and_reported_spectrum() -> None:
     rho = (np.linalg.norm(bn, 2) / ss.time_scale(A)) ** 2
     P = sla.solve_continuous_are(ab, bn, np.eye(2 * nq), rho * np.eye(2))
     np.testing.assert_allclose(reg.G, -(bn.T @ P) / rho / d[None, :], rtol=1e-6)
+    # the default margin is the largest of LQR_MARGINS·ω whose balanced gain is in budget
+    om = ss.time_scale(A)
+    abn = np.linalg.norm(A / d[:, None] * d[None, :], 2) / np.linalg.norm(bn, 2)
+
+    def balanced_gain(r: ss.Regulator) -> float:
+        return float(np.linalg.norm(r.G * d[None, :], 2))
+
+    dflt = ss.lqr(A, B)
+    k = [pytest.approx(f * om) for f in ss.LQR_MARGINS].index(dflt.margin)
+    assert balanced_gain(dflt) <= ss.LQR_GAIN_BUDGET * abn
+    for f in ss.LQR_MARGINS[:k]:  # every larger margin costs more than the budget
+        assert balanced_gain(ss.lqr(A, B, margin=f * om)) > ss.LQR_GAIN_BUDGET * abn
+    assert np.all(np.linalg.eigvals(A + B @ dflt.G).real < -dflt.margin * (1 - 1e-9))

@@ -213,3 +213,24 @@ def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None
     # an explicit margin is the user's: no budget applies
     forced = synthesize(lin, analyze(lin, sizes), sizes=sizes, margin=0.05)
     assert np.linalg.norm(forced.F, 2) > 1e3 * np.linalg.norm(ctrl.F, 2)
+
+
+def test_stiffer_whole_arm_contacts_keep_a_moderate_stable_design() -> None:
+    """The Panda's automatic contacts ten times stiffer: the external blocks' LQR (inside the
+    friend) backs its margin off instead of asking ‖F‖‖B‖/‖A‖ = 9e3, and the design is stable."""
+    import yaml
+
+    from geograsp.analysis.synthesis import GAIN_BUDGET
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/panda_embrace_auto.yaml"
+    data = yaml.safe_load(path.read_text())
+    auto = data["contacts"]["auto"]
+    k = auto["stiffness"]
+    auto["stiffness"] = [10 * x for x in k] if isinstance(k, list) else 10 * k
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    ctrl = synthesize(lin, analyze(lin, sizes, repair=True), allow_repair=True, sizes=sizes)
+    rel = np.linalg.norm(ctrl.F, 2) * np.linalg.norm(lin.B_tau, 2) / lin.norm_A
+    assert rel <= GAIN_BUDGET / 10 and ctrl.spectral_abscissa() < 0

@@ -158,8 +158,9 @@ MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)
 frequency): the first whose gain stays within :data:`GAIN_BUDGET` is used, else the last."""
 
 GAIN_BUDGET = 1e3
-"""Largest default gain relative to the plant's own, ``‖F‖ ‖B_τ‖ / ‖A‖`` (1–25 on the shipped
-scenes and batch families)."""
+"""Largest default gain of the internal-force loop relative to the plant's own,
+``‖U G Rᵀ‖ ‖B_τ‖ / ‖A‖`` (the whole ``‖F‖ ‖B_τ‖ / ‖A‖`` is 1–25 on the shipped scenes and batch
+families)."""
 
 
 def _norm(M: Array) -> float:
@@ -185,8 +186,8 @@ def synthesize(
         allow_repair: use the repaired stiffness when neither H2 nor V* allows decoupling.
         margin: default design: LQR (:func:`geograsp.subspace.lqr_gain`) on each block with
             every eigenvalue left of ``−margin ω`` (``ω`` the block's RMS frequency). None
-            (default): the largest of :data:`MARGINS` whose gain stays within
-            :data:`GAIN_BUDGET`, ``‖F‖ ‖B_τ‖ / ‖A‖ ≤ 1e3`` (a margin tied to the fastest
+            (default): the largest of :data:`MARGINS` whose loop gain stays within
+            :data:`GAIN_BUDGET`, ``‖U G Rᵀ‖ ‖B_τ‖ / ‖A‖ ≤ 1e3`` (a margin tied to the fastest
             modes can demand gains 1e5 times the plant's own where the spectrum spans decades,
             e.g. stiffer contacts; such a design loses the nonlinear plant at a 0.01 N squeeze).
         sizes: rows per contact (for the repair).
@@ -256,7 +257,8 @@ def synthesize(
         scale = lin.norm_A / (_norm(B) or 1.0)  # a gain of the plant's own size
         for m in (margin,) if margin is not None else MARGINS:
             reg = ss.lqr(A_aug, B_aug, margin=m * omega, omega=omega)
-            if _norm(F0 + U @ reg.G[:, :nR] @ R.T) <= GAIN_BUDGET * scale:
+            # the outer loop's own gain: F0 (the friend's) does not depend on the margin
+            if _norm(U @ reg.G[:, :nR] @ R.T) <= GAIN_BUDGET * scale:
                 break
         Gaug, placed = reg.G, reg.eigenvalues
         p_in = placed
