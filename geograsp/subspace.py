@@ -798,13 +798,21 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     nb = _norm2(bn)
     rho = (nb / om) ** 2 or 1.0
     alphas = [float(margin)] if margin is not None else [f * om for f in LQR_MARGINS]
-    budget = LQR_GAIN_BUDGET * _norm2(ab0) / (nb or 1.0)
     for alpha in alphas:
         Gb, ev = _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
-        if _norm2(Gb) <= budget:
+        if len(alphas) == 1 or _in_budget(Gb, ab0, nb):
             break
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
     return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
+
+
+def _in_budget(Gb: Array, ab: Array, nb: float) -> bool:
+    """``‖G_b‖ ‖B_b‖ ≤ LQR_GAIN_BUDGET ‖A_b‖`` (2-norms), decided by Frobenius bounds when they
+    suffice (``‖G‖₂ ≤ ‖G‖_F``, ``‖A‖₂ ≥ ‖A‖_F/√n``; microseconds), else by the 2-norms."""
+    bound = LQR_GAIN_BUDGET / (nb or 1.0)
+    if np.linalg.norm(Gb) <= bound * np.linalg.norm(ab) / np.sqrt(ab.shape[0]):
+        return True
+    return _norm2(Gb) <= bound * _norm2(ab)
 
 
 def _lqr_balanced(

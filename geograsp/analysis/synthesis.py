@@ -163,8 +163,13 @@ GAIN_BUDGET = 1e3
 families)."""
 
 
-def _norm(M: Array) -> float:
-    return float(np.linalg.norm(M, 2))
+def _within_budget(gain: Array, B: Array, norm_A: float) -> bool:
+    """``‖gain‖ ‖B‖ ≤ GAIN_BUDGET ‖A‖`` (2-norms), decided by the Frobenius norms (an upper
+    bound, a microsecond) when they already satisfy it, else by the 2-norms (two SVDs)."""
+    bound = GAIN_BUDGET * norm_A
+    if np.linalg.norm(gain) * np.linalg.norm(B) <= bound:
+        return True
+    return float(np.linalg.norm(gain, 2) * np.linalg.norm(B, 2)) <= bound
 
 
 def synthesize(
@@ -254,11 +259,10 @@ def synthesize(
     if p_in is None:
         # the augmented matrix's nonzero eigenvalues are those of A_R: same time scale
         omega = ss.time_scale(A_R)
-        scale = lin.norm_A / (_norm(B) or 1.0)  # a gain of the plant's own size
         for m in (margin,) if margin is not None else MARGINS:
             reg = ss.lqr(A_aug, B_aug, margin=m * omega, omega=omega)
             # the outer loop's own gain: F0 (the friend's) does not depend on the margin
-            if _norm(U @ reg.G[:, :nR] @ R.T) <= GAIN_BUDGET * scale:
+            if _within_budget(U @ reg.G[:, :nR] @ R.T, B, lin.norm_A):
                 break
         Gaug, placed = reg.G, reg.eigenvalues
         p_in = placed
