@@ -775,7 +775,8 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     ``ω`` the time scale (default :func:`time_scale` of ``A``, the RMS modulus of its nonzero
     eigenvalues). The Riccati equation is solved for ``A + margin·I``. The default margin is the
     largest of :data:`LQR_MARGINS` ``· ω`` whose gain stays within :data:`LQR_GAIN_BUDGET` of
-    the plant's own (balanced ``‖G_b‖ ‖B_b‖ / ‖A_b‖``), else the smallest: where the spectrum
+    the plant's own (balanced ``‖G_b‖ ‖B_b‖ / ‖A_b‖``) and that the pair can meet, else the
+    smallest: where the spectrum
     spans decades, ω is set by the fastest modes, and a margin of 10 % of it drags the slow
     ones so far left that the gain grows by 1e5 and more (stiff contacts on light links). This
     keeps gains of the order of the plant's own (a Butterworth pattern through few inputs can
@@ -798,9 +799,15 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     nb = _norm2(bn)
     rho = (nb / om) ** 2 or 1.0
     alphas = [float(margin)] if margin is not None else [f * om for f in LQR_MARGINS]
-    for alpha in alphas:
-        Gb, ev = _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
-        if len(alphas) == 1 or _in_budget(Gb, ab0, nb):
+    for k, alpha in enumerate(alphas):
+        last = k == len(alphas) - 1
+        try:
+            Gb, ev = _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
+        except SolverError:
+            if last:
+                raise
+            continue  # not stabilizable with this margin: a smaller one may be
+        if last or _in_budget(Gb, ab0, nb):
             break
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
     return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
@@ -823,21 +830,29 @@ def _lqr_balanced(
     n = ab.shape[0]
     R = rho * np.eye(bn.shape[1])
     Q = np.eye(n)
-    # γ = 0.3 ω: the fewest doubling steps over the shipped scenes and batch families (8 on
-    # the Allegro grasps against 10 at γ = ω)
-    got = _care_sda(ab, bn @ bn.T / rho, Q, 0.3 * scale)
-    if got is None:
-        got = _care(ab, bn, Q, R)
-    if got is None:
-        try:
-            P = sla.solve_continuous_are(ab, bn, Q, R)
-        except (np.linalg.LinAlgError, ValueError) as e:
-            raise SolverError(
-                f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
-            ) from None
-        ev = np.linalg.eigvals(ab - bn @ (bn.T @ P) / rho)
-    else:
-        P, ev = got
+    # overflow on the way to an unstabilizable pair's failure is expected and checked for
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", sla.LinAlgWarning)
+        # γ = 0.3 ω: the fewest doubling steps over the shipped scenes and batch families (8
+        # on the Allegro grasps against 10 at γ = ω)
+        got = _care_sda(ab, bn @ bn.T / rho, Q, 0.3 * scale)
+        if got is None:
+            got = _care(ab, bn, Q, R)
+        if got is None:
+            try:
+                P = sla.solve_continuous_are(ab, bn, Q, R)
+                ev = np.linalg.eigvals(ab - bn @ (bn.T @ P) / rho)
+            except (np.linalg.LinAlgError, ValueError) as e:
+                raise SolverError(
+                    f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
+                ) from None
+            if not (np.all(np.isfinite(ev)) and np.all(ev.real < 0)):  # scipy does not check
+                raise SolverError(
+                    f"lqr: the pair is not stabilizable with margin {alpha:.3g} (the Riccati "
+                    "solution does not stabilize it)"
+                )
+        else:
+            P, ev = got
     return -(bn.T @ P) / rho, ev
 
 

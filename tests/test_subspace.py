@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from geograsp import subspace as ss
-from geograsp.errors import InputError
+from geograsp.errors import InputError, SolverError
 
 # ------------------------------------------------------------------------------------------
 # random systems
@@ -399,6 +399,21 @@ def test_riccati_solvers_agree_with_scipy(seed: int) -> None:
         tol = 1e-8 * max(1.0, float(np.linalg.norm(G @ X, 2)))
         assert ss.spectrum_error(ev, np.linalg.eigvals(A - G @ X)) < tol
         assert np.all(ev.real < 0)
+
+
+def test_lqr_default_margin_backs_off_to_what_the_pair_can_meet() -> None:
+    """An uncontrollable slow mode at −0.02 next to a fast controllable one (ω ≈ 7.07): no
+    margin above 0.02 can be met, so the default takes the largest of LQR_MARGINS·ω below it
+    (0.001 ω; it raised before), while an explicit margin the pair cannot meet still raises."""
+    A = np.diag([-0.02, -10.0])
+    B = np.array([[0.0], [1.0]])
+    om = ss.time_scale(A)
+    reg = ss.lqr(A, B)
+    assert reg.margin == pytest.approx(0.001 * om)
+    ev = np.linalg.eigvals(A + B @ reg.G)
+    assert np.all(ev.real < -reg.margin) and np.min(np.abs(ev + 0.02)) < 1e-12
+    with pytest.raises(SolverError, match=r"not stabilizable with margin 0\.5"):
+        ss.lqr(A, B, margin=0.5)
 
 
 def test_lqr_margin_gain_and_reported_spectrum() -> None:

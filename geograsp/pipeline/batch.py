@@ -219,6 +219,8 @@ def load_spec(path: str | Path) -> BatchSpec:
 
         for k, v in js.items():
             _number(v, f"closing.joints.{k}")
+        if "penetration" in closing:
+            _number(closing["penetration"], "closing.penetration", nonneg=True)
     return BatchSpec(
         p.resolve(),
         (),
