@@ -448,6 +448,10 @@ def test_spec_mistakes_every_grasp_shares_fail_before_the_batch(tmp_path: Path) 
     with pytest.raises(InputError, match=r"^closing.joints: got 'joint_99', expected a joint"):
         run_batch(load_spec(spec), out, limit=3, quiet=True)
     assert not out.exists() and not parts_dir(out).exists()
+    # a spec-level value the generator reads is checked with the spec
+    bad_pen = _allegro_spec(tmp_path, closing=dict(data["closing"], penetration=[1]))
+    with pytest.raises(InputError, match=r"^closing.penetration: got .*expected a number"):
+        load_spec(bad_pen)
     # the same for the scene structure every grasp shares
     contacts = dict(data["contacts"], auto=dict(data["contacts"]["auto"], threshold=-1))
     bad = _allegro_spec(tmp_path, contacts=contacts)
