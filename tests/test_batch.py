@@ -144,7 +144,7 @@ def _allegro_spec(folder: Path, **changes: object) -> Path:
     data["base"] = str(ALLEGRO.parent / data["base"])
     data.update(changes)
     path = folder / f"spec-{len(list(folder.glob('spec-*')))}.yaml"
-    path.write_text(yaml.safe_dump(data))
+    path.write_text(yaml.safe_dump(data, sort_keys=False))  # key order is part of a spec
     return path
 
 
@@ -169,6 +169,17 @@ def test_resume_refuses_another_spec_and_extends_by_count(tmp_path: Path) -> Non
     _atomic_write_bytes(part.data, parts_dir(parts_out) / "part-000000000.arrow")
     with pytest.raises(InputError, match="another spec"):
         run_batch(load_spec(other), parts_out, quiet=True)
+    # the closing joints close in the order given: another order is another batch
+    import yaml
+
+    data = yaml.safe_load(ALLEGRO.read_text())
+    joints = data["closing"]["joints"]
+    reordered = dict(data["closing"], joints=dict(reversed(list(joints.items()))))
+    assert (
+        load_spec(_allegro_spec(tmp_path, closing=reordered)).fingerprint
+        != load_spec(_allegro_spec(tmp_path)).fingerprint
+        == load_spec(_allegro_spec(tmp_path, description="another text")).fingerprint
+    )
     # a larger count is the same batch, extended
     rows, _ = run_batch(load_spec(_allegro_spec(tmp_path, count=5)), out, quiet=True)
     assert [r["grasp_id"] for r in rows] == [0, 1, 2, 3, 4]

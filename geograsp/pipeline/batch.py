@@ -92,6 +92,8 @@ class BatchSpec:
     def fingerprint(self) -> str:
         """A hash of everything that decides the rows (16 hex digits): the scene files' bytes,
         or the base scene's data, the object, pose, closing and contact rules and the seed.
+        Key order counts (the closing joints close in the order given), so reordering the
+        spec's keys reads as another batch: refused, never mixed.
         ``count`` is left out, so a generator batch can be extended by raising its count and
         resumed into the same table; geograsp's version is left out too. A table and its parts
         carry it (schema metadata ``geograsp.spec``), and resuming refuses a table written
@@ -115,7 +117,9 @@ class BatchSpec:
                 "contacts": self.contacts,
                 "seed": self.seed,
             }
-            h.update(json.dumps(rules, sort_keys=True, default=str).encode())
+            # in the spec's own key order: the closing joints close in that order (sorting
+            # them would give two different batches one fingerprint)
+            h.update(json.dumps(rules, default=str).encode())
         return h.hexdigest()[:16]
 
 
