@@ -327,3 +327,16 @@ def test_kernels_from_one_svd_equal_the_separate_ones() -> None:
         assert got.shape == want.shape
         assert ss.subspace_distance(got, want) < 1e-10 if want.shape[1] else True
     assert (k.J.shape[1], k.JT.shape[1], k.G.shape[1], k.GT.shape[1]) == (2, 5, 6, 0)
+
+
+def test_a_stiffness_that_overflows_the_model_is_one_clear_error() -> None:
+    """Finite inputs whose products are not (K = 1e308 through J and G) stop at the linear
+    model with one typed error, not an SVD that does not converge later (found by a fuzz of
+    batch specs)."""
+    from geograsp.analysis.linear import LinearModel
+    from geograsp.errors import InputError
+
+    J = np.array([[1.0, 0.5], [0.0, 1.0]])
+    G = np.array([[1.0, -1.0]])
+    with pytest.raises(InputError, match=r"^linear model: got 'non-finite A.*max \|K\| 1e\+308"):
+        LinearModel.from_matrices(J, G, 1e308 * np.eye(2), np.eye(2), np.eye(2), np.eye(1))

@@ -155,34 +155,48 @@ class LinearModel(GraspDimensions):
         Bm = _mat(B, "B", (t, t))
         Mhm = _mat(Mh, "Mh", (nv, nv))
         Mom = _mat(Mo, "Mo", (d, d))
-        for name, M in (("K", Km), ("Mh", Mhm), ("Mo", Mom)):
-            if M.size and np.linalg.norm(M - M.T) > 1e-9 * max(float(np.linalg.norm(M)), 1e-300):
-                raise InputError(name, "a non-symmetric matrix", "a symmetric matrix")
-            if M.size and not _positive_definite((M + M.T) / 2):
-                raise InputError(
-                    name,
-                    f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}",
-                    "a positive definite matrix",
-                )
-        m = nv + d
-        Kg = np.zeros((m, m)) if K_geo is None else _mat(K_geo, "K_geo", (m, m))
-        S = np.hstack([Jm, -Gm.T])
-        # M = diag(Mh, Mo): invert the blocks (assembled by slicing: np.block costs more than
-        # the products at these sizes)
-        Mhi, Moi = np.linalg.inv(Mhm), np.linalg.inv(Mom)
-        A = np.zeros((2 * m, 2 * m))
-        A[:m, m:] = np.eye(m)
-        SK, SB = S.T @ Km @ S + Kg, S.T @ Bm @ S
-        A[m : m + nv, :m] = -Mhi @ SK[:nv]
-        A[m + nv :, :m] = -Moi @ SK[nv:]
-        A[m : m + nv, m:] = -Mhi @ SB[:nv]
-        A[m + nv :, m:] = -Moi @ SB[nv:]
-        B_tau = np.zeros((2 * m, nv))
-        B_tau[m : m + nv] = Mhi
-        B_w = np.zeros((2 * m, d))
-        B_w[m + nv :] = Moi
-        C_t = np.hstack([Km @ Jm, -Km @ Gm.T, Bm @ Jm, -Bm @ Gm.T])
+        # values that overflow in these products are reported below, not warned about
+        with np.errstate(over="ignore", invalid="ignore"):
+            for name, M in (("K", Km), ("Mh", Mhm), ("Mo", Mom)):
+                if M.size and np.linalg.norm(M - M.T) > 1e-9 * max(
+                    float(np.linalg.norm(M)), 1e-300
+                ):
+                    raise InputError(name, "a non-symmetric matrix", "a symmetric matrix")
+                if M.size and not _positive_definite((M + M.T) / 2):
+                    raise InputError(
+                        name,
+                        f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}",
+                        "a positive definite matrix",
+                    )
+            m = nv + d
+            Kg = np.zeros((m, m)) if K_geo is None else _mat(K_geo, "K_geo", (m, m))
+            S = np.hstack([Jm, -Gm.T])
+            # M = diag(Mh, Mo): invert the blocks (assembled by slicing: np.block costs more than
+            # the products at these sizes)
+            Mhi, Moi = np.linalg.inv(Mhm), np.linalg.inv(Mom)
+            A = np.zeros((2 * m, 2 * m))
+            A[:m, m:] = np.eye(m)
+            SK, SB = S.T @ Km @ S + Kg, S.T @ Bm @ S
+            A[m : m + nv, :m] = -Mhi @ SK[:nv]
+            A[m + nv :, :m] = -Moi @ SK[nv:]
+            A[m : m + nv, m:] = -Mhi @ SB[:nv]
+            A[m + nv :, m:] = -Moi @ SB[nv:]
+            B_tau = np.zeros((2 * m, nv))
+            B_tau[m : m + nv] = Mhi
+            B_w = np.zeros((2 * m, d))
+            B_w[m + nv :] = Moi
+            C_t = np.hstack([Km @ Jm, -Km @ Gm.T, Bm @ Jm, -Bm @ Gm.T])
         arrays = {"A": A, "B_tau": B_tau, "B_w": B_w, "C_t": C_t, "K_geo": Kg}
+        overflowed = [k for k, a in arrays.items() if not np.all(np.isfinite(a))]
+        if overflowed:  # finite inputs whose products are not (a stiffness of 1e308, say)
+            biggest = ", ".join(
+                f"max |{k}| {np.abs(M).max():.3g}" for k, M in (("K", Km), ("B", Bm)) if M.size
+            )
+            raise InputError(
+                "linear model",
+                f"non-finite {', '.join(overflowed)} ({biggest})",
+                "stiffness, damping and masses whose products with J and G stay finite",
+            )
         for a in arrays.values():
             a.setflags(write=False)
         return cls(J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays)
