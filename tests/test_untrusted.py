@@ -295,6 +295,58 @@ def test_output_into_a_closed_pipe_is_quiet() -> None:
     assert err == ""
 
 
+def _mutations(d: object, prefix: tuple[object, ...] = ()) -> list[tuple[object, ...]]:
+    """Every key path of a YAML document."""
+    out: list[tuple[object, ...]] = []
+    items = d.items() if isinstance(d, dict) else enumerate(d) if isinstance(d, list) else []
+    for k, v in items:
+        out.append((*prefix, k))
+        out.extend(_mutations(v, (*prefix, k)))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fuzzed_batch_specs_fail_typed_or_in_their_rows(tmp_path: Path, seed: int) -> None:
+    """Shipped batch specs with one or two values replaced by odd ones (seeded): each either
+    runs, is refused with a typed error, or fails grasp by grasp with typed causes; never an
+    untyped exception or an "internal error" row (this found an unchecked closing.penetration
+    and a stiffness that overflowed eq. (1))."""
+    import copy
+    import random
+
+    import yaml
+
+    from geograsp.errors import GeograspError
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    odd = [None, True, 0, -1, 1e308, float("nan"), "x", [], [1, 2, 3], {"a": 1}, -0.5]
+    rng = random.Random(seed)
+    bases = []
+    for fam in ("allegro_cylinders", "arm_cylinders"):
+        d = yaml.safe_load((ROOT / f"urdf/batches/{fam}.yaml").read_text())
+        d["base"] = str((ROOT / "urdf/batches" / d["base"]).resolve())
+        bases.append(d)
+    for i in range(12):
+        d = copy.deepcopy(rng.choice(bases))
+        paths = [p for p in _mutations(d) if p[0] != "base"]
+        for _ in range(rng.randint(1, 2)):
+            *head, last = rng.choice(paths)
+            node = d
+            try:
+                for k in head:
+                    node = node[k]
+                node[last] = rng.choice(odd)
+            except (KeyError, IndexError, TypeError):
+                pass  # an earlier mutation replaced this path's parent
+        f = tmp_path / f"s{i}.yaml"
+        f.write_text(yaml.safe_dump(d, sort_keys=False))
+        try:
+            rows, _ = run_batch(load_spec(f), tmp_path / f"r{i}.parquet", limit=1, quiet=True)
+        except GeograspError:
+            continue
+        assert all("internal error" not in (r["error"] or "") for r in rows), rows[0]["error"]
+
+
 def test_pinocchio_trap_unreachable() -> None:
     """Adding a frame to the model a user gets does not touch the cached model or its Data."""
     import pinocchio as pin
