@@ -592,22 +592,22 @@ def _ipc_bytes(table: Any) -> bytes:
 def _atomic_write(table: Any, path: Path) -> None:
     """Write ``table`` to ``path`` crash-safely: Parquet for the results table, an Arrow IPC
     file for a part (``.arrow``: a third of Parquet's encoding CPU)."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     if path.suffix == ".arrow":
-        _atomic_write_bytes(_ipc_bytes(table), path)
-        return
-    tmp = _tmp_name(path)
-    pq.write_table(table, tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+        data = _ipc_bytes(table)
+    else:
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink)
+        data = sink.getvalue().to_pybytes()
+    _atomic_write_bytes(data, path)
 
 
 def _atomic_write_bytes(data: bytes, path: Path) -> None:
     """Write ``data`` to ``path`` crash-safely: a temporary name, fsync, rename (a reader,
     or a resumed batch after a SIGKILL, sees the whole file or none of it)."""
-    tmp = _tmp_name(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     with open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()
@@ -615,19 +615,16 @@ def _atomic_write_bytes(data: bytes, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def _tmp_name(path: Path) -> Path:
-    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
-
-
-def _read_rows(path: Path) -> list[dict[str, Any]]:
+def _read_table(path: Path) -> Any:
+    """A committed table or part as an Arrow table (``.arrow``: IPC file; else Parquet)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     try:
         if path.suffix == ".arrow":
             with pa.memory_map(str(path)) as src:
-                return list(pa.ipc.open_file(src).read_all().to_pylist())
-        return list(pq.read_table(path).to_pylist())
+                return pa.ipc.open_file(src).read_all()
+        return pq.read_table(path)
     except Exception as e:  # a foreign or damaged file: say which
         what = "an Arrow part" if path.suffix == ".arrow" else "a Parquet table"
         raise InputError(
@@ -644,71 +641,54 @@ def _parts(out: Path) -> list[Path]:
     return sorted([*pd.glob("part-*.arrow"), *pd.glob("part-*.parquet")], key=lambda p: p.stem)
 
 
+def _committed(out: Path) -> list[Path]:
+    """The results table (when there is one) and the committed parts, table first."""
+    return ([out] if out.is_file() else []) + _parts(out)
+
+
 def parts_dir(out: Path) -> Path:
     """Where a batch keeps its committed chunks until the final table is written."""
     return out.with_name(out.name + ".parts")
 
 
-def finished_ids(out: Path) -> set[int]:
-    """Grasp ids already in the table or in a committed part."""
+def finished_ids(out: Path, spec: BatchSpec | None = None) -> set[int]:
+    """Grasp ids already in the table or in a committed part.
+
+    With ``spec``, each file is also checked to have been written for it (one read a file).
+
+    Raises:
+        InputError: naming ``--out``, when a file's recorded spec fingerprint (schema metadata
+            ``geograsp.spec``; files of versions that did not record one pass) is not the
+            spec's: resuming would mix two batches' rows.
+    """
     done: set[int] = set()
-    if out.is_file():
-        done |= {int(r["grasp_id"]) for r in _read_rows(out)}
-    for part in _parts(out):
-        done |= {int(r["grasp_id"]) for r in _read_rows(part)}
+    for path in _committed(out):
+        table = _read_table(path)
+        if spec is not None:
+            found = (table.schema.metadata or {}).get(SPEC_KEY)
+            if found is not None and found.decode() != spec.fingerprint:
+                raise InputError(
+                    "--out",
+                    str(out),
+                    f"a table of this spec to resume (it holds grasps of another spec, "
+                    f"{found.decode()}, not {spec.fingerprint}: seed, object, pose, closing, "
+                    "contacts or scenes differ); choose a new --out, or delete it and its .parts",
+                )
+        done |= {int(i) for i in table.column("grasp_id").to_pylist()}
     return done
 
 
-def _fingerprint_of(path: Path) -> str | None:
-    """The spec fingerprint a table or part was written for (None: written before geograsp
-    recorded it)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    try:
-        if path.suffix == ".arrow":
-            with pa.memory_map(str(path)) as src:
-                meta = pa.ipc.open_file(src).schema.metadata
-        else:
-            meta = pq.read_schema(path).metadata
-    except Exception as e:  # a foreign or damaged file: say which
-        raise InputError(
-            "--out", str(path), f"a file written by geograsp ({type(e).__name__})"
-        ) from None
-    value = (meta or {}).get(SPEC_KEY)
-    return value.decode() if value else None
-
-
-def check_same_spec(spec: BatchSpec, out: Path) -> None:
-    """Refuse to resume into ``out`` (or its parts) when it was written for another spec.
-
-    Raises:
-        InputError: naming ``--out``, when a recorded fingerprint differs from the spec's.
-    """
-    for path in ([out] if out.is_file() else []) + _parts(out):
-        found = _fingerprint_of(path)
-        if found is not None and found != spec.fingerprint:
-            raise InputError(
-                "--out",
-                str(out),
-                f"a table of this spec to resume (it holds grasps of another spec, {found}, "
-                f"not {spec.fingerprint}: seed, object, pose, closing, contacts or scenes "
-                "differ); choose a new --out, or delete it and its .parts",
-            )
-
-
 def _assemble(out: Path, fingerprint: str | None = None) -> list[dict[str, Any]]:
+    """The table and the parts merged into the results table (a grasp's row from the table
+    first, else from its first part), written, and the parts removed."""
     rows: dict[int, dict[str, Any]] = {}
-    if out.is_file():
-        for r in _read_rows(out):
-            rows[int(r["grasp_id"])] = r
-    pd = parts_dir(out)
-    for part in _parts(out):
-        for r in _read_rows(part):
+    for path in _committed(out):
+        for r in _read_table(path).to_pylist():
             rows.setdefault(int(r["grasp_id"]), r)
     ordered = [rows[k] for k in sorted(rows)]
     if ordered:
         _atomic_write(_table(ordered, fingerprint), out)
+    pd = parts_dir(out)
     if pd.is_dir():
         shutil.rmtree(pd)
     return ordered
@@ -908,8 +888,7 @@ def run_batch(
     writable_dir(out.parent, "--out", out)
     n = len(spec) if limit is None else min(limit, len(spec))
     _check_generator(spec)
-    check_same_spec(spec, out)
-    done = finished_ids(out)
+    done = finished_ids(out, spec)
     todo = [i for i in range(n) if i not in done]
     rec = None
     if record_dir is not None:
@@ -1095,7 +1074,6 @@ __all__ = [
     "BatchSpec",
     "Part",
     "Summary",
-    "check_same_spec",
     "evaluate",
     "finished_ids",
     "generate",
