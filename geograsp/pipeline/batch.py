@@ -335,11 +335,8 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     carried: dict[int, list[tuple[Any, Any, int]]] = {}  # joint → (geometry, placement, joint)
     for go in robot.geometries:
         carried.setdefault(go.joint, []).append((go.geometry, go.placement, go.joint))
+    _check_closing_joints(spec.closing["joints"], robot.joint_names)
     for jname, open_value in spec.closing["joints"].items():
-        if not m.existJointName(jname):
-            raise InputError(
-                "closing.joints", jname, f"a joint of the robot: {', '.join(robot.joint_names)}"
-            )
         jid = m.getJointId(jname)
         j = m.joints[jid]
         geoms = carried.get(jid, [])  # the geometries carried by this joint's body
@@ -1020,8 +1017,16 @@ def _check_generator(spec: BatchSpec) -> None:
     data, _ = generate(spec, 0)
     scene = parse_scene(data, spec.base)
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-    names = robot.joint_names
-    for joint in (spec.closing or {}).get("joints", {}):
+    _check_closing_joints((spec.closing or {}).get("joints", {}), robot.joint_names)
+
+
+def _check_closing_joints(joints: Iterable[str], names: list[str]) -> None:
+    """Every closing joint is one of the robot's ``names``.
+
+    Raises:
+        InputError: naming ``closing.joints``, the joint and the robot's joints.
+    """
+    for joint in joints:
         if joint not in names:
             raise InputError("closing.joints", joint, f"a joint of the robot: {', '.join(names)}")
 
