@@ -39,7 +39,7 @@ System Theory*, 1992):
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -766,7 +766,13 @@ LQR_GAIN_BUDGET = 1e3
 ``‖G_b‖ ‖B_b‖ / ‖A_b‖``."""
 
 
-def lqr(A: object, B: object, margin: float | None = None, omega: float | None = None) -> Regulator:
+def lqr(
+    A: object,
+    B: object,
+    margin: float | Sequence[float] | None = None,
+    omega: float | None = None,
+    accept: Callable[[Array], bool] | None = None,
+) -> Regulator:
     r"""Linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a guaranteed
     stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
 
@@ -782,8 +788,12 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     keeps gains of the order of the plant's own (a Butterworth pattern through few inputs can
     need 1e5 times more).
 
+    ``margin`` may also be a sequence, tried in turn the same way; ``accept(G)`` (``G`` the
+    gain in the original coordinates) then replaces the budget test. The last margin is taken
+    whatever its gain.
+
     Raises:
-        SolverError: the pair is not stabilizable with that margin.
+        SolverError: the pair is not stabilizable with that margin (with the last of them).
     """
     a = _square(A)
     n = a.shape[0]
@@ -798,7 +808,12 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
     bn = b / d[:, None]
     nb = _norm2(bn)
     rho = (nb / om) ** 2 or 1.0
-    alphas = [float(margin)] if margin is not None else [f * om for f in LQR_MARGINS]
+    if margin is None:
+        alphas = [f * om for f in LQR_MARGINS]
+    elif isinstance(margin, (int, float)):
+        alphas = [float(margin)]
+    else:
+        alphas = [float(m) for m in margin]
     for k, alpha in enumerate(alphas):
         last = k == len(alphas) - 1
         try:
@@ -807,7 +822,9 @@ def lqr(A: object, B: object, margin: float | None = None, omega: float | None =
             if last:
                 raise
             continue  # not stabilizable with this margin: a smaller one may be
-        if last or _in_budget(Gb, ab0, nb):
+        if last:
+            break
+        if accept(Gb / d[None, :]) if accept is not None else _in_budget(Gb, ab0, nb):
             break
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
     return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)

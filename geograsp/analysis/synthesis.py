@@ -260,17 +260,14 @@ def synthesize(
         # the augmented matrix's nonzero eigenvalues are those of A_R: same time scale
         omega = ss.time_scale(A_R)
         margins = (margin,) if margin is not None else MARGINS
-        for k, m in enumerate(margins):
-            last = k == len(margins) - 1
-            try:
-                reg = ss.lqr(A_aug, B_aug, margin=m * omega, omega=omega)
-            except SolverError:
-                if last:
-                    raise
-                continue  # not stabilizable with this margin: a smaller one may be
+        reg = ss.lqr(
+            A_aug,
+            B_aug,
+            margin=[m * omega for m in margins],
+            omega=omega,
             # the outer loop's own gain: F0 (the friend's) does not depend on the margin
-            if last or _within_budget(U @ reg.G[:, :nR] @ R.T, B, lin.norm_A):
-                break
+            accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, lin.norm_A),
+        )
         Gaug, placed = reg.G, reg.eigenvalues
         p_in = placed
     else:
