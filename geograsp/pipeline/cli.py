@@ -123,13 +123,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _record_path(value: str, scene: str, tag: str) -> Path:
     """The recording path of ``--record`` (no value: ``recordings/<scene>_<tag>.rrd``), checked
     before the run: a path ending in .rrd in a folder geograsp can write to."""
+    p = Path("recordings") / f"{Path(scene).stem}_{tag}.rrd" if value == "" else Path(value)
+    return _rrd_path(p, value or str(p))
+
+
+def _rrd_path(p: Path, value: str) -> Path:
+    """``--record``'s ``p`` (given as ``value``): a path ending in .rrd in a folder geograsp can
+    write to (checked before the work that fills it)."""
     from geograsp.errors import InputError
     from geograsp.pipeline._paths import writable_dir
 
-    p = Path("recordings") / f"{Path(scene).stem}_{tag}.rrd" if value == "" else Path(value)
     if p.suffix != ".rrd":
         raise InputError("--record", value, "a path ending in .rrd")
-    writable_dir(p.parent, "--record", value or str(p))
+    writable_dir(p.parent, "--record", value)
     return p
 
 
@@ -182,16 +188,11 @@ def _cmd_view(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from geograsp.errors import InputError
     from geograsp.pipeline._paths import writable_dir
     from geograsp.pipeline.demo import run_demo
 
     writable_dir(Path(args.out), "--out", args.out)
-    record = Path(args.record) if args.record else None
-    if record is not None:
-        if record.suffix != ".rrd":
-            raise InputError("--record", args.record, "a path ending in .rrd")
-        writable_dir(record.parent, "--record", args.record)
+    record = _rrd_path(Path(args.record), args.record) if args.record else None
     print(run_demo(Path(args.out), record))
     return 0
 
