@@ -948,8 +948,9 @@ def _execute(
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures import as_completed as cf_completed
 
-    # warm the robot cache before forking, so that every worker inherits the parsed robot
-    _warm(spec)
+    # imports (and, by _check_generator, the parsed robot) before forking: every worker
+    # inherits them
+    _warm()
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
@@ -1031,24 +1032,14 @@ def _check_closing_joints(joints: Iterable[str], names: list[str]) -> None:
             raise InputError("closing.joints", joint, f"a joint of the robot: {', '.join(names)}")
 
 
-def _warm(spec: BatchSpec) -> None:
-    """Before forking the workers: import what every grasp needs and parse the robot once, so
-    that each worker inherits them instead of paying for them (imports are ~0.3 s a process,
-    a tenth of a 400-grasp batch)."""
+def _warm() -> None:
+    """Before forking the workers: import what every grasp needs, so that each worker inherits
+    it instead of paying for it (imports are ~0.3 s a process, a tenth of a 400-grasp batch).
+    A generator's robot is in the robot cache already: :func:`_check_generator` loaded it."""
     import importlib
-
-    from geograsp.model import parse_scene
-    from geograsp.model.robot import load_robot
 
     for module in ("clarabel", "scipy.optimize", "geograsp.analysis.synthesis", "pyarrow"):
         importlib.import_module(module)
-    try:
-        if spec.scenes:
-            return
-        scene = parse_scene(spec.base_data, spec.base)
-        load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-    except GeograspError:
-        pass
 
 
 def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
