@@ -3,8 +3,25 @@
 Pipeline: scene → model → linearize → analysis → synthesis → simulate → record.
 """
 
-from geograsp.errors import GeograspError, InputError, RobotError, SceneError, SolverError
+from geograsp.errors import (
+    GeograspError,
+    GeograspWarning,
+    InputError,
+    NumericalError,
+    RobotError,
+    SceneError,
+    SolverError,
+)
 
 __version__ = "0.1.0"
 
-__all__ = ["GeograspError", "InputError", "RobotError", "SceneError", "SolverError", "__version__"]
+__all__ = [
+    "GeograspError",
+    "GeograspWarning",
+    "InputError",
+    "NumericalError",
+    "RobotError",
+    "SceneError",
+    "SolverError",
+    "__version__",
+]

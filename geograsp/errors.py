@@ -38,4 +38,23 @@ class SolverError(GeograspError):
     """A numerical problem (convex program, eigenvalue assignment) could not be solved."""
 
 
-__all__ = ["GeograspError", "InputError", "RobotError", "SceneError", "SolverError"]
+class NumericalError(SolverError):
+    """The data is too ill-conditioned for a trustworthy answer, or a result failed its own
+    check: an *ambiguous rank* (a singular value inside the tolerance band, so the rank cannot be
+    decided), or a self-check residual above its tolerance. The message names the check and the
+    numbers; nothing is reported instead of a silently wrong answer."""
+
+
+class GeograspWarning(UserWarning):
+    """A result that is returned but deserves attention (e.g. nearly dependent inputs)."""
+
+
+__all__ = [
+    "GeograspError",
+    "GeograspWarning",
+    "InputError",
+    "NumericalError",
+    "RobotError",
+    "SceneError",
+    "SolverError",
+]

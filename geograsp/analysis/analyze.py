@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -39,9 +39,10 @@ from geograsp.analysis.structure import (
     internal_forces,
     kernels,
     object_motion_output,
+    proportional_damping,
     rigid_body,
 )
-from geograsp.errors import SolverError
+from geograsp.errors import NumericalError, SolverError
 
 Array = np.ndarray
 
@@ -68,8 +69,33 @@ class StiffnessRepair:
 
 
 @dataclass(frozen=True)
+class SelfCheck:
+    """One invariant a :class:`GraspAnalysis` verifies about itself: ``value ≤ tol`` (a
+    residual) or, for an identity between dimensions, ``value`` 0 when it holds."""
+
+    name: str
+    value: float
+    tol: float
+
+    @property
+    def ok(self) -> bool:
+        """The check passed."""
+        return bool(self.value <= self.tol)
+
+
+CHECK_RTOL: float = 1e-7
+"""Tolerance of the analysis' residual self-checks (relative residuals: ``‖G B‖/‖G‖``,
+``‖J Γ_qc − Gᵀ Γ_uc‖/‖[J −Gᵀ]‖``, the V* friend's invariance residual); 100 times the rank
+tolerance, which bounds what a correct basis can leave."""
+
+
+@dataclass(frozen=True)
 class GraspAnalysis:
-    """Structure, internal forces, rigid-body motions, H1/H2, solvability, repair."""
+    """Structure, internal forces, rigid-body motions, H1/H2, solvability, repair.
+
+    ``damping`` is Theorem 1's third assumption, proportional damping ``B = βK``; ``checks``
+    the invariants :func:`analyze` verified before returning (a failure is a
+    :class:`~geograsp.errors.NumericalError`, never a silently wrong result)."""
 
     classification: Classification
     internal: InternalForces
@@ -80,11 +106,13 @@ class GraspAnalysis:
     vstar: VstarTest = field(repr=False)
     repair: StiffnessRepair | None
     timings: dict[str, float]
+    damping: Hypothesis = field(default_factory=lambda: Hypothesis(True, 0.0, 0.0))
+    checks: tuple[SelfCheck, ...] = ()
 
     @property
     def by_H2(self) -> bool:
-        """Decoupled control guaranteed by Theorem 1 (H1 and H2 hold)."""
-        return self.H1.holds and self.H2.holds
+        """Decoupled control guaranteed by Theorem 1 (H1, H2 and proportional damping hold)."""
+        return self.H1.holds and self.H2.holds and self.damping.holds
 
     @property
     def by_Vstar(self) -> bool:
@@ -95,6 +123,55 @@ class GraspAnalysis:
     def solvable(self) -> bool:
         """Either route works."""
         return self.by_H2 or self.by_Vstar
+
+
+def self_checks(
+    lin: LinearModel, a: GraspAnalysis, tol: float = CHECK_RTOL
+) -> tuple[SelfCheck, ...]:
+    """The invariants of an analysis of ``lin`` (see :class:`SelfCheck`):
+
+    * ``G B = 0`` for the internal-force basis and ``J Γ_qc = Gᵀ Γ_uc`` for the rigid-body one
+      (relative residuals), orthonormal bases;
+    * ``dim R_ti + dim unreachable = dim ker G``; ``dim Γ_uc ≤ rank J``; ``ker Jᵀ ∩ ker G`` no
+      larger than either kernel; H1 ⇔ ``dim ker Gᵀ = 0``;
+    * the V* friend keeps V* invariant.
+    """
+    cl = a.classification
+    rank_J = lin.nv - cl.dim_ker_J
+
+    def ident(name: str, holds: bool) -> SelfCheck:
+        return SelfCheck(name, 0.0 if holds else 1.0, 0.0)
+
+    def orthonormal(M: Array) -> float:
+        return float(np.max(np.abs(M.T @ M - np.eye(M.shape[1])))) if M.shape[1] else 0.0
+
+    return (
+        SelfCheck("internal forces: ‖G B‖/‖G‖", a.internal.residual(lin.G), tol),
+        SelfCheck("internal forces: B orthonormal", orthonormal(a.internal.basis), tol),
+        SelfCheck("rigid body: ‖J Γ_qc − Gᵀ Γ_uc‖/‖[J −Gᵀ]‖", a.rigid.residual(lin.J, lin.G), tol),
+        SelfCheck("rigid body: Γ_uc orthonormal", orthonormal(a.rigid.Gamma_uc), tol),
+        ident(
+            "dim R_ti + dim unreachable = dim ker G",
+            a.internal.dim + a.internal.unreachable.shape[1] == cl.dim_ker_G,
+        ),
+        ident("dim Γ_uc ≤ rank J", a.rigid.dim_coordinated <= rank_J),
+        ident(
+            "dim ker Jᵀ ∩ ker G ≤ min(dim ker Jᵀ, dim ker G)",
+            0 <= cl.dim_ker_JT_cap_ker_G <= min(cl.dim_ker_JT, cl.dim_ker_G),
+        ),
+        ident("H1 ⇔ dim ker Gᵀ = 0", a.H1.holds == (cl.dim_ker_GT == 0)),
+        SelfCheck("V* friend: invariance residual", a.vstar.friend.invariance_residual, tol),
+    )
+
+
+def _verified(a: GraspAnalysis) -> GraspAnalysis:
+    """``a`` when every self-check passes, else a NumericalError naming the first failure."""
+    for c in a.checks:
+        if not c.ok:
+            raise NumericalError(
+                f"analysis self-check failed: {c.name} = {c.value:.3g} (tolerance {c.tol:g})"
+            )
+    return a
 
 
 def _blocks_from_K(K: Array, sizes: list[int]) -> list[Array]:
@@ -302,16 +379,17 @@ def analyze(
     ker = kernels(lin.J, lin.G, rtol)
     cl = classify(lin.J, lin.G, rtol, ker)
     t1 = time.perf_counter()
-    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G)
+    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B)
     t2 = time.perf_counter()
     rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker)
     E_uc = object_motion_output(lin, rb)
     t3 = time.perf_counter()
-    h1 = hypothesis_h1(lin.G)
+    h1 = hypothesis_h1(lin.G, rtol, ker)
     h2 = hypothesis_h2(lin.G, lin.K, lin.Mo, rb.Gamma_uc)
+    damp = proportional_damping(lin.K, lin.B)
     t4 = time.perf_counter()
     assert itf.E_ti is not None
-    vs = vstar_test(lin, E_uc, itf.E_ti, rtol)
+    vs = vstar_test(lin, E_uc, itf.E_ti, rtol, image=itf.output_basis)
     t5 = time.perf_counter()
     rep = None
     if repair and not h2.holds:
@@ -329,7 +407,7 @@ def analyze(
         repair=t6 - t5,
         total=t6 - t0,
     )
-    return GraspAnalysis(
+    a = GraspAnalysis(
         classification=cl,
         internal=itf,
         rigid=rb,
@@ -339,7 +417,9 @@ def analyze(
         vstar=vs,
         repair=rep,
         timings=tm,
+        damping=damp,
     )
+    return _verified(replace(a, checks=self_checks(lin, a)))
 
 
 def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
@@ -387,6 +467,12 @@ def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
         },
         "H1": {"holds": a.H1.holds, "margin": a.H1.value, "tol": a.H1.tol},
         "H2": {"holds": a.H2.holds, "residual": a.H2.value, "tol": a.H2.tol},
+        "proportional_damping": {
+            "holds": a.damping.holds,
+            "residual": a.damping.value,
+            "tol": a.damping.tol,
+        },
+        "self_checks": {c.name: c.value for c in a.checks},
         "decoupling": {
             "solvable": a.solvable,
             "by_H2": a.by_H2,
@@ -431,6 +517,14 @@ def format_analysis(a: GraspAnalysis) -> str:
         f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
         f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
         f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}",
+        *(
+            []
+            if a.damping.holds
+            else [
+                f"damping not proportional (B ≠ βK, residual {a.damping.value:.3g}): Theorem 1 "
+                "does not apply, only the V* route can decouple"
+            ]
+        ),
         f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "
         f"{'yes' if a.by_Vstar else 'no'}",
     ]
@@ -449,11 +543,14 @@ def format_analysis(a: GraspAnalysis) -> str:
 
 
 __all__ = [
+    "CHECK_RTOL",
     "GraspAnalysis",
+    "SelfCheck",
     "StiffnessRepair",
     "analysis_to_json",
     "analyze",
     "format_analysis",
     "repair_stiffness",
     "repaired_model",
+    "self_checks",
 ]

@@ -78,17 +78,47 @@ class VstarTest:
     friend: ss.Friend = field(repr=False)
 
 
-def output_reachable_rank(E_ti: Array, R: Array, rtol: float = ss.RTOL) -> tuple[int, int, float]:
-    """``(dim E_ti R, dim im E_ti, gap)``: ranks relative to ``‖E_ti‖`` and the projector gap."""
+def output_reachable_rank(
+    E_ti: Array,
+    R: Array,
+    rtol: float = ss.RTOL,
+    scale: float | None = None,
+    image: Array | None = None,
+) -> tuple[int, int, float]:
+    """``(dim E_ti R, dim im E_ti, gap)`` with ``gap`` the projector gap between the images.
+
+    With ``image`` (an orthonormal basis of ``im E_ti`` decided from the operands, as
+    :attr:`InternalForces.output_basis`), ``dim im E_ti`` is its width and ``dim E_ti R`` the
+    rank of ``V_tᵀ R``, ``V_t`` an orthonormal basis of E_ti's row space (``imageᵀ E_ti`` has
+    full row rank, so ``E_ti R = Q S V_tᵀ R`` has the rank of ``V_tᵀ R``, whose singular values
+    are cosines: no force units and no ``‖E_ti‖`` enter the decision). Without it, both ranks
+    against ``rtol·scale`` (default ``‖E_ti‖₂``, right only when E_ti is not zero up to
+    rounding)."""
+    if image is not None:
+        target = image.shape[1]
+        if target == 0:
+            return 0, 0, 0.0
+        if R.shape[1] == R.shape[0]:
+            return target, target, 0.0
+        if R.shape[1] == 0:
+            return 0, target, 1.0
+        _, _, Vt = np.linalg.svd(image.T @ E_ti, full_matrices=False)
+        c = np.linalg.svd(Vt @ R, compute_uv=False)
+        got = ss.decide_rank(c, 1.0, rtol, "E_ti R_V* (row space of E_ti against R_V*)").rank
+        return got, target, 0.0 if got == target else 1.0
+    sc = float(np.linalg.norm(E_ti, 2)) if scale is None else float(scale)
+    if E_ti.size == 0 or sc == 0.0:
+        return 0, 0, 0.0
+    Ut, st, _ = np.linalg.svd(E_ti, full_matrices=False)
+    target = ss.decide_rank(st, sc, rtol, "E_ti").rank
     if R.shape[1] == R.shape[0]:  # R is the whole state space: E_ti R = im E_ti
-        s = np.linalg.svd(E_ti, compute_uv=False) if E_ti.size else np.zeros(0)
-        rank = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
-        return rank, rank, 0.0
-    scale = float(np.linalg.norm(E_ti, 2)) or 1.0
-    target = ss.orth(E_ti / scale, rtol)
-    got = ss.orth(E_ti @ R / scale, rtol) if R.shape[1] else np.zeros((E_ti.shape[0], 0))
-    gap = ss.subspace_distance(got, target) if target.shape[1] or got.shape[1] else 0.0
-    return got.shape[1], target.shape[1], gap
+        return target, target, 0.0
+    if R.shape[1] == 0:
+        return 0, target, 1.0 if target else 0.0
+    Ug, sg, _ = np.linalg.svd(E_ti @ R, full_matrices=False)
+    got = ss.decide_rank(sg, sc, rtol, "E_ti R_V*").rank
+    gap = ss.subspace_distance(Ug[:, :got], Ut[:, :target]) if got or target else 0.0
+    return got, target, gap
 
 
 def vstar_test(
@@ -97,12 +127,14 @@ def vstar_test(
     E_ti: Array,
     rtol: float = ss.RTOL,
     stab_rtol: float = ss.STAB_RTOL,
+    image: Array | None = None,
 ) -> VstarTest:
-    """Run the general solvability test (see module docstring)."""
+    """Run the general solvability test (see module docstring); ``image``: an orthonormal
+    basis of ``im E_ti`` (:attr:`InternalForces.output_basis`) for a unit-free rank test."""
     kerE = ss.kernel(E_uc, rtol) if np.any(E_uc) else np.eye(lin.n)
     V = ss.max_controlled_invariant(lin.A, lin.B_tau, kerE, rtol)
     fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol, assign=False)
-    got, target, gap = output_reachable_rank(E_ti, fr.R, rtol)
+    got, target, gap = output_reachable_rank(E_ti, fr.R, rtol, image=image)
     scale = lin.norm_A
     return VstarTest(
         Vstar=V,
@@ -118,4 +150,9 @@ def vstar_test(
     )
 
 
-__all__ = ["VstarTest", "output_reachable_rank", "theorem1_subspace", "vstar_test"]
+__all__ = [
+    "VstarTest",
+    "output_reachable_rank",
+    "theorem1_subspace",
+    "vstar_test",
+]

@@ -215,10 +215,18 @@ def synthesize(
         route = "repaired"
         S = theorem1_subspace(lin, a.rigid.Gamma_uc)
     else:
+        failed = [
+            n
+            for n, h in (("H1", a.H1), ("H2", a.H2), ("proportional damping", a.damping))
+            if not h.holds
+        ]
         why = (
-            "H2 fails and E_ti R_V* ≠ im E_ti"
-            if not a.vstar.solvable
-            else "the fixed internal eigenvalues of V* are unstable"
+            f"{' and '.join(failed)} {'fails' if len(failed) == 1 else 'fail'} (Theorem 1) and "
+            + (
+                "E_ti R_V* ≠ im E_ti (V* test)"
+                if not a.vstar.solvable
+                else "the fixed internal eigenvalues of V* are unstable (V* test)"
+            )
         )
         hint = "; --repair proposes the nearest admissible stiffness" if not allow_repair else ""
         raise SolverError(f"decoupled internal-force control is not possible: {why}{hint}")
@@ -235,7 +243,7 @@ def synthesize(
     if reuse:
         got, target = a.vstar.output_rank, a.vstar.target_rank
     else:
-        got, target, _ = output_reachable_rank(E_ti, R)
+        got, target, _ = output_reachable_rank(E_ti, R, image=a.internal.output_basis)
     rank_ok = bool(got == target)
     U = probe.U
     if U.shape[1] < r:
