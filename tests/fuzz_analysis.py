@@ -160,8 +160,7 @@ def run(first: int, count: int) -> Outcome:
 if __name__ == "__main__":
     first, count = (int(x) for x in sys.argv[1:3]) if len(sys.argv) > 2 else (0, 200)
     o = run(first, count)
-    print(
-        f"accepted {o.accepted}, typed errors {o.typed_errors}, violations {len(o.violations or [])}"
-    )
+    bad = o.violations or []
+    print(f"accepted {o.accepted}, typed errors {o.typed_errors}, violations {len(bad)}")
     for v in (o.violations or [])[:40]:
         print(v)
