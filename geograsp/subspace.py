@@ -47,7 +47,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as ssig
 
-from geograsp.errors import InputError, SolverError
+from geograsp.errors import GeograspWarning, InputError, NumericalError, SolverError
 
 Array = np.ndarray
 
@@ -56,6 +56,61 @@ RTOL: float = 1e-9
 
 STAB_RTOL: float = 1e-8
 """Default relative stability margin: stable means ``Re λ < -STAB_RTOL·‖A‖₂``."""
+
+RANK_BAND: float = 1e3
+"""Width of the band above a rank threshold ``τ`` in which a singular value makes the rank
+*ambiguous* (:func:`decide_rank`): ``τ < σ < RANK_BAND·τ``."""
+
+
+@dataclass(frozen=True)
+class RankDecision:
+    """One rank decision: the singular values of an operator against ``threshold = rtol·scale``.
+
+    Attributes:
+        operator: what was ranked (for messages). rank: the number of singular values above the
+            threshold. threshold: the absolute threshold. scale: the operand scale it is relative
+            to (``σ_max`` of the operands the matrix was computed from, not of the matrix
+            itself when that can vanish). kept: the smallest singular value kept (``inf`` when
+            none). dropped: the largest one dropped (0 when none).
+    """
+
+    operator: str
+    rank: int
+    threshold: float
+    scale: float
+    kept: float
+    dropped: float
+
+    @property
+    def gap(self) -> float:
+        """``kept / threshold``: how far the smallest kept singular value is above the threshold
+        (≥ :data:`RANK_BAND` for every decision that was returned)."""
+        return self.kept / self.threshold if self.threshold > 0 else float("inf")
+
+
+def decide_rank(
+    s: Array, scale: float, rtol: float = RTOL, operator: str = "M", band: float = RANK_BAND
+) -> RankDecision:
+    """Rank from singular values ``s`` (descending): those ``> rtol·scale`` count.
+
+    Raises:
+        NumericalError: *ambiguous rank*, a singular value within the band
+            ``(rtol·scale, band·rtol·scale)``: the data is too ill-conditioned to decide, and
+            the message names it and its neighbour instead of guessing.
+    """
+    s = np.asarray(s, dtype=float)
+    tau = rtol * scale
+    r = int(np.sum(s > tau)) if scale > 0 else 0
+    if scale > 0 and r and s[r - 1] < band * tau:
+        nxt = f"σ_{r + 1} = {s[r]:.3g}" if r < s.size else "no smaller one"
+        raise NumericalError(
+            f"ambiguous rank of {operator}: σ_{r} = {s[r - 1]:.3g} lies in the tolerance band "
+            f"({tau:.3g}, {band * tau:.3g}) = ({rtol:g}, {band * rtol:g}) × {scale:.3g} "
+            f"({nxt}); the rank cannot be decided at this conditioning"
+        )
+    kept = float(s[r - 1]) if r else float("inf")
+    dropped = float(s[r]) if r < s.size else 0.0
+    return RankDecision(operator, r, tau, scale, kept, dropped)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -113,7 +168,11 @@ def _balance(A: Array) -> Array:
 
 
 class _Balanced:
-    """``A`` in balanced, normalized coordinates ``x = D x'``: ``a = D⁻¹ A D / ‖D⁻¹ A D‖``."""
+    """``A`` in balanced, normalized coordinates ``x = D x'``: ``a = D⁻¹ A D / ‖D⁻¹ A D‖``.
+
+    Subspaces and matrices handed to an algorithm are mapped *before* any rank decision is made
+    on them (a state-unit change ``x ↦ T x`` is then undone by ``D`` up to powers of two), and
+    results are mapped back by a QR factorization, which decides no rank: ``D`` is invertible."""
 
     def __init__(self, A: Array) -> None:
         self.D = _balance(A)
@@ -123,26 +182,96 @@ class _Balanced:
         self.a = Ab / self.norm
 
     def sub_in(self, V: Array, rtol: float) -> Array:
-        """Subspace ``D⁻¹ V`` (orthonormal)."""
-        n, k = V.shape
-        if k == 0 or k == n:
-            return np.eye(n) if k else V
+        """Orthonormal basis of the subspace ``D⁻¹ im V`` (``V`` any spanning set, in the
+        original coordinates): mapped, columns normalized, then one rank decision."""
+        if V.shape[1] == 0:
+            return V
         if self.unit and _is_orthonormal(V):
             return V
-        return _orth_abs(orth(V / self.D[:, None], rtol), rtol)
+        return _span(V / self.D[:, None], rtol)
 
     def mat_in(self, B: Array) -> Array:
         """Input matrix ``D⁻¹ B``."""
         return B / self.D[:, None]
 
+    def kernel_in(self, C: Array, rtol: float) -> Array:
+        """Orthonormal basis, in balanced coordinates, of ``ker C`` for an output matrix ``C``
+        (rows: outputs, in any units): ``ker(C D)`` with the rows of ``C D`` normalized, so the
+        rank decision depends neither on state nor on output units."""
+        n = C.shape[1]
+        if C.shape[0] == 0:
+            return np.eye(n)
+        c = C * self.D[None, :]
+        r = np.linalg.norm(c, axis=1)
+        c = c[r > 0] / r[r > 0, None]
+        return _kernel_rel(c, rtol) if c.shape[0] else np.eye(n)
+
     def sub_out(self, V: Array, rtol: float) -> Array:
-        """Subspace ``D V`` (orthonormal) in the original coordinates."""
+        """Orthonormal basis of ``D im V`` in the original coordinates (``V`` orthonormal):
+        a QR factorization, no rank decision (``D V`` has full column rank)."""
         n, k = V.shape
         if k == 0 or k == n:
             return np.eye(n) if k else V
         if self.unit:
-            return V if _is_orthonormal(V) else orth(V, rtol)
-        return orth(V * self.D[:, None], rtol)
+            return V if _is_orthonormal(V) else _span(V, rtol)
+        return _qr_basis(V * self.D[:, None], np.argsort(-self.D, kind="stable"))
+
+
+def _qr_basis(M: Array, order: Array | None = None) -> Array:
+    """Orthonormal basis of ``im M`` for an ``M`` of full column rank (thin QR).
+
+    ``order``: the rows by decreasing scale; Householder QR of rows so sorted is row-wise
+    backward stable (Cox & Higham 1998), so a basis of ``D V`` with ``D`` spread over decades
+    keeps the relative accuracy of its small rows, and mapping it back by ``D⁻¹`` (the next
+    call's balancing) gives ``V`` again to rounding."""
+    if order is None:
+        Q, _ = np.linalg.qr(M)
+        return np.asarray(Q)
+    Q, _ = np.linalg.qr(M[order])
+    out = np.empty_like(Q)
+    out[order] = Q
+    return out
+
+
+def _column_normalized(M: Array) -> tuple[Array, Array]:
+    """``(M diag(1/c), c)`` with ``c`` the column norms (1 for a zero column)."""
+    c = np.linalg.norm(M, axis=0) if M.size else np.ones(M.shape[1])
+    c = np.where(c > 0, c, 1.0)
+    return M / c[None, :], c
+
+
+def _span(V: Array, rtol: float) -> Array:
+    """Orthonormal basis of the span of the columns of ``V``: columns normalized first (their
+    lengths, i.e. units, do not change the span), then one SVD with threshold ``rtol·σ_max``."""
+    return _orth_rel(_column_normalized(V)[0], rtol)
+
+
+def _input_basis(B: Array, rtol: float) -> Array:
+    """Orthonormal basis of ``im B`` for an input matrix: columns normalized first, so an input
+    in other units (a column scaled by 1e-10) keeps its direction (:func:`_span`)."""
+    if B.shape[1] == 0:
+        return np.zeros((B.shape[0], 0))
+    return _span(B, rtol)
+
+
+WEAK_INPUT_RTOL: float = 1e-6
+"""Nearly dependent inputs: when the column-normalized input matrix has
+``σ_min/σ_max < WEAK_INPUT_RTOL`` (but above the rank tolerance) a feedback along the weak
+direction needs gains ``~ 1/σ_min`` times larger; :func:`friend` and :func:`place` warn
+(:class:`~geograsp.errors.GeograspWarning`) and keep the direction (no regularization)."""
+
+
+def _warn_weak_inputs(s: Array, r: int, where: str) -> None:
+    """Warn when the kept singular values of a column-normalized input matrix spread beyond
+    :data:`WEAK_INPUT_RTOL`."""
+    if r > 1 and s[r - 1] < WEAK_INPUT_RTOL * s[0]:
+        warnings.warn(
+            f"{where}: inputs nearly dependent (σ_min/σ_max = {s[r - 1] / s[0]:.2g} of the "
+            f"column-normalized B): gains along the weak direction grow as "
+            f"{s[0] / s[r - 1]:.2g} times",
+            GeograspWarning,
+            stacklevel=3,
+        )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -185,7 +314,10 @@ def orth(A: object, rtol: float = RTOL) -> Array:
 
 def kernel(A: object, rtol: float = RTOL) -> Array:
     """Orthonormal basis of ``ker A``; singular values ``≤ rtol·σ_max(A)`` count as zero."""
-    a = _as_matrix(A, "A")
+    return _kernel_rel(_as_matrix(A, "A"), rtol)
+
+
+def _kernel_rel(a: Array, rtol: float) -> Array:
     n = a.shape[1]
     if a.shape[0] == 0 or n == 0:
         return np.eye(n)
@@ -210,14 +342,16 @@ def _is_orthonormal(v: Array) -> bool:
 
 def _basis(V: object, name: str, n: int | None = None, rtol: float = RTOL) -> Array:
     """Orthonormal basis of the subspace spanned by the columns of ``V`` (``V`` itself when its
-    columns are orthonormal already, as every basis this module returns is)."""
+    columns are orthonormal already, as every basis this module returns is; else columns
+    normalized and one SVD, :func:`_span`)."""
     v = _as_matrix(V, name, rows=n)
-    return v if _is_orthonormal(v) else _orth_rel(v, rtol)
+    return v if _is_orthonormal(v) else _span(v, rtol)
 
 
 def basis(V: object, rtol: float = RTOL) -> Array:
     """Orthonormal basis of the span of ``V``: ``V`` itself when its columns are orthonormal
-    already (``‖VᵀV − I‖_max ≤ 1e-13``), else rebuilt by one SVD (:func:`orth`)."""
+    already (``‖VᵀV − I‖_max ≤ 1e-13``), else rebuilt by one SVD of the column-normalized
+    ``V`` (the span does not depend on the columns' lengths)."""
     return _basis(V, "V", rtol=rtol)
 
 
@@ -340,7 +474,7 @@ def reachable_subspace(A: object, B: object, rtol: float = RTOL) -> Array:
     A_ = _square(A)
     bal = _Balanced(A_)
     b = _as_matrix(B, "B", rows=A_.shape[0])
-    return bal.sub_out(_reachable(bal.a, orth(bal.mat_in(b), rtol), rtol), rtol)
+    return bal.sub_out(_reachable(bal.a, _input_basis(bal.mat_in(b), rtol), rtol), rtol)
 
 
 def _reachable(a: Array, b: Array, rtol: float) -> Array:
@@ -377,12 +511,12 @@ def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL
     A_ = _square(A)
     n = A_.shape[0]
     B_ = _as_matrix(B, "B", rows=n)
-    K_ = _basis(K, "K", n, rtol)
-    if K_.shape[1] == n:
-        return np.eye(n)  # the whole space is invariant
+    K_ = _as_matrix(K, "K", rows=n)
     bal = _Balanced(A_)
-    b = orth(bal.mat_in(B_), rtol)
     k = bal.sub_in(K_, rtol)
+    if k.shape[1] == n:
+        return np.eye(n)  # the whole space is invariant
+    b = _input_basis(bal.mat_in(B_), rtol)
     return bal.sub_out(_vstar(bal.a, b, k, rtol), rtol)
 
 
@@ -407,8 +541,8 @@ def min_conditioned_invariant(A: object, C: object, D: object, rtol: float = RTO
     A_ = _square(A)
     n = A_.shape[0]
     bal = _Balanced(A_)
-    c = bal.sub_in(_basis(C, "C", n, rtol), rtol)
-    d = bal.sub_in(_basis(D, "D", n, rtol), rtol)
+    c = bal.sub_in(_as_matrix(C, "C", rows=n), rtol)
+    d = bal.sub_in(_as_matrix(D, "D", rows=n), rtol)
     return bal.sub_out(_sstar(bal.a, c, d, rtol), rtol)
 
 
@@ -442,8 +576,8 @@ def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL
     A_ = _square(A)
     n = A_.shape[0]
     bal = _Balanced(A_)
-    b = orth(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
-    v = bal.sub_in(_basis(V, "V", n, rtol), rtol)
+    b = _input_basis(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
+    v = bal.sub_in(_as_matrix(V, "V", rows=n), rtol)
     _require_controlled_invariant(bal.a, b, v)
     return bal.sub_out(_rv(bal.a, b, v, rtol), rtol)
 
@@ -533,11 +667,20 @@ def butterworth(n: int, omega: float) -> Array:
     return np.asarray(p, dtype=complex)
 
 
-def _controllable_split(a: Array, b: Array, rtol: float) -> tuple[Array, Array]:
-    """Orthonormal bases (Rc, Ru) of the reachable subspace of (a, b) and its complement."""
-    rc = (
-        _reachable(_normalized(a), orth(b, rtol), rtol) if b.shape[1] else np.zeros((a.shape[0], 0))
-    )
+def _controllable_split(
+    a: Array, b: Array, rtol: float, cols: Array | None = None, scale: float = 1.0
+) -> tuple[Array, Array]:
+    """Orthonormal bases (Rc, Ru) of the reachable subspace of (a, b) and its complement.
+
+    ``b`` computed from an input matrix (a projection ``Zᵀ B``): ``cols`` are that matrix's
+    column norms and ``scale`` the largest singular value of its normalized columns, so the
+    rank of ``b`` is decided against its operands (a column that vanishes by the projection
+    stays zero instead of becoming a unit direction of noise); without ``cols``, ``b`` is an
+    input matrix of its own (:func:`_input_basis`)."""
+    if not b.shape[1]:
+        return np.zeros((a.shape[0], 0)), np.eye(a.shape[0])
+    bb = _input_basis(b, rtol) if cols is None else _orth_abs(b / cols[None, :], rtol * scale)
+    rc = _reachable(_normalized(a), bb, rtol) if bb.shape[1] else np.zeros((a.shape[0], 0))
     return rc, complement(rc) if rc.shape[1] < a.shape[0] else np.zeros((a.shape[0], 0))
 
 
@@ -547,8 +690,10 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     Uses scipy's robust Kautsky–Nichols–Van Dooren/Tits–Yang method on an orthonormal basis of
     ``im B``; when a requested eigenvalue is repeated more often than ``rank B`` (which that
     method cannot do), the pair is reduced to a single generic input column and the gain is
-    computed in the controller-Hessenberg (Krylov) form. The achieved spectrum is *not* assumed:
-    callers check it with :func:`spectrum_error`.
+    computed in the controller-Hessenberg (Krylov) form. The rank of B is decided on its
+    normalized columns (an input's units do not matter); nearly dependent inputs warn
+    (:data:`WEAK_INPUT_RTOL`). The achieved spectrum is *not* assumed: callers check it with
+    :func:`spectrum_error` (:func:`friend` reports the miss of the loop it returns).
 
     Raises:
         InputError: wrong number of poles, or a list that is not closed under conjugation.
@@ -564,10 +709,13 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
         return np.zeros((b.shape[1], 0))
     if not _conjugate_closed(p):
         raise InputError("poles", p.tolist(), "a list closed under complex conjugation")
-    Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
-    r = int(np.sum(sb > RTOL * sb[0])) if sb.size else 0
+    # rank decided on B's normalized columns (an input's units do not matter)
+    sn = np.linalg.svd(_column_normalized(b)[0], compute_uv=False)
+    r = int(np.sum(sn > RTOL * sn[0])) if sn.size and sn[0] > 0 else 0
     if r == 0:
         raise SolverError("place: the input matrix is zero; no eigenvalue can be assigned")
+    _warn_weak_inputs(sn, r, "place")
+    Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
     Q = Ub[:, :r]
     # scale for conditioning: time-normalize the problem
     s = max(_norm2(a), float(np.max(np.abs(p))), 1e-300)
@@ -697,7 +845,10 @@ class Friend:
             :math:`\mathcal{X}/\mathcal{V}` (achieved).
         external_fixed: eigenvalues on :math:`\mathcal{X}/\mathcal{V}` no friend can move.
         invariance_residual: :math:`\|(I-P_\mathcal{V})(A+BF)V\|_2 / \|A\|_2`.
-        spectrum_error: largest relative miss of a requested eigenvalue (0 when none requested).
+        spectrum_error: largest relative miss (:func:`spectrum_error`) between the spectrum of
+            the returned closed loop ``eig(A + BF)`` and the one aimed at (the assigned
+            eigenvalues and the fixed ones); 0 when nothing was assigned. Its accuracy is
+            limited by :attr:`eigenvector_condition` (``~ eps κ ‖A+BF‖``).
         U: m × k input selection, ``im(B U) = im B ∩ V`` with ``B U`` of full column rank: the
             inputs that act inside V (feedback through them keeps V invariant).
     """
@@ -713,6 +864,19 @@ class Friend:
     U: Array
     A_R: Array = field(repr=False)
     """``Rᵀ(A + BF)R`` in coordinates where R is orthonormal (balanced for :func:`friend`)."""
+    closed_loop: Array = field(default_factory=lambda: np.zeros(0, dtype=complex))
+    """``eig(A + BF)`` of the returned gain (sorted; empty when nothing was assigned)."""
+    A_cl: Array = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    """``A + BF``."""
+
+    @cached_property
+    def eigenvector_condition(self) -> float:
+        """``κ₂(X)`` of the eigenvector matrix of ``A + BF``: eigenvalues of the returned
+        closed loop are determined to about ``eps κ ‖A + BF‖`` (inf for a defective loop)."""
+        if self.A_cl.size == 0:
+            return 1.0
+        _, X = np.linalg.eig(self.A_cl)
+        return float(np.linalg.cond(X))
 
     @cached_property
     def internal_assigned(self) -> Array:
@@ -727,7 +891,10 @@ class Friend:
 
     @property
     def eigenvalues(self) -> Array:
-        """The whole closed-loop spectrum of ``A + BF`` (sorted)."""
+        """The whole closed-loop spectrum of ``A + BF`` (sorted): computed from the returned
+        gain when eigenvalues were assigned, else from the blocks."""
+        if self.closed_loop.size:
+            return self.closed_loop
         ev = np.concatenate(
             [
                 self.internal_assigned,
@@ -1073,7 +1240,7 @@ def friend(
         bal.a * bal.norm,  # balanced, not normalized: eigenvalues are those of A
         bal.norm,
         bal.mat_in(B_),
-        bal.sub_in(_basis(V, "V", n, rtol), rtol),
+        bal.sub_in(_as_matrix(V, "V", rows=n), rtol),
         internal,
         external,
         rtol,
@@ -1083,9 +1250,18 @@ def friend(
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
     resid = 0.0
+    Acl = A_ + B_ @ F
     if 0 < v.shape[1] < n:
-        AV = (A_ + B_ @ F) @ v
+        AV = Acl @ v
         resid = _norm2(AV - v @ (v.T @ AV)) / (_norm2(A_) or 1.0)
+    err, closed = 0.0, np.zeros(0, dtype=complex)
+    if assign and n:
+        # the error of the closed loop actually returned, not of the blocks it was built from
+        closed = _sorted_eigs(Acl)
+        err = spectrum_error(
+            closed,
+            np.concatenate([core.targets, core.internal_fixed, core.external_fixed]),
+        )
     return Friend(
         F=F,
         V=v,
@@ -1094,9 +1270,11 @@ def friend(
         external_assigned=core.external_assigned,
         external_fixed=core.external_fixed,
         invariance_residual=resid,
-        spectrum_error=core.spectrum_error,
+        spectrum_error=err,
         U=core.U,
         A_R=core.A_R,
+        closed_loop=closed,
+        A_cl=Acl,
     )
 
 
@@ -1110,7 +1288,7 @@ class _FriendCore:
     internal_fixed: Array
     external_assigned: Array
     external_fixed: Array
-    spectrum_error: float
+    targets: Array
 
 
 def _friend_core(
@@ -1130,19 +1308,31 @@ def _friend_core(
     m = b.shape[1]
     k = v.shape[1]
     an = a / sa
+    # rank decisions on the column-normalized inputs (an input's units do not change im b);
+    # gains stay minimal in the caller's input coordinates
+    bn, c = _column_normalized(b) if m else (b, np.ones(0))
     if m:
-        Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
+        Ub, sb, _ = np.linalg.svd(bn, full_matrices=False)
         rb = int(np.sum(sb > rtol * sb[0])) if sb[0] > 0 else 0
-        bq, row = Ub[:, :rb], Vbt[:rb].T
+        bq = Ub[:, :rb]
+        row = _qr_basis(b.T @ bq) if rb else np.zeros((m, 0))  # row space of b
+        if assign:
+            _warn_weak_inputs(sb, rb, "friend")
     else:
         bq, row, sb = np.zeros((n, 0)), np.zeros((0, 0)), np.zeros(1)
     whole = k == n
     if not whole:
         _require_controlled_invariant(an, bq, v)
-    # F0 = -((I-P_V) b)^+ (I-P_V) a P_V: the smallest gain that keeps V invariant
+    # F0 = -((I-P_V) b)^+ (I-P_V) a P_V: the smallest gain that keeps V invariant (the rank of
+    # (I-P_V) b decided on its normalized columns, the pseudo-inverse in b's own coordinates)
     if 0 < k < n and m:
-        Pp = np.eye(n) - v @ v.T
-        U0 = np.linalg.lstsq(Pp @ b, Pp @ (a @ v), rcond=rtol)[0]
+        Pb = _off(v, b)
+        Um, sm, Vmt = np.linalg.svd(Pb, full_matrices=False)
+        # against the operand's scale ‖b_n‖ (not ‖(I-P_V) b_n‖, which is small when the
+        # inputs act nearly inside V): a direction that leaves V by rounding is no input
+        sn = np.linalg.svd(Pb / c[None, :], compute_uv=False)
+        rm = int(np.sum(sn > rtol * float(sb[0])))
+        U0 = Vmt[:rm].T @ ((Um[:, :rm].T @ _off(v, a @ v)) / sm[:rm, None])
         F = -U0 @ v.T
     else:
         F = np.zeros((m, n))
@@ -1152,8 +1342,8 @@ def _friend_core(
     if whole or not m:
         Usel = row if m else np.zeros((0, 0))
     else:
-        N = _kernel_abs(_off(v, b) if k else b, rtol * float(sb[0]))
-        Usel = _orth_abs(row @ (row.T @ N), rtol) if N.shape[1] else N
+        Nn = _kernel_abs(_off(v, bn) if k else bn, rtol * float(sb[0]))
+        Usel = _span(row @ (row.T @ (Nn / c[:, None])), rtol) if Nn.shape[1] else Nn
     r = R.shape[1]
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:
@@ -1171,7 +1361,9 @@ def _friend_core(
     A_Z = Z.T @ Acl @ Z
     B_Z = Z.T @ b
     Rc, Ru = (
-        _controllable_split(A_Z, B_Z, rtol) if Z.shape[1] else (np.zeros((0, 0)), np.zeros((0, 0)))
+        _controllable_split(A_Z, B_Z, rtol, c, float(sb[0]))
+        if Z.shape[1]
+        else (np.zeros((0, 0)), np.zeros((0, 0)))
     )
     nc = Rc.shape[1]
     req_ext = np.asarray(external, dtype=complex).ravel() if external is not None else None
@@ -1188,11 +1380,6 @@ def _friend_core(
     ext_assigned = _sorted_eigs(Rc.T @ A_Z @ Rc) if nc else np.zeros(0, dtype=complex)
     ext_fixed = _sorted_eigs(Ru.T @ A_Z @ Ru) if Ru.size else np.zeros(0, dtype=complex)
     A_Rcl = R.T @ Acl @ R
-    err = 0.0
-    if r and assign:
-        err = max(err, spectrum_error(_sorted_eigs(A_Rcl), p_int))
-    if nc and assign:
-        err = max(err, spectrum_error(ext_assigned, p_ext))
     return _FriendCore(
         F=F,
         V=v,
@@ -1202,7 +1389,7 @@ def _friend_core(
         internal_fixed=int_fixed,
         external_assigned=ext_assigned,
         external_fixed=ext_fixed,
-        spectrum_error=err,
+        targets=np.concatenate([p_int, p_ext]),
     )
 
 
@@ -1231,9 +1418,13 @@ def invariant_zeros(A: object, B: object, C: object, rtol: float = RTOL) -> Arra
     r"""Invariant zeros of (A, B, C): the fixed internal eigenvalues of
     :math:`\mathcal{V}^*(A, \operatorname{im}B, \ker C)`."""
     a = _square(A)
-    c = _as_matrix(C, "C", cols=a.shape[0])
-    vs = max_controlled_invariant(a, B, kernel(c, rtol) if c.shape[0] else np.eye(a.shape[0]), rtol)
-    return internal_eigenvalues(a, B, vs, rtol)
+    n = a.shape[0]
+    c = _as_matrix(C, "C", cols=n)
+    b = _as_matrix(B, "B", rows=n)
+    bal = _Balanced(a)
+    kb = bal.kernel_in(c, rtol)  # ker C decided in balanced coordinates, rows normalized
+    vb = _vstar(bal.a, _input_basis(bal.mat_in(b), rtol), kb, rtol) if kb.shape[1] < n else kb
+    return internal_eigenvalues(a, b, bal.sub_out(vb, rtol), rtol)
 
 
 def is_stable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> bool:
@@ -1305,14 +1496,18 @@ def disturbance_decoupling(
     b = _as_matrix(B, "B", rows=n)
     d = _as_matrix(D, "D", rows=n)
     e = _as_matrix(E, "E", cols=n)
-    kerE = kernel(e, rtol) if e.shape[0] else np.eye(n)
-    vs = max_controlled_invariant(a, b, kerE, rtol)
-    ok = contains(vs, orth(d, rtol)) if d.shape[1] else True
+    # every subspace in balanced coordinates, where the rank decisions do not see units
+    bal = _Balanced(a)
+    kb = bal.kernel_in(e, rtol)
+    bb = _input_basis(bal.mat_in(b), rtol)
+    db = _input_basis(bal.mat_in(d), rtol)
+    vsb = _vstar(bal.a, bb, kb, rtol) if kb.shape[1] < n else kb
+    vs = bal.sub_out(vsb, rtol)
+    ok = contains(vsb, db) if db.shape[1] else True
     if not ok:
         return DecouplingTest(False, False, vs)
-    an = _normalized(a)
-    s1 = _sstar(an, kerE, _orth_abs(np.hstack([orth(b, rtol), orth(d, rtol)]), rtol), rtol)
-    vm = _intersect(vs, s1, rtol)
+    s1 = _sstar(bal.a, kb, _orth_abs(np.hstack([bb, db]), rtol), rtol)
+    vm = bal.sub_out(_intersect(vsb, s1, rtol), rtol)
     stab_int = is_internally_stabilizable(a, b, vm, rtol, stab_rtol) if vm.shape[1] else True
     stab_ext = is_externally_stabilizable(a, b, np.zeros((n, 0)), rtol, stab_rtol)
     return DecouplingTest(True, stab_int and stab_ext, vs)
@@ -1321,10 +1516,12 @@ def disturbance_decoupling(
 __all__ = [
     "LQR_GAIN_BUDGET",
     "LQR_MARGINS",
+    "RANK_BAND",
     "RTOL",
     "STAB_RTOL",
     "DecouplingTest",
     "Friend",
+    "RankDecision",
     "Regulator",
     "basis",
     "butterworth",
@@ -1332,6 +1529,7 @@ __all__ = [
     "complement",
     "contains",
     "controllability_subspace",
+    "decide_rank",
     "disturbance_decoupling",
     "external_fixed_eigenvalues",
     "friend",

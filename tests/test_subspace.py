@@ -128,11 +128,10 @@ def test_friend_places_requested_spectrum(
     # rounding in (A + BF)V grows with the gain: relative to ‖A‖ it is eps·‖B‖‖F‖/‖A‖
     amplification = 1.0 + np.linalg.norm(B, 2) * fr.gain_norm / np.linalg.norm(A, 2)
     assert fr.invariance_residual < 1e-9 * amplification
-    # the friend reports its own miss, and the miss is small for well-spread spectra
-    miss = max(
-        ss.spectrum_error(fr.internal_assigned, internal),
-        ss.spectrum_error(fr.external_assigned, external),
-    )
+    # the friend reports the miss of the closed loop it returns (not of its blocks)
+    ev = np.linalg.eigvals(A + B @ fr.F)
+    want = np.concatenate([internal, external, fr.internal_fixed, fr.external_fixed])
+    miss = ss.spectrum_error(ev, want)
     assert abs(miss - fr.spectrum_error) <= 1e-12 + 1e-6 * miss
     # eigenvalue assignment through few inputs is intrinsically ill-conditioned for long
     # lists (the single-input gain is unique); the miss must be reported, and small on small
@@ -141,9 +140,6 @@ def test_friend_places_requested_spectrum(
     # the conditioning of the problem, not a defect)
     if A.shape[0] <= 6 and amplification < 1e6:
         assert miss < 1e-3
-        ev = np.linalg.eigvals(A + B @ fr.F)
-        want = np.concatenate([internal, external, fr.internal_fixed, fr.external_fixed])
-        assert ss.spectrum_error(ev, want) < 1e-3
 
 
 @settings(max_examples=60, deadline=None)
@@ -246,8 +242,11 @@ def test_orthonormal_basis_passes_through_and_others_are_rebuilt() -> None:
     rng = np.random.default_rng(12)
     Q, _ = np.linalg.qr(rng.standard_normal((7, 3)))
     assert np.array_equal(ss.projector(Q), Q @ Q.T)
-    M = Q @ np.diag([1.0, 1e-3, 1e-12])  # rank 2 at rtol 1e-9
-    P = ss.projector(M)
+    # a spanning set: its columns' lengths (units) do not change the span, dependence does
+    M = Q @ np.diag([1.0, 1e-3, 1e-12])
+    assert np.isclose(np.trace(ss.projector(M)), 3.0)
+    D = Q @ np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1e-12]])  # q1, q2, q1 + ~0
+    P = ss.projector(D)
     assert np.isclose(np.trace(P), 2.0) and np.allclose(P @ P, P, atol=1e-12)
 
 
