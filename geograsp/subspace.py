@@ -42,10 +42,10 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.signal as ssig
 
 from geograsp.errors import GeograspWarning, InputError, NumericalError, SolverError
 
@@ -628,11 +628,14 @@ def _sorted_eigs(M: Array) -> Array:
     return _sorted(np.linalg.eigvals(M))
 
 
-def spectrum_error(achieved: Array, requested: Sequence[complex] | Array) -> float:
+def spectrum_error(
+    achieved: Array, requested: Sequence[complex] | Array, floor: float = 1.0
+) -> float:
     """Largest relative distance between two spectra after optimal matching.
 
     Each requested eigenvalue is matched to a distinct achieved one (assignment problem);
-    the error is ``max |λ_req − λ_ach| / max(1, |λ_req|)``.
+    the error is ``max |λ_req − λ_ach| / max(floor, |λ_req|)`` (``floor`` [same unit as λ]
+    keeps a requested zero from dividing by zero).
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -644,7 +647,7 @@ def spectrum_error(achieved: Array, requested: Sequence[complex] | Array) -> flo
         return float("inf")
     cost = np.abs(a[:, None] - r[None, :])
     i, j = linear_sum_assignment(cost)
-    return float(np.max(cost[i, j] / np.maximum(1.0, np.abs(r[j]))))
+    return float(np.max(cost[i, j] / np.maximum(floor, np.abs(r[j]))))
 
 
 def _conjugate_closed(p: Array) -> bool:
@@ -687,17 +690,31 @@ def _controllable_split(
 def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     """Gain ``G`` with ``eig(A + B G) = poles`` for a controllable pair (A, B).
 
-    Uses scipy's robust Kautsky–Nichols–Van Dooren/Tits–Yang method on an orthonormal basis of
-    ``im B``; when a requested eigenvalue is repeated more often than ``rank B`` (which that
-    method cannot do), the pair is reduced to a single generic input column and the gain is
-    computed in the controller-Hessenberg (Krylov) form. The rank of B is decided on its
-    normalized columns (an input's units do not matter); nearly dependent inputs warn
-    (:data:`WEAK_INPUT_RTOL`). The achieved spectrum is *not* assumed: callers check it with
-    :func:`spectrum_error` (:func:`friend` reports the miss of the loop it returns).
+    Works on an orthonormal basis ``Q`` of ``im B`` (its rank decided on B's normalized
+    columns, so an input's units do not matter; nearly dependent inputs warn,
+    :data:`WEAK_INPUT_RTOL`) of the time-normalized pair ``A/s`` (``s`` the larger of ``‖A‖₂``
+    and the largest requested modulus). Methods, all O(n³):
+
+    * several inputs: the robust method of Kautsky, Nichols & Van Dooren (their method 0,
+      :func:`_place_robust`): closed-loop eigenvectors chosen in their allowable subspaces to be
+      as orthogonal as possible, so the assigned eigenvalues are as insensitive as the request
+      allows;
+    * one input (the gain is then unique), or an eigenvalue requested more often than
+      ``rank B`` (no diagonalizable closed loop exists): the Schur method of Varga, the
+      algorithm of SLICOT SB01BD (:func:`_place_schur`), and the Krylov/Ackermann form
+      (:func:`_place_single`) when that misses.
+
+    The gain whose closed loop is nearest the request (:func:`spectrum_error`, relative to each
+    requested eigenvalue's modulus) is returned. When it misses by more than
+    :data:`PLACE_RTOL` a :class:`GeograspWarning` reports the miss and the eigenvector
+    condition that causes it, and above :data:`PLACE_FAIL` the request is refused
+    (:class:`SolverError`): an assignment is only as accurate as about ``eps·κ(X)·‖A‖/|λ|``,
+    and a request far from the open loop through few inputs can make ``κ`` huge for *every*
+    gain (:func:`friend` reports the achieved spectrum and ``κ`` in its result).
 
     Raises:
         InputError: wrong number of poles, or a list that is not closed under conjugation.
-        SolverError: the assignment failed numerically.
+        SolverError: an uncontrollable pair, or a request no gain meets to :data:`PLACE_FAIL`.
     """
     a = _square(A)
     n = a.shape[0]
@@ -717,32 +734,25 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     _warn_weak_inputs(sn, r, "place")
     Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
     Q = Ub[:, :r]
-    # scale for conditioning: time-normalize the problem
     s = max(_norm2(a), float(np.max(np.abs(p))), 1e-300)
     an, pn = a / s, p / s
-    mult = max(int(np.sum(np.abs(pn - x) < 1e-9)) for x in pn)
-    Kq: Array | None = None
-    if mult <= r and r < n and n > 6:
-        Kq = _place_sylvester(an, Q, pn)
-    if Kq is None and mult <= r and r < n:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # convergence is checked by the caller
-                # each YT sweep only improves robustness (every iterate assigns the poles):
-                # bound the sweeps so large systems stay near the cost of a few SVDs
-                res = ssig.place_poles(an, Q, pn, method="YT", maxiter=10, rtol=1e-6)
-            Kq = -np.asarray(res.gain_matrix)
-        except (ValueError, np.linalg.LinAlgError):
-            Kq = None
-    if Kq is None and r == n:
-        # fully actuated: A + Q Kq = diag-like real block form with the requested spectrum
-        Kq = Q.T @ (_real_block(pn) - an)
-    if Kq is None:
-        rng = np.random.default_rng(12345)
-        g = rng.standard_normal(r)
-        g /= np.linalg.norm(g)
-        kq1 = _place_single(an, Q @ g, pn)
-        Kq = np.outer(g, kq1)
+    if r == n:
+        # fully actuated: A + Q Kq = a real block form with the requested spectrum
+        Kq, err = Q.T @ (_real_block(pn) - an), 0.0
+    else:
+        Kq, err = _best_gain(an, Q, pn, s)
+    if err > PLACE_RTOL:
+        _, X = np.linalg.eig(an + Q @ Kq)
+        miss = (
+            f"the closed loop misses the requested eigenvalues by {err:.2g} (relative); its "
+            f"eigenvectors have condition {np.linalg.cond(X):.2g}, which bounds the accuracy of "
+            f"any assignment of this request through {r} input(s)"
+        )
+        if err > PLACE_FAIL:
+            raise SolverError(
+                f"place: {miss}; request eigenvalues nearer the open loop's (or fewer of them)"
+            )
+        warnings.warn(f"place: {miss}", GeograspWarning, stacklevel=2)
     # back to the original input coordinates: B = Ub_r diag(sb) Vbt_r
     G = Vbt[:r].T @ np.diag(1.0 / sb[:r]) @ (Kq * s)
     if not np.all(np.isfinite(G)):
@@ -750,19 +760,273 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     return np.asarray(G)
 
 
-def _place_sylvester(a: Array, q: Array, p: Array, tries: int = 3) -> Array | None:
-    """Sylvester-equation assignment (Bhattacharyya–de Souza): with ``Λ`` a real matrix of
-    spectrum ``p`` and a generic ``Gr``, solve ``a X − X Λ = −q Gr``; then
-    ``(a + q Gr X⁻¹) X = X Λ``. Costs two Schur forms, against the O(n²) small eigenproblems of
-    a robust YT sweep; used for large systems. ``None`` when X stays ill-conditioned."""
-    Lam = _real_block(p)
-    rng = np.random.default_rng(2024)
-    for _ in range(tries):
-        Gr = rng.standard_normal((q.shape[1], a.shape[0]))
-        X = sla.solve_sylvester(a, -Lam, -q @ Gr)
-        if np.linalg.cond(X) < 1e10:
-            return np.asarray(np.linalg.solve(X.T, Gr.T).T)
-    return None
+PLACE_RTOL: float = 1e-6
+"""A closed loop whose spectrum misses the request by more than this (relative to each
+requested eigenvalue's modulus) is reported by :func:`place` with a warning."""
+
+PLACE_FAIL: float = 0.1
+"""A miss above this (10 % of an eigenvalue's modulus) is no assignment: :class:`SolverError`."""
+
+_PLACE_ACCEPT = 1e-9
+"""A method's gain is kept without trying the next when its closed loop misses the requested
+spectrum by at most this."""
+
+
+def _best_gain(a: Array, q: Array, p: Array, scale: float) -> tuple[Array, float]:
+    """The gain (of ``a + q K``) nearest the request among the methods of :func:`place`, and
+    its miss; a later method runs only when the earlier ones miss by more than
+    :data:`_PLACE_ACCEPT`. ``scale``: the time normalization (``a = A / scale``), for
+    messages."""
+    r = q.shape[1]
+    mult = max(int(np.sum(np.abs(p - x) <= 1e-9 * max(1.0, abs(x)))) for x in p)
+    methods: list[Callable[[Array, Array, Array], Array | None]] = []
+    if r > 1 and mult <= r:
+        methods.append(_place_robust)
+    methods.append(lambda a_, q_, p_: _place_schur(a_, q_, p_, scale))
+    if r == 1:
+        methods.append(lambda a_, q_, p_: _place_single(a_, q_[:, 0], p_)[None, :])
+    best: Array | None = None
+    best_err = float("inf")
+    failure: SolverError | None = None
+    for method in methods:
+        try:
+            K = method(a, q, p)
+        except (SolverError, np.linalg.LinAlgError, ValueError) as exc:
+            if isinstance(exc, SolverError) and failure is None:
+                failure = exc
+            continue
+        if K is None or not np.all(np.isfinite(K)):
+            continue
+        err = spectrum_error(np.linalg.eigvals(a + q @ K), p, floor=1e-12)
+        if err < best_err:
+            best, best_err = K, err
+        if best_err <= _PLACE_ACCEPT:
+            break
+    if best is None or (best_err > PLACE_FAIL and failure is not None):
+        if failure is not None:
+            raise failure
+        raise SolverError("place: no method assigned the requested eigenvalues")
+    return best, best_err
+
+
+def _allowable(a: Array, q: Array, lams: Sequence[complex]) -> list[Array]:
+    """Orthonormal bases of the allowable eigenvector subspaces
+    ``S(λ) = {x : (a − λI) x ∈ im q} = ker U₁ᵀ(a − λI)`` (``U₁`` a basis of ``(im q)^⊥``).
+
+    With ``x = q y + U₁ z`` the condition reads ``(M₂ − λI) z = −M₁ y`` (``M₁ = U₁ᵀ a q``,
+    ``M₂ = U₁ᵀ a U₁``), so one complex Schur form ``M₂ = W T Wᴴ`` gives every
+    ``S(λ) = span(q − U₁ W (T − λI)⁻¹ Wᴴ M₁)`` by a triangular solve: O(n³) once and
+    O(n² m) an eigenvalue. Where ``λ`` is (nearly) an eigenvalue of ``M₂`` the kernel is taken
+    by an SVD instead. Real for real ``λ``."""
+    n, r = q.shape
+    Qf = np.linalg.qr(q, mode="complete")[0]
+    u1 = Qf[:, r:]
+    M1 = u1.T @ a @ q
+    T, W = sla.schur(u1.T @ a @ u1, output="complex")
+    WM1 = W.conj().T @ M1
+    out = []
+    for lam in lams:
+        d = np.abs(np.diag(T) - lam)
+        if d.size and float(np.min(d)) > 1e-8 * max(1.0, abs(lam)):
+            Y = sla.solve_triangular(T - lam * np.eye(T.shape[0]), WM1)
+            S = q - u1 @ (W @ Y)
+        else:
+            S = np.linalg.svd(u1.T @ (a - lam * np.eye(n)))[2][n - r :].conj().T
+        out.append(np.linalg.qr(S.real if lam.imag == 0 else S)[0])
+    return out
+
+
+_ROBUST_ENOUGH = 1e4
+""":func:`_place_robust` stops sweeping once ``κ_F(X) = √n ‖X⁻¹‖_F`` is below this."""
+
+
+def _place_robust(a: Array, q: Array, p: Array, sweeps: int = 6) -> Array:
+    r"""Robust assignment (Kautsky, Nichols & Van Dooren 1985, method 0) for ``r = rank q > 1``.
+
+    The closed-loop eigenvectors ``x_j`` are chosen in their allowable subspaces ``S(λ_j)``
+    (:func:`_allowable`); a sweep replaces each ``x_j`` by the unit vector of ``S(λ_j)`` nearest
+    the direction orthogonal to all the other eigenvectors (the ``j``-th row of ``X⁻¹``), which
+    decreases ``‖X⁻¹‖_F`` and so the eigenvalue sensitivities; ``X⁻¹`` follows each column by
+    a Sherman–Morrison update (O(n²)), so a sweep costs O(n³). A conjugate pair takes a complex
+    column and its conjugate; the gain ``qᵀ(X Λ X⁻¹ − a)`` is real. Sweeps stop when
+    ``‖X⁻¹‖_F`` improves by less than 2 %, when ``κ_F(X) ≤`` :data:`_ROBUST_ENOUGH`, or after
+    ``sweeps`` (the first few give nearly all the gain: 1e-3 → 1e-5 relative miss on a
+    200-state chain, where ten give 8e-6)."""
+    n, r = q.shape
+    tol = 1e-12 * np.maximum(1.0, np.abs(p))
+    reals = np.sort(p[np.abs(p.imag) <= tol].real)
+    ups = p[p.imag > tol]
+    lam = np.concatenate([reals.astype(complex), np.ravel(np.column_stack([ups, ups.conj()]))])
+    kinds = [0] * reals.size + [1, 2] * ups.size  # real, pair's first, pair's conjugate
+    bases = iter(_allowable(a, q, [z for z, k in zip(lam, kinds, strict=True) if k != 2]))
+    S = [next(bases) if k != 2 else np.zeros((n, 0)) for k in kinds]
+    rng = np.random.default_rng(20261216)
+    X = np.zeros((n, n), dtype=complex)
+    for j, k in enumerate(kinds):
+        v = np.conj(X[:, j - 1]) if k == 2 else S[j] @ rng.standard_normal(r)
+        X[:, j] = v / np.linalg.norm(v)
+    Xi = np.linalg.inv(X)
+    prev = float(np.linalg.norm(Xi))
+    for _ in range(sweeps):
+        if np.sqrt(n) * prev <= _ROBUST_ENOUGH:
+            break  # κ_F(X) this small already determines the eigenvalues to ~1e-12
+        for j, k in enumerate(kinds):
+            if k == 2:
+                continue
+            y = Xi[j].conj()
+            v = S[j] @ (S[j].conj().T @ y)
+            nv = float(np.linalg.norm(v))
+            if nv <= 1e-12 * float(np.linalg.norm(y)):
+                continue
+            v = v.real / nv if k == 0 else v / nv
+            for jj, vv in [(j, v)] + ([(j + 1, np.conj(v))] if k == 1 else []):
+                den = Xi[jj] @ vv
+                if abs(den) < 1e-8:
+                    break  # the new column would make X singular: keep the old one
+                Xi -= np.outer(Xi @ (vv - X[:, jj]), Xi[jj]) / den
+                X[:, jj] = vv
+        Xi = np.linalg.inv(X)  # refresh: no drift of the updates from one sweep to the next
+        cur = float(np.linalg.norm(Xi))
+        if cur > 0.98 * prev:
+            break
+        prev = cur
+    M = np.linalg.solve(X.T, (X * lam[None, :]).T).T.real
+    return np.asarray(q.T @ (M - a))
+
+
+def _place_schur(a: Array, b: Array, p: Array, scale: float = 1.0) -> Array | None:
+    """Gain ``K`` with ``eig(a + b K) = p`` by the Schur method (Varga 1981, the algorithm of
+    SLICOT SB01BD): in the real Schur form ``T = Zᵀ (a + b K) Z``, the last 1×1 or 2×2 block
+    gets the next requested eigenvalue(s) through a gain acting on its coordinates only (which
+    keeps ``T`` block upper triangular), is re-standardized and moved to the top by ``trexc``,
+    and the loop goes on with the unassigned part below it: O(n³) in all, each step backward
+    stable. A block whose rows of ``Zᵀ b`` vanish is an uncontrollable eigenvalue:
+    :class:`SolverError`. ``None`` when a swap fails (blocks too close) or a 2×2 step is not
+    controllable through a rank-one input block; the caller then uses another method."""
+    n, m = b.shape
+    T, Z = sla.schur(a, output="real")
+    T = np.array(T, order="F")
+    Z = np.array(Z, order="F")
+    K = np.zeros((m, n))
+    Bt = Z.T @ b
+    nb = _norm2(b) or 1.0
+    reals = sorted((x.real for x in p if abs(x.imag) <= 1e-12 * max(1.0, abs(x))), reverse=True)
+    pairs = [x for x in p if x.imag > 1e-12 * max(1.0, abs(x))]
+    trexc = sla.lapack.dtrexc
+    nfix = 0
+    while nfix < n:
+        two = n - nfix >= 2 and T[n - 1, n - 2] != 0.0
+        # the requested eigenvalue(s) nearest the block's own (SB01BD's rule): the smallest
+        # move, hence the smallest gain and the best-conditioned closed loop
+        here = np.linalg.eigvals(T[n - 2 :, n - 2 :]) if two else np.array([T[n - 1, n - 1]])
+        if two:
+            k = 2
+            target: tuple[Any, ...]
+            if pairs:
+                target = ("pair", _take_nearest(pairs, here[0]))
+            else:
+                l1 = _take_nearest(reals, here[0])
+                target = ("reals", l1, _take_nearest(reals, here[1]))
+        elif reals:
+            k = 1
+            target = ("real", _take_nearest(reals, here[0]))
+        else:
+            # only pairs left: bring another 1×1 block next to the last one
+            j = next(
+                (
+                    i
+                    for i in range(n - 2, nfix - 1, -1)
+                    if (i == nfix or T[i, i - 1] == 0.0) and T[i + 1, i] == 0.0
+                ),
+                None,
+            )
+            if j is None:
+                return None
+            if j != n - 2:
+                T, Z, info = trexc(T, Z, j + 1, n - 1)
+                if info != 0:
+                    return None
+                Bt = Z.T @ b
+            k = 2
+            target = ("pair", _take_nearest(pairs, T[n - 1, n - 1]))
+        lo = n - k
+        Bk, Tk = Bt[lo:], T[lo:, lo:]
+        if _norm2(Bk) <= 1e-12 * nb:
+            ev = np.linalg.eigvals(Tk) * scale
+            raise SolverError(
+                f"place: the pair is not controllable to working precision: eigenvalue(s) "
+                f"{format_eigs(ev)} cannot be "
+                "moved"
+            )
+        f = _place_block(Tk, Bk, target)
+        if f is None:
+            return None
+        T[:, lo:] += Bt @ f
+        K += f @ Z[:, lo:].T
+        if k == 2:  # standardize the 2×2 block (real eigenvalues: triangular)
+            T2, Q2 = sla.schur(T[lo:, lo:], output="real")
+            T[lo:, :] = Q2.T @ T[lo:, :]
+            T[:, lo:] = T[:, lo:] @ Q2
+            Z[:, lo:] = Z[:, lo:] @ Q2
+            T[lo:, lo:] = T2
+            if target[0] == "reals":
+                T[n - 1, n - 2] = 0.0
+        T[lo:, :lo] = 0.0
+        # move the assigned block(s) up, next to those assigned before: one 2×2 block for a
+        # pair, two 1×1 blocks (each its own move) for two reals
+        moves = (
+            [(lo + 1, nfix + 1), (lo + 2, nfix + 2)]
+            if target[0] == "reals"
+            else [(lo + 1, nfix + 1)]
+        )
+        for ifst, ilst in moves:
+            if ifst > ilst:
+                T, Z, info = trexc(T, Z, ifst, ilst)
+                if info != 0:
+                    return None
+        Bt = Z.T @ b
+        nfix += k
+    return K
+
+
+def _take_nearest(pool: list[Any], z: complex) -> Any:
+    """Remove and return the element of ``pool`` nearest ``z`` (pairs by their upper member)."""
+    i = int(np.argmin([min(abs(x - z), abs(np.conj(x) - z)) for x in pool]))
+    return pool.pop(i)
+
+
+def format_eigs(ev: Array) -> str:
+    """Eigenvalues for a message (real ones without an imaginary part)."""
+    return ", ".join(
+        f"{x.real:.4g}" if x.imag == 0 else f"{x:.4g}"
+        for x in np.atleast_1d(np.asarray(ev, dtype=complex))
+    )
+
+
+def _place_block(Tk: Array, Bk: Array, target: tuple[Any, ...]) -> Array | None:
+    """Local gain ``f`` (m × k) with ``eig(Tk + Bk f)`` the target (k = 1 or 2)."""
+    if target[0] == "real":
+        lam = float(target[1])
+        return np.asarray(Bk.T * ((lam - Tk[0, 0]) / float((Bk @ Bk.T)[0, 0])))
+    if target[0] == "pair":
+        z = complex(target[1])
+        Mt = np.array([[z.real, abs(z.imag)], [-abs(z.imag), z.real]])
+        tr, det = 2 * z.real, abs(z) ** 2
+    else:
+        l1, l2 = float(target[1]), float(target[2])
+        Mt = np.array([[l1, Tk[0, 1]], [0.0, l2]])
+        tr, det = l1 + l2, l1 * l2
+    U, sv, Vt = np.linalg.svd(Bk)
+    if sv.size > 1 and sv[1] > 1e-8 * sv[0]:
+        return np.asarray(np.linalg.pinv(Bk) @ (Mt - Tk))
+    # rank-one input block: Ackermann on the 2×2 pair (Tk, b2), b2 = Bk v
+    b2 = U[:, 0] * sv[0]
+    C = np.column_stack([b2, Tk @ b2])
+    if abs(np.linalg.det(C)) <= 1e-12 * max(1.0, _norm2(Tk)) * sv[0] ** 2:
+        return None
+    pT = Tk @ Tk - tr * Tk + det * np.eye(2)
+    h = -np.linalg.solve(C, pT)[1]
+    return np.outer(Vt[0], h)
 
 
 def _real_block(p: Array) -> Array:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from geograsp import subspace as ss
-from geograsp.errors import InputError, SolverError
+from geograsp.errors import GeograspWarning, InputError, SolverError
 
 # ------------------------------------------------------------------------------------------
 # random systems
@@ -248,6 +250,76 @@ def test_orthonormal_basis_passes_through_and_others_are_rebuilt() -> None:
     D = Q @ np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1e-12]])  # q1, q2, q1 + ~0
     P = ss.projector(D)
     assert np.isclose(np.trace(P), 2.0) and np.allclose(P @ P, P, atol=1e-12)
+
+
+def _well_conditioned_request(
+    n: int, m: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, poles) for which a gain with *orthogonal* closed-loop eigenvectors exists:
+    ``A = X Λ Xᵀ − B F₀`` with X orthogonal and Λ a normal real block of the poles, so
+    ``A + B F₀ = X Λ Xᵀ`` places them with κ = 1 and an accurate assignment is possible."""
+    rng = np.random.default_rng(seed)
+    X = np.linalg.qr(rng.standard_normal((n, n)))[0]
+    mag, ang = rng.uniform(1.0, 10.0, n // 2), rng.uniform(0.1, 1.4, n // 2)
+    upper = mag * np.exp(1j * (np.pi - ang))
+    p = np.concatenate([upper, upper.conj(), -rng.uniform(1.0, 10.0, n % 2)])
+    B = rng.standard_normal((n, m))
+    A = X @ ss._real_block(p) @ X.T - B @ (3.0 * rng.standard_normal((m, n)))
+    return A, B, p
+
+
+@pytest.mark.parametrize(("n", "m"), [(5, 1), (9, 2), (20, 1), (20, 5), (60, 3), (60, 15)])
+def test_place_meets_a_well_conditioned_request_to_round_off(n: int, m: int) -> None:
+    for seed in range(3):
+        A, B, p = _well_conditioned_request(n, m, seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no shortfall to report
+            G = ss.place(A, B, p)
+        assert ss.spectrum_error(np.linalg.eigvals(A + B @ G), p, floor=1e-12) < 1e-9
+
+
+def test_place_reports_its_shortfall_truthfully() -> None:
+    """A cluster of 8 eigenvalues 1e-7 apart through one input (a gain that is unique and a
+    closed loop near a Jordan block): no method meets 1e-6, and the warning states the miss
+    of the returned gain."""
+    rng = np.random.default_rng(1)
+    A, b = rng.standard_normal((8, 8)), rng.standard_normal((8, 1))
+    p = -1.0 - 1e-7 * np.arange(8)
+    with pytest.warns(GeograspWarning, match="misses the requested eigenvalues") as rec:
+        G = ss.place(A, b, p)
+    message = str(rec[0].message)
+    stated = float(message.split(" by ")[1].split(" ")[0])
+    kappa = float(message.split("condition ")[1].split(",")[0])
+    s = max(np.linalg.norm(A, 2), 1.0)  # place measures the miss on A / s
+    true = ss.spectrum_error(np.linalg.eigvals(A + b @ G) / s, p / s, floor=1e-12)
+    assert true > 1e-6
+    # the same to within what the closed loop's conditioning lets any eigensolver determine
+    assert abs(stated - true) <= 10 * np.finfo(float).eps * kappa
+
+
+def test_place_repeated_beyond_rank_b() -> None:
+    """A triple eigenvalue through two inputs needs a Jordan block (Schur method): placed to
+    the sqrt(eps)-like accuracy such a block allows, any shortfall reported."""
+    rng = np.random.default_rng(0)
+    A, B = rng.standard_normal((6, 6)), rng.standard_normal((6, 2))
+    p = np.array([-1.0, -1.0, -1.0, -2.0, -2.0, -3.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GeograspWarning)
+        G = ss.place(A, B, p)
+    assert ss.spectrum_error(np.linalg.eigvals(A + B @ G), p) < 1e-3
+
+
+def test_place_refuses_what_it_cannot_assign() -> None:
+    A = np.diag([-1.0, -2.0, 3.0])
+    with pytest.raises(SolverError, match=r"not controllable.*eigenvalue\(s\) 3 cannot"):
+        ss.place(A, np.array([[1.0], [1.0], [0.0]]), [-1.0, -2.0, -3.0])
+    # a long request far from the open loop through few inputs: no gain comes within 10 %
+    rng = np.random.default_rng(32)
+    A, B = rng.standard_normal((30, 30)) / np.sqrt(30), rng.standard_normal((30, 2))
+    k = np.arange(15)
+    p = np.concatenate([-(1 + k / 30) + 1j * (1 + k / 30), -(1 + k / 30) - 1j * (1 + k / 30)])
+    with pytest.raises(SolverError, match="eigenvectors have condition"):
+        ss.place(A, B, p)
 
 
 def test_bad_input_messages() -> None:
