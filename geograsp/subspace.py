@@ -39,7 +39,9 @@ System Theory*, 1992):
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -278,12 +280,51 @@ def _warn_weak_inputs(s: Array, r: int, where: str) -> None:
 # building blocks
 
 
+@dataclass
+class RankAudit:
+    """The closest call among the rank decisions made inside :func:`rank_audit`: ``decades``
+    is the smallest ``|log₁₀(σ/τ)|`` of a singular value ``σ`` against its threshold ``τ``
+    (``inf`` when no decision was made). A decision within :data:`RANK_BAND` of its threshold
+    may flip under rounding (another BLAS thread count) or a tolerance a decade away."""
+
+    decades: float = float("inf")
+
+    @property
+    def close(self) -> bool:
+        """A decision fell within :data:`RANK_BAND` of its threshold (either side)."""
+        return self.decades < float(np.log10(RANK_BAND))
+
+
+_AUDIT: ContextVar[RankAudit | None] = ContextVar("geograsp_rank_audit", default=None)
+
+
+@contextmanager
+def rank_audit() -> Iterator[RankAudit]:
+    """Record how close the iterative algorithms' rank decisions come to their thresholds
+    (V*, S*, R_V, friends): ``with rank_audit() as audit: ...; audit.close``."""
+    audit = RankAudit()
+    token = _AUDIT.set(audit)
+    try:
+        yield audit
+    finally:
+        _AUDIT.reset(token)
+
+
+def _audit(s: Array, atol: float) -> None:
+    audit = _AUDIT.get()
+    if audit is not None and atol > 0:
+        pos = s[s > 0]
+        if pos.size:
+            audit.decades = min(audit.decades, float(np.min(np.abs(np.log10(pos / atol)))))
+
+
 def _orth_abs(M: Array, atol: float) -> Array:
     """Orthonormal basis of ``im M`` keeping singular values above the absolute ``atol``."""
     n = M.shape[0]
     if M.shape[1] == 0 or n == 0:
         return np.zeros((n, 0))
     U, s, _ = np.linalg.svd(M, full_matrices=False)
+    _audit(s, atol)
     r = int(np.sum(s > atol))
     return U[:, :r].copy()
 
@@ -294,6 +335,7 @@ def _kernel_abs(M: Array, atol: float) -> Array:
     if M.shape[0] == 0 or n == 0:
         return np.eye(n)
     _, s, Vt = np.linalg.svd(M, full_matrices=True)
+    _audit(s, atol)
     r = int(np.sum(s > atol))
     return Vt[r:].T.copy()
 

@@ -95,3 +95,91 @@ def test_an_ambiguous_rank_is_a_typed_error_naming_both_singular_values() -> Non
     with pytest.raises(NumericalError, match=r"ambiguous rank of J: σ_3 = 1e-08 .*σ_4 = 1e-17"):
         ss.decide_rank(s, 1.0, 1e-9, "J")
     assert ss.decide_rank(s[[0, 1, 3]], 1.0, 1e-9, "J").rank == 2
+
+
+def test_a_fuzzed_batch_table_obeys_the_identities(tmp_path: Path) -> None:
+    """A batch over 40 fuzzed grasps: every analysed row's columns obey the identities between
+    the kernel dimensions (``t`` force rows, ``d`` = 3 or 6 object coordinates), and
+    its dimensions equal the oracle's for the same grasp; refused grasps are rows with a
+    typed cause, not internal errors."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    from geograsp.model import build_model, parse_scene
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    paths, meta = [], {}
+    for seed in range(40):
+        data, origin = fuzz_analysis.random_scene(seed)
+        urdf = data["robot"].get("urdf")
+        if urdf and not Path(urdf).is_absolute() and (origin.parent / urdf).exists():
+            data["robot"]["urdf"] = str((origin.parent / urdf).resolve())
+        p = tmp_path / f"grasp{seed:03d}.yaml"
+        p.write_text(yaml.safe_dump(data, sort_keys=False))
+        paths.append(p)
+        meta[str(p)] = (data, origin, 3 if "plane" in data else 6)
+    spec = tmp_path / "fuzz.yaml"
+    spec.write_text(yaml.safe_dump({"scenes": [str(p) for p in paths]}))
+    run_batch(load_spec(spec), tmp_path / "fuzz.parquet", quiet=True)
+    table = pq.read_table(tmp_path / "fuzz.parquet").to_pylist()
+    assert len(table) == 40
+    for r in table:
+        assert r["status"] == "ok" or "internal error" not in r["error"], r["error"]
+    # rows whose analysis ran (a grasp may still fail later, in synthesis)
+    analysed = [r for r in table if r["dim_ker_G"] is not None]
+    assert len(analysed) >= 20
+    for r in analysed:
+        data, origin, d = meta[r["scene"]]
+        gm = build_model(parse_scene(data, origin))
+        lin = gm.linearize()
+        J, G = lin.J, lin.G
+        t, nv = J.shape  # force rows and joints, as the model built them
+        kj, kjt, kg, kgt = r["dim_ker_J"], r["dim_ker_JT"], r["dim_ker_G"], r["dim_ker_GT"]
+        rank_J, rank_G = t - kjt, t - kg
+        assert rank_G == d - kgt, r  # one rank of G, seen from both sides
+        assert kg - kjt <= r["dim_internal_forces"] <= kg, r  # R_ti ⊆ ker G, ker Jᵀ∩ker G ⊆ ker Jᵀ
+        assert max(0, rank_J + rank_G - t) <= r["dim_coordinated"] <= min(rank_J, rank_G), r
+        assert r["H1"] == (kgt == 0), r
+        assert r["defective"] == (kjt > 0), r
+        assert not r["hyperstatic"] or (kg > 0 and kjt > 0), r
+        assert kj + rank_J == nv, r
+        # the same numbers as the independent oracle on the same grasp
+        oJ = fuzz_analysis._rank(J, float(np.linalg.norm(J, 2)))
+        oG = fuzz_analysis._rank(G, float(np.linalg.norm(G, 2)))
+        both = fuzz_analysis._rank(
+            np.hstack([fuzz_analysis._orth(J), fuzz_analysis._orth(G.T)]), 1.0
+        )
+        assert (rank_J, rank_G) == (oJ, oG), r
+        assert r["dim_internal_forces"] == both - oG, r
+        assert r["dim_coordinated"] == oJ + oG - both, r
+
+
+def test_a_vstar_verdict_rounding_could_flip_is_flagged() -> None:
+    """Fuzz grasp 1 (Baxter, stiffnesses from 4e-3 to 8e4 N/m): R_V*'s rank decisions fall
+    within a factor 4 of their threshold; one BLAS thread, or a model built after other tests
+    (A differing by 1e-14 relative), found the fixed eigenvalue +1.19 (unstable) where the
+    other found none, and the synthesis then failed inside the friend with 'V: expected an
+    (A, im B)-controlled invariant' (the repaired route used Theorem 1 although B ≠ βK).
+    Now the verdict is either ambiguous (tolerance probes disagree) or flagged fragile (its
+    rank margin under FRAGILE_DECADES), and the synthesis designs through the repair."""
+    from threadpoolctl import threadpool_limits
+
+    from geograsp.analysis.analyze import analyze, format_analysis
+    from geograsp.analysis.decoupling import FRAGILE_DECADES
+    from geograsp.analysis.synthesis import synthesize
+    from geograsp.model import build_model, parse_scene
+
+    data, origin = fuzz_analysis.random_scene(1)
+    gm = build_model(parse_scene(data, origin))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    for threads in (1, 2):
+        with threadpool_limits(threads):
+            a = analyze(lin, sizes, repair=True)
+            assert a.vstar.rank_margin < FRAGILE_DECADES
+            text = format_analysis(a)
+            if a.vstar.ambiguity is not None:
+                assert "numerically ambiguous" in text and not a.by_Vstar
+            else:
+                assert "rounding may change this verdict" in text
+            ctrl = synthesize(lin, a, allow_repair=True, sizes=sizes)
+            assert ctrl.route in ("repaired", "vstar")
+            assert ctrl.invariance_residual < 1e-6

@@ -15,6 +15,7 @@ and the floor :math:`\kappa_i = 10^{-2}\lambda_{\min}(K_i^0)`.
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -26,7 +27,7 @@ import scipy.linalg as sla
 
 from geograsp import subspace as ss
 from geograsp._text import format_spectrum
-from geograsp.analysis.decoupling import VstarTest, vstar_test
+from geograsp.analysis.decoupling import FRAGILE_DECADES, VstarTest, vstar_test
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import (
     Classification,
@@ -482,6 +483,10 @@ def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
             "fixed_internal_eigenvalues": [
                 [float(z.real), float(z.imag)] for z in a.vstar.fixed_internal
             ],
+            "vstar_ambiguity": a.vstar.ambiguity,
+            "vstar_rank_margin_decades": (
+                None if math.isinf(a.vstar.rank_margin) else float(a.vstar.rank_margin)
+            ),
         },
         "stiffness_repair": rep,
         "timings": a.timings,
@@ -517,6 +522,15 @@ def format_analysis(a: GraspAnalysis) -> str:
         f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
         f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
         f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}",
+        *([] if a.vstar.ambiguity is None else [f"  {a.vstar.ambiguity}: not used"]),
+        *(
+            [
+                f"  its rank decisions come within {a.vstar.rank_margin:.1f} decades of their "
+                "threshold: rounding may change this verdict"
+            ]
+            if a.vstar.ambiguity is None and a.vstar.rank_margin < FRAGILE_DECADES
+            else []
+        ),
         *(
             []
             if a.damping.holds

@@ -21,12 +21,13 @@ are stable with a margin.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from geograsp import subspace as ss
 from geograsp.analysis.linear import LinearModel
+from geograsp.errors import NumericalError
 
 Array = np.ndarray
 
@@ -53,6 +54,12 @@ def theorem1_subspace(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) 
     return ss.orth(S, rtol) if S.shape[1] else S
 
 
+FRAGILE_DECADES: float = 1.0
+"""A V* verdict whose closest rank decision is within this many decades of its threshold is
+reported as one rounding may change (seen: decisions at 0.6 and 4 times the threshold flipped
+between one and two BLAS threads on a grasp with stiffnesses over seven decades)."""
+
+
 @dataclass(frozen=True)
 class VstarTest:
     """Decoupled internal-force control beyond H2, through V*(A, im B_tau, ker E_uc).
@@ -66,6 +73,14 @@ class VstarTest:
         stable: the fixed internal eigenvalues are stable with the margin.
         friend: the least-squares friend of V* it was computed with (its ``R`` is R_V*, its
             ``U`` the inputs acting inside V*); the synthesis reuses it when S = V*.
+        ambiguity: ``None``, or why the verdict could not be decided (a rank decision near
+            its threshold that changes the verdict a decade of tolerance away); then
+            ``solvable`` and ``stable`` are False.
+        rank_margin: how close the closest rank decision behind V* and R_V* came to its
+            threshold [decades]: below :data:`FRAGILE_DECADES` the verdict rests on a
+            decision that rounding at the level of the model's own (1e-14 relative, e.g.
+            another BLAS thread count) has been seen to flip, even when the tolerance probes
+            agree; the report says so.
     """
 
     Vstar: Array
@@ -76,6 +91,8 @@ class VstarTest:
     solvable: bool
     stable: bool
     friend: ss.Friend = field(repr=False)
+    ambiguity: str | None = None
+    rank_margin: float = float("inf")
 
 
 def output_reachable_rank(
@@ -130,7 +147,56 @@ def vstar_test(
     image: Array | None = None,
 ) -> VstarTest:
     """Run the general solvability test (see module docstring); ``image``: an orthonormal
-    basis of ``im E_ti`` (:attr:`InternalForces.output_basis`) for a unit-free rank test."""
+    basis of ``im E_ti`` (:attr:`InternalForces.output_basis`) for a unit-free rank test.
+
+    The iterations behind V* and R_V* decide ranks against ``rtol``. When one of those
+    decisions falls within :data:`~geograsp.subspace.RANK_BAND` of its threshold
+    (:func:`~geograsp.subspace.rank_audit`; on grasps whose stiffnesses span many decades),
+    the test is repeated at ``rtol/10`` and ``10·rtol``: if the verdict (solvable, stable)
+    changes, the test is *ambiguous* (:attr:`VstarTest.ambiguity` says how) and reports
+    neither solvable nor stable, rather than a verdict that rounding could flip."""
+    with ss.rank_audit() as audit:
+        vt = _vstar_once(lin, E_uc, E_ti, rtol, stab_rtol, image)
+    vt = replace(vt, rank_margin=audit.decades)
+    if not audit.close:
+        return vt
+    runs: list[tuple[float, VstarTest | None]] = [(rtol, vt)]
+    for rt in (rtol / 10, rtol * 10):
+        try:
+            runs.append((rt, _vstar_once(lin, E_uc, E_ti, rt, stab_rtol, image)))
+        except NumericalError:
+            runs.append((rt, None))
+    verdicts = {(r.solvable, r.stable) if r is not None else None for _, r in runs}
+    if len(verdicts) == 1:
+        return vt
+    runs.sort(key=lambda x: x[0])
+
+    def said(r: VstarTest | None) -> str:
+        if r is None:
+            return "an ambiguous rank"
+        return (
+            f"dim V* {r.Vstar.shape[1]}, dim R_V* {r.R_Vstar.shape[1]}, "
+            f"{'solvable' if r.solvable else 'not solvable'}, "
+            f"{'stable' if r.stable else 'unstable'}"
+        )
+
+    why = "; ".join(f"rtol {rt:.0e}: {said(r)}" for rt, r in runs)
+    return replace(
+        vt,
+        solvable=False,
+        stable=False,
+        ambiguity=f"the V* test is numerically ambiguous on this grasp ({why})",
+    )
+
+
+def _vstar_once(
+    lin: LinearModel,
+    E_uc: Array,
+    E_ti: Array,
+    rtol: float,
+    stab_rtol: float,
+    image: Array | None,
+) -> VstarTest:
     kerE = ss.kernel(E_uc, rtol) if np.any(E_uc) else np.eye(lin.n)
     V = ss.max_controlled_invariant(lin.A, lin.B_tau, kerE, rtol)
     fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol, assign=False)
@@ -148,11 +214,3 @@ def vstar_test(
         else True,
         friend=fr,
     )
-
-
-__all__ = [
-    "VstarTest",
-    "output_reachable_rank",
-    "theorem1_subspace",
-    "vstar_test",
-]

@@ -129,6 +129,23 @@ def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
 
 
+def _why_not(a: GraspAnalysis) -> str:
+    """Why neither route decouples: the failed hypotheses of Theorem 1 and the V* verdict."""
+    failed = [
+        n
+        for n, h in (("H1", a.H1), ("H2", a.H2), ("proportional damping", a.damping))
+        if not h.holds
+    ]
+    if a.vstar.ambiguity is not None:
+        vstar = a.vstar.ambiguity
+    elif not a.vstar.solvable:
+        vstar = "E_ti R_V* ≠ im E_ti (V* test)"
+    else:
+        vstar = "the fixed internal eigenvalues of V* are unstable (V* test)"
+    verb = "fails" if len(failed) == 1 else "fail"
+    return f"{' and '.join(failed)} {verb} (Theorem 1) and {vstar}"
+
+
 def _tracked_basis(a: GraspAnalysis) -> Array:
     return a.internal.basis
 
@@ -213,23 +230,18 @@ def synthesize(
         lin = repaired_model(lin, a.repair.K, sizes or [1] * lin.t)
         a = analyze(lin, sizes, repair=False)
         route = "repaired"
-        S = theorem1_subspace(lin, a.rigid.Gamma_uc)
-    else:
-        failed = [
-            n
-            for n, h in (("H1", a.H1), ("H2", a.H2), ("proportional damping", a.damping))
-            if not h.holds
-        ]
-        why = (
-            f"{' and '.join(failed)} {'fails' if len(failed) == 1 else 'fail'} (Theorem 1) and "
-            + (
-                "E_ti R_V* ≠ im E_ti (V* test)"
-                if not a.vstar.solvable
-                else "the fixed internal eigenvalues of V* are unstable (V* test)"
+        if a.by_H2:
+            S = theorem1_subspace(lin, a.rigid.Gamma_uc)
+        elif a.by_Vstar:
+            S = a.vstar.Vstar  # the repair restores H2, but B ≠ βK: V* of the repaired model
+        else:
+            raise SolverError(
+                "decoupled internal-force control is not possible: the stiffness repair "
+                f"restores H2 but {_why_not(a)}"
             )
-        )
+    else:
         hint = "; --repair proposes the nearest admissible stiffness" if not allow_repair else ""
-        raise SolverError(f"decoupled internal-force control is not possible: {why}{hint}")
+        raise SolverError(f"decoupled internal-force control is not possible: {_why_not(a)}{hint}")
     B = lin.B_tau
     A = lin.A
     E_ti = a.internal.E_ti
