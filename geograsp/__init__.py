@@ -12,6 +12,7 @@ from geograsp.errors import (
     SceneError,
     SolverError,
 )
+from geograsp.threads import blas_threads
 
 __version__ = "0.1.0"
 
@@ -24,4 +25,5 @@ __all__ = [
     "SceneError",
     "SolverError",
     "__version__",
+    "blas_threads",
 ]

@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp.errors import GeograspWarning, InputError, NumericalError, SolverError
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -510,6 +511,7 @@ def _matrix_dim_check(A: Array, B: Array) -> None:
 # invariants
 
 
+@single_threaded
 def reachable_subspace(A: object, B: object, rtol: float = RTOL) -> Array:
     r"""Reachable subspace :math:`\langle A \mid \operatorname{im} B\rangle`, the smallest
     A-invariant subspace containing ``im B`` (iteration ``W ← im B + A W``)."""
@@ -542,6 +544,7 @@ def max_invariant(A: object, K: object, rtol: float = RTOL) -> Array:
     return max_controlled_invariant(a, np.zeros((a.shape[0], 0)), K, rtol)
 
 
+@single_threaded
 def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL) -> Array:
     r""":math:`\mathcal{V}^*(A, \operatorname{im}B, \mathcal{K})`: the largest
     :math:`(A,\operatorname{im}B)`-controlled invariant contained in :math:`\mathcal{K}`.
@@ -572,6 +575,7 @@ def _vstar(a: Array, b: Array, k: Array, rtol: float) -> Array:
         v = v_new
 
 
+@single_threaded
 def min_conditioned_invariant(A: object, C: object, D: object, rtol: float = RTOL) -> Array:
     r""":math:`\mathcal{S}^*(A, \mathcal{C}, \operatorname{im}D)`: the smallest
     :math:`(A, \mathcal{C})`-conditioned invariant containing ``im D``.
@@ -606,6 +610,7 @@ def is_controlled_invariant(A: object, B: object, V: object, rtol: float = 1e-7)
     return contains(subspace_sum(v, b), a @ v, rtol) if v.shape[1] else True
 
 
+@single_threaded
 def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
     r""":math:`\mathcal{R}_\mathcal{V}`: the reachable subspace on a controlled invariant
     :math:`\mathcal{V}`, computed as :math:`\mathcal{V} \cap \mathcal{S}^*(A, \mathcal{V},
@@ -729,6 +734,7 @@ def _controllable_split(
     return rc, complement(rc) if rc.shape[1] < a.shape[0] else np.zeros((a.shape[0], 0))
 
 
+@single_threaded
 def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     """Gain ``G`` with ``eig(A + B G) = poles`` for a controllable pair (A, B).
 
@@ -1239,6 +1245,7 @@ LQR_GAIN_BUDGET = 1e3
 ``‖G_b‖ ‖B_b‖ / ‖A_b‖``."""
 
 
+@single_threaded
 def lqr(
     A: object,
     B: object,
@@ -1346,6 +1353,7 @@ def _lqr_balanced(
     return -(bn.T @ P) / rho, ev
 
 
+@single_threaded
 def lqr_gain(
     A: object, B: object, margin: float | None = None, omega: float | None = None
 ) -> Array:
@@ -1497,6 +1505,7 @@ def _default_poles(M: Array) -> Array:
     return butterworth(M.shape[0], time_scale(M))
 
 
+@single_threaded
 def friend(
     A: object,
     B: object,
@@ -1720,6 +1729,7 @@ def external_fixed_eigenvalues(A: object, B: object, V: object, rtol: float = RT
     return friend(A, B, V, rtol=rtol, assign=False).external_fixed
 
 
+@single_threaded
 def invariant_zeros(A: object, B: object, C: object, rtol: float = RTOL) -> Array:
     r"""Invariant zeros of (A, B, C): the fixed internal eigenvalues of
     :math:`\mathcal{V}^*(A, \operatorname{im}B, \ker C)`."""
@@ -1755,6 +1765,7 @@ def is_externally_stabilizable(
     return is_stable(external_fixed_eigenvalues(a, B, V, rtol), _norm2(a), stab_rtol)
 
 
+@single_threaded
 def max_stabilizable_controlled_invariant(
     A: object, B: object, K: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
 ) -> Array:
@@ -1793,6 +1804,7 @@ class DecouplingTest:
     Vstar: Array
 
 
+@single_threaded
 def disturbance_decoupling(
     A: object, B: object, D: object, E: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
 ) -> DecouplingTest:

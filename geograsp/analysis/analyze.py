@@ -44,6 +44,7 @@ from geograsp.analysis.structure import (
     rigid_body,
 )
 from geograsp.errors import NumericalError, SolverError
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -270,6 +271,7 @@ def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _Repai
     return _RepairProgram(prob, slots, x, weight, target, floor, constraint, maps, offsets, entries)
 
 
+@single_threaded
 def repair_stiffness(
     lin: LinearModel,
     Gamma_uc: Array,
@@ -358,6 +360,7 @@ def repaired_model(lin: LinearModel, K: Array, sizes: list[int]) -> LinearModel:
     )
 
 
+@single_threaded
 def analyze(
     lin: LinearModel,
     sizes: list[int] | None = None,

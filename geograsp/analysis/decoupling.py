@@ -28,6 +28,7 @@ import numpy as np
 from geograsp import subspace as ss
 from geograsp.analysis.linear import LinearModel
 from geograsp.errors import NumericalError
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -138,6 +139,7 @@ def output_reachable_rank(
     return got, target, gap
 
 
+@single_threaded
 def vstar_test(
     lin: LinearModel,
     E_uc: Array,

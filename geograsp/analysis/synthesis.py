@@ -45,6 +45,7 @@ from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
 from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
 from geograsp.analysis.linear import LinearModel
 from geograsp.errors import InputError, SolverError
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -189,6 +190,7 @@ def _within_budget(gain: Array, B: Array, norm_A: float) -> bool:
     return float(np.linalg.norm(gain, 2) * np.linalg.norm(B, 2)) <= bound
 
 
+@single_threaded
 def synthesize(
     lin: LinearModel,
     analysis: GraspAnalysis | None = None,
@@ -311,6 +313,7 @@ def synthesize(
     )
 
 
+@single_threaded
 def baseline(
     lin: LinearModel,
     analysis: GraspAnalysis | None = None,

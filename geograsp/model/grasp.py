@@ -31,6 +31,7 @@ from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError, SolverError
 from geograsp.model.robot import Robot, load_robot
 from geograsp.model.scene import Scene, contact_matrices
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -186,6 +187,7 @@ class GraspModel(GraspDimensions):
     object_position: Array
     object_rotation: Array
 
+    @single_threaded
     def linearize(self, geometric: bool = False) -> LinearModel:
         """Eq. (1) at q0. The paper neglects the variation of J, G and gravity under the
         preload; ``geometric=True`` adds it (``K_geo`` from the nonlinear plant's kinematic
@@ -383,6 +385,7 @@ def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array,
     raise _no_distance(d)
 
 
+@single_threaded
 def build_model(scene: Scene) -> GraspModel:
     """Build the grasp model of a scene (robot loaded through the process cache).
 

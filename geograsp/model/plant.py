@@ -36,6 +36,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp.model.grasp import GRAVITY, PLANAR_DOFS, GraspModel, skew
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -254,6 +255,7 @@ class GraspPlant:
         return A
 
 
+@single_threaded
 def build_plant(gm: GraspModel) -> GraspPlant:
     """The nonlinear plant of a grasp model (a fresh combined Pinocchio model)."""
     import pinocchio as pin

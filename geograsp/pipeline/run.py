@@ -14,6 +14,7 @@ from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError
 from geograsp.model import GraspModel, build_model, load_scene
 from geograsp.pipeline.simulate import DIVERGED, Simulation, simulate_linear, simulate_nonlinear
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -28,6 +29,7 @@ class Run:
     simulation: Simulation
 
 
+@single_threaded
 def run_scene(
     scene: str | Path | GraspModel,
     controller: str = "decoupled",

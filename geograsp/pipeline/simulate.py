@@ -26,6 +26,7 @@ import scipy.linalg as sla
 from geograsp.analysis.synthesis import Controller, augmented_loop
 from geograsp.errors import InputError
 from geograsp.model.grasp import GraspModel
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -138,6 +139,7 @@ def _metrics(
     )
 
 
+@single_threaded
 def simulate_linear(
     ctrl: Controller,
     gm: GraspModel,
@@ -219,6 +221,7 @@ def _check_times(duration: float, dt: float) -> None:
         raise InputError("--duration", duration, f"at most {5e6 * dt:g} s at dt = {dt:g} s")
 
 
+@single_threaded
 def simulate_nonlinear(
     ctrl: Controller,
     gm: GraspModel,
