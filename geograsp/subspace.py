@@ -1259,21 +1259,26 @@ def lqr(
     Weights come from the system's own scales: with the balancing ``D`` of ``A`` (exact powers
     of two), ``Q = D⁻²`` (unit weight on the balanced state) and ``R = (‖D⁻¹B‖₂/ω)² I`` with
     ``ω`` the time scale (default :func:`time_scale` of ``A``, the RMS modulus of its nonzero
-    eigenvalues). The Riccati equation is solved for ``A + margin·I``. The default margin is the
-    largest of :data:`LQR_MARGINS` ``· ω`` whose gain stays within :data:`LQR_GAIN_BUDGET` of
-    the plant's own (balanced ``‖G_b‖ ‖B_b‖ / ‖A_b‖``) and that the pair can meet, else the
-    smallest: where the spectrum
+    eigenvalues). The Riccati equation is solved for ``A + margin·I``.
+
+    The margin a pair can meet is bounded by the eigenvalues no input moves (those of ``A`` on
+    the complement of the reachable subspace): ``margin < −max Re λ_u``, computed directly.
+    The default margin is the largest of :data:`LQR_MARGINS` ``· ω``, each clipped at half
+    that bound, whose gain stays within :data:`LQR_GAIN_BUDGET` of the plant's own (balanced
+    ``‖G_b‖ ‖B_b‖ / ‖A_b‖``), else the smallest: so a slow fixed mode lowers the margin to what
+    it allows, on any unit scale, instead of failing the design. Where the spectrum
     spans decades, ω is set by the fastest modes, and a margin of 10 % of it drags the slow
     ones so far left that the gain grows by 1e5 and more (stiff contacts on light links). This
     keeps gains of the order of the plant's own (a Butterworth pattern through few inputs can
     need 1e5 times more).
 
-    ``margin`` may also be a sequence, tried in turn the same way; ``accept(G)`` (``G`` the
-    gain in the original coordinates) then replaces the budget test. The last margin is taken
-    whatever its gain.
+    ``margin`` may also be a sequence, clipped and tried in turn the same way; ``accept(G)``
+    (``G`` the gain in the original coordinates) then replaces the budget test. The last margin
+    is taken whatever its gain.
 
     Raises:
-        SolverError: the pair is not stabilizable with that margin (with the last of them).
+        SolverError: the pair is not stabilizable (naming the eigenvalue no input moves), or a
+            given margin is beyond the bound (naming it and the bound).
     """
     a = _square(A)
     n = a.shape[0]
@@ -1288,26 +1293,76 @@ def lqr(
     bn = b / d[:, None]
     nb = _norm2(bn)
     rho = (nb / om) ** 2 or 1.0
-    if margin is None:
-        alphas = [f * om for f in LQR_MARGINS]
-    elif isinstance(margin, (int, float)):
-        alphas = [float(margin)]
-    else:
-        alphas = [float(m) for m in margin]
-    for k, alpha in enumerate(alphas):
-        last = k == len(alphas) - 1
+    cap, blocking = _margin_limit(ab0, bn)
+    reach = (
+        f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs, so the "
+        f"largest margin possible is {cap:.3g}"
+    )
+    if not cap > STAB_RTOL * _norm2(ab0):
+        # by the rank decision no margin is reachable; a nearly unreachable mode may still be
+        # moved (at a large gain): try the smallest margin, and say which eigenvalue blocks
+        cap = float("inf")
+        reach = f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs"
+
+    def solve(alpha: float) -> tuple[Array, Array]:
+        return _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
+
+    def ok(Gb: Array) -> bool:
+        return accept(Gb / d[None, :]) if accept is not None else _in_budget(Gb, ab0, nb)
+
+    if isinstance(margin, (int, float)):
+        alpha = float(margin)
+        if alpha >= cap:
+            raise SolverError(f"lqr: margin {alpha:.3g} is out of reach: {reach}")
         try:
-            Gb, ev = _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
-        except SolverError:
-            if last:
-                raise
-            continue  # not stabilizable with this margin: a smaller one may be
-        if last:
-            break
-        if accept(Gb / d[None, :]) if accept is not None else _in_budget(Gb, ab0, nb):
-            break
+            Gb, ev = solve(alpha)
+        except SolverError as e:
+            raise SolverError(f"{e}; {reach}" if blocking.size else str(e)) from None
+    else:
+        span = [f * om for f in LQR_MARGINS] if margin is None else [float(m) for m in margin]
+        # the list clipped at half the bound (closer, the shifted Hamiltonian would approach
+        # the imaginary axis): the largest margin the pair can meet is then always tried
+        alphas = sorted({min(a, cap / 2) for a in span}, reverse=True)
+        try:
+            alpha, Gb, ev = _first_in_budget(solve, ok, alphas)
+        except SolverError as e:
+            raise SolverError(f"{e}; {reach}" if blocking.size else str(e)) from None
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
     return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
+
+
+def _margin_limit(ab: Array, bn: Array) -> tuple[float, Array]:
+    """The largest stability margin any feedback can give ``(ab, bn)``: ``−max Re λ`` over the
+    eigenvalues of ``ab`` on the complement of its reachable subspace (those no input moves),
+    with them; ``inf`` and none for a reachable pair."""
+    if not bn.shape[1]:
+        ev = np.linalg.eigvals(ab)
+        return float(-np.max(ev.real)), ev
+    _, Ru = _controllable_split(ab, bn, RTOL)
+    if not Ru.shape[1]:
+        return float("inf"), np.zeros(0, dtype=complex)
+    ev = np.linalg.eigvals(Ru.T @ ab @ Ru)
+    return float(-np.max(ev.real)), ev[ev.real >= np.max(ev.real) - 1e-9 * max(1.0, _norm2(ab))]
+
+
+def _first_in_budget(
+    solve: Callable[[float], tuple[Array, Array]],
+    ok: Callable[[Array], bool],
+    alphas: Sequence[float],
+) -> tuple[float, Array, Array]:
+    """The first margin of ``alphas`` (descending) whose gain ``ok`` accepts, else the last
+    (taken whatever its gain). A margin whose Riccati equation fails counts as not accepted;
+    at the last one the failure is raised."""
+    for k, alpha in enumerate(alphas):
+        try:
+            Gb, ev = solve(alpha)
+        except SolverError:
+            if k == len(alphas) - 1:
+                raise
+            continue  # a smaller margin may be met
+        if k == len(alphas) - 1 or ok(Gb):
+            break
+    return alpha, Gb, ev
 
 
 def _in_budget(Gb: Array, ab: Array, nb: float) -> bool:

@@ -474,17 +474,39 @@ def test_riccati_solvers_agree_with_scipy(seed: int) -> None:
 
 def test_lqr_default_margin_backs_off_to_what_the_pair_can_meet() -> None:
     """An uncontrollable slow mode at −0.02 next to a fast controllable one (ω ≈ 7.07): no
-    margin above 0.02 can be met, so the default takes the largest of LQR_MARGINS·ω below it
-    (0.001 ω; it raised before), while an explicit margin the pair cannot meet still raises."""
+    margin at or above 0.02 can be met (hand-derived: the mode is fixed), so the default takes
+    half of it, 0.01 (the old fixed list fell to 0.001 ω = 0.007; before that it raised), and an
+    explicit margin beyond it raises naming the eigenvalue and the bound."""
     A = np.diag([-0.02, -10.0])
     B = np.array([[0.0], [1.0]])
-    om = ss.time_scale(A)
     reg = ss.lqr(A, B)
-    assert reg.margin == pytest.approx(0.001 * om)
+    assert reg.margin == pytest.approx(0.01)
     ev = np.linalg.eigvals(A + B @ reg.G)
     assert np.all(ev.real < -reg.margin) and np.min(np.abs(ev + 0.02)) < 1e-12
-    with pytest.raises(SolverError, match=r"not stabilizable with margin 0\.5"):
+    with pytest.raises(
+        SolverError, match=r"margin 0\.5 is out of reach: the eigenvalue\(s\) -0\.02 cannot be"
+    ):
         ss.lqr(A, B, margin=0.5)
+    with pytest.raises(SolverError, match=r"not stabilizable.*eigenvalue\(s\) 0\.3 cannot"):
+        ss.lqr(np.diag([0.3, -10.0]), B)
+
+
+def test_lqr_margin_follows_the_time_unit() -> None:
+    """The same chain with time in milliseconds (A, B ×1e-3) gets the margin ×1e-3, also when
+    a fixed slow mode bounds it (the issue's case: a mode near −1/β blocked every listed
+    margin in millimetre units)."""
+    k, mass, nq = 1e5, 0.05, 4
+    L = 2 * np.eye(nq) - np.eye(nq, k=1) - np.eye(nq, k=-1)
+    A = np.block([[np.zeros((nq, nq)), np.eye(nq)], [-k / mass * L, -1e-4 * k / mass * L]])
+    B = np.vstack([np.zeros((nq, 1)), np.eye(nq)[:, [0]] / mass])
+    # a fixed mode at -1 (uncontrollable: its own state, no input)
+    A = np.block([[A, np.zeros((2 * nq, 1))], [np.zeros((1, 2 * nq)), -np.ones((1, 1))]])
+    B = np.vstack([B, np.zeros((1, 1))])
+    reg = ss.lqr(A, B)
+    assert reg.margin <= 0.5 + 1e-12
+    assert np.all(np.linalg.eigvals(A + B @ reg.G).real < -reg.margin)
+    fast = ss.lqr(A / 1e3, B / 1e3)
+    assert fast.margin == pytest.approx(reg.margin / 1e3, rel=1e-6)
 
 
 def test_lqr_margin_gain_and_reported_spectrum() -> None:

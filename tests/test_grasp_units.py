@@ -1,0 +1,112 @@
+"""Unit invariance of the grasp pipeline: the same grasp written in millimetres (and in
+milliseconds) gives the same classification, dimensions, verdicts and route, and the closed-loop
+spectrum up to the time scale.
+
+A change of units with length factor ℓ (1e3: metres → millimetres) and time factor τ (1e3:
+seconds → milliseconds), mass in kg throughout, scales each quantity by its dimension
+(derived here, independently of the library):
+
+* joint coordinates: revolute ×1, prismatic ×ℓ; object translation ×ℓ, rotation ×1;
+* contact rows: a force row's displacement ×ℓ and force ×ℓ/τ², a torsion row's rotation ×1
+  and moment ×ℓ²/τ²;
+* ``J' = D_c J D_q⁻¹``, ``G' = D_w G D_t⁻¹`` (``D_w``: object force ×ℓ/τ², moment ×ℓ²/τ²),
+  ``K' = D_t K D_c⁻¹``, ``B' = τ D_t B D_c⁻¹``, ``M' = ℓ² D⁻¹ M D⁻¹`` (kinetic energy
+  ×ℓ²/τ², velocities ×1/τ), so eigenvalues [1/s] scale by 1/τ.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geograsp import subspace as ss
+from geograsp.analysis.analyze import analyze
+from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.synthesis import synthesize
+from geograsp.model import build_model, load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
+
+
+def rescaled(lin: LinearModel, gm, ell: float, tau: float) -> LinearModel:  # type: ignore[no-untyped-def]
+    prismatic = np.zeros(lin.nv, dtype=bool)
+    model = gm.robot.model
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nv == 1 and "P" in joint.shortname().replace("Planar", ""):
+            prismatic[joint.idx_v] = True
+    Dq = np.where(prismatic, ell, 1.0)
+    planar = lin.d == 3
+    # object coordinates: translations first (x, y[, z]), then rotations
+    n_tr = 2 if planar else 3
+    Du = np.array([ell] * n_tr + [1.0] * (lin.d - n_tr))
+    Dw = np.array([ell / tau**2] * n_tr + [ell**2 / tau**2] * (lin.d - n_tr))
+    Dc, Dt = [], []
+    for c in gm.contacts:
+        for row in c.directions:  # a twist/wrench direction: a torsion row has no linear part
+            torsion = bool(np.allclose(row[:3], 0.0))
+            Dc.append(1.0 if torsion else ell)
+            Dt.append(ell**2 / tau**2 if torsion else ell / tau**2)
+    Dc_, Dt_ = np.array(Dc), np.array(Dt)
+    D = lambda v: np.diag(v)  # noqa: E731
+    iD = lambda v: np.diag(1.0 / v)  # noqa: E731
+    return LinearModel.from_matrices(
+        J=D(Dc_) @ lin.J @ iD(Dq),
+        G=D(Dw) @ lin.G @ iD(Dt_),
+        K=D(Dt_) @ lin.K @ iD(Dc_),
+        B=tau * D(Dt_) @ lin.B @ iD(Dc_),
+        Mh=ell**2 * iD(Dq) @ lin.Mh @ iD(Dq),
+        Mo=ell**2 * iD(Du) @ lin.Mo @ iD(Du),
+    )
+
+
+def _summary(lin: LinearModel, sizes: list[int]):  # type: ignore[no-untyped-def]
+    a = analyze(lin, sizes, repair=True)
+    cl = a.classification
+    dims = (
+        cl.dim_ker_J,
+        cl.dim_ker_JT,
+        cl.dim_ker_G,
+        cl.dim_ker_GT,
+        cl.dim_ker_JT_cap_ker_G,
+        a.internal.dim,
+        a.rigid.dim_coordinated,
+        a.rigid.Gamma_r.shape[1],
+        a.rigid.Gamma_i.shape[1],
+    )
+    verdicts = (a.H1.holds, a.H2.holds, a.damping.holds, a.by_H2, a.by_Vstar, a.solvable)
+    ctrl = synthesize(lin, a, allow_repair=True, sizes=sizes)
+    return dims, verdicts, ctrl.route, ctrl.eigenvalues
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+@pytest.mark.parametrize(("ell", "tau"), [(1e3, 1.0), (1e3, 1e3)], ids=["mm", "mm-ms"])
+def test_same_grasp_in_other_units(path: Path, ell: float, tau: float) -> None:
+    gm = build_model(load_scene(path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    d1, v1, r1, _ = _summary(lin, sizes)
+    d2, v2, r2, _ = _summary(rescaled(lin, gm, ell, tau), sizes)
+    assert d2 == d1
+    assert v2 == v1
+    assert r2 == r1
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the default design is not yet unit-covariant: LQR weights come from a power-of-two "
+    "balancing and from orthonormal bases of R_S and X/S, which change with the units (the "
+    "closed-loop spectra differ by 3-41 % between metres and millimetres)",
+)
+@pytest.mark.parametrize("path", SCENES[:1], ids=[p.stem for p in SCENES[:1]])
+def test_same_closed_loop_spectrum_in_other_units(path: Path) -> None:
+    gm = build_model(load_scene(path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    *_, ev1 = _summary(lin, sizes)
+    *_, ev2 = _summary(rescaled(lin, gm, 1e3, 1.0), sizes)
+    scale = float(np.max(np.abs(ev1)))  # eigenvalues [1/time]: ×1/τ, here τ = 1
+    assert ss.spectrum_error(ev2 / scale, ev1 / scale) < 1e-6
