@@ -25,7 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = {
     p.stem: yaml.safe_load(p.read_text())
     for p in sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
-    if p.stem != "panda_embrace_auto"  # automatic contacts: no list to take subsets of
+    # automatic contacts have no list to take subsets of; the fuzz's seeds name grasps of
+    # these four scenes (a scene added later would renumber them)
+    if p.stem in ("allegro_cylinder", "baxter_hug", "panda_embrace", "planar_squeeze")
 }
 MODELS = ("frictionless", "hard_finger", "soft_finger", "complete")
 ROWS = {"frictionless": 1, "hard_finger": 3, "soft_finger": 4, "complete": 6}
