@@ -132,7 +132,7 @@ def main() -> None:
     print("analysis + synthesis in process (best of 20)")
     print(
         f"{'scene':<18} {'nv':>3} {'contacts':>8} {'1 thread':>9} {'LAPACK':>8} {'calls':>6} "
-        f"{'ratio':>6} {'default threads':>15} {'vs peer':>8}"
+        f"{'ratio':>6} {'policy off':>11} {'vs peer':>8}"
     )
     env = dict(os.environ, GEOGRASP_BLAS_THREADS="0", _GEOGRASP_BENCH_CHILD="1")
     out = subprocess.run(
@@ -142,7 +142,7 @@ def main() -> None:
         t, lap, calls, nv, nc = in_process(name)
         print(
             f"{name:<18} {nv:>3} {nc:>8} {t * 1e3:7.2f}ms {lap * 1e3:6.2f}ms {calls:>6} "
-            f"{t / lap:6.2f} {float(dflt):13.2f}ms {PEER_MS / (t * 1e3):7.0f}x"
+            f"{t / lap:6.2f} {float(dflt):9.2f}ms {PEER_MS / (t * 1e3):7.0f}x"
         )
     print("\ncold command line (median of 5 fresh processes)")
     py = sys.executable

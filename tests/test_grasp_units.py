@@ -88,25 +88,37 @@ def test_same_grasp_in_other_units(path: Path, ell: float, tau: float) -> None:
     gm = build_model(load_scene(path))
     lin = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
-    d1, v1, r1, _ = _summary(lin, sizes)
-    d2, v2, r2, _ = _summary(rescaled(lin, gm, ell, tau), sizes)
+    d1, v1, r1, ev1 = _summary(lin, sizes)
+    d2, v2, r2, ev2 = _summary(rescaled(lin, gm, ell, tau), sizes)
     assert d2 == d1
     assert v2 == v1
     assert r2 == r1
+    if path.stem in _UNIT_DEPENDENT_S:
+        pytest.xfail(_UNIT_DEPENDENT_S_WHY)
+    # eigenvalues [1/time]: ×1/τ; compared relative to the spectrum's own size
+    scale = float(np.max(np.abs(ev1)))
+    assert ss.spectrum_error(ev2 * tau / scale, ev1 / scale) < 1e-6
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the default design is not yet unit-covariant: LQR weights come from a power-of-two "
-    "balancing and from orthonormal bases of R_S and X/S, which change with the units (the "
-    "closed-loop spectra differ by 3-41 % between metres and millimetres)",
+_UNIT_DEPENDENT_S = ("baxter_hug", "panda_embrace", "panda_embrace_auto", "planar_squeeze")
+_UNIT_DEPENDENT_S_WHY = (
+    "grasps with coordinated rigid-body motions (Γ_uc ≠ 0): the decoupling subspace S takes the "
+    "Euclidean complement of Γ_uc in object coordinates that mix metres and radians (Theorem "
+    "1's Y, and ker E_uc for V*), so S, and with it the design, changes with the length unit; "
+    "the design itself is unit-free given S (the Γ_uc = 0 grasps above are exact)"
 )
-@pytest.mark.parametrize("path", SCENES[:1], ids=[p.stem for p in SCENES[:1]])
-def test_same_closed_loop_spectrum_in_other_units(path: Path) -> None:
-    gm = build_model(load_scene(path))
-    lin = gm.linearize()
-    sizes = [c.rows for c in gm.contacts]
-    *_, ev1 = _summary(lin, sizes)
-    *_, ev2 = _summary(rescaled(lin, gm, 1e3, 1.0), sizes)
-    scale = float(np.max(np.abs(ev1)))  # eigenvalues [1/time]: ×1/τ, here τ = 1
-    assert ss.spectrum_error(ev2 / scale, ev1 / scale) < 1e-6
+
+
+def test_the_grasps_with_coordinated_motion_still_differ() -> None:
+    """Keeps the xfail list honest: with Γ_uc ≠ 0 the millimetre design differs today; when
+    the object-space metric is made physical (kinetic energy instead of Euclidean) this test
+    fails and the list above must go."""
+    for name in _UNIT_DEPENDENT_S:
+        path = ROOT / "urdf" / "scenes" / f"{name}.yaml"
+        gm = build_model(load_scene(path))
+        lin = gm.linearize()
+        sizes = [c.rows for c in gm.contacts]
+        *_, ev1 = _summary(lin, sizes)
+        *_, ev2 = _summary(rescaled(lin, gm, 1e3, 1.0), sizes)
+        scale = float(np.max(np.abs(ev1)))
+        assert ss.spectrum_error(ev2 / scale, ev1 / scale) > 1e-6, name

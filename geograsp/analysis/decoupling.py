@@ -72,8 +72,10 @@ class VstarTest:
         output_rank: ``dim E_ti R_V*``; ``target_rank``: ``dim im E_ti``.
         solvable: ``E_ti R_V* = im E_ti`` (every reachable internal force is reachable decoupled).
         stable: the fixed internal eigenvalues are stable with the margin.
-        friend: the least-squares friend of V* it was computed with (its ``R`` is R_V*, its
-            ``U`` the inputs acting inside V*); the synthesis reuses it when S = V*.
+        Vstar_design: V* in the design coordinates (:attr:`LinearModel.design`).
+        friend: the least-squares friend of V* it was computed with, in the design
+            coordinates (its ``R`` is R_V* there, its ``U`` the inputs acting inside V*, in
+            normalized input units); the synthesis reuses it when S = V*.
         ambiguity: ``None``, or why the verdict could not be decided (a rank decision near
             its threshold that changes the verdict a decade of tolerance away); then
             ``solvable`` and ``stable`` are False.
@@ -85,6 +87,7 @@ class VstarTest:
     """
 
     Vstar: Array
+    Vstar_design: Array
     R_Vstar: Array
     fixed_internal: Array
     output_rank: int
@@ -199,14 +202,17 @@ def _vstar_once(
     stab_rtol: float,
     image: Array | None,
 ) -> VstarTest:
-    kerE = ss.kernel(E_uc, rtol) if np.any(E_uc) else np.eye(lin.n)
-    V = ss.max_controlled_invariant(lin.A, lin.B_tau, kerE, rtol)
-    fr = ss.friend(lin.A, lin.B_tau, V, rtol=rtol, assign=False)
-    got, target, gap = output_reachable_rank(E_ti, fr.R, rtol, image=image)
-    scale = lin.norm_A
+    # in the unit-free design coordinates (LinearModel.design), where the synthesis reuses it
+    dc = lin.design
+    kerE = dc.subspace(ss.kernel(E_uc, rtol)) if np.any(E_uc) else np.eye(lin.n)
+    V = ss.max_controlled_invariant(dc.A, dc.B, kerE, rtol)
+    fr = ss.friend(dc.A, dc.B, V, rtol=rtol, assign=False)
+    got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
+    scale = float(np.linalg.norm(dc.A, 2))
     return VstarTest(
-        Vstar=V,
-        R_Vstar=fr.R,
+        Vstar=dc.subspace_out(V),
+        Vstar_design=V,
+        R_Vstar=dc.subspace_out(fr.R),
         fixed_internal=fr.internal_fixed,
         output_rank=got,
         target_rank=target,

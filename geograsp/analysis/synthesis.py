@@ -244,20 +244,24 @@ def synthesize(
     else:
         hint = "; --repair proposes the nearest admissible stiffness" if not allow_repair else ""
         raise SolverError(f"decoupled internal-force control is not possible: {_why_not(a)}{hint}")
-    B = lin.B_tau
-    A = lin.A
     E_ti = a.internal.E_ti
     assert E_ti is not None
     W = _tracked_basis(a)
     r = W.shape[1]
-    reuse = _same_subspace(S, a.vstar.Vstar)
-    probe = a.vstar.friend if reuse else ss.friend(A, B, S, assign=False)
+    # the design runs in unit-free coordinates (see _design_coordinates); rank and
+    # reachability are coordinate-free, so the analysis' V* test answers for S = V*
+    dc = lin.design
+    A, B, Sh = dc.A, dc.B, dc.subspace(S)
+    reuse = _same_subspace(Sh, a.vstar.Vstar_design)
+    probe = a.vstar.friend if reuse else ss.friend(A, B, Sh, assign=False)
     # the outer-loop design weights coordinates of R_S: take the basis the subspace defines
     R = ss.canonical_basis(probe.R)
     if reuse:
         got, target = a.vstar.output_rank, a.vstar.target_rank
     else:
-        got, target, _ = output_reachable_rank(E_ti, R, image=a.internal.output_basis)
+        got, target, _ = output_reachable_rank(
+            E_ti, dc.subspace_out(R), image=a.internal.output_basis
+        )
     rank_ok = bool(got == target)
     U = probe.U
     if U.shape[1] < r:
@@ -268,19 +272,22 @@ def synthesize(
     n_ext = probe.external_assigned.size
     p_in, p_ext = _split_poles(poles, R.shape[1] + r, n_ext)
     # friend: external eigenvalues of X/S (internal ones are re-placed by the outer loop)
-    fr = ss.friend(A, B, S, external=p_ext, method="lqr") if n_ext else probe
+    fr = ss.friend(A, B, Sh, external=p_ext, method="lqr") if n_ext else probe
     F0 = fr.F
-    # outer loop on R_S × R^r through B U
-    T = W.T @ E_ti
+    # outer loop on R_S × R^r through B U; the tracked output normalized and measured in the
+    # loop's own time scale ω (z_design = ω/‖T‖ z), so the units of the internal forces and of
+    # time drop out of the integrator's weights
+    T = W.T @ E_ti * dc.D[None, :]
     A_R = R.T @ (A + B @ F0) @ R
     B_R = R.T @ B @ U
-    C_R = T @ R
+    omega = ss.time_scale(A_R)  # the augmented matrix's nonzero eigenvalues are those of A_R
+    t_scale = (float(np.linalg.norm(T, 2)) or 1.0) / omega
+    C_R = (T / t_scale) @ R
     nR = R.shape[1]
     A_aug = np.block([[A_R, np.zeros((nR, r))], [-C_R, np.zeros((r, r))]])
     B_aug = np.vstack([B_R, np.zeros((r, U.shape[1]))])
+    norm_A = float(np.linalg.norm(A, 2))
     if p_in is None:
-        # the augmented matrix's nonzero eigenvalues are those of A_R: same time scale
-        omega = ss.time_scale(A_R)
         margins = (margin,) if margin is not None else MARGINS
         reg = ss.lqr(
             A_aug,
@@ -288,28 +295,44 @@ def synthesize(
             margin=[m * omega for m in margins],
             omega=omega,
             # the outer loop's own gain: F0 (the friend's) does not depend on the margin
-            accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, lin.norm_A),
+            accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, norm_A),
         )
         Gaug, placed = reg.G, reg.eigenvalues
         p_in = placed
     else:
         Gaug = ss.place(A_aug, B_aug, p_in)
         placed = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
-    G = Gaug[:, :nR] @ R.T
-    F = F0 + U @ G
-    K_z = U @ Gaug[:, nR:]
+    F_h = F0 + U @ (Gaug[:, :nR] @ R.T)
     # R_S × R^r is invariant under the augmented loop (feedback acts through B U, im B U ⊆ R_S):
     # its spectrum is the placed one plus that of A + B F on X / R_S
     if nR < lin.n:
         Zq = ss.complement(R)
-        ev = _sorted(np.concatenate([placed, np.linalg.eigvals(Zq.T @ (A + B @ F) @ Zq)]))
+        ev = _sorted(np.concatenate([placed, np.linalg.eigvals(Zq.T @ (A + B @ F_h) @ Zq)]))
     else:
         ev = placed
+    # back to the model's coordinates: x = D x̂, τ = τ̂ / c (c the input column norms), and the
+    # integrator of W^T e_ti instead of its normalized copy
+    F = dc.gain_out(F_h)
+    K_z = dc.input_out(U @ Gaug[:, nR:]) / t_scale
     resid = invariance_residual(lin, F, S)
     err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
     fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
     return Controller(
-        "decoupled", route, lin, F, K_z, T, W, U, S, R, ev, _sorted(fixed), resid, rank_ok, err
+        "decoupled",
+        route,
+        lin,
+        F,
+        K_z,
+        W.T @ E_ti,
+        W,
+        ss.orth(dc.input_out(U)),
+        S,
+        dc.subspace_out(R),
+        ev,
+        _sorted(fixed),
+        resid,
+        rank_ok,
+        err,
     )
 
 
