@@ -1252,6 +1252,7 @@ def lqr(
     margin: float | Sequence[float] | None = None,
     omega: float | None = None,
     accept: Callable[[Array], bool] | None = None,
+    balance: bool = True,
 ) -> Regulator:
     r"""Linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a guaranteed
     stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
@@ -1272,6 +1273,10 @@ def lqr(
     keeps gains of the order of the plant's own (a Butterworth pattern through few inputs can
     need 1e5 times more).
 
+    ``balance=False`` takes ``Q = I`` in the given coordinates (``D = I``): for coordinates
+    that are already unit-free, where the design must not depend on which orthonormal basis
+    of a subspace it is given (balancing is not rotation invariant).
+
     ``margin`` may also be a sequence, clipped and tried in turn the same way; ``accept(G)``
     (``G`` the gain in the original coordinates) then replaces the budget test. The last margin
     is taken whatever its gain.
@@ -1288,7 +1293,7 @@ def lqr(
     om = time_scale(a) if omega is None else float(omega)
     # solve in the balanced coordinates x = D x_b, where the weight is the identity: the
     # same problem as Q = D⁻² in the original ones, but a well-conditioned Hamiltonian
-    d = _balance(a)
+    d = _balance(a) if balance else np.ones(n)
     ab0 = a * (1.0 / d)[:, None] * d[None, :]
     bn = b / d[:, None]
     nb = _norm2(bn)
@@ -1410,10 +1415,14 @@ def _lqr_balanced(
 
 @single_threaded
 def lqr_gain(
-    A: object, B: object, margin: float | None = None, omega: float | None = None
+    A: object,
+    B: object,
+    margin: float | None = None,
+    omega: float | None = None,
+    balance: bool = True,
 ) -> Array:
     """The gain ``G`` of :func:`lqr`."""
-    return lqr(A, B, margin, omega).G
+    return lqr(A, B, margin, omega, balance=balance).G
 
 
 def _sorted(ev: Array) -> Array:
@@ -1570,6 +1579,7 @@ def friend(
     rtol: float = RTOL,
     assign: bool = True,
     method: str = "place",
+    lqr_balance: bool = True,
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
@@ -1593,6 +1603,9 @@ def friend(
         rtol: rank tolerance.
         method: for a block without a requested list: ``place`` (the Butterworth default) or
             ``lqr`` (:func:`lqr_gain`, smaller gains on weakly actuated blocks).
+        lqr_balance: with ``method="lqr"``, balance each block before weighting it
+            (:func:`lqr`'s ``balance``); False for unit-free coordinates, where the design then
+            depends on the subspaces alone, not on the bases the friend picks for them.
         assign: when False, return the least-squares friend ``F_0`` without placing any
             eigenvalue: enough for the fixed eigenvalues and ``R_V``, which do not depend on
             the friend, at a fraction of the cost.
@@ -1616,6 +1629,7 @@ def friend(
         rtol,
         assign,
         method == "lqr",
+        lqr_balance,
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
@@ -1671,6 +1685,7 @@ def _friend_core(
     rtol: float,
     assign: bool,
     lqr: bool,
+    lqr_balance: bool = True,
 ) -> _FriendCore:
     """:func:`friend` in (balanced) coordinates where the rank decisions are well posed;
     ``sa = ‖a‖₂``."""
@@ -1720,7 +1735,7 @@ def _friend_core(
         raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
     p_int = np.zeros(0, dtype=complex)
     if r and assign:
-        Gr, p_int = _assign_block(R.T @ Acl @ R, R.T @ b @ Usel, req_int, lqr)
+        Gr, p_int = _assign_block(R.T @ Acl @ R, R.T @ b @ Usel, req_int, lqr, lqr_balance)
         F = F + Usel @ Gr @ R.T
         Acl = a + b @ F
     # quotient V / R_V
@@ -1743,7 +1758,7 @@ def _friend_core(
         )
     p_ext = np.zeros(0, dtype=complex)
     if nc and assign:
-        Gc, p_ext = _assign_block(Rc.T @ A_Z @ Rc, Rc.T @ B_Z, req_ext, lqr)
+        Gc, p_ext = _assign_block(Rc.T @ A_Z @ Rc, Rc.T @ B_Z, req_ext, lqr, lqr_balance)
         F = F + Gc @ Rc.T @ Z.T
         Acl = a + b @ F
         A_Z = Z.T @ Acl @ Z
@@ -1763,11 +1778,13 @@ def _friend_core(
     )
 
 
-def _assign_block(A: Array, B: Array, requested: Array | None, lqr: bool) -> tuple[Array, Array]:
+def _assign_block(
+    A: Array, B: Array, requested: Array | None, lqr: bool, balance: bool = True
+) -> tuple[Array, Array]:
     """Gain and target spectrum for one block of a friend: the requested eigenvalues placed, or
     without a list the LQR default (its achieved spectrum is the target) or the Butterworth one."""
     if requested is None and lqr:
-        G = lqr_gain(A, B)
+        G = lqr_gain(A, B, balance=balance)
         return G, _sorted_eigs(A + B @ G)
     p = requested if requested is not None else _default_poles(A)
     return place(A, B, p), p

@@ -240,18 +240,21 @@ def test_diagonal_repair_equals_the_closed_form_projection() -> None:
     """With diagonal blocks whose floors stay inactive (checked), the repair is a weighted
     least-squares projection onto the affine set H2 defines: v = v0 − W⁻¹Mᵀ(M W⁻¹ Mᵀ)⁺ M v0
     (Lagrange), with M built here entry by entry (independently of the solver's Kronecker
-    form)."""
+    form). On the automatic Panda contacts: on the hand-placed ones the unconstrained projection
+    of the kinetic-energy H2 goes negative, so floors are active there."""
     from geograsp.analysis.analyze import repair_stiffness
 
-    gm, a = _scene_analysis("panda_embrace")
+    gm, a = _scene_analysis("panda_embrace_auto")
     lin = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
     r = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal=True)
     assert r.K is not None
-    Guc = a.rigid.Gamma_uc
-    N = ss.complement(Guc)
-    CL = Guc.T @ np.linalg.solve(lin.Mo, lin.G)
-    CR = lin.G.T @ N
+    # H2 in kinetic-energy coordinates ũ = Cᵀ u (Mo = C Cᵀ): Γ̃ᵀ C⁻¹GKGᵀC⁻ᵀ Ñ = 0
+    C = np.linalg.cholesky(lin.Mo)
+    Gt = ss.orth(C.T @ a.rigid.Gamma_uc)
+    N = ss.complement(Gt)
+    CL = Gt.T @ np.linalg.solve(C, lin.G)
+    CR = np.linalg.solve(C, lin.G).T @ N
     M = np.column_stack([np.outer(CL[:, j], CR[j]).ravel() for j in range(lin.t)])
     v0 = np.diag(lin.K)
     starts = np.cumsum([0, *sizes])

@@ -1,6 +1,6 @@
 """Unit invariance of the grasp pipeline: the same grasp written in millimetres (and in
 milliseconds) gives the same classification, dimensions, verdicts and route, and the closed-loop
-spectrum up to the time scale.
+spectrum up to the time scale (relative 1e-6; the designs agree to ~1e-13 here).
 
 A change of units with length factor ℓ (1e3: metres → millimetres) and time factor τ (1e3:
 seconds → milliseconds), mass in kg throughout, scales each quantity by its dimension
@@ -93,32 +93,6 @@ def test_same_grasp_in_other_units(path: Path, ell: float, tau: float) -> None:
     assert d2 == d1
     assert v2 == v1
     assert r2 == r1
-    if path.stem in _UNIT_DEPENDENT_S:
-        pytest.xfail(_UNIT_DEPENDENT_S_WHY)
     # eigenvalues [1/time]: ×1/τ; compared relative to the spectrum's own size
     scale = float(np.max(np.abs(ev1)))
     assert ss.spectrum_error(ev2 * tau / scale, ev1 / scale) < 1e-6
-
-
-_UNIT_DEPENDENT_S = ("baxter_hug", "panda_embrace", "panda_embrace_auto", "planar_squeeze")
-_UNIT_DEPENDENT_S_WHY = (
-    "grasps with coordinated rigid-body motions (Γ_uc ≠ 0): the decoupling subspace S takes the "
-    "Euclidean complement of Γ_uc in object coordinates that mix metres and radians (Theorem "
-    "1's Y, and ker E_uc for V*), so S, and with it the design, changes with the length unit; "
-    "the design itself is unit-free given S (the Γ_uc = 0 grasps above are exact)"
-)
-
-
-def test_the_grasps_with_coordinated_motion_still_differ() -> None:
-    """Keeps the xfail list honest: with Γ_uc ≠ 0 the millimetre design differs today; when
-    the object-space metric is made physical (kinetic energy instead of Euclidean) this test
-    fails and the list above must go."""
-    for name in _UNIT_DEPENDENT_S:
-        path = ROOT / "urdf" / "scenes" / f"{name}.yaml"
-        gm = build_model(load_scene(path))
-        lin = gm.linearize()
-        sizes = [c.rows for c in gm.contacts]
-        *_, ev1 = _summary(lin, sizes)
-        *_, ev2 = _summary(rescaled(lin, gm, 1e3, 1.0), sizes)
-        scale = float(np.max(np.abs(ev1)))
-        assert ss.spectrum_error(ev2 / scale, ev1 / scale) > 1e-6, name

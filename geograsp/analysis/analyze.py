@@ -281,15 +281,23 @@ def repair_stiffness(
 ) -> StiffnessRepair:
     r"""Nearest H2-admissible stiffness (see module docstring); re-checks H2 on the result.
 
-    H2's condition :math:`C_L K C_R = 0` with :math:`C_L = \Gamma_{uc}^T M_o^{-1} G` and
-    :math:`C_R = G^T N` is linear in the blocks: :math:`\sum_i (C_{R,i}^T \otimes C_{L,i})
-    \operatorname{vec} K_i = 0` (column-major vec), scaled to a unit largest entry."""
+    H2's condition :math:`C_L K C_R = 0`, with :math:`C_L = \tilde\Gamma^T C^{-1} G` and
+    :math:`C_R = G^T C^{-T} \tilde N` (``Mo = C Cᵀ``; :math:`\tilde\Gamma` an orthonormal
+    basis of :math:`C^T \Gamma_{uc}` and :math:`\tilde N` its complement: H2 in kinetic-energy
+    coordinates, :func:`~geograsp.analysis.structure.hypothesis_h2`), is linear in the blocks:
+    :math:`\sum_i (C_{R,i}^T \otimes C_{L,i}) \operatorname{vec} K_i = 0` (column-major vec),
+    scaled to a unit largest entry."""
     import cvxpy as cp
 
     K0 = _blocks_from_K(lin.K, sizes)
-    N = ss.complement(Gamma_uc) if Gamma_uc.shape[1] else np.eye(lin.d)
-    CL = Gamma_uc.T @ np.linalg.solve(lin.Mo, lin.G)
-    CR = lin.G.T @ N
+    # H2 in the kinetic-energy coordinates ũ = Cᵀu (Mo = C Cᵀ, see hypothesis_h2):
+    # Γ̃ᵀ C⁻¹ G K Gᵀ C⁻ᵀ Ñ = 0 with Γ̃ = orth(Cᵀ Γ_uc) and Ñ its Euclidean complement
+    C = np.linalg.cholesky(0.5 * (lin.Mo + lin.Mo.T))
+    Gt = ss.orth(C.T @ Gamma_uc) if Gamma_uc.shape[1] else np.zeros((lin.d, 0))
+    N = ss.complement(Gt) if Gt.shape[1] else np.eye(lin.d)
+    CG = np.linalg.solve(C, lin.G)  # C⁻¹ G
+    CL = Gt.T @ CG
+    CR = CG.T @ N
     rows = CL.shape[0] * CR.shape[1]
     slots, where = _slots(sizes)
     prog = _repair_program(slots, rows, diagonal)

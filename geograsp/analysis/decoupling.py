@@ -27,6 +27,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.structure import object_metric_complement
 from geograsp.errors import NumericalError
 from geograsp.threads import single_threaded
 
@@ -38,7 +39,10 @@ def theorem1_subspace(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) 
     L = np.linalg.solve(lin.Mo, lin.G @ lin.K @ lin.G.T)
     d, nv = lin.d, lin.nv
     if Gamma_uc.shape[1]:
-        Y = ss.complement(ss.reachable_subspace(L.T, Gamma_uc, rtol))
+        # Y: the kinetic-energy complement of the smallest L-invariant subspace containing
+        # Γ_uc (the paper's Euclidean complement of the Lᵀ-reachable one, for Mo = I): L is
+        # Mo-self-adjoint, so Y is L-invariant, and it does not depend on the units
+        Y = object_metric_complement(lin.Mo, ss.reachable_subspace(L, Gamma_uc, rtol))
     else:
         Y = np.eye(d)
     MGKJ = np.linalg.solve(lin.Mo, lin.G @ lin.K @ lin.J)
@@ -208,7 +212,7 @@ def _vstar_once(
     V = ss.max_controlled_invariant(dc.A, dc.B, kerE, rtol)
     fr = ss.friend(dc.A, dc.B, V, rtol=rtol, assign=False)
     got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
-    scale = float(np.linalg.norm(dc.A, 2))
+    scale = dc.norm_A
     return VstarTest(
         Vstar=dc.subspace_out(V),
         Vstar_design=V,

@@ -225,14 +225,22 @@ class DesignCoordinates:
     units. Every orthonormal basis, minimum-norm friend and LQR weight of the design is taken
     in these coordinates, so for a given decoupling subspace S the controller, and its
     closed-loop spectrum up to the time unit, does not depend on the units the grasp was
-    written in (tested: metres and millimetres, seconds and milliseconds). S itself still does
-    where Γ_uc ≠ 0 (a Euclidean complement in object coordinates that mix metres and radians).
+    written in (tested: metres and millimetres, seconds and milliseconds). The subspaces the
+    design is given are unit-free too: object-motion complements are taken in the
+    kinetic-energy metric (H2, Theorem 1's Y, ker E_uc), and the tracked internal forces are
+    weighted in the compliance metric K⁻¹. LQR blocks are weighted with ``Q = I`` here (no
+    re-balancing), so a design does not depend on the orthonormal basis a subspace is given in.
     """
 
     D: Array
     c: Array
     A: Array
     B: Array
+
+    @cached_property
+    def norm_A(self) -> float:
+        """``‖Â‖₂`` (computed once: the V* test and the synthesis both need it)."""
+        return float(np.linalg.norm(self.A, 2))
 
     def subspace(self, V: Array) -> Array:
         """Orthonormal basis (design coordinates) of the subspace with basis ``V``."""

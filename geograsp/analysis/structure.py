@@ -389,14 +389,43 @@ def hypothesis_h1(G: Array, tol: float = ss.RTOL, ker: Kernels | None = None) ->
     return Hypothesis(holds=ker.GT.shape[1] == 0, value=margin, tol=tol)
 
 
+def _object_metric(Mo: Array) -> Array:
+    """``C`` with ``Mo = C Cᵀ`` (Cholesky): ``ũ = Cᵀ u`` are object-motion coordinates in which
+    the kinetic-energy metric is Euclidean. A change of units ``u' = D u`` (D diagonal) gives
+    ``C' = D⁻¹ C`` up to one common factor, so ``ũ`` does not depend on the units."""
+    return np.linalg.cholesky(0.5 * (Mo + Mo.T))
+
+
+def object_metric_complement(Mo: Array, Gamma: Array) -> Array:
+    """Basis of the ``Mo``-orthogonal complement of ``im Γ`` (object motions doing no
+    kinetic-energy work against it): ``{u : Γᵀ Mo u = 0}``; for ``Mo = I`` the paper's
+    ``ker Γᵀ``. Unlike the Euclidean complement it is the same subspace in every unit system
+    (metres and radians are not mixed by a metric that has no physical meaning)."""
+    d = Mo.shape[0]
+    if Gamma.shape[1] == 0:
+        return np.eye(d)
+    C = _object_metric(Mo)
+    Nt = ss.complement(C.T @ Gamma)  # Euclidean complement in ũ = Cᵀ u
+    return np.asarray(np.linalg.solve(C.T, Nt))
+
+
 def hypothesis_h2(G: Array, K: Array, Mo: Array, Gamma_uc: Array, tol: float = H_TOL) -> Hypothesis:
-    """H2, ``ker Γ_ucᵀ`` is ``Mo⁻¹ G K Gᵀ``-invariant: residual ``‖(I−P_N) L N‖/‖L‖ ≤ tol``."""
-    L = np.linalg.solve(Mo, G @ K @ G.T)
-    N = ss.complement(Gamma_uc) if Gamma_uc.shape[1] else np.eye(G.shape[0])
+    r"""H2: the complement of the coordinated object motions is ``L = Mo⁻¹ G K Gᵀ``-invariant.
+
+    The paper writes it ``ker Γ_ucᵀ`` (its case study has ``Mo = I``); the complement is taken
+    in the kinetic-energy metric (:func:`object_metric_complement`), so that the hypothesis,
+    and its residual, are the same in every unit system. In ``ũ = Cᵀ u`` (``Mo = C Cᵀ``) the map
+    is ``L̃ = C⁻¹ G K Gᵀ C⁻ᵀ`` (symmetric) and the complement ``Ñ`` Euclidean; the residual is
+    ``‖(I − P_Ñ) L̃ Ñ‖₂ / ‖L̃‖₂ ≤ tol``. (With ``L̃`` symmetric, H2 also says ``im Γ_uc`` is
+    L-invariant.)"""
+    C = _object_metric(Mo)
+    Lt = np.linalg.solve(C, np.linalg.solve(C, G @ K @ G.T).T).T  # C⁻¹ GKGᵀ C⁻ᵀ
+    Lt = 0.5 * (Lt + Lt.T)
+    N = ss.complement(C.T @ Gamma_uc) if Gamma_uc.shape[1] else np.eye(G.shape[0])
     if N.shape[1] == 0:
         return Hypothesis(True, 0.0, tol)
-    LN = L @ N
-    res = float(np.linalg.norm(LN - N @ (N.T @ LN), 2) / _nrm(L))
+    LN = Lt @ N
+    res = float(np.linalg.norm(LN - N @ (N.T @ LN), 2) / _nrm(Lt))
     return Hypothesis(holds=res <= tol, value=res, tol=tol)
 
 
@@ -414,9 +443,15 @@ def proportional_damping(K: Array, B: Array, tol: float = H_TOL) -> Hypothesis:
 
 
 def object_motion_output(lin: LinearModel, rb: RigidBody) -> Array:
-    """``E_uc`` for the state layout of ``lin``."""
+    """``E_uc`` for the state layout of ``lin``: the object displacement's component along
+    ``Γ_uc``, projected along its kinetic-energy complement,
+    ``Γ (Γᵀ Mo Γ)⁻¹ Γᵀ Mo`` (the paper's ``Γ Γᵀ`` for ``Mo = I``), so that ``ker E_uc`` is the
+    same subspace in every unit system."""
     E = np.zeros((lin.d, lin.n))
-    E[:, lin.slices()["du"]] = rb.Gamma_uc @ rb.Gamma_uc.T
+    Gm = rb.Gamma_uc
+    if Gm.shape[1]:
+        MG = lin.Mo @ Gm
+        E[:, lin.slices()["du"]] = Gm @ np.linalg.solve(Gm.T @ MG, MG.T)
     return E
 
 
@@ -433,6 +468,7 @@ __all__ = [
     "internal_force_projector",
     "internal_forces",
     "kernels",
+    "object_metric_complement",
     "object_motion_output",
     "proportional_damping",
     "rigid_body",

@@ -253,6 +253,8 @@ def synthesize(
     dc = lin.design
     A, B, Sh = dc.A, dc.B, dc.subspace(S)
     reuse = _same_subspace(Sh, a.vstar.Vstar_design)
+    if reuse:
+        Sh = a.vstar.Vstar_design  # the basis the V* friend was computed on
     probe = a.vstar.friend if reuse else ss.friend(A, B, Sh, assign=False)
     # the outer-loop design weights coordinates of R_S: take the basis the subspace defines
     R = ss.canonical_basis(probe.R)
@@ -272,12 +274,18 @@ def synthesize(
     n_ext = probe.external_assigned.size
     p_in, p_ext = _split_poles(poles, R.shape[1] + r, n_ext)
     # friend: external eigenvalues of X/S (internal ones are re-placed by the outer loop)
-    fr = ss.friend(A, B, Sh, external=p_ext, method="lqr") if n_ext else probe
+    fr = ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False) if n_ext else probe
     F0 = fr.F
     # outer loop on R_S × R^r through B U; the tracked output normalized and measured in the
     # loop's own time scale ω (z_design = ω/‖T‖ z), so the units of the internal forces and of
     # time drop out of the integrator's weights
-    T = W.T @ E_ti * dc.D[None, :]
+    # the tracked coordinates y = Wᵀ e_ti re-expressed in a basis of im W orthonormal in the
+    # compliance metric K⁻¹ (y_c = M y): W is orthonormal in t, whose force and moment rows
+    # have different units; K⁻¹ makes the integrator's weights unit-free
+    KiW = np.linalg.solve(lin.K, W)
+    ew, ev_ = np.linalg.eigh(W.T @ KiW)
+    M = (ev_ / np.sqrt(ew)[None, :]).T @ (KiW.T @ W)  # (WᵀK⁻¹W)^(-1/2) WᵀK⁻¹W
+    T = M @ (W.T @ E_ti) * dc.D[None, :]
     A_R = R.T @ (A + B @ F0) @ R
     B_R = R.T @ B @ U
     omega = ss.time_scale(A_R)  # the augmented matrix's nonzero eigenvalues are those of A_R
@@ -286,7 +294,7 @@ def synthesize(
     nR = R.shape[1]
     A_aug = np.block([[A_R, np.zeros((nR, r))], [-C_R, np.zeros((r, r))]])
     B_aug = np.vstack([B_R, np.zeros((r, U.shape[1]))])
-    norm_A = float(np.linalg.norm(A, 2))
+    norm_A = dc.norm_A
     if p_in is None:
         margins = (margin,) if margin is not None else MARGINS
         reg = ss.lqr(
@@ -296,6 +304,7 @@ def synthesize(
             omega=omega,
             # the outer loop's own gain: F0 (the friend's) does not depend on the margin
             accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, norm_A),
+            balance=False,  # unit-free coordinates: Q = I, the same for any basis of R_S
         )
         Gaug, placed = reg.G, reg.eigenvalues
         p_in = placed
@@ -313,7 +322,7 @@ def synthesize(
     # back to the model's coordinates: x = D x̂, τ = τ̂ / c (c the input column norms), and the
     # integrator of W^T e_ti instead of its normalized copy
     F = dc.gain_out(F_h)
-    K_z = dc.input_out(U @ Gaug[:, nR:]) / t_scale
+    K_z = dc.input_out(U @ Gaug[:, nR:]) @ M / t_scale
     resid = invariance_residual(lin, F, S)
     err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
     fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
