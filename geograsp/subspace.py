@@ -1298,16 +1298,6 @@ def lqr(
     bn = b / d[:, None]
     nb = _norm2(bn)
     rho = (nb / om) ** 2 or 1.0
-    cap, blocking = _margin_limit(ab0, bn)
-    reach = (
-        f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs, so the "
-        f"largest margin possible is {cap:.3g}"
-    )
-    if not cap > STAB_RTOL * _norm2(ab0):
-        # by the rank decision no margin is reachable; a nearly unreachable mode may still be
-        # moved (at a large gain): try the smallest margin, and say which eigenvalue blocks
-        cap = float("inf")
-        reach = f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs"
 
     def solve(alpha: float) -> tuple[Array, Array]:
         return _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
@@ -1315,23 +1305,41 @@ def lqr(
     def ok(Gb: Array) -> bool:
         return accept(Gb / d[None, :]) if accept is not None else _in_budget(Gb, ab0, nb)
 
+    def limit() -> tuple[float, str]:
+        # computed only once a margin fails (a reachable subspace: ~1 ms at n = 60)
+        cap, blocking = _margin_limit(ab0, bn)
+        if not blocking.size:
+            return float("inf"), ""
+        what = f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs"
+        if not cap > STAB_RTOL * _norm2(ab0):
+            # no margin by the rank decision; a nearly unreachable mode may still be moved
+            return float("inf"), what
+        return cap, f"{what}, so the largest margin possible is {cap:.3g}"
+
     if isinstance(margin, (int, float)):
         alpha = float(margin)
-        if alpha >= cap:
-            raise SolverError(f"lqr: margin {alpha:.3g} is out of reach: {reach}")
         try:
             Gb, ev = solve(alpha)
         except SolverError as e:
-            raise SolverError(f"{e}; {reach}" if blocking.size else str(e)) from None
+            cap, reach = limit()
+            if alpha >= cap:
+                raise SolverError(f"lqr: margin {alpha:.3g} is out of reach: {reach}") from None
+            raise SolverError(f"{e}; {reach}" if reach else str(e)) from None
     else:
         span = [f * om for f in LQR_MARGINS] if margin is None else [float(m) for m in margin]
-        # the list clipped at half the bound (closer, the shifted Hamiltonian would approach
-        # the imaginary axis): the largest margin the pair can meet is then always tried
-        alphas = sorted({min(a, cap / 2) for a in span}, reverse=True)
+        alphas = sorted(set(span), reverse=True)
         try:
-            alpha, Gb, ev = _first_in_budget(solve, ok, alphas)
-        except SolverError as e:
-            raise SolverError(f"{e}; {reach}" if blocking.size else str(e)) from None
+            alpha, Gb, ev = _first_in_budget(solve, ok, alphas, strict=True)
+        except SolverError:
+            # a margin the pair cannot meet: clip the list at half the bound (closer, the
+            # shifted Hamiltonian approaches the imaginary axis), so the largest margin the
+            # pair can meet is tried, and say which eigenvalue blocks when none works
+            cap, reach = limit()
+            alphas = sorted({min(a, cap / 2) for a in span}, reverse=True)
+            try:
+                alpha, Gb, ev = _first_in_budget(solve, ok, alphas)
+            except SolverError as e:
+                raise SolverError(f"{e}; {reach}" if reach else str(e)) from None
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
     return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
 
@@ -1354,15 +1362,16 @@ def _first_in_budget(
     solve: Callable[[float], tuple[Array, Array]],
     ok: Callable[[Array], bool],
     alphas: Sequence[float],
+    strict: bool = False,
 ) -> tuple[float, Array, Array]:
     """The first margin of ``alphas`` (descending) whose gain ``ok`` accepts, else the last
-    (taken whatever its gain). A margin whose Riccati equation fails counts as not accepted;
-    at the last one the failure is raised."""
+    (taken whatever its gain). A margin whose Riccati equation fails counts as not accepted
+    (``strict``: raises at once); at the last one the failure is raised."""
     for k, alpha in enumerate(alphas):
         try:
             Gb, ev = solve(alpha)
         except SolverError:
-            if k == len(alphas) - 1:
+            if strict or k == len(alphas) - 1:
                 raise
             continue  # a smaller margin may be met
         if k == len(alphas) - 1 or ok(Gb):

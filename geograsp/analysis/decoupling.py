@@ -159,15 +159,17 @@ def vstar_test(
     basis of ``im E_ti`` (:attr:`InternalForces.output_basis`) for a unit-free rank test.
 
     The iterations behind V* and R_V* decide ranks against ``rtol``. When one of those
-    decisions falls within :data:`~geograsp.subspace.RANK_BAND` of its threshold
-    (:func:`~geograsp.subspace.rank_audit`; on grasps whose stiffnesses span many decades),
-    the test is repeated at ``rtol/10`` and ``10·rtol``: if the verdict (solvable, stable)
+    decisions falls within a decade of its threshold (:func:`~geograsp.subspace.rank_audit`;
+    on grasps whose stiffnesses span many decades), the test is repeated at ``rtol/10`` and
+    ``10·rtol`` (farther decisions cannot change there): if the verdict (solvable, stable)
     changes, the test is *ambiguous* (:attr:`VstarTest.ambiguity` says how) and reports
     neither solvable nor stable, rather than a verdict that rounding could flip."""
     with ss.rank_audit() as audit:
         vt = _vstar_once(lin, E_uc, E_ti, rtol, stab_rtol, image)
     vt = replace(vt, rank_margin=audit.decades)
-    if not audit.close:
+    if audit.decades >= 1.0:
+        # every decision is more than a decade from its threshold: at rtol/10 and 10 rtol
+        # the iterations take the same path and give the same verdict
         return vt
     runs: list[tuple[float, VstarTest | None]] = [(rtol, vt)]
     for rt in (rtol / 10, rtol * 10):
