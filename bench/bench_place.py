@@ -29,6 +29,7 @@ from threadpoolctl import threadpool_info
 
 from geograsp import subspace as ss
 from geograsp.errors import GeograspWarning
+from geograsp.subspace.placement import _real_block
 
 
 def well_conditioned(n: int, m: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -38,7 +39,7 @@ def well_conditioned(n: int, m: int, seed: int = 0) -> tuple[np.ndarray, np.ndar
     upper = mag * np.exp(1j * (np.pi - ang))
     p = np.concatenate([upper, upper.conj(), -rng.uniform(1.0, 10.0, n % 2)])
     B = rng.standard_normal((n, m))
-    A = X @ ss._real_block(p) @ X.T - B @ (3.0 * rng.standard_normal((m, n)))
+    A = X @ _real_block(p) @ X.T - B @ (3.0 * rng.standard_normal((m, n)))
     return A, B, p
 
 

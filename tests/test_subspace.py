@@ -11,6 +11,9 @@ from hypothesis import strategies as st
 
 from geograsp import subspace as ss
 from geograsp.errors import GeograspWarning, InputError, SolverError
+from geograsp.subspace.algebra import _balance
+from geograsp.subspace.placement import _real_block
+from geograsp.subspace.riccati import _care, _care_sda
 
 # ------------------------------------------------------------------------------------------
 # random systems
@@ -264,7 +267,7 @@ def _well_conditioned_request(
     upper = mag * np.exp(1j * (np.pi - ang))
     p = np.concatenate([upper, upper.conj(), -rng.uniform(1.0, 10.0, n % 2)])
     B = rng.standard_normal((n, m))
-    A = X @ ss._real_block(p) @ X.T - B @ (3.0 * rng.standard_normal((m, n)))
+    A = X @ _real_block(p) @ X.T - B @ (3.0 * rng.standard_normal((m, n)))
     return A, B, p
 
 
@@ -462,7 +465,7 @@ def test_riccati_solvers_agree_with_scipy(seed: int) -> None:
     P = sla.solve_continuous_are(A, B, Q, R)
     G = B @ np.linalg.solve(R, B.T)
     omega = float(np.sqrt(np.mean(np.abs(np.linalg.eigvals(A)) ** 2)))
-    for got in (ss._care_sda(A, G, Q, omega), ss._care(A, B, Q, R)):
+    for got in (_care_sda(A, G, Q, omega), _care(A, B, Q, R)):
         assert got is not None
         X, ev = got
         np.testing.assert_allclose(X, P, rtol=1e-7, atol=1e-9 * np.linalg.norm(P))
@@ -525,7 +528,7 @@ def test_lqr_margin_gain_and_reported_spectrum() -> None:
     assert np.all(ev.real < -margin * (1 - 1e-9))
     assert ss.spectrum_error(reg.eigenvalues, ev) < 1e-8
     # independent: the same weights through scipy in the balanced coordinates
-    d = ss._balance(A)
+    d = _balance(A)
     ab = A / d[:, None] * d[None, :] + margin * np.eye(2 * nq)
     bn = B / d[:, None]
     rho = (np.linalg.norm(bn, 2) / ss.time_scale(A)) ** 2

@@ -59,17 +59,19 @@ def test_the_policy_applies_to_the_library_entry_points() -> None:
 
     A = np.array([[0.0, 1.0], [-1.0, -0.1]])
     B = np.array([[0.0], [1.0]])
-    original = ss._best_gain
+    from geograsp.subspace import placement
+
+    original = placement._best_gain
 
     def spy(*args, **kw):  # type: ignore[no-untyped-def]
         seen.append(_counts())
         return original(*args, **kw)
 
-    ss._best_gain = spy  # type: ignore[assignment]
+    placement._best_gain = spy  # type: ignore[assignment]
     try:
         ss.place(A, B, [-1.0, -2.0])
     finally:
-        ss._best_gain = original  # type: ignore[assignment]
+        placement._best_gain = original  # type: ignore[assignment]
     assert seen and set(seen[0]) == {1}
 
 

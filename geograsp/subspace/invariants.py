@@ -1,0 +1,205 @@
+"""Invariant subspaces: reachable subspaces, V* (largest controlled invariant), S* (smallest
+conditioned invariant), R_V (the controllability subspace on V), input selection.
+
+Part of :mod:`geograsp.subspace` (see its docstring for the conventions)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geograsp.errors import InputError
+from geograsp.subspace.algebra import (
+    _Balanced,
+    _basis,
+    _input_basis,
+    _intersect,
+    _inverse_image,
+    _off,
+    complement,
+    contains,
+    subspace_sum,
+)
+from geograsp.subspace.rank import (
+    RTOL,
+    _as_matrix,
+    _kernel_abs,
+    _norm2,
+    _normalized,
+    _orth_abs,
+    _square,
+    orth,
+)
+from geograsp.threads import single_threaded
+
+Array = np.ndarray
+
+
+@single_threaded
+def reachable_subspace(A: object, B: object, rtol: float = RTOL) -> Array:
+    r"""Reachable subspace :math:`\langle A \mid \operatorname{im} B\rangle`, the smallest
+    A-invariant subspace containing ``im B`` (iteration ``W ← im B + A W``)."""
+    A_ = _square(A)
+    bal = _Balanced(A_)
+    b = _as_matrix(B, "B", rows=A_.shape[0])
+    return bal.sub_out(_reachable(bal.a, _input_basis(bal.mat_in(b), rtol), rtol), rtol)
+
+
+def _reachable(a: Array, b: Array, rtol: float) -> Array:
+    """Block Krylov iteration on orthonormal ``b`` (``‖a‖₂ = 1``): only the directions added in
+    the last step are mapped by ``a``; what they add beyond the current basis (projected out
+    twice, for orthogonality to rounding) is kept when its singular values exceed ``rtol``.
+    One SVD of ``n × (new directions)`` a step instead of one of the whole growing basis."""
+    n = a.shape[0]
+    w = b
+    new = b
+    while new.shape[1] and w.shape[1] < n:
+        x = a @ new
+        x -= w @ (w.T @ x)
+        x -= w @ (w.T @ x)
+        new = _orth_abs(x, rtol)
+        w = np.hstack([w, new])
+    return w
+
+
+def max_invariant(A: object, K: object, rtol: float = RTOL) -> Array:
+    """Largest A-invariant subspace contained in ``im K``."""
+    a = _square(A)
+    return max_controlled_invariant(a, np.zeros((a.shape[0], 0)), K, rtol)
+
+
+@single_threaded
+def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{V}^*(A, \operatorname{im}B, \mathcal{K})`: the largest
+    :math:`(A,\operatorname{im}B)`-controlled invariant contained in :math:`\mathcal{K}`.
+
+    Algorithm (Basile–Marro 4.1-2): :math:`\mathcal{V}_0 = \mathcal{K}`,
+    :math:`\mathcal{V}_{i+1} = \mathcal{K} \cap A^{-1}(\mathcal{V}_i + \operatorname{im}B)`, which
+    decreases until its dimension stops changing (at most ``n`` steps).
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    B_ = _as_matrix(B, "B", rows=n)
+    K_ = _as_matrix(K, "K", rows=n)
+    bal = _Balanced(A_)
+    k = bal.sub_in(K_, rtol)
+    if k.shape[1] == n:
+        return np.eye(n)  # the whole space is invariant
+    b = _input_basis(bal.mat_in(B_), rtol)
+    return bal.sub_out(_vstar(bal.a, b, k, rtol), rtol)
+
+
+def _vstar(a: Array, b: Array, k: Array, rtol: float) -> Array:
+    v = k
+    while True:
+        pre = _inverse_image(a, _orth_abs(np.hstack([v, b]), rtol), rtol, 1.0)
+        v_new = _intersect(k, pre, rtol)
+        if v_new.shape[1] == v.shape[1]:
+            return v_new
+        v = v_new
+
+
+@single_threaded
+def min_conditioned_invariant(A: object, C: object, D: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{S}^*(A, \mathcal{C}, \operatorname{im}D)`: the smallest
+    :math:`(A, \mathcal{C})`-conditioned invariant containing ``im D``.
+
+    ``C`` is a basis of the conditioning subspace (e.g. the kernel of an output matrix).
+    Algorithm (Basile–Marro 4.1-1): :math:`\mathcal{S}_0 = \operatorname{im}D`,
+    :math:`\mathcal{S}_{i+1} = \operatorname{im}D + A(\mathcal{S}_i \cap \mathcal{C})`.
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    bal = _Balanced(A_)
+    c = bal.sub_in(_as_matrix(C, "C", rows=n), rtol)
+    d = bal.sub_in(_as_matrix(D, "D", rows=n), rtol)
+    return bal.sub_out(_sstar(bal.a, c, d, rtol), rtol)
+
+
+def _sstar(a: Array, c: Array, d: Array, rtol: float) -> Array:
+    s = d
+    while True:
+        s_new = _orth_abs(np.hstack([d, a @ _intersect(s, c, rtol)]), rtol)
+        if s_new.shape[1] == s.shape[1]:
+            return s_new
+        s = s_new
+
+
+def is_controlled_invariant(A: object, B: object, V: object, rtol: float = 1e-7) -> bool:
+    """True when ``A V ⊆ V + im B`` (checked with the normalized ``A``)."""
+    a = _normalized(_square(A))
+    n = a.shape[0]
+    b = orth(_as_matrix(B, "B", rows=n))
+    v = _basis(V, "V", n)
+    return contains(subspace_sum(v, b), a @ v, rtol) if v.shape[1] else True
+
+
+@single_threaded
+def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{R}_\mathcal{V}`: the reachable subspace on a controlled invariant
+    :math:`\mathcal{V}`, computed as :math:`\mathcal{V} \cap \mathcal{S}^*(A, \mathcal{V},
+    \operatorname{im}B)` (Basile–Marro Th. 4.1-6). Equals
+    :math:`\langle A+BF \mid \operatorname{im}B \cap \mathcal{V}\rangle` for every friend F.
+
+    Raises:
+        InputError: if ``V`` is not an ``(A, im B)``-controlled invariant.
+    """
+    A_ = _square(A)
+    n = A_.shape[0]
+    bal = _Balanced(A_)
+    b = _input_basis(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
+    v = bal.sub_in(_as_matrix(V, "V", rows=n), rtol)
+    _require_controlled_invariant(bal.a, b, v)
+    return bal.sub_out(_rv(bal.a, b, v, rtol), rtol)
+
+
+def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
+    if v.shape[1] == a.shape[0]:  # R_X: the reachable subspace
+        return _reachable(a, b, rtol) if b.shape[1] else v[:, :0]
+    return _intersect(v, _sstar(a, v, b, rtol), rtol)
+
+
+def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-7) -> None:
+    if v.shape[1] == 0:
+        return
+    vb = _orth_abs(np.hstack([v, b]), RTOL)
+    av = a @ v
+    res = _norm2(av - vb @ (vb.T @ av))
+    if res > tol:
+        raise InputError(
+            "V",
+            f"a subspace with ‖(I−P_(V+B)) A V‖ = {res:.2e}",
+            "an (A, im B)-controlled invariant (A V ⊆ V + im B)",
+        )
+
+
+def input_selection(B: object, V: object, rtol: float = RTOL) -> Array:
+    r"""Input selection ``U`` (orthonormal columns) with :math:`\operatorname{im}(BU) =
+    \operatorname{im}B \cap \mathcal{V}` and ``BU`` of full column rank."""
+    b = _as_matrix(B, "B")
+    v = _basis(V, "V", b.shape[0], rtol)
+    scale = _norm2(b)
+    if b.shape[1] == 0 or scale == 0:
+        return np.zeros((b.shape[1], 0))
+    N = _kernel_abs(_off(v, b), rtol * scale) if v.shape[1] else _kernel_abs(b, rtol * scale)
+    if N.shape[1] == 0:
+        return N
+    # drop directions of ker B: keep the row-space component of N
+    row = orth(b.T, rtol)
+    return _orth_abs(row @ (row.T @ N), rtol)
+
+
+def _controllable_split(
+    a: Array, b: Array, rtol: float, cols: Array | None = None, scale: float = 1.0
+) -> tuple[Array, Array]:
+    """Orthonormal bases (Rc, Ru) of the reachable subspace of (a, b) and its complement.
+
+    ``b`` computed from an input matrix (a projection ``Zᵀ B``): ``cols`` are that matrix's
+    column norms and ``scale`` the largest singular value of its normalized columns, so the
+    rank of ``b`` is decided against its operands (a column that vanishes by the projection
+    stays zero instead of becoming a unit direction of noise); without ``cols``, ``b`` is an
+    input matrix of its own (:func:`_input_basis`)."""
+    if not b.shape[1]:
+        return np.zeros((a.shape[0], 0)), np.eye(a.shape[0])
+    bb = _input_basis(b, rtol) if cols is None else _orth_abs(b / cols[None, :], rtol * scale)
+    rc = _reachable(_normalized(a), bb, rtol) if bb.shape[1] else np.zeros((a.shape[0], 0))
+    return rc, complement(rc) if rc.shape[1] < a.shape[0] else np.zeros((a.shape[0], 0))
