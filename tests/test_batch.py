@@ -342,7 +342,7 @@ def test_closing_rule_finds_the_touching_angle() -> None:
     independent path from the closing's own distance-only queries."""
     import pinocchio as pin
 
-    from geograsp.model.grasp import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
     from geograsp.pipeline.batch import _close_joints, generate

@@ -12,7 +12,8 @@ import pytest
 
 from geograsp.errors import GeograspError, RobotError, SceneError
 from geograsp.model import build_model, load_scene, parse_scene
-from geograsp.model.grasp import GraspModel, skew
+from geograsp.model.geometry import skew
+from geograsp.model.grasp import GraspModel
 from geograsp.pipeline.casestudy import PAPER_G, PAPER_J
 from geograsp.pipeline.cli import main
 
@@ -137,7 +138,7 @@ def test_auto_contact_distance_gradient() -> None:
     scene = parse_scene(data, sc.path, sc.text)
     gm = build_model(scene)
     assert len(gm.contacts) >= 3
-    from geograsp.model.grasp import object_geometry
+    from geograsp.model.geometry import object_geometry
 
     cm = gm.robot.collision
     og = object_geometry(scene)
@@ -147,7 +148,7 @@ def test_auto_contact_distance_gradient() -> None:
 
 
 def _check_gradient(gm: GraspModel, c: object, cm: object, og: object, oMo: object) -> None:
-    from geograsp.model.grasp import _distance, _geom_placement
+    from geograsp.model.geometry import _distance, _geom_placement
 
     m = gm.robot.model
     d = m.createData()
@@ -182,9 +183,8 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
     frame_from_normal(s) are rotations with z along the normal (y world z in a plane)."""
     import scipy.linalg as sla
 
-    from geograsp.model.grasp import (
+    from geograsp.model.geometry import (
         DistanceQuery,
-        _csc,
         _distance,
         _geom_placement,
         block_diag,
@@ -192,6 +192,7 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
         frames_from_normals,
         object_geometry,
     )
+    from geograsp.model.preload import _csc
 
     sc = load_scene(ROOT / "urdf" / "scenes" / "allegro_cylinder.yaml")
     gm = build_model(sc)

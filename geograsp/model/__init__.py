@@ -1,13 +1,8 @@
 """Model stage: scene files, robots (Pinocchio), contacts, J, G, K, B, Mh, Mo, preload."""
 
-from geograsp.model.grasp import (
-    Contact,
-    GraspModel,
-    build_model,
-    dumps,
-    format_model,
-    model_to_json,
-)
+from geograsp.model.geometry import Contact
+from geograsp.model.grasp import GraspModel, build_model
+from geograsp.model.report import dumps, format_model, model_to_json
 from geograsp.model.robot import Robot, load_robot
 from geograsp.model.scene import Scene, load_scene, parse_scene
 

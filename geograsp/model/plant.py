@@ -30,13 +30,16 @@ Jacobian is eq. (1) plus the geometric stiffness
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.linalg as sla
 
-from geograsp.model.grasp import GRAVITY, PLANAR_DOFS, GraspModel, skew
+from geograsp.model.geometry import GRAVITY, PLANAR_DOFS, skew
 from geograsp.threads import single_threaded
+
+if TYPE_CHECKING:  # a type only: grasp.py builds the plant for GraspModel.linearize
+    from geograsp.model.grasp import GraspModel
 
 Array = np.ndarray
 

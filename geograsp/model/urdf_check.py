@@ -80,7 +80,7 @@ def resolve_resource(uri: str, urdf: Path, package_dirs: Sequence[Path]) -> Path
         return (Path(package_dirs[0]) / rest) if package_dirs else Path(rest)
     roots = [urdf.parent.resolve()]
     with contextlib.suppress(ImportError, OSError):
-        from geograsp.model.robot import erd_share_dir
+        from geograsp.model.erd import erd_share_dir
 
         roots.append(erd_share_dir())
     path = uri[len("file://") :] if uri.startswith("file://") else uri

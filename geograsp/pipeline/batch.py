@@ -316,7 +316,7 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     import pinocchio as pin
     from scipy.optimize import brentq
 
-    from geograsp.model.grasp import DistanceQuery, _set_q0, object_geometry
+    from geograsp.model.geometry import DistanceQuery, _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
 

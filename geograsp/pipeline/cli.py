@@ -32,8 +32,8 @@ def _cmd_model(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(model_to_json(gm, geometric=args.geometric)))
     else:
-        from geograsp.model.grasp import geometric_share
         from geograsp.model.plant import build_plant
+        from geograsp.model.report import geometric_share
 
         share = geometric_share(gm, build_plant(gm).geometric_stiffness())
         print(format_model(gm))

@@ -37,7 +37,7 @@ import numpy as np
 
 from geograsp.analysis.analyze import GraspAnalysis, format_analysis
 from geograsp.model import GraspModel
-from geograsp.model.robot import erd_share_dir
+from geograsp.model.erd import erd_share_dir
 from geograsp.pipeline.run import Run, format_run
 
 Array = np.ndarray

@@ -1,0 +1,96 @@
+"""The model as the `geograsp model` command reports it: JSON document and text."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.analysis.linear import LinearModel
+from geograsp.model.grasp import GraspModel
+
+Array = np.ndarray
+
+
+def geometric_share(gm: GraspModel, K_geo: Array) -> float:
+    """``‖K_geo‖_F / ‖Sᵀ K S‖_F``: the relative size of the terms the paper neglects."""
+    S = np.hstack([gm.J, -gm.G.T])
+    return float(np.linalg.norm(K_geo) / max(float(np.linalg.norm(S.T @ gm.K @ S)), 1e-300))
+
+
+def model_to_json(gm: GraspModel, geometric: bool = False) -> dict[str, Any]:
+    """The ``geograsp model --json`` document (``A`` with geometric terms when asked)."""
+    from geograsp.model.plant import build_plant
+
+    K_geo = build_plant(gm).geometric_stiffness()
+    lin = LinearModel.from_matrices(
+        gm.J, gm.G, gm.K, gm.B, gm.Mh, gm.Mo, K_geo if geometric else None
+    )
+    return {
+        "geometric": geometric,
+        "geometric_stiffness_relative": geometric_share(gm, K_geo),
+        "scene": str(gm.scene.path) if gm.scene.path else None,
+        "plane": gm.scene.plane,
+        "nv": gm.nv,
+        "d": gm.d,
+        "t": gm.t,
+        "urdf": str(Path(gm.robot.urdf).resolve()),
+        "q0": gm.q0.tolist(),
+        "object_pose": {
+            "position": gm.object_position.tolist(),
+            "rotation": gm.object_rotation.tolist(),
+        },
+        "J": gm.J.tolist(),
+        "G": gm.G.tolist(),
+        "K": gm.K.tolist(),
+        "B": gm.B.tolist(),
+        "Mh": gm.Mh.tolist(),
+        "Mo": gm.Mo.tolist(),
+        "A": lin.A.tolist(),
+        "B_tau": lin.B_tau.tolist(),
+        "B_w": lin.B_w.tolist(),
+        "C_t": lin.C_t.tolist(),
+        "t_o": gm.t_o.tolist(),
+        "tau_o": gm.tau_o.tolist(),
+        "w_ext": gm.w_ext.tolist(),
+        "contacts": [
+            {
+                "link": c.link,
+                "model": c.model,
+                "point": c.point.tolist(),
+                "rotation": c.rotation.tolist(),
+                "rows": c.rows,
+                "distance": c.distance,
+            }
+            for c in gm.contacts
+        ],
+    }
+
+
+def format_model(gm: GraspModel) -> str:
+    """A short readable summary of a grasp model."""
+    lines = [
+        f"scene {gm.scene.path.name if gm.scene.path else '(inline)'}: "
+        f"robot {Path(gm.robot.urdf).name}, "
+        f"nv = {gm.nv}, d = {gm.d}, t = {gm.t}, {len(gm.contacts)} contacts"
+        + (f", plane {gm.scene.plane}" if gm.scene.plane else ""),
+    ]
+    for i, c in enumerate(gm.contacts):
+        lines.append(
+            f"  c{i}: {c.link:<24} {c.model:<13} rows {c.rows}  point "
+            f"{np.array2string(c.point, precision=4)}  "
+            f"normal {np.array2string(c.rotation[:, 2], precision=3)}"
+        )
+    lines.append(
+        f"  ‖J‖ = {np.linalg.norm(J := gm.J, 2):.4g}, rank J = {np.linalg.matrix_rank(J)}, "
+        f"rank G = {np.linalg.matrix_rank(gm.G)}, object mass {gm.scene.object.mass:.4g} kg"
+    )
+    lines.append(f"  preload t_o: max normal {np.max(np.abs(gm.t_o)) if gm.t_o.size else 0:.4g} N")
+    return "\n".join(lines)
+
+
+def dumps(doc: dict[str, Any]) -> str:
+    """JSON text of a document (NaN-free, nested lists)."""
+    return json.dumps(doc, allow_nan=False)
