@@ -162,7 +162,8 @@ def test_resume_refuses_another_spec_and_extends_by_count(tmp_path: Path) -> Non
     assert out.read_bytes() == before
     # the same refusal from a part left by a killed run
     parts_out = tmp_path / "p.parquet"
-    from geograsp.pipeline.batch import _atomic_write_bytes, run_part
+    from geograsp.pipeline.batch import run_part
+    from geograsp.pipeline.batch.store import _atomic_write_bytes
 
     part = run_part(load_spec(_allegro_spec(tmp_path)), [0], False, None)
     parts_dir(parts_out).mkdir()
@@ -190,7 +191,8 @@ def test_resume_refuses_another_spec_and_extends_by_count(tmp_path: Path) -> Non
 def test_resume_reads_arrow_and_legacy_parquet_parts(tmp_path: Path) -> None:
     """Committed parts in either format count as finished (nothing is recomputed) and end up
     in the table once."""
-    from geograsp.pipeline.batch import _atomic_write, _table, run_chunk
+    from geograsp.pipeline.batch import run_chunk
+    from geograsp.pipeline.batch.store import _atomic_write, _table
 
     spec = load_spec(ALLEGRO)
     out = tmp_path / "r.parquet"
@@ -214,7 +216,8 @@ def test_part_bytes_hold_the_chunks_rows() -> None:
     import numpy as np
     import pyarrow as pa
 
-    from geograsp.pipeline.batch import _table, run_chunk, run_part
+    from geograsp.pipeline.batch import run_chunk, run_part
+    from geograsp.pipeline.batch.store import _table
 
     spec = load_spec(ALLEGRO)
     part = run_part(spec, [3, 4], False, None)
@@ -345,7 +348,8 @@ def test_closing_rule_finds_the_touching_angle() -> None:
     from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
-    from geograsp.pipeline.batch import _close_joints, generate
+    from geograsp.pipeline.batch import generate
+    from geograsp.pipeline.batch.generate import _close_joints
 
     spec = load_spec(ALLEGRO)
     assert spec.closing is not None
@@ -386,7 +390,7 @@ def test_cli_batch_uses_every_core_by_default(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Without --workers the CLI runs one local worker per available core."""
-    import geograsp.pipeline.batch as batch
+    import geograsp.pipeline.batch.execute as batch
 
     seen: list[int] = []
     real = batch._execute
@@ -426,7 +430,7 @@ def test_a_full_disk_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.Monk
     the parts committed before it stay, and the re-run resumes from them."""
     import errno
 
-    import geograsp.pipeline.batch as batch
+    import geograsp.pipeline.batch.execute as batch  # where the parts are written
 
     real = batch._atomic_write_bytes
     calls = []

@@ -1,0 +1,198 @@
+"""Running a batch: chunks shrinking as the batch drains, a local process pool or a Dask cluster,
+progress, and crash-safe resumption."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.errors import InputError
+from geograsp.pipeline._paths import writable_dir
+from geograsp.pipeline.batch.evaluate import Part, _warm, _write_robot_asset, run_part
+from geograsp.pipeline.batch.generate import _check_generator
+from geograsp.pipeline.batch.spec import BatchSpec
+from geograsp.pipeline.batch.store import _assemble, _atomic_write_bytes, finished_ids, parts_dir
+from geograsp.pipeline.batch.summary import Summary, histograms, summarize
+
+Array = np.ndarray
+
+
+def _chunks(ids: list[int], size: int) -> Iterator[list[int]]:
+    for i in range(0, len(ids), size):
+        yield ids[i : i + size]
+
+
+def _guided_chunks(ids: list[int], workers: int, cap: int = 64, least: int = 4) -> list[list[int]]:
+    """Chunks that shrink as the batch drains (guided scheduling): each is a quarter of the
+    remaining work per worker (between ``least`` and ``cap`` grasps), so the workers finish
+    together instead of one idling through the last big chunk, with few parts overall."""
+    out: list[list[int]] = []
+    i = 0
+    while i < len(ids):
+        size = max(least, min(cap, math.ceil((len(ids) - i) / (4 * workers))))
+        out.append(ids[i : i + size])
+        i += size
+    return out
+
+
+def _progress(total: int, quiet: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        unit="grasp",
+        disable=quiet or not sys.stderr.isatty(),
+        smoothing=0.1,
+        dynamic_ncols=True,
+    )
+
+
+def run_batch(
+    spec: BatchSpec,
+    out: Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    record_dir: Path | None = None,
+    simulate: bool = False,
+    limit: int | None = None,
+    chunk_size: int | None = None,
+    quiet: bool = False,
+    on_chunk: Callable[[int], None] | None = None,
+) -> tuple[list[dict[str, Any]], Summary]:
+    """Run (or resume) a batch; returns the full table's rows and its summary.
+
+    Args:
+        workers: local worker processes (1: in this process).
+        scheduler: a Dask scheduler address; the same chunks then run on that cluster.
+        limit: only the first ``limit`` grasps of the spec.
+    """
+    if workers < 1:
+        raise InputError("--workers", workers, "a whole number ≥ 1")
+    if limit is not None and limit < 1:
+        raise InputError("--limit", limit, "a whole number ≥ 1")
+    out = Path(out)
+    if out.suffix != ".parquet":
+        raise InputError("--out", str(out), "a path ending in .parquet")
+    writable_dir(out.parent, "--out", out)
+    n = len(spec) if limit is None else min(limit, len(spec))
+    _check_generator(spec)
+    done = finished_ids(out, spec)
+    todo = [i for i in range(n) if i not in done]
+    rec = None
+    if record_dir is not None:
+        rec = str(writable_dir(record_dir, "--record", record_dir))
+        if spec.shares_robot:
+            _write_robot_asset(spec, record_dir)
+    chunks = (
+        list(_chunks(todo, chunk_size)) if chunk_size else _guided_chunks(todo, max(workers, 1))
+    )
+    pd = parts_dir(out)
+    pd.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    bar = _progress(len(todo), quiet)
+    try:
+        for part in _execute(spec, chunks, workers, scheduler, simulate, rec):
+            try:
+                _atomic_write_bytes(part.data, pd / f"part-{part.first_id:09d}.arrow")
+            except OSError as e:  # disk full, the folder removed under us: say so, keep parts
+                raise InputError(
+                    "--out", str(out), f"room to write its parts ({e.strerror or e})"
+                ) from None
+            bar.update(part.n_rows)
+            if on_chunk is not None:
+                on_chunk(part.n_rows)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - t_start
+    all_rows = _assemble(out, spec.fingerprint)
+    rate = len(todo) / elapsed if elapsed > 0 and todo else 0.0
+    summary = summarize(all_rows, rate, evaluated=len(todo))
+    if all_rows:
+        histograms(all_rows, out.with_suffix(".png"))
+    return all_rows, summary
+
+
+def _execute(
+    spec: BatchSpec,
+    chunks: list[list[int]],
+    workers: int,
+    scheduler: str | None,
+    simulate: bool,
+    rec: str | None,
+) -> Iterable[Part]:
+    """The chunks' parts as they complete: in process, on local processes, or on Dask."""
+    if not chunks:
+        return
+    if scheduler is not None:
+        from distributed import as_completed
+
+        with _connect(scheduler) as client:
+            futures = [client.submit(run_part, spec, c, simulate, rec, pure=False) for c in chunks]
+            for f in as_completed(futures):
+                yield f.result()
+        return
+    if workers == 1:
+        for c in chunks:
+            yield run_part(spec, c, simulate, rec)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import as_completed as cf_completed
+
+    # imports (and, by _check_generator, the parsed robot) before forking: every worker
+    # inherits them
+    _warm()
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
+    ) as ex:
+        futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
+        for f in cf_completed(futs):
+            yield f.result()
+
+
+def _die_with_parent(parent: int) -> None:
+    """Pool-worker initializer: the worker ends when the batch's process does.
+
+    A SIGKILLed batch gives its workers no chance to stop them, and they waited for work
+    forever, each holding a copy of the parent's memory. On Linux the kernel now sends them
+    SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``); elsewhere a daemon thread
+    checks the parent every half second. Either way the grasps in flight are lost, which the
+    resume recomputes."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+    else:
+        import threading
+
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(0.5)
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True).start()
+    if os.getppid() != parent:  # it died before the signal was armed
+        os._exit(1)
+
+
+def _connect(address: str) -> Any:
+    """A Dask client on the scheduler at ``address``; an address that is malformed or where no
+    scheduler answers (within distributed's connect timeout) is the user's mistake."""
+    from distributed import Client
+
+    try:
+        return Client(address)
+    except (OSError, ValueError, TypeError) as e:
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise InputError(
+            "--scheduler", address, f"the address of a running Dask scheduler ({reason})"
+        ) from None

@@ -1,0 +1,165 @@
+"""Grasp generation: parameters drawn from numpy.random.default_rng([seed, grasp_id]) around the
+base scene, and the closing rule that closes joints until their links touch the object."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.pipeline.batch.spec import BatchSpec, _check_closing_joints, _range
+
+Array = np.ndarray
+
+
+def _draw(rng: np.random.Generator, lohi: tuple[float, float]) -> float:
+    lo, hi = lohi
+    return float(lo if hi == lo else rng.uniform(lo, hi))
+
+
+def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, float | str]]:
+    """Scene data (a mapping for :func:`geograsp.model.parse_scene`) and the generated
+    parameters of grasp ``grasp_id``."""
+    import pickle
+
+    rng = np.random.default_rng([spec.seed, grasp_id])
+    # a deep copy of the plain YAML data: a pickle round trip takes a third of copy.deepcopy
+    data = pickle.loads(pickle.dumps(spec.base_data, pickle.HIGHEST_PROTOCOL))
+    obj = data.setdefault("object", {})
+    params: dict[str, float | str] = {"shape": spec.object["shape"]}
+    shape = spec.object["shape"]
+    defaults = obj.get("shape") or {}
+    if shape == "box":
+        base_size = defaults.get("size", [0.1, 0.1, 0.1])
+        size = [
+            _draw(rng, _range(spec.object.get(f"size_{a}", base_size[i]), f"object.size_{a}"))
+            for i, a in enumerate("xyz")
+        ]
+        obj["shape"] = {"type": "box", "size": size}
+        params.update(size_x=size[0], size_y=size[1], size_z=size[2])
+    else:
+        radius = _draw(
+            rng, _range(spec.object.get("radius", defaults.get("radius", 0.05)), "object.radius")
+        )
+        params["radius"] = radius
+        if shape == "cylinder":
+            length = _draw(
+                rng, _range(spec.object.get("length", defaults.get("length", 0.2)), "object.length")
+            )
+            obj["shape"] = {"type": "cylinder", "radius": radius, "length": length}
+            params["length"] = length
+        else:
+            obj["shape"] = {"type": "sphere", "radius": radius}
+    for key in ("mass", "density"):
+        if key in spec.object:
+            obj.pop("mass", None)
+            obj.pop("density", None)
+            obj[key] = _draw(rng, _range(spec.object[key], f"object.{key}"))
+            params[key] = obj[key]
+    pose = obj.setdefault("pose", {})
+    for key in ("position", "rpy"):
+        rule = spec.pose.get(key)
+        center = np.array(
+            rule.get("center", pose.get(key, [0.0, 0.0, 0.0]))
+            if rule
+            else pose.get(key, [0.0, 0.0, 0.0]),
+            dtype=float,
+        )
+        half = np.array(rule.get("half_width", [0.0, 0.0, 0.0]) if rule else [0.0] * 3, dtype=float)
+        value = center + half * rng.uniform(-1.0, 1.0, 3)
+        pose[key] = value.tolist()
+        for a, v in zip("xyz", value, strict=True):
+            params[f"{'pos' if key == 'position' else 'rpy'}_{a}"] = float(v)
+    if "quaternion" in pose and "rpy" in pose:
+        pose.pop("quaternion")
+    if spec.contacts is not None:
+        data["contacts"] = spec.contacts
+    return data, params
+
+
+def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> dict[str, float]:
+    """Close the ``closing.joints`` in order until their link touches the object: each starts at
+    its open value and moves towards the base q0 value (and on, to the joint limit); Brent's
+    method on ``distance + penetration = 0`` for the geometry carried by the joint. Returns the
+    angles."""
+    import pinocchio as pin
+    from scipy.optimize import brentq
+
+    from geograsp.model.geometry import DistanceQuery, _set_q0, object_geometry
+    from geograsp.model.robot import load_robot
+    from geograsp.model.scene import parse_scene
+
+    assert spec.closing is not None
+    scene = parse_scene(data, path)
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    m = robot._model
+    d = m.createData()
+    q = _set_q0(robot, scene)
+    dist = DistanceQuery(
+        object_geometry(scene), pin.SE3(scene.object.rotation, scene.object.position)
+    )
+    pen = float(spec.closing.get("penetration", 0.001))
+    fk, oMi = pin.forwardKinematics, d.oMi
+    angles: dict[str, float] = {}
+    carried: dict[int, list[tuple[Any, Any, int]]] = {}  # joint → (geometry, placement, joint)
+    for go in robot.geometries:
+        carried.setdefault(go.joint, []).append((go.geometry, go.placement, go.joint))
+    _check_closing_joints(spec.closing["joints"], robot.joint_names)
+    for jname, open_value in spec.closing["joints"].items():
+        jid = m.getJointId(jname)
+        j = m.joints[jid]
+        geoms = carried.get(jid, [])  # the geometries carried by this joint's body
+        if not geoms or j.nq != 1:
+            continue
+        lo, hi = float(m.lowerPositionLimit[j.idx_q]), float(m.upperPositionLimit[j.idx_q])
+        if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+            lo, hi = -math.pi, math.pi
+        target = float(q[j.idx_q])  # the base scene's value
+        start = float(open_value)
+        far = hi if target >= start else lo
+        iq = j.idx_q
+
+        def f(a: float, iq: int = iq, geoms: list[tuple[Any, Any, int]] = geoms) -> float:
+            q[iq] = a
+            fk(m, d, q)
+            if len(geoms) == 1:  # the common case, without a generator (~100 calls a grasp)
+                g, M, jj = geoms[0]
+                return dist(g, oMi[jj] * M) + pen
+            return min(dist(g, oMi[jj] * M) for g, M, jj in geoms) + pen
+
+        f0, f1 = f(start), f(far)
+        if f0 <= 0:  # already touching
+            root = start
+        elif f1 > 0:  # never touches: leave it fully closed
+            root = far
+        else:
+            # Brent's method on the bracket; 1e-5 rad moves a phalanx by well under the
+            # penetration tolerance (≤ 1 µm at 0.1 m)
+            root = float(brentq(f, start, far, xtol=1e-5, maxiter=60))
+        angles[jname] = root
+        q[iq] = root
+    data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
+    return angles
+
+
+def _check_generator(spec: BatchSpec) -> None:
+    """What every generated grasp shares is checked once, before the batch: the scene structure
+    (the first grasp's scene must parse: only sizes, masses and poses vary, and those were
+    checked when the spec was read), the robot, and the closing rule's joints. A mistake there
+    is one error up front instead of a failed row for every grasp.
+
+    Raises:
+        InputError: the scene's own error (naming its field), the robot's, or one naming
+            ``closing.joints`` with the robot's joints.
+    """
+    from geograsp.model import parse_scene
+    from geograsp.model.robot import load_robot
+
+    if spec.scenes:
+        return
+    data, _ = generate(spec, 0)
+    scene = parse_scene(data, spec.base)
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    _check_closing_joints((spec.closing or {}).get("joints", {}), robot.joint_names)

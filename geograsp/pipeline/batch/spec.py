@@ -1,0 +1,209 @@
+"""Batch specs: the YAML format (a list of scenes, or a generator around a base scene), read and
+checked before any grasp runs."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.errors import InputError
+
+Array = np.ndarray
+
+
+MAX_SPEC_BYTES = 1 << 20
+
+
+MAX_COUNT = 10_000_000
+
+
+@dataclass(frozen=True)
+class BatchSpec:
+    """A validated batch spec: scene files, or a generator (base scene and sampling rules)."""
+
+    path: Path | None
+    scenes: tuple[Path, ...]
+    base: Path | None
+    base_data: dict[str, Any] = field(repr=False)
+    count: int
+    seed: int
+    object: dict[str, Any]
+    pose: dict[str, Any]
+    closing: dict[str, Any] | None
+    contacts: Any
+
+    def __len__(self) -> int:
+        return len(self.scenes) if self.scenes else self.count
+
+    @property
+    def shares_robot(self) -> bool:
+        """Whether every grasp has the same robot: a generator's grasps share its base scene's,
+        a list of scene files may name a different robot in each. Recordings of a batch that
+        shares its robot keep it once in ``robot.rrd``; the others carry their own."""
+        return not self.scenes
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """A hash of everything that decides the rows (16 hex digits): the scene files' bytes,
+        or the base scene's data, the object, pose, closing and contact rules and the seed.
+        Key order counts (the closing joints close in the order given), so reordering the
+        spec's keys reads as another batch: refused, never mixed.
+        ``count`` is left out, so a generator batch can be extended by raising its count and
+        resumed into the same table; geograsp's version is left out too. A table and its parts
+        carry it (schema metadata ``geograsp.spec``), and resuming refuses a table written
+        for another fingerprint instead of mixing two batches' rows."""
+        import hashlib
+        import json
+
+        h = hashlib.sha256()
+        if self.scenes:
+            for sc in self.scenes:
+                try:
+                    h.update(hashlib.sha256(sc.read_bytes()).digest())
+                except OSError:  # a missing scene fails its own row; its name stands in
+                    h.update(str(sc).encode())
+        else:
+            rules = {
+                "base": self.base_data,
+                "object": self.object,
+                "pose": self.pose,
+                "closing": self.closing,
+                "contacts": self.contacts,
+                "seed": self.seed,
+            }
+            # in the spec's own key order: the closing joints close in that order (sorting
+            # them would give two different batches one fingerprint)
+            h.update(json.dumps(rules, default=str).encode())
+        return h.hexdigest()[:16]
+
+
+def _range(v: Any, fld: str) -> tuple[float, float]:
+    from geograsp.model.scene import _number
+
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        x = _number(v, fld)
+        return x, x
+    if not isinstance(v, list) or len(v) != 2:
+        raise InputError(fld, v, "a number or a range [low, high]")
+    lo, hi = _number(v[0], f"{fld}[0]"), _number(v[1], f"{fld}[1]")
+    if hi < lo:
+        raise InputError(fld, v, "a range [low, high] with low ≤ high")
+    return lo, hi
+
+
+def _check_keys(d: Any, fld: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+    from geograsp.model.scene import check_keys
+
+    return check_keys(d, fld, allowed, InputError, "spec")
+
+
+def load_spec(path: str | Path) -> BatchSpec:
+    """Read and validate a batch spec (see the module docstring).
+
+    Raises:
+        InputError: missing file, invalid YAML, unknown keys, bad ranges or counts.
+    """
+    from geograsp.model.scene import MAX_SCENE_BYTES, read_yaml_file
+
+    p = Path(path)
+    _, data = read_yaml_file(p, "spec", "batch spec file", MAX_SPEC_BYTES, InputError)
+    d = _check_keys(
+        data,
+        "",
+        ("scenes", "base", "count", "seed", "object", "pose", "closing", "contacts", "description"),
+    )
+    base_dir = p.resolve().parent
+    if "scenes" in d:
+        if "base" in d:
+            raise InputError(
+                "scenes", "both scenes and base", "either a list of scenes or a generator"
+            )
+        sc = d["scenes"]
+        if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
+            raise InputError("scenes", repr(sc)[:60], "a non-empty list of scene file paths")
+        return BatchSpec(
+            p.resolve(),
+            tuple((base_dir / x).resolve() for x in sc),
+            None,
+            {},
+            len(sc),
+            int(d.get("seed", 0)),
+            {},
+            {},
+            None,
+            None,
+        )
+    if "base" not in d or not isinstance(d["base"], str):
+        raise InputError("base", d.get("base"), "a base scene file (or scenes: [...])")
+    base = (base_dir / d["base"]).resolve()
+    # the base scene gets the scene file's checks (size, encoding, YAML) under this field
+    _, base_data = read_yaml_file(base, "base", "scene file", MAX_SCENE_BYTES, InputError)
+    if not isinstance(base_data, dict):
+        raise InputError("base", f"{base.name}: {type(base_data).__name__}", "a scene mapping")
+    count = d.get("count")
+    if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
+        raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
+    seed = d.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError("seed", seed, "a non-negative whole number")
+    obj = _check_keys(
+        d.get("object", {}),
+        "object",
+        ("shape", "radius", "length", "size_x", "size_y", "size_z", "mass", "density"),
+    )
+    shape = obj.get("shape", (base_data.get("object", {}).get("shape") or {}).get("type"))
+    if shape not in ("box", "cylinder", "sphere"):
+        raise InputError("object.shape", shape, "box, cylinder or sphere")
+    for k, v in obj.items():
+        if k != "shape":
+            lo, _ = _range(v, f"object.{k}")
+            if lo <= 0:
+                raise InputError(f"object.{k}", v, "positive values")
+    pose = _check_keys(d.get("pose", {}), "pose", ("position", "rpy"))
+    for k, v in pose.items():
+        _check_keys(v, f"pose.{k}", ("center", "half_width"))
+        for kk in ("center", "half_width"):
+            if kk in v:
+                from geograsp.model.scene import _vector
+
+                _vector(v[kk], f"pose.{k}.{kk}", 3)
+    closing = d.get("closing")
+    if closing is not None:
+        closing = _check_keys(closing, "closing", ("joints", "penetration"))
+        js = closing.get("joints")
+        if not isinstance(js, dict) or not js:
+            raise InputError("closing.joints", js, "a mapping joint name → open value [rad, m]")
+        from geograsp.model.scene import _number
+
+        for k, v in js.items():
+            _number(v, f"closing.joints.{k}")
+        if "penetration" in closing:
+            _number(closing["penetration"], "closing.penetration", nonneg=True)
+    return BatchSpec(
+        p.resolve(),
+        (),
+        base,
+        base_data,
+        count,
+        seed,
+        {**obj, "shape": shape},
+        pose,
+        closing,
+        d.get("contacts"),
+    )
+
+
+def _check_closing_joints(joints: Iterable[str], names: list[str]) -> None:
+    """Every closing joint is one of the robot's ``names``.
+
+    Raises:
+        InputError: naming ``closing.joints``, the joint and the robot's joints.
+    """
+    for joint in joints:
+        if joint not in names:
+            raise InputError("closing.joints", joint, f"a joint of the robot: {', '.join(names)}")

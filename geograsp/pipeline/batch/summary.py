@@ -1,0 +1,144 @@
+"""The batch summary (counts, rate, failure causes) and the PNG of histograms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.pipeline.batch.evaluate import STAGES
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Counts over the results table."""
+
+    total: int
+    ok: int
+    failed: int
+    defective: int
+    h2_failures: int
+    repairs: int
+    failures_by_cause: dict[str, int]
+    rate: float
+    """Grasps per second of this run's evaluations [1/s] (0 when there were none)."""
+    stage_means: dict[str, float]
+    evaluated: int | None = None
+    """Grasps this run evaluated (the rest of ``total`` came from earlier runs); None when
+    unknown (a summary of a table)."""
+
+    def format(self) -> str:
+        """A readable summary."""
+        stages = ", ".join(f"{k} {v * 1e3:.2f}" for k, v in self.stage_means.items())
+        if self.evaluated == 0:
+            speed = f"nothing left to evaluate: all {self.total} were in the table"
+        elif self.evaluated is not None and self.evaluated < self.total:
+            speed = (
+                f"rate {self.rate:.1f} grasps/s over the {self.evaluated} evaluated now "
+                f"({self.total - self.evaluated} resumed from earlier runs)"
+            )
+        else:
+            speed = f"rate {self.rate:.1f} grasps/s"
+        lines = [
+            f"{self.total} grasps: {self.ok} ok, {self.failed} failed; "
+            f"{self.defective} defective, {self.h2_failures} with H2 failing, "
+            f"{self.repairs} with a proposed stiffness repair",
+            f"{speed}; mean per stage [ms]: {stages}",
+        ]
+        for cause, n in sorted(self.failures_by_cause.items(), key=lambda kv: -kv[1]):
+            lines.append(f"  failed ({n}): {cause}")
+        return "\n".join(lines)
+
+
+def failure_cause(error: str) -> str:
+    """The cause of a failure: its text up to the offending values (``: got …``), with
+    numbers and bracketed vectors replaced by ``#``, so that equal causes group together."""
+    import re
+
+    head = error.split(": got ")[0]
+    head = re.sub(r"\[[^\]]*\]", "[#]", head)
+    head = re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", head)
+    return head[:120]
+
+
+def summarize(rows: list[dict[str, Any]], rate: float, evaluated: int | None = None) -> Summary:
+    """Counts of defective grasps, H2 failures, repairs and failures by cause."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    causes: dict[str, int] = {}
+    for r in rows:
+        if r.get("status") == "failed":
+            c = failure_cause(str(r.get("error")))
+            causes[c] = causes.get(c, 0) + 1
+    means = {
+        s: float(np.mean([r.get(f"t_{s}") or 0.0 for r in rows])) if rows else 0.0 for s in STAGES
+    }
+    return Summary(
+        total=len(rows),
+        ok=len(ok),
+        failed=len(rows) - len(ok),
+        defective=sum(1 for r in ok if r.get("defective")),
+        h2_failures=sum(1 for r in ok if r.get("H2") is False),
+        repairs=sum(1 for r in ok if r.get("stiffness_repair_change") is not None),
+        failures_by_cause=causes,
+        rate=rate,
+        stage_means=means,
+        evaluated=evaluated,
+    )
+
+
+def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
+    """PNG of histograms of the structure and the controller figures.
+
+    Drawn with matplotlib's object API (no pyplot import) and one ``stairs`` artist per panel
+    instead of a patch per bin: a third of the time, which matters at the end of a short batch.
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    keys = [
+        ("dim_ker_JT", "dim ker Jᵀ (defectiveness)"),
+        ("dim_internal_forces", "dim R_ti"),
+        ("dim_coordinated", "dim Γ_uc"),
+        ("n_contacts", "contacts"),
+        ("H2_residual", "H2 residual"),
+        ("stiffness_repair_change", "repair: relative ΔK"),
+        ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
+        ("e_uc_max", "max ‖e_uc‖ (simulated)"),
+    ]
+    whole_keys = {"dim_ker_JT", "dim_internal_forces", "dim_coordinated", "n_contacts"}
+    fig = Figure(figsize=(16, 7), dpi=90)
+    axes = fig.subplots(2, 4)
+    for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
+        vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
+        if vals:
+            x = np.asarray(vals, dtype=float)
+            whole = k in whole_keys and np.ptp(x) <= 60
+            # whole-number columns (dimensions, counts): one bar per value
+            bins: Any = np.arange(x.min() - 0.5, x.max() + 1.5) if whole else 30
+            counts, edges = np.histogram(x, bins=bins)
+            ax.stairs(counts, edges, fill=True, color="#4477aa")
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of grasps
+            if whole:
+                ax.set_xlim(x.min() - 1.5, x.max() + 1.5)
+                ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
+        else:
+            why = "no values"
+            if any(r.get("status") == "ok" for r in rows):
+                why = {
+                    "e_uc_max": "not simulated (--simulate)",
+                    "stiffness_repair_change": "no repair: H2 held in every grasp",
+                }.get(k, why)
+            ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    n_ok = sum(1 for r in rows if r.get("status") == "ok")
+    fig.suptitle(f"{len(rows)} grasps ({n_ok} ok)")
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.06, top=0.9, wspace=0.25, hspace=0.35)
+    fig.savefig(path)
+    return path
