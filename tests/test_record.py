@@ -126,6 +126,7 @@ def test_sigterm_leaves_a_verified_file(tmp_path: Path) -> None:
     script = textwrap.dedent(f"""
         import sys, time
         import geograsp.pipeline.record as rec
+        import geograsp.pipeline.record.write as rec_write
         from geograsp.model import build_model, load_scene
         from geograsp.pipeline.run import run_scene
         gm = build_model(load_scene({str(ROOT / "urdf/scenes/planar_squeeze.yaml")!r}))
@@ -133,7 +134,7 @@ def test_sigterm_leaves_a_verified_file(tmp_path: Path) -> None:
         def slow_series(*a, **k):
             print("ready", flush=True)
             time.sleep(60)
-        rec._log_series = slow_series
+        rec_write._log_series = slow_series
         rec.write_recording({str(out)!r}, gm, run.analysis, {{"decoupled": run}})
     """)
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)

@@ -71,7 +71,6 @@ def test_modules_of_readable_size() -> None:
     """No module over 400 lines, except those still waiting for their split (listed, so that
     the list can only shrink)."""
     waiting = {
-        "pipeline/record.py",
         "model/scene.py",
         "analysis/analyze.py",
         "analysis/structure.py",

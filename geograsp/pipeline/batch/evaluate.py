@@ -195,7 +195,8 @@ def _write_robot_asset(spec: BatchSpec, record_dir: Path) -> None:
         return
     import rerun as rr
 
-    from geograsp.pipeline.record import _log_robot, _sigterm_exits
+    from geograsp.pipeline.record.robot import _log_robot
+    from geograsp.pipeline.record.text import _sigterm_exits
 
     rec = rr.RecordingStream("geograsp", recording_id="robot-asset")
     with _sigterm_exits():

@@ -1,0 +1,158 @@
+"""The robot and the object in a recording: URDF meshes through Rerun's importer (package:// paths
+resolved), collision geometry, contact frames and forces."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.model import GraspModel
+from geograsp.model.erd import erd_share_dir
+from geograsp.pipeline.run import Run
+
+Array = np.ndarray
+
+
+@contextlib.contextmanager
+def _package_path(urdf: Path, package_dirs: Sequence[Path]) -> Iterator[None]:
+    """ROS_PACKAGE_PATH for Rerun's URDF importer (it resolves ``package://`` with it; without
+    it the meshes are silently dropped). Restored afterwards."""
+    dirs = [str(p) for p in package_dirs]
+    with contextlib.suppress(ImportError, OSError):
+        dirs.append(str(erd_share_dir()))
+    dirs.append(str(urdf.parent.parent))
+    old = os.environ.get("ROS_PACKAGE_PATH")
+    os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(dict.fromkeys(dirs))
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("ROS_PACKAGE_PATH", None)
+        else:
+            os.environ["ROS_PACKAGE_PATH"] = old
+
+
+def _object_shape(gm: GraspModel) -> Any:
+    import rerun as rr
+
+    o = gm.scene.object
+    color = [[200, 140, 60, 160]]
+    if o.shape == "box":
+        return rr.Boxes3D(half_sizes=[np.array(o.size) / 2], colors=color, fill_mode="solid")
+    if o.shape == "sphere":
+        return rr.Ellipsoids3D(half_sizes=[[o.size[0]] * 3], colors=color, fill_mode="solid")
+    if o.shape == "cylinder":
+        return rr.Cylinders3D(
+            lengths=[o.size[1]], radii=[o.size[0]], colors=color, fill_mode="solid"
+        )
+    if o.shape == "capsule":
+        return rr.Capsules3D(lengths=[o.size[1]], radii=[o.size[0]], colors=color)
+    return rr.Points3D([[0.0, 0.0, 0.0]], radii=0.01, colors=color)
+
+
+def _world_forces(gm: GraspModel, t_rows: Array) -> Array:
+    """(T, nc, 3) world force vectors ``D_iᵀ t_i`` (linear part) from (T, t) rows."""
+    out = np.zeros((t_rows.shape[0], len(gm.contacts), 3))
+    k = 0
+    for i, c in enumerate(gm.contacts):
+        out[:, i] = t_rows[:, k : k + c.rows] @ c.directions[:, :3]
+        k += c.rows
+    return out
+
+
+def _scene_size(gm: GraspModel) -> float:
+    pts = np.array([c.point for c in gm.contacts] + [gm.object_position])
+    span = float(np.max(np.ptp(pts, axis=0)))
+    return max(span, 0.05)
+
+
+def _force_scale(gm: GraspModel, runs: dict[str, Run], size: float) -> float:
+    """Arrow length per newton [m/N], one for the whole file: the largest force (preload or
+    simulated) is drawn a quarter of the scene size long."""
+    fmax = max(
+        [float(np.max(np.abs(gm.t_o), initial=0.0))]
+        + [float(np.max(np.abs(r.simulation.contact_forces))) for r in runs.values()]
+    )
+    return 0.25 * size / max(fmax, 1e-9)
+
+
+def _has_visuals(gm: GraspModel) -> bool:
+    import xml.etree.ElementTree as ET
+
+    try:
+        return ET.parse(gm.robot.urdf).getroot().find(".//visual") is not None
+    except ET.ParseError:
+        return False
+
+
+def _robot_name(gm: GraspModel) -> str:
+    import xml.etree.ElementTree as ET
+
+    try:
+        return str(ET.parse(gm.robot.urdf).getroot().get("name", "robot"))
+    except ET.ParseError:
+        return "robot"
+
+
+def _log_robot(
+    rec: Any,
+    gm: GraspModel,
+    name: str,
+    base: str,
+    time: Array,
+    q: Array,
+    meshes: bool = True,
+    joints: bool = True,
+) -> None:
+    """The robot of subtree ``name``: meshes and static transforms (``meshes``), then the
+    joint transforms over time. Without meshes the file relies on an asset file for them."""
+    import rerun as rr
+
+    urdf = Path(gm.robot.urdf)
+    with _package_path(urdf, gm.robot.package_dirs):
+        tree = rr.urdf.UrdfTree.from_file_path(
+            str(urdf), entity_path_prefix=f"robot_{name}", frame_prefix=f"{name}/"
+        )
+        if meshes:
+            tree.log_urdf_to_recording(rec)
+    root = tree.root_link().name
+    rec.log(
+        f"{base}/robot_root",
+        rr.Transform3D(parent_frame=f"tf#{base}", child_frame=f"{name}/{root}"),
+        static=True,
+    )
+    if not joints:
+        return
+    model = gm.robot._model
+    tl = [rr.TimeColumn("sim_time", duration=time)]
+    import warnings
+
+    for j in tree.joints():
+        if j.joint_type not in ("revolute", "continuous", "prismatic"):
+            continue
+        if not model.existJointName(j.name):
+            continue
+        jm = model.joints[model.getJointId(j.name)]
+        if jm.nq == 1:
+            vals = q[:, jm.idx_q]
+        else:  # continuous joint as (cos, sin)
+            vals = np.arctan2(q[:, jm.idx_q + 1], q[:, jm.idx_q])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # joint-limit clamping notices of the importer
+            cols = j.compute_transform_columns(vals.tolist(), clamp=False)
+        rec.send_columns(f"{base}/tf/{j.name}", indexes=tl, columns=cols)
+
+
+def _normal_rows(gm: GraspModel) -> list[int]:
+    """Index of each contact's normal-force row (for contacts with a defined normal)."""
+    rows, k = [], 0
+    for c in gm.contacts:
+        if c.normal_defined:
+            rows.append(k if c.model == "frictionless" else k + (1 if gm.scene.plane else 2))
+        k += c.rows
+    return rows

@@ -1,0 +1,233 @@
+"""Writing a .rrd recording of one or more runs of a grasp (the entry point of the recording
+stage)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geograsp.analysis.analyze import GraspAnalysis, format_analysis
+from geograsp.model import GraspModel
+from geograsp.pipeline.record.blueprint import blueprint
+from geograsp.pipeline.record.robot import (
+    _force_scale,
+    _has_visuals,
+    _log_robot,
+    _object_shape,
+    _robot_name,
+    _scene_size,
+    _world_forces,
+)
+from geograsp.pipeline.record.series import _configurations, _log_series, _sample_step
+from geograsp.pipeline.record.text import APP_ID, RUN_COLORS, _sigterm_exits, ascii_text
+from geograsp.pipeline.run import Run, format_run
+
+Array = np.ndarray
+
+
+def _report(
+    title: str, gm: GraspModel, analysis: GraspAnalysis, runs: dict[str, Run], scale: float
+) -> str:
+    lines = [
+        f"# geograsp: {title}",
+        "",
+        "## Analysis",
+        "",
+        "```",
+        format_analysis(analysis),
+        "```",
+        "",
+    ]
+    for name, r in runs.items():
+        lines += [f"## {name}", "", "```", format_run(r), "```", ""]
+    lines += [
+        "## Drawing",
+        "",
+        f"- force arrows: {scale:.3g} m per N (contact force blue, internal part magenta)",
+        "- Γ_uc: the coordinated rigid-body object motion, translational part (yellow)",
+        "- reachable internal-force directions: up to three basis vectors (cyan)",
+    ]
+    return "\n".join(lines)
+
+
+def write_recording(
+    path: Path,
+    gm: GraspModel,
+    analysis: GraspAnalysis,
+    runs: dict[str, Run] | None = None,
+    robot: bool = True,
+    recording_id: str | None = None,
+    max_rate: float = 100.0,
+    analysis_name: str = "analysis",
+    title: str | None = None,
+) -> Path:
+    """Write one .rrd with the grasp, its analysis and the given runs (see module docstring).
+
+    ``robot=False`` leaves the robot's meshes and static transforms out (a batch writes them
+    once to ``robot.rrd``, for ``rerun --asset robot.rrd grasp_*.rrd``); its joints are still
+    animated. Arrows are logged at most ``max_rate`` [Hz]; series at every simulation step.
+    ``analysis_name``: the subtree of a recording without runs. ``title``: the recording's name
+    in the viewer and the report's heading (default: the scene file's name).
+    """
+    import rerun as rr
+
+    runs = dict(runs or {})
+    names = list(runs) or [analysis_name]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rid = recording_id or f"grasp-{path.stem}"
+    title = title or (gm.scene.path.name if gm.scene.path else rid)
+    rec = rr.RecordingStream(APP_ID, recording_id=rid)
+    with _sigterm_exits():
+        try:
+            # collision geometry hidden only when the robot has visual meshes to show instead
+            robot_names = [_robot_name(gm) if _has_visuals(gm) else ""] * len(names)
+            rec.save(str(path), default_blueprint=blueprint(names, robot_names))
+            rec.send_recording_name(ascii_text(title))
+            rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            size = _scene_size(gm)
+            rec.log(
+                "/world/axes",
+                rr.Arrows3D(
+                    origins=np.zeros((3, 3)),
+                    vectors=np.eye(3) * size / 2,
+                    colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]],
+                ),
+                static=True,
+            )
+            spacing = 3.0 * size + 0.3
+            scale = _force_scale(gm, runs, size)
+            for k, name in enumerate(names):
+                run = runs.get(name)
+                _log_run(
+                    rec,
+                    gm,
+                    analysis,
+                    name,
+                    run,
+                    np.array([0.0, k * spacing, 0.0]),
+                    robot,
+                    size,
+                    scale,
+                    max_rate,
+                )
+            _log_series(rec, gm, runs)
+            rec.log(
+                "/report",
+                rr.TextDocument(
+                    ascii_text(_report(title, gm, analysis, runs, scale)),
+                    media_type=rr.MediaType.MARKDOWN,
+                ),
+                static=True,
+            )
+            rec.log(
+                "/scene",
+                rr.TextDocument(ascii_text(gm.scene.text or "(no scene text)")),
+                static=True,
+            )
+            rec.log("/matrices/J", rr.Tensor(gm.J, dim_names=["force_row", "joint"]), static=True)
+            rec.log("/matrices/G", rr.Tensor(gm.G, dim_names=["wrench", "force_row"]), static=True)
+            for name, r in runs.items():
+                rec.log(
+                    f"/matrices/F/{name}",
+                    rr.Tensor(r.controller.F, dim_names=["joint", "state"]),
+                    static=True,
+                )
+        finally:
+            rec.disconnect()
+    return path
+
+
+def _log_run(
+    rec: Any,
+    gm: GraspModel,
+    analysis: GraspAnalysis,
+    name: str,
+    run: Run | None,
+    offset: Array,
+    robot: bool,
+    size: float,
+    scale: float,
+    max_rate: float,
+) -> None:
+    import rerun as rr
+
+    base = f"/world/{name}"
+    rec.log(base, rr.Transform3D(translation=offset), static=True)
+    time, q, pos, quat = _configurations(gm, run, max_rate)
+    tl = [rr.TimeColumn("sim_time", duration=time)]
+    _log_robot(rec, gm, name, base, time, q, meshes=robot)
+    # object pose over time, shape and Γ_uc below it
+    rec.send_columns(
+        f"{base}/object",
+        indexes=tl,
+        columns=rr.Transform3D.columns(translation=pos, quaternion=quat),
+    )
+    rec.log(f"{base}/object/shape", _object_shape(gm), static=True)
+    Guc = analysis.rigid.Gamma_uc
+    if Guc.shape[1]:
+        lin = Guc[:3] if gm.d == 6 else np.vstack([Guc[:2], np.zeros((1, Guc.shape[1]))])
+        vecs = (lin / np.maximum(np.linalg.norm(lin, axis=0), 1e-12)).T * size * 0.6
+        rec.log(
+            f"{base}/object/gamma_uc",
+            rr.Arrows3D(
+                origins=np.zeros_like(vecs),
+                vectors=vecs,
+                colors=[[240, 200, 0]],
+                labels=["Gamma_uc"] * len(vecs),
+            ),
+            static=True,
+        )
+    pts = np.array([c.point for c in gm.contacts])
+    rec.log(
+        f"{base}/contacts/points",
+        rr.Points3D(
+            pts,
+            radii=size * 0.02,
+            labels=[ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)],
+            colors=[RUN_COLORS.get(name, [80, 80, 200])],
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{base}/contacts/frames",
+        rr.Arrows3D(
+            origins=np.repeat(pts, 3, axis=0),
+            vectors=np.concatenate([c.rotation.T * size * 0.08 for c in gm.contacts]),
+            colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]] * len(gm.contacts),
+        ),
+        static=True,
+    )
+    P = analysis.internal.P_NG
+    W = analysis.internal.basis
+    for k in range(min(3, W.shape[1])):
+        dirs = _world_forces(gm, W[:, k][None, :])[0]
+        rec.log(
+            f"{base}/internal_forces/dir_{k}",
+            rr.Arrows3D(origins=pts, vectors=dirs * size * 0.3, colors=[[0, 200, 220]]),
+            static=True,
+        )
+    t_rows = gm.t_o[None, :] if run is None else run.simulation.contact_forces
+    # ``time`` is already sampled at max_rate: take the force rows at the same instants
+    idx = np.arange(0, len(t_rows), _sample_step(run.simulation.time, max_rate)) if run else [0]
+    fw = _world_forces(gm, t_rows[idx])
+    fi = _world_forces(gm, t_rows[idx] @ P.T)
+    nc = len(gm.contacts)
+    lengths = [nc] * len(idx)
+    for ent, vec, col in (("force", fw, [40, 120, 255]), ("internal", fi, [220, 0, 220])):
+        origins = np.tile(pts, (len(idx), 1))
+        cols = rr.Arrows3D.columns(origins=origins, vectors=vec.reshape(-1, 3) * scale).partition(
+            lengths
+        )
+        rec.log(
+            f"{base}/contacts/{ent}",
+            rr.Arrows3D.from_fields(colors=[col]),
+            static=True,
+        )
+        rec.send_columns(
+            f"{base}/contacts/{ent}",
+            indexes=[rr.TimeColumn("sim_time", duration=time)],
+            columns=cols,
+        )
