@@ -290,7 +290,7 @@ def test_repair_is_independent_of_what_was_solved_before() -> None:
 
 
 def test_repair_slots_group_by_size_and_pad() -> None:
-    from geograsp.analysis.analyze import _slots
+    from geograsp.analysis.repair import _slots
 
     slots, where = _slots([3, 6, 3, 3, 3, 3, 6])
     assert slots == (3,) * 8 + (6,) * 4
@@ -301,7 +301,7 @@ def test_repair_padding_does_not_change_the_optimum(monkeypatch: pytest.MonkeyPa
     """The padding slots decouple from the grasp's blocks (own objective terms and cones, no
     constraint columns): the repair without padding and padded to multiples of 5 slots agree
     to the solver's tolerance."""
-    from geograsp.analysis import analyze as an
+    from geograsp.analysis import repair as an
 
     gm, a = _scene_analysis("panda_embrace")
     lin = gm.linearize()

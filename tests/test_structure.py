@@ -72,8 +72,6 @@ def test_modules_of_readable_size() -> None:
     the list can only shrink)."""
     waiting = {
         "model/scene.py",
-        "analysis/analyze.py",
-        "analysis/structure.py",
         "analysis/synthesis.py",
     }
     long = {

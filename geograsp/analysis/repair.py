@@ -1,0 +1,236 @@
+"""The stiffness repair: the nearest contact stiffness (symmetric or diagonal blocks, eigenvalues
+above a floor) that makes H2 hold, a convex program compiled once per slot layout (cvxpy,
+Clarabel), and the repaired model."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from geograsp import subspace as ss
+from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.structure import (
+    Hypothesis,
+    hypothesis_h2,
+)
+from geograsp.threads import single_threaded
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class StiffnessRepair:
+    """The nearest H2-admissible stiffness.
+
+    Attributes:
+        status: ``optimal``, or the solver status / reason when infeasible.
+        K: repaired t × t stiffness (None when infeasible).
+        relative_change: ``‖K − K0‖_F / ‖K0‖_F``.
+        per_contact: relative Frobenius change of each contact block.
+        diagonal: whether blocks were restricted to diagonal matrices.
+        h2_after: H2 re-evaluated on the repaired model (None when infeasible).
+    """
+
+    status: str
+    K: Array | None
+    relative_change: float
+    per_contact: tuple[float, ...]
+    diagonal: bool
+    h2_after: Hypothesis | None
+
+
+def _blocks_from_K(K: Array, sizes: list[int]) -> list[Array]:
+    out, k = [], 0
+    for r in sizes:
+        out.append(K[k : k + r, k : k + r])
+        k += r
+    return out
+
+
+@dataclass(frozen=True)
+class _RepairProgram:
+    """The repair QP/SDP for one slot layout, with the grasp's numbers as cvxpy parameters
+    (DPP): cvxpy canonicalizes it once, later grasps only substitute their data (a batch solves
+    it thousands of times).
+
+    The unknowns are one vector ``x``: per slot the upper triangle of a symmetric r × r block
+    (or its diagonal), mapped to the column-major vec of the block by the constant ``maps[i]``.
+    One parameter of each kind covers all slots, which keeps cvxpy's per-solve work small.
+    Slots beyond the grasp's contacts are padding: target I, weight 1, floor 0 and no constraint
+    columns, so their optimum is the interior point K = I and the real blocks' optimum is the
+    unpadded one (the programs decouple)."""
+
+    problem: Any = field(repr=False)
+    slots: tuple[int, ...]  # block size r of each slot
+    x: Any  # cp.Variable: the stacked block parameters
+    weight: Any  # Σ r² per-entry weights 1/‖K_i⁰‖_F
+    target: Any  # Σ r² stacked vec(K_i⁰)/‖K_i⁰‖_F
+    floor: Any  # per slot κ_i
+    constraint: Any  # rows × len(x): Σ M_i S_i x_i = 0
+    maps: tuple[Array, ...]  # S_i: r² × (r(r+1)/2 or r)
+    offsets: tuple[int, ...]  # start of slot i in x
+    entries: tuple[int, ...]  # start of slot i in weight and target
+
+    def block(self, i: int, x: Array) -> Array:
+        """Slot i's r × r block from a value of x."""
+        S, o, r = self.maps[i], self.offsets[i], self.slots[i]
+        return (S @ x[o : o + S.shape[1]]).reshape(r, r, order="F")
+
+
+def _block_map(r: int, diagonal: bool) -> Array:
+    """S with vec(K) = S p for the free parameters p of a block: the diagonal, or the upper
+    triangle column by column."""
+    idx = (
+        [(i, i) for i in range(r)] if diagonal else [(i, j) for j in range(r) for i in range(j + 1)]
+    )
+    S = np.zeros((r * r, len(idx)))
+    for k, (i, j) in enumerate(idx):
+        S[j * r + i, k] = S[i * r + j, k] = 1.0
+    return S
+
+
+_PAD = 4  # contacts per padding step of the repair program (see _slots)
+
+
+def _slots(sizes: list[int]) -> tuple[tuple[int, ...], list[int]]:
+    """The padded slot layout of a block structure and the slot of each contact: contacts are
+    grouped by block size (ascending) and each group is padded to a multiple of ``_PAD``, so
+    that the few layouts of a batch share compiled programs (the contact count varies)."""
+    slots: list[int] = []
+    where = [0] * len(sizes)
+    for r in sorted(set(sizes)):
+        members = [i for i, s in enumerate(sizes) if s == r]
+        for k, i in enumerate(members):
+            where[i] = len(slots) + k
+        slots += [r] * (-(-len(members) // _PAD) * _PAD)
+    return tuple(slots), where
+
+
+@lru_cache(maxsize=64)
+def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _RepairProgram:
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    maps = tuple(_block_map(r, diagonal) for r in slots)
+    offsets = tuple(int(o) for o in np.cumsum([0] + [S.shape[1] for S in maps[:-1]]))
+    n_x = sum(S.shape[1] for S in maps)
+    x = cp.Variable(n_x)
+    weight = cp.Parameter(sum(r * r for r in slots), nonneg=True)
+    target = cp.Parameter(weight.shape)
+    floor = cp.Parameter(len(slots), nonneg=True)
+    vec = sp.block_diag(maps, format="csr") @ x
+    cons: list[Any] = []
+    for i, (r, S, o) in enumerate(zip(slots, maps, offsets, strict=True)):
+        xi = x[o : o + S.shape[1]]
+        if diagonal:
+            cons.append(xi >= floor[i])
+        else:
+            cons.append(cp.reshape(S @ xi, (r, r), order="F") - floor[i] * np.eye(r) >> 0)
+    constraint = cp.Parameter((rows, n_x)) if rows else None
+    if constraint is not None:
+        cons.append(constraint @ x == 0)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(weight, vec) - target)), cons)
+    entries = tuple(int(o) for o in np.cumsum([0] + [r * r for r in slots[:-1]]))
+    return _RepairProgram(prob, slots, x, weight, target, floor, constraint, maps, offsets, entries)
+
+
+@single_threaded
+def repair_stiffness(
+    lin: LinearModel,
+    Gamma_uc: Array,
+    sizes: list[int],
+    diagonal: bool = False,
+    floor_ratio: float = 1e-2,
+) -> StiffnessRepair:
+    r"""Nearest H2-admissible stiffness (see module docstring); re-checks H2 on the result.
+
+    H2's condition :math:`C_L K C_R = 0`, with :math:`C_L = \tilde\Gamma^T C^{-1} G` and
+    :math:`C_R = G^T C^{-T} \tilde N` (``Mo = C Cᵀ``; :math:`\tilde\Gamma` an orthonormal
+    basis of :math:`C^T \Gamma_{uc}` and :math:`\tilde N` its complement: H2 in kinetic-energy
+    coordinates, :func:`~geograsp.analysis.structure.hypothesis_h2`), is linear in the blocks:
+    :math:`\sum_i (C_{R,i}^T \otimes C_{L,i}) \operatorname{vec} K_i = 0` (column-major vec),
+    scaled to a unit largest entry."""
+    import cvxpy as cp
+
+    K0 = _blocks_from_K(lin.K, sizes)
+    # H2 in the kinetic-energy coordinates ũ = Cᵀu (Mo = C Cᵀ, see hypothesis_h2):
+    # Γ̃ᵀ C⁻¹ G K Gᵀ C⁻ᵀ Ñ = 0 with Γ̃ = orth(Cᵀ Γ_uc) and Ñ its Euclidean complement
+    C = np.linalg.cholesky(0.5 * (lin.Mo + lin.Mo.T))
+    Gt = ss.orth(C.T @ Gamma_uc) if Gamma_uc.shape[1] else np.zeros((lin.d, 0))
+    N = ss.complement(Gt) if Gt.shape[1] else np.eye(lin.d)
+    CG = np.linalg.solve(C, lin.G)  # C⁻¹ G
+    CL = Gt.T @ CG
+    CR = CG.T @ N
+    rows = CL.shape[0] * CR.shape[1]
+    slots, where = _slots(sizes)
+    prog = _repair_program(slots, rows, diagonal)
+    w = np.ones(prog.weight.shape)
+    T = np.concatenate([np.eye(r).ravel() for r in slots])  # padding: K = I
+    f = np.zeros(len(slots))
+    A = np.zeros((rows, prog.x.shape[0]))
+    k = 0
+    for r, Ki, s in zip(sizes, K0, where, strict=True):
+        S, o, e = prog.maps[s], prog.offsets[s], prog.entries[s]
+        nrm = float(np.linalg.norm(Ki, "fro"))
+        w[e : e + r * r] = 1.0 / nrm
+        T[e : e + r * r] = Ki.ravel(order="F") / nrm
+        f[s] = floor_ratio * float(np.linalg.eigvalsh(Ki)[0])
+        A[:, o : o + S.shape[1]] = np.kron(CR[k : k + r].T, CL[:, k : k + r]) @ S
+        k += r
+    prog.weight.value = w
+    prog.target.value = T
+    prog.floor.value = f
+    if prog.constraint is not None:
+        prog.constraint.value = A / (float(np.max(np.abs(A))) or 1.0)
+    prob = prog.problem
+    try:
+        # no warm start (cvxpy's default would reuse the previous grasp's solver state, which
+        # makes the result depend on the process's history: tables must be deterministic)
+        with warnings.catch_warnings():
+            # "solution may be inaccurate": the status says so (optimal_inaccurate) and is kept
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL, warm_start=False)
+    except cp.error.SolverError as e:
+        return StiffnessRepair(f"solver failed: {e}", None, float("nan"), (), diagonal, None)
+    if prob.status not in ("optimal", "optimal_inaccurate"):
+        what = "diagonal blocks" if diagonal else "symmetric blocks"
+        return StiffnessRepair(
+            f"infeasible: no {what} with eigenvalues ≥ {floor_ratio} × the original minimum "
+            f"make ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant ({prob.status})",
+            None,
+            float("nan"),
+            (),
+            diagonal,
+            None,
+        )
+    xv = np.asarray(prog.x.value, dtype=float)
+    Kn = sla.block_diag(*[prog.block(s, xv) for s in where])  # symmetric by construction
+    per = tuple(
+        float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))
+        for a, b in zip(_blocks_from_K(Kn, sizes), K0, strict=True)
+    )
+    h2 = hypothesis_h2(lin.G, Kn, lin.Mo, Gamma_uc)
+    rel = float(np.linalg.norm(Kn - lin.K, "fro") / np.linalg.norm(lin.K, "fro"))
+    return StiffnessRepair(prob.status, Kn, rel, per, diagonal, h2)
+
+
+def repaired_model(lin: LinearModel, K: Array, sizes: list[int]) -> LinearModel:
+    """The linear model with stiffness K; damping keeps each block's ratio β_i = tr B_i / tr K_i
+    when the original B_i was proportional to K_i, else B is kept."""
+    Bb = []
+    for Bi, Ki, Kn in zip(
+        _blocks_from_K(lin.B, sizes),
+        _blocks_from_K(lin.K, sizes),
+        _blocks_from_K(K, sizes),
+        strict=True,
+    ):
+        beta = np.trace(Bi) / np.trace(Ki)
+        Bb.append(beta * Kn if np.allclose(Bi, beta * Ki, rtol=1e-9, atol=1e-12) else Bi)
+    return LinearModel.from_matrices(
+        lin.J, lin.G, K, sla.block_diag(*Bb), lin.Mh, lin.Mo, lin.K_geo
+    )

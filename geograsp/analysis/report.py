@@ -1,0 +1,147 @@
+"""The analysis as `geograsp analyze` reports it: the JSON document and the text report."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from geograsp._text import format_spectrum
+from geograsp.analysis.decoupling import FRAGILE_DECADES
+from geograsp.analysis.result import GraspAnalysis
+
+Array = np.ndarray
+
+
+def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
+    """The ``geograsp analyze --json`` document."""
+    cl = a.classification
+    rep = None
+    if a.repair is not None:
+        rep = {
+            "status": a.repair.status,
+            "K": a.repair.K.tolist() if a.repair.K is not None else None,
+            "relative_change": None
+            if np.isnan(a.repair.relative_change)
+            else a.repair.relative_change,
+            "per_contact": list(a.repair.per_contact),
+            "diagonal": a.repair.diagonal,
+            "H2_after": None
+            if a.repair.h2_after is None
+            else {"holds": a.repair.h2_after.holds, "residual": a.repair.h2_after.value},
+        }
+    return {
+        "classification": {
+            "redundant": cl.redundant,
+            "indeterminate": cl.indeterminate,
+            "graspable": cl.graspable,
+            "defective": cl.defective,
+            "hyperstatic": cl.hyperstatic,
+            "dims": {
+                "ker_J": cl.dim_ker_J,
+                "ker_GT": cl.dim_ker_GT,
+                "ker_G": cl.dim_ker_G,
+                "ker_JT": cl.dim_ker_JT,
+                "ker_JT_cap_ker_G": cl.dim_ker_JT_cap_ker_G,
+            },
+        },
+        "internal_forces": {
+            "dim": a.internal.dim,
+            "basis": a.internal.basis.tolist(),
+            "dim_unreachable": int(a.internal.unreachable.shape[1]),
+        },
+        "rigid_body": {
+            "Gamma_uc": a.rigid.Gamma_uc.tolist(),
+            "dim_coordinated": a.rigid.dim_coordinated,
+            "dim_redundant": int(a.rigid.Gamma_r.shape[1]),
+            "dim_indeterminate": int(a.rigid.Gamma_i.shape[1]),
+        },
+        "H1": {"holds": a.H1.holds, "margin": a.H1.value, "tol": a.H1.tol},
+        "H2": {"holds": a.H2.holds, "residual": a.H2.value, "tol": a.H2.tol},
+        "proportional_damping": {
+            "holds": a.damping.holds,
+            "residual": a.damping.value,
+            "tol": a.damping.tol,
+        },
+        "self_checks": {c.name: c.value for c in a.checks},
+        "decoupling": {
+            "solvable": a.solvable,
+            "by_H2": a.by_H2,
+            "by_Vstar": a.by_Vstar,
+            "dim_Vstar": int(a.vstar.Vstar.shape[1]),
+            "dim_R_Vstar": int(a.vstar.R_Vstar.shape[1]),
+            "fixed_internal_eigenvalues": [
+                [float(z.real), float(z.imag)] for z in a.vstar.fixed_internal
+            ],
+            "vstar_ambiguity": a.vstar.ambiguity,
+            "vstar_rank_margin_decades": (
+                None if math.isinf(a.vstar.rank_margin) else float(a.vstar.rank_margin)
+            ),
+        },
+        "stiffness_repair": rep,
+        "timings": a.timings,
+    }
+
+
+def format_analysis(a: GraspAnalysis) -> str:
+    """A readable report."""
+    cl = a.classification
+    cls = [
+        n
+        for n, v in (
+            ("redundant", cl.redundant),
+            ("indeterminate", cl.indeterminate),
+            ("graspable", cl.graspable),
+            ("defective", cl.defective),
+            ("hyperstatic", cl.hyperstatic),
+        )
+        if v
+    ]
+    lines = [
+        f"classification: {', '.join(cls) or 'none'}",
+        f"  dim ker J = {cl.dim_ker_J}, ker Gᵀ = {cl.dim_ker_GT}, ker G = {cl.dim_ker_G}, "
+        f"ker Jᵀ = {cl.dim_ker_JT}, ker Jᵀ ∩ ker G = {cl.dim_ker_JT_cap_ker_G}",
+        f"reachable internal forces: dim {a.internal.dim} of {cl.dim_ker_G} "
+        f"({a.internal.unreachable.shape[1]} internal directions cannot be squeezed)",
+        f"rigid-body motions: coordinated {a.rigid.dim_coordinated}, redundant "
+        f"{a.rigid.Gamma_r.shape[1]}, indeterminate {a.rigid.Gamma_i.shape[1]}",
+        f"H1 (ker Gᵀ = 0): {'holds' if a.H1.holds else 'fails'}, margin {a.H1.value:.3g} "
+        f"(tol {a.H1.tol:g})",
+        f"H2 (ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant): {'holds' if a.H2.holds else 'fails'}, residual "
+        f"{a.H2.value:.3g} (tol {a.H2.tol:g})",
+        f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
+        f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
+        f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}",
+        *([] if a.vstar.ambiguity is None else [f"  {a.vstar.ambiguity}: not used"]),
+        *(
+            [
+                f"  its rank decisions come within {a.vstar.rank_margin:.1f} decades of their "
+                "threshold: rounding may change this verdict"
+            ]
+            if a.vstar.ambiguity is None and a.vstar.rank_margin < FRAGILE_DECADES
+            else []
+        ),
+        *(
+            []
+            if a.damping.holds
+            else [
+                f"damping not proportional (B ≠ βK, residual {a.damping.value:.3g}): Theorem 1 "
+                "does not apply, only the V* route can decouple"
+            ]
+        ),
+        f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "
+        f"{'yes' if a.by_Vstar else 'no'}",
+    ]
+    if a.repair is not None:
+        r = a.repair
+        if r.K is None:
+            lines.append(f"stiffness repair: {r.status}")
+        else:
+            lines.append(
+                f"stiffness repair ({'diagonal' if r.diagonal else 'SPD'} blocks): "
+                f"{r.relative_change:.1%} relative change; H2 after: "
+                f"{'holds' if r.h2_after and r.h2_after.holds else 'fails'}"
+            )
+    lines.append(f"analysis time {a.timings['total'] * 1e3:.2f} ms")
+    return "\n".join(lines)

@@ -1,0 +1,127 @@
+"""The result of an analysis (GraspAnalysis) and the invariants it checks on itself before it is
+returned."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from geograsp.analysis.decoupling import VstarTest
+from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.repair import StiffnessRepair
+from geograsp.analysis.structure import (
+    Classification,
+    Hypothesis,
+    InternalForces,
+    RigidBody,
+)
+from geograsp.errors import NumericalError
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class SelfCheck:
+    """One invariant a :class:`GraspAnalysis` verifies about itself: ``value ≤ tol`` (a
+    residual) or, for an identity between dimensions, ``value`` 0 when it holds."""
+
+    name: str
+    value: float
+    tol: float
+
+    @property
+    def ok(self) -> bool:
+        """The check passed."""
+        return bool(self.value <= self.tol)
+
+
+CHECK_RTOL: float = 1e-7
+"""Tolerance of the analysis' residual self-checks (relative residuals: ``‖G B‖/‖G‖``,
+``‖J Γ_qc − Gᵀ Γ_uc‖/‖[J −Gᵀ]‖``, the V* friend's invariance residual); 100 times the rank
+tolerance, which bounds what a correct basis can leave."""
+
+
+@dataclass(frozen=True)
+class GraspAnalysis:
+    """Structure, internal forces, rigid-body motions, H1/H2, solvability, repair.
+
+    ``damping`` is Theorem 1's third assumption, proportional damping ``B = βK``; ``checks``
+    the invariants :func:`analyze` verified before returning (a failure is a
+    :class:`~geograsp.errors.NumericalError`, never a silently wrong result)."""
+
+    classification: Classification
+    internal: InternalForces
+    rigid: RigidBody
+    E_uc: Array = field(repr=False)
+    H1: Hypothesis
+    H2: Hypothesis
+    vstar: VstarTest = field(repr=False)
+    repair: StiffnessRepair | None
+    timings: dict[str, float]
+    damping: Hypothesis = field(default_factory=lambda: Hypothesis(True, 0.0, 0.0))
+    checks: tuple[SelfCheck, ...] = ()
+
+    @property
+    def by_H2(self) -> bool:
+        """Decoupled control guaranteed by Theorem 1 (H1, H2 and proportional damping hold)."""
+        return self.H1.holds and self.H2.holds and self.damping.holds
+
+    @property
+    def by_Vstar(self) -> bool:
+        """Decoupled, stable control of every reachable internal force by the V* test."""
+        return self.vstar.solvable and self.vstar.stable
+
+    @property
+    def solvable(self) -> bool:
+        """Either route works."""
+        return self.by_H2 or self.by_Vstar
+
+
+def self_checks(
+    lin: LinearModel, a: GraspAnalysis, tol: float = CHECK_RTOL
+) -> tuple[SelfCheck, ...]:
+    """The invariants of an analysis of ``lin`` (see :class:`SelfCheck`):
+
+    * ``G B = 0`` for the internal-force basis and ``J Γ_qc = Gᵀ Γ_uc`` for the rigid-body one
+      (relative residuals), orthonormal bases;
+    * ``dim R_ti + dim unreachable = dim ker G``; ``dim Γ_uc ≤ rank J``; ``ker Jᵀ ∩ ker G`` no
+      larger than either kernel; H1 ⇔ ``dim ker Gᵀ = 0``;
+    * the V* friend keeps V* invariant.
+    """
+    cl = a.classification
+    rank_J = lin.nv - cl.dim_ker_J
+
+    def ident(name: str, holds: bool) -> SelfCheck:
+        return SelfCheck(name, 0.0 if holds else 1.0, 0.0)
+
+    def orthonormal(M: Array) -> float:
+        return float(np.max(np.abs(M.T @ M - np.eye(M.shape[1])))) if M.shape[1] else 0.0
+
+    return (
+        SelfCheck("internal forces: ‖G B‖/‖G‖", a.internal.residual(lin.G), tol),
+        SelfCheck("internal forces: B orthonormal", orthonormal(a.internal.basis), tol),
+        SelfCheck("rigid body: ‖J Γ_qc − Gᵀ Γ_uc‖/‖[J −Gᵀ]‖", a.rigid.residual(lin.J, lin.G), tol),
+        SelfCheck("rigid body: Γ_uc orthonormal", orthonormal(a.rigid.Gamma_uc), tol),
+        ident(
+            "dim R_ti + dim unreachable = dim ker G",
+            a.internal.dim + a.internal.unreachable.shape[1] == cl.dim_ker_G,
+        ),
+        ident("dim Γ_uc ≤ rank J", a.rigid.dim_coordinated <= rank_J),
+        ident(
+            "dim ker Jᵀ ∩ ker G ≤ min(dim ker Jᵀ, dim ker G)",
+            0 <= cl.dim_ker_JT_cap_ker_G <= min(cl.dim_ker_JT, cl.dim_ker_G),
+        ),
+        ident("H1 ⇔ dim ker Gᵀ = 0", a.H1.holds == (cl.dim_ker_GT == 0)),
+        SelfCheck("V* friend: invariance residual", a.vstar.friend.invariance_residual, tol),
+    )
+
+
+def _verified(a: GraspAnalysis) -> GraspAnalysis:
+    """``a`` when every self-check passes, else a NumericalError naming the first failure."""
+    for c in a.checks:
+        if not c.ok:
+            raise NumericalError(
+                f"analysis self-check failed: {c.name} = {c.value:.3g} (tolerance {c.tol:g})"
+            )
+    return a
