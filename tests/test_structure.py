@@ -72,7 +72,6 @@ def test_modules_of_readable_size() -> None:
     the list can only shrink)."""
     waiting = {
         "model/scene.py",
-        "analysis/synthesis.py",
     }
     long = {
         str(p.relative_to(PKG)): len(p.read_text().splitlines())

@@ -1,16 +1,16 @@
-"""The analysis stage: everything the paper needs before a controller is designed.
+r"""The analysis stage: everything the paper needs before a controller is designed.
 
 ``analyze(lin, blocks)`` runs, on the linearized model: the five-way classification, reachable
 internal forces (and those not reachable), rigid-body motions, H1/H2 with margins, the general
 V* solvability test, and, when H2 fails, the nearest H2-admissible stiffness (cvxpy):
 
 .. math::
-    \\min_K \\sum_i \frac{\\|K_i - K_i^0\\|_F^2}{\\|K_i^0\\|_F^2}\\quad\text{s.t.}\\quad
-    \\Gamma_{uc}^T M_o^{-1} G K G^T N = 0,\\quad K_i = K_i^T \\succeq \\kappa_i I
+    \min_K \sum_i \frac{\|K_i - K_i^0\|_F^2}{\|K_i^0\|_F^2}\quad\text{s.t.}\quad
+    \Gamma_{uc}^T M_o^{-1} G K G^T N = 0,\quad K_i = K_i^T \succeq \kappa_i I
 
-with ``N`` an orthonormal basis of :math:`\\ker\\Gamma_{uc}^T` (H2 is linear in K because
-:math:`\\Gamma_{uc}` depends on J and G only), per-contact blocks ``K_i`` (optionally diagonal)
-and the floor :math:`\\kappa_i = 10^{-2}\\lambda_{\\min}(K_i^0)`.
+with ``N`` an orthonormal basis of :math:`\ker\Gamma_{uc}^T` (H2 is linear in K because
+:math:`\Gamma_{uc}` depends on J and G only), per-contact blocks ``K_i`` (optionally diagonal)
+and the floor :math:`\kappa_i = 10^{-2}\lambda_{\min}(K_i^0)`.
 """
 
 from __future__ import annotations

@@ -36,93 +36,25 @@ spectrum is reported.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from geograsp import subspace as ss
 from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
+from geograsp.analysis.baseline import baseline
+from geograsp.analysis.controller import (
+    Controller,
+    _sorted,
+    _tracked_basis,
+    augmented_loop,
+    invariance_residual,
+    reference_direction,
+)
 from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
 from geograsp.analysis.linear import LinearModel
 from geograsp.errors import InputError, SolverError
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class Controller:
-    r"""A state feedback with integral internal-force action, ``τ' = F x + K_z z``,
-    ``ż = y_ref − T x`` (``T`` maps the state to the tracked internal-force coordinates).
-
-    Attributes:
-        kind: ``decoupled`` or ``baseline``. route: ``theorem1``, ``vstar``, ``repaired`` or
-            ``baseline``.
-        linear: the linear model the controller was designed on (the repaired one for route
-            ``repaired``).
-        F: m × n state gain. K_z: m × r integral gain. T: r × n tracked-output matrix.
-        W: t × r orthonormal basis of the tracked internal forces (``y = Wᵀ e_ti``).
-        U: m × k input selection (None for the baseline). S, R_S: bases of the decoupling
-            subspace and its reachable subspace (None for the baseline).
-        eigenvalues: spectrum of the augmented closed loop ``[[A + B F, B K_z], [−T, 0]]``.
-        fixed: eigenvalues no feedback of this structure could move.
-        invariance_residual: ``‖(I − P_S)(A + B_τ F) S‖ / ‖A‖`` (None for the baseline).
-        rank_condition: ``E_ti R_S = im E_ti`` (None for the baseline).
-        spectrum_error: largest relative miss of a requested eigenvalue.
-    """
-
-    kind: str
-    route: str
-    linear: LinearModel = field(repr=False)
-    F: Array
-    K_z: Array
-    T: Array
-    W: Array
-    U: Array | None
-    S: Array | None = field(repr=False)
-    R_S: Array | None = field(repr=False)
-    eigenvalues: Array
-    fixed: Array
-    invariance_residual: float | None
-    rank_condition: bool | None
-    spectrum_error: float
-
-    def augmented(self) -> tuple[Array, Array]:
-        """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
-        return augmented_loop(self.linear.A, self.linear.B_tau, self.F, self.K_z, self.T)
-
-    def spectral_abscissa(self) -> float:
-        """``max Re λ`` of the augmented closed loop."""
-        return float(np.max(self.eigenvalues.real))
-
-    def check(self, rtol: float = 1e-8) -> bool:
-        """Stable with a margin and, for the decoupled controller, S invariant."""
-        scale = self.linear.norm_A
-        ok = ss.is_stable(self.eigenvalues, scale)
-        if self.invariance_residual is not None:
-            ok = ok and self.invariance_residual <= rtol
-        return bool(ok)
-
-
-def augmented_loop(A: Array, B: Array, F: Array, K_z: Array, T: Array) -> tuple[Array, Array]:
-    """``[[A + B F, B K_z], [−T, 0]]`` and ``[0; I]``: state feedback plus integrators of the
-    tracked outputs ``y = T x`` (``ż = y_ref − y``)."""
-    r = T.shape[0]
-    Aa = np.block([[A + B @ F, B @ K_z], [-T, np.zeros((r, r))]])
-    return Aa, np.vstack([np.zeros((A.shape[0], r)), np.eye(r)])
-
-
-def _loop_eigenvalues(lin: LinearModel, F: Array, K_z: Array, T: Array) -> Array:
-    return _sorted(np.linalg.eigvals(augmented_loop(lin.A, lin.B_tau, F, K_z, T)[0]))
-
-
-def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
-    """``‖(I − P_S)(A + B_τ F) S‖₂ / ‖A‖₂`` (S orthonormalized): 0 when F keeps S invariant."""
-    if S.shape[1] in (0, S.shape[0]):
-        return 0.0  # the zero subspace and the whole space are invariant under every map
-    So = ss.basis(S)
-    AS = (lin.A + lin.B_tau @ F) @ So
-    return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / lin.norm_A)
 
 
 def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
@@ -147,14 +79,6 @@ def _why_not(a: GraspAnalysis) -> str:
     return f"{' and '.join(failed)} {verb} (Theorem 1) and {vstar}"
 
 
-def _tracked_basis(a: GraspAnalysis) -> Array:
-    return a.internal.basis
-
-
-def _sorted(ev: Array) -> Array:
-    return ev[np.lexsort((ev.imag, ev.real))]
-
-
 def _split_poles(
     poles: Array | None, n_inner: int, n_outer: int
 ) -> tuple[Array | None, Array | None]:
@@ -174,6 +98,7 @@ def _split_poles(
 MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)
 """Default stability margins of the internal-force loop, tried in turn (fractions of its RMS
 frequency): the first whose gain stays within :data:`GAIN_BUDGET` is used, else the last."""
+
 
 GAIN_BUDGET = 1e3
 """Largest default gain of the internal-force loop relative to the plant's own,
@@ -345,82 +270,9 @@ def synthesize(
     )
 
 
-@single_threaded
-def baseline(
-    lin: LinearModel,
-    analysis: GraspAnalysis | None = None,
-    kp: float | None = None,
-    kd: float | None = None,
-    ki: float | None = None,
-) -> Controller:
-    r"""The paper's baseline (fig. 4): joint PD plus integral force loop through ``Jᵀ``.
-
-    Defaults: ``K_p = k_p I`` with ``k_p = ‖Jᵀ K J‖₂`` (the joints as stiff as the contacts),
-    ``K_d = k_d I`` with ``k_d = 2 sqrt(k_p ‖M_h‖₂)``, and the integral gain ``k_i = k_p 2^j``
-    (j = −40 … 4) that makes the augmented loop most stable (smallest spectral abscissa).
-    """
-    a = analysis if analysis is not None else analyze(lin, repair=False)
-    E_ti = a.internal.E_ti
-    assert E_ti is not None
-    W = _tracked_basis(a)
-    nv = lin.nv
-    sl = lin.slices()
-    JKJ = lin.J.T @ lin.K @ lin.J
-    kp = kp if kp is not None else float(np.linalg.norm(JKJ, 2)) or 1.0
-    kd = kd if kd is not None else 2.0 * float(np.sqrt(kp * np.linalg.norm(lin.Mh, 2)))
-    F = np.zeros((nv, lin.n))
-    F[:, sl["dq"]] = -kp * np.eye(nv)
-    F[:, sl["qdot"]] = -kd * np.eye(nv)
-    T = W.T @ E_ti
-    # the force loop through Jᵀ, normalized by its DC gain so that every tracked coordinate has
-    # loop gain k (for the paper's one-dimensional case this is a positive rescaling)
-    A_pd = lin.A + lin.B_tau @ F
-    H = -T @ np.linalg.lstsq(A_pd, lin.B_tau @ lin.J.T @ W, rcond=None)[0]
-    base = lin.J.T @ W @ np.linalg.pinv(H)
-
-    def make(k: float) -> Controller:
-        K_z = k * base
-        return Controller(
-            "baseline",
-            "baseline",
-            lin,
-            F,
-            K_z,
-            T,
-            W,
-            None,
-            None,
-            None,
-            _loop_eigenvalues(lin, F, K_z, T),
-            np.zeros(0),
-            None,
-            None,
-            0.0,
-        )
-
-    if ki is None:
-        # the integral gain that makes the augmented loop most stable (log grid)
-        grid = [make(kp * 2.0**j) for j in range(-40, 5)]
-        best = min(grid, key=lambda c: c.spectral_abscissa())
-        if not ss.is_stable(best.eigenvalues, lin.norm_A):
-            raise SolverError("baseline: no integral gain keeps the force loop stable")
-        return best
-    return make(ki)
-
-
-def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
-    """Unit squeeze direction in the tracked coordinates: the projection of ``inward`` (t rows
-    of the forces that push every contact into the object) on ``im W``."""
-    y = W.T @ inward
-    nrm = float(np.linalg.norm(y))
-    if nrm < 1e-12:
-        y = np.zeros(W.shape[1])
-        y[0] = 1.0
-        return y
-    return y / nrm
-
-
-__all__ = [
+__all__ = [  # synthesize, and the names importable from here before the split
+    "GAIN_BUDGET",
+    "MARGINS",
     "Controller",
     "augmented_loop",
     "baseline",

@@ -1,4 +1,4 @@
-"""The grasp model: contacts, J, G, K, B, Mh, Mo and the preload, built from a scene.
+r"""The grasp model: contacts, J, G, K, B, Mh, Mo and the preload, built from a scene.
 
 Frames and signs (see docs/conventions.md):
 

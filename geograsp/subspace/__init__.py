@@ -1,6 +1,6 @@
-"""Basile–Marro / Wonham subspace algebra on numpy arrays.
+r"""Basile–Marro / Wonham subspace algebra on numpy arrays.
 
-This module knows nothing about grasps. A *subspace* of :math:`\\mathbb{R}^n` is represented by a
+This module knows nothing about grasps. A *subspace* of :math:`\mathbb{R}^n` is represented by a
 basis matrix: an ``n × k`` array whose columns span it. Every function accepts any basis
 (orthonormal or not) and returns an orthonormal one; the zero subspace is ``n × 0`` (never a zero
 column). Input matrices are passed as themselves (``B`` is the input matrix, not its image).
@@ -22,19 +22,18 @@ as ``-2e-31`` is not taken as stable.
 Main objects (notation of Basile & Marro, *Controlled and Conditioned Invariants in Linear
 System Theory*, 1992):
 
-* ``reachable_subspace(A, B)`` :math:`= \\langle A \\mid \\operatorname{im} B\rangle`;
-* ``max_controlled_invariant(A, B, K)`` :math:`= \\mathcal{V}^*`, the largest
-  :math:`\\mathcal{V} \\subseteq \\mathcal{K}` with :math:`A\\mathcal{V} \\subseteq \\mathcal{V} +
-  \\operatorname{im}B`;
-* ``min_conditioned_invariant(A, C, D)`` :math:`= \\mathcal{S}^*`, the smallest
-  :math:`\\mathcal{S} \\supseteq \\operatorname{im}D` with :math:`A(\\mathcal{S}\\cap\\mathcal{C})
-  \\subseteq \\mathcal{S}`;
-* ``controllability_subspace(A, B, V)`` :math:`= \\mathcal{R}_\\mathcal{V} = \\mathcal{V} \\cap
-  \\mathcal{S}^*(A, \\mathcal{V}, \\operatorname{im}B)`;
-* ``friend(A, B, V)``: a feedback ``F`` with :math:`(A+BF)\\mathcal{V}\\subseteq\\mathcal{V}` that
-  assigns eigenvalues on :math:`\\mathcal{R}_\\mathcal{V}` and on the assignable part of
-  :math:`\\mathcal{X}/\\mathcal{V}`.
-
+* ``reachable_subspace(A, B)`` :math:`= \langle A \mid \operatorname{im} B\rangle`;
+* ``max_controlled_invariant(A, B, K)`` :math:`= \mathcal{V}^*`, the largest
+  :math:`\mathcal{V} \subseteq \mathcal{K}` with :math:`A\mathcal{V} \subseteq \mathcal{V} +
+  \operatorname{im}B`;
+* ``min_conditioned_invariant(A, C, D)`` :math:`= \mathcal{S}^*`, the smallest
+  :math:`\mathcal{S} \supseteq \operatorname{im}D` with :math:`A(\mathcal{S}\cap\mathcal{C})
+  \subseteq \mathcal{S}`;
+* ``controllability_subspace(A, B, V)`` :math:`= \mathcal{R}_\mathcal{V} = \mathcal{V} \cap
+  \mathcal{S}^*(A, \mathcal{V}, \operatorname{im}B)`;
+* ``friend(A, B, V)``: a feedback ``F`` with :math:`(A+BF)\mathcal{V}\subseteq\mathcal{V}` that
+  assigns eigenvalues on :math:`\mathcal{R}_\mathcal{V}` and on the assignable part of
+  :math:`\mathcal{X}/\mathcal{V}`.
 Modules (each name is re-exported here; import from ``geograsp.subspace``):
 
 * ``rank``: rank decisions (:func:`decide_rank`, :func:`rank_audit`), :func:`orth`,

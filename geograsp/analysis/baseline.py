@@ -1,0 +1,78 @@
+"""The paper's baseline controller (its fig. 4): joint PD plus an integral force loop through J^T,
+gains from the grasp's own scales."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geograsp import subspace as ss
+from geograsp.analysis.analyze import GraspAnalysis, analyze
+from geograsp.analysis.controller import Controller, _loop_eigenvalues, _tracked_basis
+from geograsp.analysis.linear import LinearModel
+from geograsp.errors import SolverError
+from geograsp.threads import single_threaded
+
+Array = np.ndarray
+
+
+@single_threaded
+def baseline(
+    lin: LinearModel,
+    analysis: GraspAnalysis | None = None,
+    kp: float | None = None,
+    kd: float | None = None,
+    ki: float | None = None,
+) -> Controller:
+    r"""The paper's baseline (fig. 4): joint PD plus integral force loop through ``Jᵀ``.
+
+    Defaults: ``K_p = k_p I`` with ``k_p = ‖Jᵀ K J‖₂`` (the joints as stiff as the contacts),
+    ``K_d = k_d I`` with ``k_d = 2 sqrt(k_p ‖M_h‖₂)``, and the integral gain ``k_i = k_p 2^j``
+    (j = −40 … 4) that makes the augmented loop most stable (smallest spectral abscissa).
+    """
+    a = analysis if analysis is not None else analyze(lin, repair=False)
+    E_ti = a.internal.E_ti
+    assert E_ti is not None
+    W = _tracked_basis(a)
+    nv = lin.nv
+    sl = lin.slices()
+    JKJ = lin.J.T @ lin.K @ lin.J
+    kp = kp if kp is not None else float(np.linalg.norm(JKJ, 2)) or 1.0
+    kd = kd if kd is not None else 2.0 * float(np.sqrt(kp * np.linalg.norm(lin.Mh, 2)))
+    F = np.zeros((nv, lin.n))
+    F[:, sl["dq"]] = -kp * np.eye(nv)
+    F[:, sl["qdot"]] = -kd * np.eye(nv)
+    T = W.T @ E_ti
+    # the force loop through Jᵀ, normalized by its DC gain so that every tracked coordinate has
+    # loop gain k (for the paper's one-dimensional case this is a positive rescaling)
+    A_pd = lin.A + lin.B_tau @ F
+    H = -T @ np.linalg.lstsq(A_pd, lin.B_tau @ lin.J.T @ W, rcond=None)[0]
+    base = lin.J.T @ W @ np.linalg.pinv(H)
+
+    def make(k: float) -> Controller:
+        K_z = k * base
+        return Controller(
+            "baseline",
+            "baseline",
+            lin,
+            F,
+            K_z,
+            T,
+            W,
+            None,
+            None,
+            None,
+            _loop_eigenvalues(lin, F, K_z, T),
+            np.zeros(0),
+            None,
+            None,
+            0.0,
+        )
+
+    if ki is None:
+        # the integral gain that makes the augmented loop most stable (log grid)
+        grid = [make(kp * 2.0**j) for j in range(-40, 5)]
+        best = min(grid, key=lambda c: c.spectral_abscissa())
+        if not ss.is_stable(best.eigenvalues, lin.norm_A):
+            raise SolverError("baseline: no integral gain keeps the force loop stable")
+        return best
+    return make(ki)

@@ -1,0 +1,109 @@
+"""A designed controller (Controller): its gains, tracked output, decoupling subspace and closed-
+loop spectrum, and what checks it (the invariance residual)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from geograsp import subspace as ss
+from geograsp.analysis.analyze import GraspAnalysis
+from geograsp.analysis.linear import LinearModel
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Controller:
+    r"""A state feedback with integral internal-force action, ``τ' = F x + K_z z``,
+    ``ż = y_ref − T x`` (``T`` maps the state to the tracked internal-force coordinates).
+
+    Attributes:
+        kind: ``decoupled`` or ``baseline``. route: ``theorem1``, ``vstar``, ``repaired`` or
+            ``baseline``.
+        linear: the linear model the controller was designed on (the repaired one for route
+            ``repaired``).
+        F: m × n state gain. K_z: m × r integral gain. T: r × n tracked-output matrix.
+        W: t × r orthonormal basis of the tracked internal forces (``y = Wᵀ e_ti``).
+        U: m × k input selection (None for the baseline). S, R_S: bases of the decoupling
+            subspace and its reachable subspace (None for the baseline).
+        eigenvalues: spectrum of the augmented closed loop ``[[A + B F, B K_z], [−T, 0]]``.
+        fixed: eigenvalues no feedback of this structure could move.
+        invariance_residual: ``‖(I − P_S)(A + B_τ F) S‖ / ‖A‖`` (None for the baseline).
+        rank_condition: ``E_ti R_S = im E_ti`` (None for the baseline).
+        spectrum_error: largest relative miss of a requested eigenvalue.
+    """
+
+    kind: str
+    route: str
+    linear: LinearModel = field(repr=False)
+    F: Array
+    K_z: Array
+    T: Array
+    W: Array
+    U: Array | None
+    S: Array | None = field(repr=False)
+    R_S: Array | None = field(repr=False)
+    eigenvalues: Array
+    fixed: Array
+    invariance_residual: float | None
+    rank_condition: bool | None
+    spectrum_error: float
+
+    def augmented(self) -> tuple[Array, Array]:
+        """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
+        return augmented_loop(self.linear.A, self.linear.B_tau, self.F, self.K_z, self.T)
+
+    def spectral_abscissa(self) -> float:
+        """``max Re λ`` of the augmented closed loop."""
+        return float(np.max(self.eigenvalues.real))
+
+    def check(self, rtol: float = 1e-8) -> bool:
+        """Stable with a margin and, for the decoupled controller, S invariant."""
+        scale = self.linear.norm_A
+        ok = ss.is_stable(self.eigenvalues, scale)
+        if self.invariance_residual is not None:
+            ok = ok and self.invariance_residual <= rtol
+        return bool(ok)
+
+
+def augmented_loop(A: Array, B: Array, F: Array, K_z: Array, T: Array) -> tuple[Array, Array]:
+    """``[[A + B F, B K_z], [−T, 0]]`` and ``[0; I]``: state feedback plus integrators of the
+    tracked outputs ``y = T x`` (``ż = y_ref − y``)."""
+    r = T.shape[0]
+    Aa = np.block([[A + B @ F, B @ K_z], [-T, np.zeros((r, r))]])
+    return Aa, np.vstack([np.zeros((A.shape[0], r)), np.eye(r)])
+
+
+def _loop_eigenvalues(lin: LinearModel, F: Array, K_z: Array, T: Array) -> Array:
+    return _sorted(np.linalg.eigvals(augmented_loop(lin.A, lin.B_tau, F, K_z, T)[0]))
+
+
+def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
+    """``‖(I − P_S)(A + B_τ F) S‖₂ / ‖A‖₂`` (S orthonormalized): 0 when F keeps S invariant."""
+    if S.shape[1] in (0, S.shape[0]):
+        return 0.0  # the zero subspace and the whole space are invariant under every map
+    So = ss.basis(S)
+    AS = (lin.A + lin.B_tau @ F) @ So
+    return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / lin.norm_A)
+
+
+def _tracked_basis(a: GraspAnalysis) -> Array:
+    return a.internal.basis
+
+
+def _sorted(ev: Array) -> Array:
+    return ev[np.lexsort((ev.imag, ev.real))]
+
+
+def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
+    """Unit squeeze direction in the tracked coordinates: the projection of ``inward`` (t rows
+    of the forces that push every contact into the object) on ``im W``."""
+    y = W.T @ inward
+    nrm = float(np.linalg.norm(y))
+    if nrm < 1e-12:
+        y = np.zeros(W.shape[1])
+        y[0] = 1.0
+        return y
+    return y / nrm
