@@ -34,6 +34,7 @@ System Theory*, 1992):
 * ``friend(A, B, V)``: a feedback ``F`` with :math:`(A+BF)\mathcal{V}\subseteq\mathcal{V}` that
   assigns eigenvalues on :math:`\mathcal{R}_\mathcal{V}` and on the assignable part of
   :math:`\mathcal{X}/\mathcal{V}`.
+
 Modules (each name is re-exported here; import from ``geograsp.subspace``):
 
 * ``rank``: rank decisions (:func:`decide_rank`, :func:`rank_audit`), :func:`orth`,
