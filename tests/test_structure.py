@@ -68,11 +68,8 @@ def test_no_import_circles() -> None:
 
 
 def test_modules_of_readable_size() -> None:
-    """No module over 400 lines, except those still waiting for their split (listed, so that
-    the list can only shrink)."""
-    waiting = {
-        "model/scene.py",
-    }
+    """No module over 400 lines."""
+    waiting: set[str] = set()
     long = {
         str(p.relative_to(PKG)): len(p.read_text().splitlines())
         for p in PKG.rglob("*.py")

@@ -83,7 +83,7 @@ class BatchSpec:
 
 
 def _range(v: Any, fld: str) -> tuple[float, float]:
-    from geograsp.model.scene import _number
+    from geograsp.model.fields import _number
 
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         x = _number(v, fld)
@@ -169,7 +169,7 @@ def load_spec(path: str | Path) -> BatchSpec:
         _check_keys(v, f"pose.{k}", ("center", "half_width"))
         for kk in ("center", "half_width"):
             if kk in v:
-                from geograsp.model.scene import _vector
+                from geograsp.model.fields import _vector
 
                 _vector(v[kk], f"pose.{k}.{kk}", 3)
     closing = d.get("closing")
@@ -178,7 +178,7 @@ def load_spec(path: str | Path) -> BatchSpec:
         js = closing.get("joints")
         if not isinstance(js, dict) or not js:
             raise InputError("closing.joints", js, "a mapping joint name → open value [rad, m]")
-        from geograsp.model.scene import _number
+        from geograsp.model.fields import _number
 
         for k, v in js.items():
             _number(v, f"closing.joints.{k}")

@@ -1,0 +1,163 @@
+"""Validating readers for untrusted YAML: bounded file reads, keys checked with a did-you-mean,
+finite numbers, vectors and SPD matrices; each mistake one line naming the field path, the value
+and what was expected."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from geograsp.errors import InputError, SceneError
+
+Array = np.ndarray
+
+
+CONTACT_MODELS: tuple[str, ...] = ("frictionless", "hard_finger", "soft_finger", "complete")
+
+
+SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "capsule")
+
+
+MAX_SCENE_BYTES = 1 << 20
+
+
+def check_keys(
+    data: Any,
+    path: str,
+    allowed: tuple[str, ...],
+    error: type[InputError] = SceneError,
+    root: str = "scene",
+) -> dict[str, Any]:
+    """``data`` as a mapping whose keys are all ``allowed``, else one ``error`` naming the
+    dotted field (``root`` for the top level) and the nearest allowed key."""
+    if not isinstance(data, dict):
+        raise error(path or root, _short(data), "a mapping")
+    for k in data:
+        if not isinstance(k, str) or k not in allowed:
+            near = difflib.get_close_matches(str(k), allowed, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise error(_join(path, str(k)), "an unknown key", f"one of {sorted(allowed)}{hint}")
+    return data
+
+
+class _Node:
+    """A mapping read from YAML, with its dotted path for error messages."""
+
+    def __init__(self, data: Any, path: str, allowed: tuple[str, ...]) -> None:
+        self.data = check_keys(data, path, allowed)
+        self.path = path
+
+    def has(self, key: str) -> bool:
+        return key in self.data and self.data[key] is not None
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.data.get(key, default)
+
+    def field(self, key: str) -> str:
+        return _join(self.path, key)
+
+    def node(self, key: str, allowed: tuple[str, ...]) -> _Node:
+        return _Node(self.data.get(key), self.field(key), allowed)
+
+    def number(
+        self, key: str, default: float | None = None, positive: bool = False, nonneg: bool = False
+    ) -> float:
+        if key not in self.data:
+            if default is None:
+                raise SceneError(self.field(key), "nothing", "a number (required)")
+            return default
+        return _number(self.data[key], self.field(key), positive, nonneg)
+
+    def string(
+        self, key: str, choices: tuple[str, ...] | None = None, default: str | None = None
+    ) -> str:
+        if key not in self.data:
+            if default is None:
+                raise SceneError(self.field(key), "nothing", "a string (required)")
+            return default
+        v = self.data[key]
+        if not isinstance(v, str):
+            raise SceneError(self.field(key), _short(v), "a string")
+        if choices is not None and v not in choices:
+            near = difflib.get_close_matches(v, choices, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise SceneError(self.field(key), v, f"one of {list(choices)}{hint}")
+        return v
+
+    def vector(self, key: str, length: int) -> np.ndarray:
+        return _vector(self.data.get(key), self.field(key), length)
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _short(v: Any) -> Any:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SceneError(fld, _short(v), "a number")
+    x = float(v)
+    if not math.isfinite(x):
+        raise SceneError(fld, v, "a finite number")
+    if positive and x <= 0:
+        raise SceneError(fld, v, "a positive number")
+    if nonneg and x < 0:
+        raise SceneError(fld, v, "a non-negative number")
+    return x
+
+
+def _vector(v: Any, fld: str, length: int) -> np.ndarray:
+    if not isinstance(v, (list, tuple)):
+        raise SceneError(fld, _short(v), f"a list of {length} numbers")
+    if len(v) != length:
+        raise SceneError(fld, _short(v), f"a list of {length} numbers (got {len(v)})")
+    return np.array([_number(x, f"{fld}[{i}]") for i, x in enumerate(v)])
+
+
+def _matrix(v: Any, fld: str, n: int) -> np.ndarray:
+    if not isinstance(v, (list, tuple)) or len(v) != n:
+        raise SceneError(fld, _short(v), f"a {n}×{n} matrix (list of {n} rows)")
+    return np.array([_vector(r, f"{fld}[{i}]", n) for i, r in enumerate(v)])
+
+
+def _spd(M: np.ndarray, fld: str) -> np.ndarray:
+    if np.linalg.norm(M - M.T) > 1e-9 * max(float(np.linalg.norm(M)), 1e-300):
+        raise SceneError(fld, M.tolist(), "a symmetric matrix")
+    ev = np.linalg.eigvalsh(M)
+    if ev.min() <= 0:
+        raise SceneError(
+            fld, M.tolist(), f"a positive definite matrix (min eigenvalue {ev.min():.3g})"
+        )
+    return M
+
+
+def read_yaml_file(
+    path: Path, fld: str, what: str, max_bytes: int, error: type[InputError] = SceneError
+) -> tuple[str, Any]:
+    """The text and the parsed YAML of a user's file, or one clear ``error`` naming ``fld``:
+    missing, larger than ``max_bytes``, not UTF-8, or invalid YAML (with its line). Safe
+    loading only (no Python objects)."""
+    if not path.is_file():
+        raise error(fld, str(path), f"an existing {what}")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise error(fld, f"{path} ({size} bytes)", f"at most {max_bytes} bytes")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise error(fld, str(path), f"a readable UTF-8 file ({type(e).__name__})") from None
+    try:
+        return text, yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise error(fld, f"{path.name}: invalid YAML{where}", "a YAML mapping") from None

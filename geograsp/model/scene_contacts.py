@@ -1,0 +1,120 @@
+"""Contacts of a scene: contact models and their force rows, stiffness and damping blocks."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from geograsp.errors import SceneError
+from geograsp.model.fields import CONTACT_MODELS, _matrix, _Node, _number, _short, _spd
+from geograsp.model.scene_types import ContactSpec
+
+Array = np.ndarray
+
+
+def model_rows(model: str, planar: bool) -> int:
+    """Number of force rows of a contact model (in space, or in a plane)."""
+    if planar:
+        return {"frictionless": 1, "hard_finger": 2, "soft_finger": 3, "complete": 3}[model]
+    return {"frictionless": 1, "hard_finger": 3, "soft_finger": 4, "complete": 6}[model]
+
+
+def _stiffness_value(v: Any, fld: str) -> Any:
+    """Keep the raw stiffness (scalar, per-axis list or matrix); sized and checked later."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return _number(v, fld, positive=True)
+    if isinstance(v, list) and v and not isinstance(v[0], list):
+        vec = np.array([_number(x, f"{fld}[{i}]", positive=True) for i, x in enumerate(v)])
+        return vec
+    if isinstance(v, list) and v:
+        return _matrix(v, fld, len(v))
+    raise SceneError(fld, _short(v), "a positive number, a per-axis list or a matrix")
+
+
+def _damping_value(v: Any, fld: str) -> Any:
+    if v is None:
+        return 0.0
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return _number(v, fld, nonneg=True)
+    if isinstance(v, list) and v and isinstance(v[0], list):
+        return _matrix(v, fld, len(v))
+    raise SceneError(fld, _short(v), "β (B = β K, [s]) or a damping matrix")
+
+
+def contact_matrices(
+    stiffness: Any, damping: Any, rows: int, fld: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sized stiffness K_i and damping B_i of one contact, checked (K SPD, im B = im K)."""
+    if isinstance(stiffness, float):
+        K = stiffness * np.eye(rows)
+    elif stiffness.ndim == 1:
+        if stiffness.size != rows:
+            raise SceneError(f"{fld}.stiffness", stiffness.tolist(), f"{rows} per-axis values")
+        K = np.diag(stiffness)
+    else:
+        if stiffness.shape != (rows, rows):
+            raise SceneError(
+                f"{fld}.stiffness", f"a {stiffness.shape} matrix", f"a {rows}×{rows} matrix"
+            )
+        K = _spd(stiffness, f"{fld}.stiffness")
+    if isinstance(damping, float):
+        B = damping * K
+    else:
+        if damping.shape != (rows, rows):
+            raise SceneError(
+                f"{fld}.damping", f"a {damping.shape} matrix", f"a {rows}×{rows} matrix"
+            )
+        B = damping
+        if np.linalg.matrix_rank(B) != rows:
+            raise SceneError(f"{fld}.damping", B.tolist(), "a matrix with im B = im K (full rank)")
+    return K, B
+
+
+def _contact(c: _Node, planar: bool) -> ContactSpec:
+    link = c.string("link")
+    frame = c.string("frame", ("world", "link"), "world")
+    point = None
+    pv = c.get("point")
+    if pv is None or pv == "nearest":
+        point = None
+    else:
+        point = c.vector("point", 3)
+    normal = None
+    axes = None
+    if c.has("normal") and c.has("axes"):
+        raise SceneError(c.field("axes"), c.get("axes"), "either normal or axes, not both")
+    if c.has("normal"):
+        normal = c.vector("normal", 3)
+        if np.linalg.norm(normal) < 1e-9:
+            raise SceneError(
+                c.field("normal"), normal.tolist(), "a non-zero vector into the object"
+            )
+        normal = normal / np.linalg.norm(normal)
+    elif c.has("axes"):
+        axes = c.string("axes", ("world",))
+    elif point is not None:
+        raise SceneError(c.field("normal"), "nothing", "a normal into the object, or axes: world")
+    model = c.string("model", CONTACT_MODELS, "hard_finger")
+    if planar and axes is None and normal is not None and abs(normal[2]) > 1e-9:
+        raise SceneError(
+            c.field("normal"), normal.tolist(), "an in-plane normal (z = 0) for plane: xy"
+        )
+    if planar and axes == "world" and model == "frictionless":
+        raise SceneError(c.field("model"), model, "a model with in-plane rows for axes: world")
+    stiffness = _stiffness_value(c.get("stiffness", 1.0), c.field("stiffness"))
+    damping = _damping_value(c.get("damping", 0.0), c.field("damping"))
+    friction = c.number("friction", 0.5, nonneg=True)
+    rows = model_rows(model, planar)
+    contact_matrices(stiffness, damping, rows, c.path)
+    return ContactSpec(
+        link=link,
+        point=point,
+        frame=frame,
+        normal=normal,
+        axes=axes,
+        model=model,
+        stiffness=stiffness,
+        damping=damping,
+        friction=friction,
+    )

@@ -1,0 +1,119 @@
+"""The validated scene: robot, object, contacts (listed or automatic), as frozen dataclasses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Where the robot comes from and its configuration.
+
+    Attributes:
+        urdf: absolute URDF path, or None when ``name`` is given.
+        name: an example-robot-data robot name, or None.
+        q0: joint name → value [rad or m] (unnamed joints take the neutral value).
+        inertia: ``"model"`` (crba at q0) or ``"identity"`` (the paper's normalized case).
+    """
+
+    urdf: Path | None
+    name: str | None
+    q0: dict[str, float]
+    inertia: str
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """The grasped object: pose (world), inertia, shape, loads.
+
+    Attributes:
+        position: origin of the object frame in world [m].
+        rotation: 3×3 rotation of the object frame in world.
+        shape: primitive type (box, cylinder, sphere, capsule) or None.
+        size: primitive dimensions [m]: box (x, y, z); cylinder/capsule (radius, length);
+            sphere (radius,).
+        mass: [kg]. ``com``: centre of mass in object axes [m]. ``inertia``: 3×3 at the com
+            [kg·m²].
+        inertia_override: ``"identity"`` for the paper's normalized Mo, else None.
+        gravity: include gravity in the object's external wrench.
+        wrench: extra external wrench on the object, object axes at the origin [N, N·m].
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    shape: str | None
+    size: tuple[float, ...]
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    inertia_override: str | None
+    gravity: bool
+    wrench: np.ndarray
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """One contact placed by hand.
+
+    Attributes:
+        link: robot link (body) name.
+        point: contact point [m] in ``frame`` coordinates, or None for the nearest point of the
+            link's collision geometry to the object (found with coal).
+        frame: ``world`` or ``link``: coordinates of ``point`` and ``normal``.
+        normal: contact normal pointing from the link into the object, or None.
+        axes: ``world`` for world-aligned contact axes (the paper's planar case), or None.
+        model: contact model (rows: frictionless [fz]; hard finger [fx fy fz]; soft finger
+            [fx fy fz mz]; complete [fx fy fz mx my mz]).
+        stiffness: r×r SPD stiffness in contact axes [N/m, N·m/rad].
+        damping: r×r damping [N·s/m] (β K when given as β).
+        friction: Coulomb coefficient μ [-].
+    """
+
+    link: str
+    point: np.ndarray | None
+    frame: str
+    normal: np.ndarray | None
+    axes: str | None
+    model: str
+    stiffness: Any
+    damping: Any
+    friction: float
+
+
+@dataclass(frozen=True)
+class AutoContacts:
+    """Contacts found from collision geometry: every robot geometry within ``threshold`` [m]
+    of the object gets one contact at its witness point, normal from coal."""
+
+    threshold: float
+    model: str
+    stiffness: Any
+    damping: Any
+    friction: float
+    links: tuple[str, ...] | None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene file."""
+
+    path: Path | None
+    text: str
+    robot: RobotSpec
+    plane: str | None
+    object: ObjectSpec
+    contacts: tuple[ContactSpec, ...]
+    auto: AutoContacts | None
+    squeeze: float
+    point_tolerance: float = field(default=0.005)
+
+    @property
+    def d(self) -> int:
+        """Object dofs: 3 in a plane, 6 in space."""
+        return 3 if self.plane else 6
