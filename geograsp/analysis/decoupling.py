@@ -28,7 +28,7 @@ import numpy as np
 from geograsp import subspace as ss
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import object_metric_complement
-from geograsp.errors import NumericalError
+from geograsp.errors import InputError, NumericalError
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -212,7 +212,15 @@ def _vstar_once(
     dc = lin.design
     kerE = dc.subspace(ss.kernel(E_uc, rtol)) if np.any(E_uc) else np.eye(lin.n)
     V = ss.max_controlled_invariant(dc.A, dc.B, kerE, rtol)
-    fr = ss.friend(dc.A, dc.B, V, rtol=rtol, assign=False)
+    try:
+        fr = ss.friend(dc.A, dc.B, V, rtol=rtol, assign=False)
+    except InputError as e:
+        # the V* just computed fails its own invariance check: its rank decisions are too close
+        # to their thresholds for this grasp (a fuzz found 3 such grasps in 10,000)
+        raise NumericalError(
+            f"V* test: the V* computed for this grasp is not an (A, im B)-controlled invariant "
+            f"to 1e-7 ({e.value}): its rank decisions are too ill-conditioned to decide"
+        ) from None
     got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
     scale = dc.norm_A
     return VstarTest(
