@@ -11,11 +11,11 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
 import numpy as np
 
 from geograsp.errors import GeograspError
+from geograsp.pipeline.cli_parser import _joined_lists, build_parser
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -55,6 +55,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         from geograsp.pipeline.record import write_recording
 
         write_recording(record, gm, a)
+        _wrote(record, args.json)
     doc = analysis_to_json(a)
     text = format_analysis(a)
     if args.repair and a.repair is not None and a.repair.K is not None:
@@ -116,8 +117,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             run.analysis,
             {args.controller: run},
         )
+        _wrote(record, args.json)
     print(dumps(run_to_json(run)) if args.json else format_run(run))
     return 0
+
+
+def _wrote(path: Path, json_out: bool) -> None:
+    """Say where a file went: on stderr when stdout carries one JSON document."""
+    print(f"recording: {path}", file=sys.stderr if json_out else sys.stdout)
 
 
 def _record_path(value: str, scene: str, tag: str) -> Path:
@@ -197,127 +204,23 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
-        self.exit(2, f"geograsp: error: {message}\n")
-
-
-def _output_args(p: argparse.ArgumentParser) -> None:
-    """``--json`` and ``--record [PATH]``, shared by analyze and simulate."""
-    p.add_argument("--json", action="store_true", help="print one JSON document")
-    p.add_argument(
-        "--record",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="PATH",
-        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
-    )
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
-    p = _Parser(
-        prog="geograsp",
-        description="Analysis and control of internal forces in "
-        "robotic power grasps (geometric approach).",
-    )
-    p.add_argument(
-        "--traceback", action="store_true", help="show the Python traceback of an internal error"
-    )
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    sp = sub.add_parser("paper", help="run the subspace core on the paper's case-study matrices")
-    sp.set_defaults(func=_cmd_paper)
-    sm = sub.add_parser("model", help="build the grasp model and linearization of a scene")
-    sm.add_argument("scene", help="scene YAML file")
-    sm.add_argument("--json", action="store_true", help="print one JSON document")
-    sm.add_argument(
-        "--geometric",
-        action="store_true",
-        help="include the geometric-stiffness terms the paper neglects",
-    )
-    sm.set_defaults(func=_cmd_model)
-    sa = sub.add_parser("analyze", help="structure, internal forces, H1/H2, V* test, K repair")
-    sa.add_argument("scene", help="scene YAML file")
-    _output_args(sa)
-    sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
-    sa.add_argument(
-        "--geometric",
-        action="store_true",
-        help="analyse eq. (1) with the geometric-stiffness terms",
-    )
-    sa.add_argument(
-        "--repair",
-        action="store_true",
-        help="apply the repaired stiffness and analyse again (else only proposed)",
-    )
-    sa.set_defaults(func=_cmd_analyze)
-    ss_ = sub.add_parser("simulate", help="synthesize a controller and simulate a step squeeze")
-    ss_.add_argument("scene", help="scene YAML file")
-    ss_.add_argument("--controller", default="decoupled", help="decoupled | baseline")
-    ss_.add_argument("--plant", default="linear", help="linear | nonlinear")
-    ss_.add_argument("--reference", type=float, default=1.0, help="internal force step [N]")
-    ss_.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
-    ss_.add_argument("--poles", default=None, help="eigenvalues, e.g. '-1,-2,-1+1j,-1-1j'")
-    ss_.add_argument(
-        "--repair",
-        action="store_true",
-        help="use the repaired stiffness when decoupling is otherwise impossible",
-    )
-    ss_.add_argument(
-        "--geometric",
-        action="store_true",
-        help="design on eq. (1) with geometric stiffness (default for nonlinear)",
-    )
-    ss_.add_argument(
-        "--wrench",
-        default=None,
-        help="constant disturbance wrench on the object, object axes (d numbers)",
-    )
-    _output_args(ss_)
-    ss_.set_defaults(func=_cmd_simulate)
-    sd = sub.add_parser(
-        "demo", help="the paper's case end to end: analysis, both controllers, figures"
-    )
-    sd.add_argument("--out", default="recordings", help="output folder")
-    sd.add_argument(
-        "--record",
-        default=None,
-        metavar="PATH",
-        help="recording path (default <out>/paper_demo.rrd)",
-    )
-    sd.set_defaults(func=_cmd_demo)
-    sb = sub.add_parser("batch", help="evaluate many grasps into a Parquet table")
-    sb.add_argument("spec", help="batch spec YAML (scene list or generator)")
-    sb.add_argument("--out", required=True, help="results table (.parquet); re-run to resume")
-    sb.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="local worker processes (default: one per available core; 1 runs in this process)",
-    )
-    sb.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
-    sb.add_argument(
-        "--record",
-        default=None,
-        metavar="DIR",
-        help="write one small .rrd per grasp and robot.rrd (rerun --asset)",
-    )
-    sb.add_argument("--simulate", action="store_true", help="simulate each grasp (linear, 2 s)")
-    sb.add_argument("--limit", type=int, default=None, help="only the first N grasps")
-    sb.set_defaults(func=_cmd_batch)
-    sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
-    sv.add_argument("paths", nargs="+", help=".rrd files")
-    sv.set_defaults(func=_cmd_view)
-    return p
+COMMANDS = {
+    "paper": _cmd_paper,
+    "model": _cmd_model,
+    "analyze": _cmd_analyze,
+    "simulate": _cmd_simulate,
+    "demo": _cmd_demo,
+    "batch": _cmd_batch,
+    "view": _cmd_view,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse ``argv`` and run the subcommand; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_joined_lists(sys.argv[1:] if argv is None else list(argv)))
     try:
-        return int(args.func(args))
+        return int(COMMANDS[args.command](args))
     except GeograspError as e:
         print(f"geograsp: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,186 @@
+"""The ``geograsp`` argument parser: subcommands, options with their defaults in ``--help``,
+one-line errors with a did-you-mean, and negative number lists that need no ``=``."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any, NoReturn
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
+        self.exit(2, f"geograsp: error: {message}{_suggestion(message)}\n")
+
+
+class _Defaults(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default in ``--help`` when it has one worth saying (not None/False)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default in (None, False, argparse.SUPPRESS):
+            return action.help
+        return super()._get_help_string(action)
+
+
+class _SubParser(_Parser):
+    """A subcommand's parser: ``--help`` shows each option's default."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _Defaults)
+        super().__init__(*args, **kwargs)
+
+
+def _suggestion(message: str) -> str:
+    """``(did you mean …?)`` for a misspelt flag or subcommand in an argparse message."""
+    import difflib
+    import re
+
+    parser = build_parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    m = re.search(r"invalid choice: '([^']*)'", message)
+    if m:
+        near = difflib.get_close_matches(m.group(1), list(subs.choices), n=1)
+        return f" (did you mean '{near[0]}'?)" if near else ""
+    m = re.search(r"unrecognized arguments: (.*)", message)
+    if m:
+        flags = {o for sp in subs.choices.values() for a in sp._actions for o in a.option_strings}
+        flags |= {o for a in parser._actions for o in a.option_strings}
+        for word in m.group(1).split():
+            near = difflib.get_close_matches(word.split("=")[0], sorted(flags), n=1)
+            if word.startswith("-") and near:
+                return f" (did you mean '{near[0]}'?)"
+    return ""
+
+
+def _output_args(p: argparse.ArgumentParser) -> None:
+    """``--json`` and ``--record [PATH]``, shared by analyze and simulate."""
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.add_argument(
+        "--record",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    from geograsp import __version__
+
+    p = _Parser(
+        prog="geograsp",
+        description="Analysis and control of internal forces in "
+        "robotic power grasps (geometric approach). Exit codes: 0 done, 2 a mistake in the "
+        "input (one line on stderr), 1 an internal error, 130 interrupted.",
+    )
+    p.add_argument("--version", action="version", version=f"geograsp {__version__}")
+    p.add_argument(
+        "--traceback", action="store_true", help="show the Python traceback of an internal error"
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_SubParser)
+    sub.add_parser("paper", help="run the subspace core on the paper's case-study matrices")
+    sm = sub.add_parser("model", help="build the grasp model and linearization of a scene")
+    sm.add_argument("scene", help="scene YAML file")
+    sm.add_argument("--json", action="store_true", help="print one JSON document")
+    sm.add_argument(
+        "--geometric",
+        action="store_true",
+        help="include the geometric-stiffness terms the paper neglects",
+    )
+    sa = sub.add_parser("analyze", help="structure, internal forces, H1/H2, V* test, K repair")
+    sa.add_argument("scene", help="scene YAML file")
+    _output_args(sa)
+    sa.add_argument("--diagonal", action="store_true", help="diagonal-only stiffness repair")
+    sa.add_argument(
+        "--geometric",
+        action="store_true",
+        help="analyse eq. (1) with the geometric-stiffness terms",
+    )
+    sa.add_argument(
+        "--repair",
+        action="store_true",
+        help="apply the repaired stiffness and analyse again (else only proposed)",
+    )
+    ss_ = sub.add_parser("simulate", help="synthesize a controller and simulate a step squeeze")
+    ss_.add_argument("scene", help="scene YAML file")
+    ss_.add_argument("--controller", default="decoupled", help="decoupled | baseline")
+    ss_.add_argument("--plant", default="linear", help="linear | nonlinear")
+    ss_.add_argument("--reference", type=float, default=1.0, help="internal force step [N]")
+    ss_.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    ss_.add_argument(
+        "--poles",
+        default=None,
+        help=(
+            "eigenvalues, e.g. -1,-2,-1+1j,-1-1j: dim R_S + r for the internal-force loop, then "
+            "the assignable ones of X/S (a wrong count says how many)"
+        ),
+    )
+    ss_.add_argument(
+        "--repair",
+        action="store_true",
+        help="use the repaired stiffness when decoupling is otherwise impossible",
+    )
+    ss_.add_argument(
+        "--geometric",
+        action="store_true",
+        help="design on eq. (1) with geometric stiffness (default for nonlinear)",
+    )
+    ss_.add_argument(
+        "--wrench",
+        default=None,
+        help="constant disturbance wrench on the object, object axes (d numbers)",
+    )
+    _output_args(ss_)
+    sd = sub.add_parser(
+        "demo", help="the paper's case end to end: analysis, both controllers, figures"
+    )
+    sd.add_argument("--out", default="recordings", help="output folder")
+    sd.add_argument(
+        "--record",
+        default=None,
+        metavar="PATH",
+        help="recording path (default <out>/paper_demo.rrd)",
+    )
+    sb = sub.add_parser("batch", help="evaluate many grasps into a Parquet table")
+    sb.add_argument("spec", help="batch spec YAML (scene list or generator)")
+    sb.add_argument("--out", required=True, help="results table (.parquet); re-run to resume")
+    sb.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: one per available core; 1 runs in this process)",
+    )
+    sb.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
+    sb.add_argument(
+        "--record",
+        default=None,
+        metavar="DIR",
+        help="write one small .rrd per grasp and robot.rrd (rerun --asset)",
+    )
+    sb.add_argument("--simulate", action="store_true", help="simulate each grasp (linear, 2 s)")
+    sb.add_argument("--limit", type=int, default=None, help="only the first N grasps")
+    sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
+    sv.add_argument("paths", nargs="+", help=".rrd files")
+    return p
+
+
+_LIST_FLAGS = ("--poles", "--wrench")
+
+
+def _joined_lists(argv: list[str]) -> list[str]:
+    """``--poles -1,-2`` as ``--poles=-1,-2``: argparse takes a value starting with ``-`` for a
+    flag unless it is one plain number."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _LIST_FLAGS and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            nxt = argv[i + 1]
+            if nxt[1:2].isdigit() or nxt[1:2] == ".":
+                out.append(f"{a}={nxt}")
+                i += 2
+                continue
+        out.append(a)
+        i += 1
+    return out

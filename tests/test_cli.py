@@ -1,0 +1,66 @@
+"""The command line as a new user meets it: version, suggestions for misspelt words, negative
+number lists, defaults in --help, and every written file named."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from geograsp import __version__
+from geograsp.pipeline.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANAR = str(ROOT / "urdf" / "scenes" / "planar_squeeze.yaml")
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"geograsp {__version__}"
+
+
+@pytest.mark.parametrize(
+    ("argv", "hint"),
+    [
+        (["analyse", PLANAR], "did you mean 'analyze'?"),
+        (["simulate", PLANAR, "--recrod"], "did you mean '--record'?"),
+        (["simulate", PLANAR, "--duraton", "1"], "did you mean '--duration'?"),
+    ],
+)
+def test_misspelt_words_get_a_suggestion(
+    argv: list[str], hint: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert hint in err and err.count("\n") == 1
+
+
+def test_negative_lists_need_no_equals_sign(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--poles -1,-2`` as --help shows it reaches the pole check (which says how many are
+    needed), instead of argparse's 'expected one argument'."""
+    assert main(["simulate", PLANAR, "--poles", "-1,-2"]) == 2
+    err = capsys.readouterr().err
+    assert "expected one argument" not in err
+    assert "eigenvalues" in err and "for the internal-force loop" in err
+
+
+def test_help_shows_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    out = capsys.readouterr().out
+    assert "(default: 10.0)" in out and "(default: decoupled)" in out
+    assert "(default: None)" not in out and "(default: False)" not in out
+
+
+def test_recordings_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "a.rrd"
+    assert main(["analyze", PLANAR, "--record", str(out)]) == 0
+    assert f"recording: {out}" in capsys.readouterr().out
+    out2 = tmp_path / "s.rrd"
+    assert main(["simulate", PLANAR, "--duration", "1", "--json", "--record", str(out2)]) == 0
+    cap = capsys.readouterr()
+    assert f"recording: {out2}" in cap.err and "recording:" not in cap.out  # stdout: JSON only
