@@ -64,3 +64,15 @@ def test_recordings_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["simulate", PLANAR, "--duration", "1", "--json", "--record", str(out2)]) == 0
     cap = capsys.readouterr()
     assert f"recording: {out2}" in cap.err and "recording:" not in cap.out  # stdout: JSON only
+
+
+def test_a_signed_reference_is_reported_with_its_sign(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--reference -1`` used to read as "final ‖e_ti‖ = 1 N" alone; the report now states the
+    squeeze asked for, signed, and what a negative one means."""
+    assert main(["simulate", PLANAR, "--reference", "-1", "--duration", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "squeeze reference -1 N (negative: the contacts are asked to pull" in out
+    assert main(["simulate", PLANAR, "--reference", "0.5", "--duration", "1", "--json"]) == 0
+    import json
+
+    assert json.loads(capsys.readouterr().out)["squeeze"] == 0.5

@@ -27,6 +27,8 @@ class Run:
     analysis: GraspAnalysis
     controller: Controller
     simulation: Simulation
+    reference: float | None = None
+    """The squeeze asked for [N], signed as given (positive: inwards), when known."""
 
 
 @single_threaded
@@ -67,7 +69,7 @@ def run_scene(
         ctrl = baseline(lin, a)
     sim_fn = simulate_linear if plant == "linear" else simulate_nonlinear
     sim = sim_fn(ctrl, gm, reference, duration, dt, wrench)
-    return Run(gm, a, ctrl, sim)
+    return Run(gm, a, ctrl, sim, float(reference))
 
 
 def _f(x: float) -> float | None:
@@ -101,6 +103,7 @@ def run_to_json(run: Run) -> dict[str, Any]:
         "plant": run.simulation.plant,
         "controller": controller_to_json(run.controller),
         "reference": run.simulation.y_ref.tolist(),
+        "squeeze": run.reference,
         "metrics": {
             "e_ti_final_norm": _f(m.e_ti_final_norm),
             "tracking_error": _f(m.tracking_error),
@@ -124,6 +127,19 @@ def format_run(run: Run) -> str:
             f", invariance residual {c.invariance_residual:.2e}"
             if c.invariance_residual is not None
             else ""
+        ),
+        *(
+            []
+            if run.reference is None
+            else [
+                f"  squeeze reference {run.reference:+.4g} N"
+                + (
+                    " (negative: the contacts are asked to pull, which the model's bonded "
+                    "contacts allow and real ones do not)"
+                    if run.reference < 0
+                    else ""
+                )
+            ]
         ),
         f"  internal force: final ‖e_ti‖ = {m.e_ti_final_norm:.4g} N, tracking error "
         f"{m.tracking_error:.2e}, settling time {m.settling_time:.3g} s",
