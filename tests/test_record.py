@@ -239,12 +239,24 @@ def test_scene_list_batch_recordings_carry_their_own_robot(tmp_path: Path) -> No
     assert view_command([str(panda)])[1:] == [str(panda)]
 
 
-def test_demo_writes_a_recording(tmp_path: Path) -> None:
+def test_demo_writes_a_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The demo records all four runs (the nonlinear ones too) and ends with a verdict a run."""
     out = tmp_path / "demo.rrd"
     assert main(["demo", "--out", str(tmp_path), "--record", str(out)]) == 0
     assert verify(out)
     paths = set(rerun_chunk.RrdReader(str(out)).store().schema().entity_paths())
-    assert {"/world/decoupled/object", "/world/baseline/object"} <= paths
+    assert {
+        "/world/decoupled/object",
+        "/world/baseline/object",
+        "/world/decoupled_nonlinear/object",
+        "/world/baseline_nonlinear/object",
+    } <= paths
+    text = capsys.readouterr().out
+    verdict = text.split("verdict:\n")[1].split("\n\n")[0].splitlines()
+    assert len(verdict) == 4
+    assert "decoupled on the linear plant: squeeze of 1 N reached" in verdict[0]
+    assert "the object stays still" in verdict[0]
+    assert "baseline on the linear plant" in verdict[1] and "the object moves" in verdict[1]
 
 
 def _lavapipe() -> bool:

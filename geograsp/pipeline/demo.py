@@ -56,8 +56,15 @@ def run_demo(out: Path, record: Path | None = None) -> str:
         record or out / "paper_demo.rrd",
         gm,
         runs["decoupled", "linear"].analysis,
-        {"decoupled": runs["decoupled", "linear"], "baseline": runs["baseline", "linear"]},
+        {
+            "decoupled": runs["decoupled", "linear"],
+            "baseline": runs["baseline", "linear"],
+            "decoupled_nonlinear": runs["decoupled", "nonlinear"],
+            "baseline_nonlinear": runs["baseline", "nonlinear"],
+        },
     )
+    lines += ["", "verdict:"]
+    lines += [f"  {_verdict(kind, plant, r)}" for (kind, plant), r in runs.items()]
     lines += [
         "",
         "figures: " + ", ".join(str(f) for f in figs),
@@ -66,4 +73,23 @@ def run_demo(out: Path, record: Path | None = None) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["paper_scene", "run_demo"]
+def _verdict(kind: str, plant: str, run: object) -> str:
+    """One line: did the squeeze arrive (within the 2 % settling band), and did the object stay
+    still (max ‖e_uc‖ below 1e-9 m or rad)."""
+    from geograsp.pipeline.run import Run
+
+    assert isinstance(run, Run)
+    m = run.simulation.metrics
+    if m.diverged_at is not None:
+        return f"{kind} on the {plant} plant: left the grasp at t = {m.diverged_at:.3g} s"
+    reached = "reached" if m.tracking_error <= 0.02 else "not reached"
+    moved = (
+        "the object stays still"
+        if m.e_uc_max < 1e-9
+        else f"the object moves by up to {m.e_uc_max:.2g} m or rad along Γ_uc"
+    )
+    return (
+        f"{kind} on the {plant} plant: squeeze of {run.reference:g} N {reached} (relative error "
+        f"{m.tracking_error:.1e}); {moved}"
+        + (f" (max ‖e_uc‖ = {m.e_uc_max:.1e})" if m.e_uc_max < 1e-9 else "")
+    )
