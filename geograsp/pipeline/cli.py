@@ -107,6 +107,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         repair=args.repair,
         geometric=True if args.geometric else None,
         wrench=None if args.wrench is None else _numbers(args.wrench, "--wrench"),
+        progress=sys.stderr.isatty(),
     )
     if record is not None:
         from geograsp.pipeline.record import write_recording

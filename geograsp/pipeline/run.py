@@ -43,6 +43,7 @@ def run_scene(
     geometric: bool | None = None,
     dt: float = 1e-3,
     wrench: Array | None = None,
+    progress: bool = False,
 ) -> Run:
     """Build, analyse, synthesize and simulate.
 
@@ -67,8 +68,10 @@ def run_scene(
         if poles is not None:
             raise InputError("--poles", "a pole list", "no poles for the baseline (PD + integral)")
         ctrl = baseline(lin, a)
-    sim_fn = simulate_linear if plant == "linear" else simulate_nonlinear
-    sim = sim_fn(ctrl, gm, reference, duration, dt, wrench)
+    if plant == "linear":
+        sim = simulate_linear(ctrl, gm, reference, duration, dt, wrench)
+    else:  # progress: a bar on stderr once the run has taken a second
+        sim = simulate_nonlinear(ctrl, gm, reference, duration, dt, wrench, progress=progress)
     return Run(gm, a, ctrl, sim, float(reference))
 
 

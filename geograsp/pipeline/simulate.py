@@ -230,6 +230,7 @@ def simulate_nonlinear(
     dt: float = 1e-3,
     wrench: Array | None = None,
     plant: Any = None,
+    progress: bool = False,
 ) -> Simulation:
     """The same controller on the nonlinear plant (see the module docstring); ``wrench``: a
     constant disturbance on the object from t = 0 (object axes, on top of the scene's).
@@ -269,7 +270,13 @@ def simulate_nonlinear(
     ts = np.empty((steps + 1, gm.t))
     x, v, z = pl.x0.copy(), np.zeros(nv), np.zeros(r)
     diverged_at = None
-    for k in range(steps + 1):
+    ticks: Any = range(steps + 1)
+    if progress:
+        from tqdm import tqdm
+
+        # shown only once the run has taken a second (tqdm's delay), on stderr
+        ticks = tqdm(ticks, desc="nonlinear plant", unit="step", delay=1.0, leave=False)
+    for k in ticks:
         dx = np.concatenate([pl.difference(pl.x0, x), v])
         if not (np.all(np.isfinite(dx)) and np.abs(dx[:nv]).max() <= DIVERGED):
             diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
