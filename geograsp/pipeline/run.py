@@ -160,6 +160,15 @@ def format_run(run: Run) -> str:
     return "\n".join(lines)
 
 
+E_UC_ZERO = 1e-9
+"""Below this [m, rad] a run's e_uc is marked numerically zero in the figures."""
+
+
+def _object_axes(d: int) -> list[str]:
+    """Names of the object coordinates of e_uc (object axes at its origin)."""
+    return ["x", "y", "θ"] if d == 3 else ["x", "y", "z", "rx", "ry", "rz"]
+
+
 def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
     """Figures in the style of the paper's 5, 6 and 8: internal force and rigid-body object
     displacement over time, one column per run."""
@@ -189,13 +198,30 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
         ax.legend(loc="best")
         ax.grid(alpha=0.3)
         ax = axes[1, j]
-        ax.plot(s.time, s.e_uc, lw=1.4)
+        names = _object_axes(run.model.d)
+        for i in range(s.e_uc.shape[1]):
+            ax.plot(s.time, s.e_uc[:, i], lw=1.4, label=f"e_uc {names[i]}")
         ax.plot(s.time, s.e_uc_norm, "k--", lw=1, label="‖e_uc‖")
         ax.set_title("coordinated rigid-body object displacement e_uc")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("e_uc [m, rad]")
+        if float(np.max(s.e_uc_norm, initial=0.0)) < E_UC_ZERO:
+            ax.text(
+                0.5,
+                0.62,
+                f"numerically zero: max ‖e_uc‖ = {float(np.max(s.e_uc_norm, initial=0.0)):.1e}"
+                f" < {E_UC_ZERO:g}",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+            )
         ax.legend(loc="best")
         ax.grid(alpha=0.3)
+    # one scale for the e_uc panels, so round-off does not look like motion beside a drift
+    lo = min(a.get_ylim()[0] for a in axes[1])
+    hi = max(a.get_ylim()[1] for a in axes[1])
+    for a in axes[1]:
+        a.set_ylim(lo, hi)
     fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

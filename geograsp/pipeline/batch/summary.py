@@ -122,6 +122,7 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
             counts, edges = np.histogram(x, bins=bins)
             ax.stairs(counts, edges, fill=True, color="#4477aa")
             ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of grasps
+            ax.set_ylabel("grasps")
             if whole:
                 ax.set_xlim(x.min() - 1.5, x.max() + 1.5)
                 ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
