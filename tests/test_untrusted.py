@@ -4,6 +4,7 @@ files outside the allowed folders appears in any output."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -185,7 +186,7 @@ def test_enormous_files_fail_fast(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "text,field",
     [
-        ("- 1\n- 2\n", r"scene: got '\[1, 2\]', expected a mapping"),
+        ("- 1\n- 2\n", r"scene: got 'a list, not a mapping', expected a mapping"),
         ("robot: !!python/object/apply:os.system ['echo hi']\n", "invalid YAML"),
         ("robot: {name: panda}\nobject: {mass: .nan}\ncontacts: []\n", "object.mass: got nan"),
         ("robt: {name: panda}\n", "robt: got 'an unknown key'.*did you mean 'robot'"),
@@ -380,3 +381,117 @@ def test_fuzz_mutated_scenes_in_a_subprocess() -> None:
 
 def test_input_error_is_value_error() -> None:
     assert issubclass(SceneError, ValueError) and issubclass(RobotError, InputError)
+
+
+# ------------------------------------------------------------------------------------------
+# second round (#20): one reader for every file, bounded work, no echoed content
+
+
+def test_a_file_that_is_not_a_scene_is_not_quoted(tmp_path: Path) -> None:
+    """A scene path pointing at a secret file printed its first characters; now the error
+    names the file's type, never its content."""
+    p = tmp_path / "secret.yaml"
+    p.write_text(f"{SECRET}:x:0:0:root:/root:/bin/bash\n")
+    with pytest.raises(SceneError) as e:
+        load_scene(p)
+    assert SECRET not in str(e.value) and "not a mapping" in str(e.value)
+    p.write_text(f"{SECRET}\n")
+    with pytest.raises(SceneError) as e:
+        load_scene(p)
+    assert SECRET not in str(e.value) and "a str, not a mapping" in str(e.value)
+
+
+def _nul(d: Path) -> Path:
+    return Path(str(d / "a") + "\x00b.yaml")
+
+
+def _fifo(d: Path) -> Path:
+    os.mkfifo(d / "fifo.yaml")
+    return d / "fifo.yaml"
+
+
+def _loop(d: Path) -> Path:
+    os.symlink(d / "loop.yaml", d / "loop.yaml")
+    return d / "loop.yaml"
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (_nul, "without a NUL byte"),
+        (lambda d: Path("/dev/zero"), "a regular file"),
+        (_fifo, "a regular file"),
+        (_loop, "a regular file"),
+    ],
+    ids=["nul", "device", "fifo", "symlink-loop"],
+)
+def test_paths_that_are_not_regular_files(tmp_path: Path, make, message: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(SceneError, match=message):
+        load_scene(make(tmp_path))
+
+
+def test_yaml_bombs_are_refused_before_they_expand(tmp_path: Path) -> None:
+    import time
+
+    levels = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    levels += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 9)]
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join(levels) + "\nrobot: {name: panda}\nsqueeze: *a8\n")
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("squeeze: " + "[" * 10_000 + "]" * 10_000 + "\n")
+    t0 = time.perf_counter()
+    with pytest.raises(SceneError, match="aliases"):
+        load_scene(bomb)
+    with pytest.raises(SceneError, match="nested deeper"):
+        load_scene(deep)
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_a_400_digit_number_is_one_line(tmp_path: Path) -> None:
+    import shutil
+
+    shutil.copy(ROOT / "urdf" / "planar_squeeze.urdf", tmp_path / "planar_squeeze.urdf")
+    base = (ROOT / "urdf" / "scenes" / "planar_squeeze.yaml").read_text()
+    text = base.replace("../planar_squeeze.urdf", "planar_squeeze.urdf")
+    p = tmp_path / "big.yaml"
+    p.write_text(text + "squeeze: " + "9" * 400 + "\n")
+    with pytest.raises(SceneError, match="squeeze: got 'a number of 400 digits'"):
+        load_scene(p)
+
+
+@pytest.mark.parametrize("seed", ["2**64", "'x'", "[1]", "-1", "true"])
+def test_bad_seeds_are_one_line(tmp_path: Path, seed: str) -> None:
+    from geograsp.pipeline.batch import load_spec
+
+    value = str(2**64) if seed == "2**64" else seed
+    scene = ROOT / "urdf" / "scenes" / "planar_squeeze.yaml"
+    bodies = (f"scenes: [{scene}]\nseed: {value}\n", f"base: {scene}\ncount: 2\nseed: {value}\n")
+    for body in bodies:
+        spec = tmp_path / "s.yaml"
+        spec.write_text(body)
+        with pytest.raises(InputError, match=r"^seed: .*a whole number from 0 to 2\^63"):
+            load_spec(spec)
+
+
+def test_workers_are_bounded(tmp_path: Path) -> None:
+    """48 workers for 8 grasps forked 48 processes (4.3 GB); now the count is checked against
+    the cores, and never more processes than grasps are started."""
+    from geograsp.pipeline.batch import execute, load_spec, run_batch
+
+    spec = load_spec(ROOT / "urdf" / "batches" / "allegro_cylinders.yaml")
+    with pytest.raises(InputError, match=r"^--workers: got 4096, expected at most"):
+        run_batch(spec, tmp_path / "a.parquet", workers=4096, limit=2, quiet=True)
+    seen: list[int] = []
+    real = execute._execute
+
+    def spy(spec, chunks, workers, *rest):  # type: ignore[no-untyped-def]
+        seen.append(workers)
+        return real(spec, chunks, workers, *rest)
+
+    execute._execute = spy  # type: ignore[assignment]
+    try:
+        workers = min(8, 4 * execute._cores())
+        run_batch(spec, tmp_path / "b.parquet", workers=workers, limit=2, quiet=True)
+    finally:
+        execute._execute = real  # type: ignore[assignment]
+    assert seen == [2]

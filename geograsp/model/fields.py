@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import reprlib
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +37,10 @@ def check_keys(
     """``data`` as a mapping whose keys are all ``allowed``, else one ``error`` naming the
     dotted field (``root`` for the top level) and the nearest allowed key."""
     if not isinstance(data, dict):
-        raise error(path or root, _short(data), "a mapping")
+        # a whole file that is not a mapping is named by its type, never quoted (it may be
+        # any file: its content is not for an error message)
+        got = _short(data) if path else f"a {type(data).__name__}, not a mapping"
+        raise error(path or root, got, "a mapping")
     for k in data:
         if not isinstance(k, str) or k not in allowed:
             near = difflib.get_close_matches(str(k), allowed, n=1)
@@ -97,15 +101,24 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 3, 6, 6, 50, 50
+
+
 def _short(v: Any) -> Any:
-    s = repr(v)
+    """A value for a message, at most 60 characters, built without expanding it (a nested
+    alias structure is never walked whole: reprlib stops at depth 3 and 6 items a level)."""
+    s = _REPR.repr(v)
     return s if len(s) <= 60 else s[:57] + "..."
 
 
 def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise SceneError(fld, _short(v), "a number")
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:
+        raise SceneError(fld, f"a number of {len(str(abs(v)))} digits", "a finite number") from None
     if not math.isfinite(x):
         raise SceneError(fld, v, "a finite number")
     if positive and x <= 0:
@@ -140,24 +153,80 @@ def _spd(M: np.ndarray, fld: str) -> np.ndarray:
     return M
 
 
+MAX_YAML_ALIASES = 32
+"""More YAML aliases than this in one file are refused: a few hundred bytes of nested anchors
+expand to gigabytes when a value is formatted or fingerprinted; 32 aliases expand to at most
+~1e5 items however they are nested."""
+
+MAX_YAML_DEPTH = 50
+"""Deeper nesting than this in one file is refused (a scene is four levels deep)."""
+
+
 def read_yaml_file(
     path: Path, fld: str, what: str, max_bytes: int, error: type[InputError] = SceneError
 ) -> tuple[str, Any]:
     """The text and the parsed YAML of a user's file, or one clear ``error`` naming ``fld``:
-    missing, larger than ``max_bytes``, not UTF-8, or invalid YAML (with its line). Safe
-    loading only (no Python objects)."""
-    if not path.is_file():
-        raise error(fld, str(path), f"an existing {what}")
-    size = path.stat().st_size
+    a path with a NUL byte, not a regular file (a FIFO or a device is never read), missing,
+    larger than ``max_bytes`` (checked, then read at most that much), not UTF-8, nested deeper
+    than :data:`MAX_YAML_DEPTH`, with more than :data:`MAX_YAML_ALIASES` aliases, or invalid
+    YAML (with its line). Safe loading only (no Python objects). No message quotes the file's
+    content."""
+    if "\x00" in str(path):
+        raise error(fld, repr(str(path).replace("\x00", "\\0"))[:80], "a path without a NUL byte")
+    try:
+        regular = path.is_file()
+        size = path.stat().st_size if regular else 0
+    except (OSError, ValueError, RuntimeError):
+        regular, size = False, 0
+    if not regular:
+        raise error(fld, str(path), f"an existing {what} (a regular file)")
     if size > max_bytes:
         raise error(fld, f"{path} ({size} bytes)", f"at most {max_bytes} bytes")
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as fh:
+            raw = fh.read(max_bytes + 1)
+        if len(raw) > max_bytes:
+            raise error(fld, f"{path} (grew past {max_bytes} bytes)", f"at most {max_bytes} bytes")
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise error(fld, str(path), f"a readable UTF-8 file ({type(e).__name__})") from None
     try:
+        depth = aliases = 0
+        for token in yaml.scan(text, Loader=yaml.SafeLoader):
+            if isinstance(
+                token,
+                (
+                    yaml.BlockMappingStartToken,
+                    yaml.BlockSequenceStartToken,
+                    yaml.FlowMappingStartToken,
+                    yaml.FlowSequenceStartToken,
+                ),
+            ):
+                depth += 1
+                if depth > MAX_YAML_DEPTH:
+                    raise error(
+                        fld,
+                        f"{path.name}: nested deeper than {MAX_YAML_DEPTH}",
+                        f"at most {MAX_YAML_DEPTH} levels",
+                    )
+            elif isinstance(
+                token, (yaml.BlockEndToken, yaml.FlowMappingEndToken, yaml.FlowSequenceEndToken)
+            ):
+                depth -= 1
+            elif isinstance(token, yaml.AliasToken):
+                aliases += 1
+                if aliases > MAX_YAML_ALIASES:
+                    raise error(
+                        fld,
+                        f"{path.name}: more than {MAX_YAML_ALIASES} YAML aliases",
+                        f"at most {MAX_YAML_ALIASES} (anchors are not a way to repeat data)",
+                    )
         return text, yaml.safe_load(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise error(fld, f"{path.name}: invalid YAML{where}", "a YAML mapping") from None
+    except RecursionError:
+        raise error(
+            fld, f"{path.name}: nested too deep", f"at most {MAX_YAML_DEPTH} levels"
+        ) from None

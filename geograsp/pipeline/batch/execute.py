@@ -24,6 +24,11 @@ from geograsp.pipeline.batch.summary import Summary, histograms, summarize
 Array = np.ndarray
 
 
+def _cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def _chunks(ids: list[int], size: int) -> Iterator[list[int]]:
     for i in range(0, len(ids), size):
         yield ids[i : i + size]
@@ -75,6 +80,13 @@ def run_batch(
     """
     if workers < 1:
         raise InputError("--workers", workers, "a whole number ≥ 1")
+    cores = _cores()
+    if scheduler is None and workers > 4 * cores:
+        raise InputError(
+            "--workers",
+            workers,
+            f"at most {4 * cores} local processes on this machine's {cores} cores",
+        )
     if limit is not None and limit < 1:
         raise InputError("--limit", limit, "a whole number ≥ 1")
     out = Path(out)
@@ -90,6 +102,8 @@ def run_batch(
         rec = str(writable_dir(record_dir, "--record", record_dir))
         if spec.shares_robot:
             _write_robot_asset(spec, record_dir)
+    # never more local processes than grasps to run (48 workers for 8 grasps forked 48)
+    workers = max(1, min(workers, len(todo))) if scheduler is None else workers
     chunks = (
         list(_chunks(todo, chunk_size)) if chunk_size else _guided_chunks(todo, max(workers, 1))
     )

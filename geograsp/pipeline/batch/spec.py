@@ -102,6 +102,21 @@ def _check_keys(d: Any, fld: str, allowed: tuple[str, ...]) -> dict[str, Any]:
     return check_keys(d, fld, allowed, InputError, "spec")
 
 
+MAX_SEED = 2**63 - 1
+"""Seeds are whole numbers from 0 to this (numpy's generators take them with the grasp id)."""
+
+
+def _seed(v: object) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_SEED:
+        got = f"a number of {len(str(v))} digits" if isinstance(v, int) and v > MAX_SEED else v
+        raise InputError(
+            "seed",
+            got if not isinstance(got, (list, dict)) else type(v).__name__,
+            "a whole number from 0 to 2^63 − 1",
+        )
+    return v
+
+
 def load_spec(path: str | Path) -> BatchSpec:
     """Read and validate a batch spec (see the module docstring).
 
@@ -132,7 +147,7 @@ def load_spec(path: str | Path) -> BatchSpec:
             None,
             {},
             len(sc),
-            int(d.get("seed", 0)),
+            _seed(d.get("seed", 0)),
             {},
             {},
             None,
@@ -148,9 +163,7 @@ def load_spec(path: str | Path) -> BatchSpec:
     count = d.get("count")
     if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
         raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
-    seed = d.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError("seed", seed, "a non-negative whole number")
+    seed = _seed(d.get("seed", 0))
     obj = _check_keys(
         d.get("object", {}),
         "object",
