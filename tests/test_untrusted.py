@@ -495,3 +495,31 @@ def test_workers_are_bounded(tmp_path: Path) -> None:
     finally:
         execute._execute = real  # type: ignore[assignment]
     assert seen == [2]
+
+
+def test_out_naming_a_directory_fails_before_the_work(tmp_path: Path) -> None:
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    d = tmp_path / "table.parquet"
+    d.mkdir()
+    spec = load_spec(ROOT / "urdf" / "batches" / "allegro_cylinders.yaml")
+    with pytest.raises(InputError, match=r"^--out: .*a table file path, not a directory"):
+        run_batch(spec, d, limit=2, quiet=True)
+
+
+def test_stale_temporaries_of_a_killed_write_are_removed(tmp_path: Path) -> None:
+    """An interrupted final table write left '.NAME.tmp-PID' forever; the next run removes it
+    (and leaves another table's, and a live process's, alone)."""
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    out = tmp_path / "t.parquet"
+    dead = 2**22 + 12345  # above the default pid_max: no such process
+    stale = tmp_path / f".t.parquet.tmp-{dead}"
+    other = tmp_path / f".u.parquet.tmp-{dead}"
+    live = tmp_path / f".t.parquet.tmp-{os.getppid()}"  # a running process (our parent)
+    for f in (stale, other, live):
+        f.write_bytes(b"partial")
+    run_batch(
+        load_spec(ROOT / "urdf" / "batches" / "allegro_cylinders.yaml"), out, limit=2, quiet=True
+    )
+    assert not stale.exists() and other.exists() and live.exists()

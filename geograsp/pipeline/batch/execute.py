@@ -3,6 +3,7 @@ progress, and crash-safe resumption."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -22,6 +23,32 @@ from geograsp.pipeline.batch.store import _assemble, _atomic_write_bytes, finish
 from geograsp.pipeline.batch.summary import Summary, histograms, summarize
 
 Array = np.ndarray
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    """Remove the temporary files an interrupted write left beside ``out`` and its parts
+    (``.NAME.tmp-PID``, written by a process that no longer runs)."""
+    for folder in (out.parent, parts_dir(out)):
+        if not folder.is_dir():
+            continue
+        for tmp in folder.glob(".*.tmp-*"):
+            pid = tmp.name.rsplit("-", 1)[-1]
+            if not pid.isdigit() or _alive(int(pid)):
+                continue
+            if folder == out.parent and not tmp.name.startswith(f".{out.name}.tmp-"):
+                continue  # another table's, in the same folder
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _cores() -> int:
@@ -93,6 +120,9 @@ def run_batch(
     if out.suffix != ".parquet":
         raise InputError("--out", str(out), "a path ending in .parquet")
     writable_dir(out.parent, "--out", out)
+    if out.is_dir():  # every grasp ran first, then IsADirectoryError at the final write
+        raise InputError("--out", str(out), "a table file path, not a directory")
+    _remove_stale_temporaries(out)
     n = len(spec) if limit is None else min(limit, len(spec))
     _check_generator(spec)
     done = finished_ids(out, spec)
