@@ -149,6 +149,41 @@ def test_sigterm_leaves_a_verified_file(tmp_path: Path) -> None:
     assert "/world/decoupled/object" in paths
 
 
+def test_sigkill_leaves_no_partial_file_under_the_final_name(tmp_path: Path) -> None:
+    """A SIGKILLed writer left a partial .rrd under its final name ("Missing RRD footer"); the
+    recording is now written under a temporary name and renamed when complete, and the next
+    write removes the killed writer's temporary."""
+    out = tmp_path / "killed.rrd"
+    script = textwrap.dedent(f"""
+        import time
+        import geograsp.pipeline.record as rec
+        import geograsp.pipeline.record.write as rec_write
+        from geograsp.model import build_model, load_scene
+        from geograsp.pipeline.run import run_scene
+        gm = build_model(load_scene({str(ROOT / "urdf/scenes/planar_squeeze.yaml")!r}))
+        run = run_scene(gm, "decoupled", "linear", duration=1.0)
+        def slow_series(*a, **k):
+            print("ready", flush=True)
+            time.sleep(60)
+        rec_write._log_series = slow_series
+        rec.write_recording({str(out)!r}, gm, run.analysis, {{"decoupled": run}})
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    p.send_signal(signal.SIGKILL)
+    assert p.wait(timeout=60) == -signal.SIGKILL
+    assert not out.exists()
+    assert list(tmp_path.glob(".killed.rrd.tmp-*"))
+    gm = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
+    from geograsp.analysis.analyze import analyze
+
+    lin = gm.linearize()
+    write_recording(out, gm, analyze(lin, [c.rows for c in gm.contacts]))
+    assert verify(out) and not list(tmp_path.glob(".killed.rrd.tmp-*"))
+
+
 def test_cli_record_flags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
     out = tmp_path / "a.rrd"

@@ -3,6 +3,8 @@ stage)."""
 
 from __future__ import annotations
 
+import contextlib
+import os
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +54,20 @@ def _report(
     return "\n".join(lines)
 
 
+def _remove_stale(path: Path) -> None:
+    """Remove ``.NAME.tmp-PID`` files a killed writer of ``path`` left (its process is gone)."""
+    for tmp in path.parent.glob(f".{path.name}.tmp-*"):
+        pid = tmp.name.rsplit("-", 1)[-1]
+        if pid.isdigit():
+            try:
+                os.kill(int(pid), 0)
+            except ProcessLookupError:
+                with contextlib.suppress(OSError):
+                    tmp.unlink()
+            except PermissionError:
+                pass
+
+
 def write_recording(
     path: Path,
     gm: GraspModel,
@@ -79,12 +95,16 @@ def write_recording(
     path.parent.mkdir(parents=True, exist_ok=True)
     rid = recording_id or f"grasp-{path.stem}"
     title = title or (gm.scene.path.name if gm.scene.path else rid)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    _remove_stale(path)
     rec = rr.RecordingStream(APP_ID, recording_id=rid)
     with _sigterm_exits():
         try:
             # collision geometry hidden only when the robot has visual meshes to show instead
             robot_names = [_robot_name(gm) if _has_visuals(gm) else ""] * len(names)
-            rec.save(str(path), default_blueprint=blueprint(names, robot_names))
+            # written under a temporary name and renamed once complete (footer included): a
+            # SIGKILL leaves no partial file under the final name ("Missing RRD footer")
+            rec.save(str(tmp), default_blueprint=blueprint(names, robot_names))
             rec.send_recording_name(ascii_text(title))
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             size = _scene_size(gm)
@@ -137,6 +157,8 @@ def write_recording(
                 )
         finally:
             rec.disconnect()
+            if tmp.exists():
+                os.replace(tmp, path)
     return path
 
 
