@@ -523,3 +523,17 @@ def test_stale_temporaries_of_a_killed_write_are_removed(tmp_path: Path) -> None
         load_spec(ROOT / "urdf" / "batches" / "allegro_cylinders.yaml"), out, limit=2, quiet=True
     )
     assert not stale.exists() and other.exists() and live.exists()
+
+
+def test_a_subnormal_number_is_refused_where_the_scene_is_read(tmp_path: Path) -> None:
+    """A denormal stiffness (5e-324) passed the scene reader and built a model whose analysis
+    was meaningless; every number the reader takes is now 0 or a normal float."""
+    import shutil
+
+    shutil.copy(ROOT / "urdf" / "planar_squeeze.urdf", tmp_path / "planar_squeeze.urdf")
+    base = (ROOT / "urdf" / "scenes" / "planar_squeeze.yaml").read_text()
+    text = base.replace("../planar_squeeze.urdf", "planar_squeeze.urdf")
+    p = tmp_path / "denormal.yaml"
+    p.write_text(text.replace("stiffness: 1.0,", "stiffness: 5.0e-324,", 1))
+    with pytest.raises(SceneError, match=r"^contacts\[0\]\.stiffness: got 5e-324, expected 0 or"):
+        load_scene(p)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import difflib
 import math
 import reprlib
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -121,6 +122,9 @@ def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> f
         raise SceneError(fld, f"a number of {len(str(abs(v)))} digits", "a finite number") from None
     if not math.isfinite(x):
         raise SceneError(fld, v, "a finite number")
+    if x != 0.0 and abs(x) < sys.float_info.min:
+        # a subnormal: 5e-324 N/m built a model whose analysis was meaningless (A underflows)
+        raise SceneError(fld, v, f"0 or a number of magnitude ≥ {sys.float_info.min:.3g}")
     if positive and x <= 0:
         raise SceneError(fld, v, "a positive number")
     if nonneg and x < 0:
