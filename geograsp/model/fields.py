@@ -157,10 +157,11 @@ def _spd(M: np.ndarray, fld: str) -> np.ndarray:
     return M
 
 
-MAX_YAML_ALIASES = 32
+MAX_YAML_ALIASES = 8
 """More YAML aliases than this in one file are refused: a few hundred bytes of nested anchors
-expand to gigabytes when a value is formatted or fingerprinted; 32 aliases expand to at most
-~1e5 items however they are nested."""
+expand to gigabytes when a value is formatted or fingerprinted. With at most 8 aliases the
+expanded document is at most about 20 times the file's own items however they are nested (the
+largest product of alias counts summing to 8 is 3·3·2 = 18), and the file is at most 1 MB."""
 
 MAX_YAML_DEPTH = 50
 """Deeper nesting than this in one file is refused (a scene is four levels deep)."""
