@@ -490,7 +490,7 @@ def test_workers_are_bounded(tmp_path: Path) -> None:
 
     execute._execute = spy  # type: ignore[assignment]
     try:
-        workers = min(8, 4 * execute._cores())
+        workers = min(8, 4 * execute.available_cores())
         run_batch(spec, tmp_path / "b.parquet", workers=workers, limit=2, quiet=True)
     finally:
         execute._execute = real  # type: ignore[assignment]

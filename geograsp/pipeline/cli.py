@@ -149,12 +149,13 @@ def _rrd_path(p: Path, value: str) -> Path:
 
 def _cmd_batch(args: argparse.Namespace) -> int:
     from geograsp.pipeline.batch import load_spec, run_batch
+    from geograsp.pipeline.batch.execute import available_cores
 
     spec = load_spec(args.spec)
     _, summary = run_batch(
         spec,
         Path(args.out),
-        workers=args.workers if args.workers is not None else _available_cores(),
+        workers=args.workers if args.workers is not None else available_cores(),
         scheduler=args.scheduler,
         record_dir=Path(args.record) if args.record else None,
         simulate=args.simulate,
@@ -164,14 +165,6 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     print(summary.format())
     print(f"table: {args.out}; histograms: {Path(args.out).with_suffix('.png')}")
     return 0
-
-
-def _available_cores() -> int:
-    """The cores this process may run on (its CPU affinity, e.g. a container's limit)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _cmd_view(args: argparse.Namespace) -> int:

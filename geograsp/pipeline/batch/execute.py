@@ -3,7 +3,6 @@ progress, and crash-safe resumption."""
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import sys
@@ -15,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import InputError
-from geograsp.pipeline._paths import writable_dir
+from geograsp.pipeline._paths import remove_stale_temporaries, writable_dir
 from geograsp.pipeline.batch.evaluate import Part, _warm, _write_robot_asset, run_part
 from geograsp.pipeline.batch.generate import _check_generator
 from geograsp.pipeline.batch.spec import BatchSpec
@@ -25,35 +24,12 @@ from geograsp.pipeline.batch.summary import Summary, histograms, summarize
 Array = np.ndarray
 
 
-def _remove_stale_temporaries(out: Path) -> None:
-    """Remove the temporary files an interrupted write left beside ``out`` and its parts
-    (``.NAME.tmp-PID``, written by a process that no longer runs)."""
-    for folder in (out.parent, parts_dir(out)):
-        if not folder.is_dir():
-            continue
-        for tmp in folder.glob(".*.tmp-*"):
-            pid = tmp.name.rsplit("-", 1)[-1]
-            if not pid.isdigit() or _alive(int(pid)):
-                continue
-            if folder == out.parent and not tmp.name.startswith(f".{out.name}.tmp-"):
-                continue  # another table's, in the same folder
-            with contextlib.suppress(OSError):
-                tmp.unlink()
-
-
-def _alive(pid: int) -> bool:
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, e.g. a container's limit)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _cores() -> int:
-    """The cores this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _chunks(ids: list[int], size: int) -> Iterator[list[int]]:
@@ -107,7 +83,7 @@ def run_batch(
     """
     if workers < 1:
         raise InputError("--workers", workers, "a whole number ≥ 1")
-    cores = _cores()
+    cores = available_cores()
     if scheduler is None and workers > 4 * cores:
         raise InputError(
             "--workers",
@@ -122,7 +98,9 @@ def run_batch(
     writable_dir(out.parent, "--out", out)
     if out.is_dir():  # every grasp ran first, then IsADirectoryError at the final write
         raise InputError("--out", str(out), "a table file path, not a directory")
-    _remove_stale_temporaries(out)
+    # temporaries a killed run left beside the table and among its parts
+    remove_stale_temporaries(out.parent, out.name)
+    remove_stale_temporaries(parts_dir(out))
     n = len(spec) if limit is None else min(limit, len(spec))
     _check_generator(spec)
     done = finished_ids(out, spec)

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import InputError
+from geograsp.pipeline._paths import temporary_path
 from geograsp.pipeline.batch.spec import BatchSpec
 
 Array = np.ndarray
@@ -89,7 +90,7 @@ def _atomic_write(table: Any, path: Path) -> None:
 def _atomic_write_bytes(data: bytes, path: Path) -> None:
     """Write ``data`` to ``path`` crash-safely: a temporary name, fsync, rename (a reader,
     or a resumed batch after a SIGKILL, sees the whole file or none of it)."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = temporary_path(path)
     with open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()

@@ -3,7 +3,6 @@ stage)."""
 
 from __future__ import annotations
 
-import contextlib
 import os
 from pathlib import Path
 from typing import Any
@@ -12,6 +11,7 @@ import numpy as np
 
 from geograsp.analysis.analyze import GraspAnalysis, format_analysis
 from geograsp.model import GraspModel
+from geograsp.pipeline._paths import remove_stale_temporaries, temporary_path
 from geograsp.pipeline.record.blueprint import blueprint
 from geograsp.pipeline.record.robot import (
     _force_scale,
@@ -54,20 +54,6 @@ def _report(
     return "\n".join(lines)
 
 
-def _remove_stale(path: Path) -> None:
-    """Remove ``.NAME.tmp-PID`` files a killed writer of ``path`` left (its process is gone)."""
-    for tmp in path.parent.glob(f".{path.name}.tmp-*"):
-        pid = tmp.name.rsplit("-", 1)[-1]
-        if pid.isdigit():
-            try:
-                os.kill(int(pid), 0)
-            except ProcessLookupError:
-                with contextlib.suppress(OSError):
-                    tmp.unlink()
-            except PermissionError:
-                pass
-
-
 def write_recording(
     path: Path,
     gm: GraspModel,
@@ -95,8 +81,8 @@ def write_recording(
     path.parent.mkdir(parents=True, exist_ok=True)
     rid = recording_id or f"grasp-{path.stem}"
     title = title or (gm.scene.path.name if gm.scene.path else rid)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    _remove_stale(path)
+    tmp = temporary_path(path)
+    remove_stale_temporaries(path.parent, path.name)
     rec = rr.RecordingStream(APP_ID, recording_id=rid)
     with _sigterm_exits():
         try:
