@@ -121,39 +121,9 @@ def test_robot_meshes_are_resolved(tmp_path: Path) -> None:
     assert verify(path)
 
 
-def test_sigterm_leaves_a_verified_file(tmp_path: Path) -> None:
-    out = tmp_path / "killed.rrd"
-    script = textwrap.dedent(f"""
-        import sys, time
-        import geograsp.pipeline.record as rec
-        import geograsp.pipeline.record.write as rec_write
-        from geograsp.model import build_model, load_scene
-        from geograsp.pipeline.run import run_scene
-        gm = build_model(load_scene({str(ROOT / "urdf/scenes/planar_squeeze.yaml")!r}))
-        run = run_scene(gm, "decoupled", "linear", duration=1.0)
-        def slow_series(*a, **k):
-            print("ready", flush=True)
-            time.sleep(60)
-        rec_write._log_series = slow_series
-        rec.write_recording({str(out)!r}, gm, run.analysis, {{"decoupled": run}})
-    """)
-    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout is not None
-    line = p.stdout.readline()
-    assert line.strip() == "ready"
-    time.sleep(0.5)
-    p.send_signal(signal.SIGTERM)
-    assert p.wait(timeout=60) == 143
-    assert out.is_file() and verify(out)
-    paths = set(rerun_chunk.RrdReader(str(out)).store().schema().entity_paths())
-    assert "/world/decoupled/object" in paths
-
-
-def test_sigkill_leaves_no_partial_file_under_the_final_name(tmp_path: Path) -> None:
-    """A SIGKILLed writer left a partial .rrd under its final name ("Missing RRD footer"); the
-    recording is now written under a temporary name and renamed when complete, and the next
-    write removes the killed writer's temporary."""
-    out = tmp_path / "killed.rrd"
+def _writer_stopped_in_its_series(out: Path) -> subprocess.Popen[str]:
+    """A process writing the paper recording to ``out``, held (60 s) where the series are
+    logged: returned once it is there, for a signal to end it."""
     script = textwrap.dedent(f"""
         import time
         import geograsp.pipeline.record as rec
@@ -171,6 +141,26 @@ def test_sigkill_leaves_no_partial_file_under_the_final_name(tmp_path: Path) -> 
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     assert p.stdout is not None
     assert p.stdout.readline().strip() == "ready"
+    return p
+
+
+def test_sigterm_leaves_a_verified_file(tmp_path: Path) -> None:
+    out = tmp_path / "killed.rrd"
+    p = _writer_stopped_in_its_series(out)
+    time.sleep(0.5)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=60) == 143
+    assert out.is_file() and verify(out)
+    paths = set(rerun_chunk.RrdReader(str(out)).store().schema().entity_paths())
+    assert "/world/decoupled/object" in paths
+
+
+def test_sigkill_leaves_no_partial_file_under_the_final_name(tmp_path: Path) -> None:
+    """A SIGKILLed writer left a partial .rrd under its final name ("Missing RRD footer"); the
+    recording is now written under a temporary name and renamed when complete, and the next
+    write removes the killed writer's temporary."""
+    out = tmp_path / "killed.rrd"
+    p = _writer_stopped_in_its_series(out)
     time.sleep(0.5)
     p.send_signal(signal.SIGKILL)
     assert p.wait(timeout=60) == -signal.SIGKILL
