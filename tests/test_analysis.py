@@ -242,11 +242,18 @@ def test_diagonal_repair_equals_the_closed_form_projection() -> None:
     (Lagrange), with M built here entry by entry (independently of the solver's Kronecker
     form). On the automatic Panda contacts: on the hand-placed ones the unconstrained projection
     of the kinetic-energy H2 goes negative, so floors are active there."""
-    from geograsp.analysis.analyze import repair_stiffness
+    import yaml
 
-    gm, a = _scene_analysis("panda_embrace_auto")
+    from geograsp.analysis.analyze import analyze, repair_stiffness
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/panda_embrace_auto.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"]["auto"]["touch_tolerance"] = 0.01  # the two near gaps as contacts too
+    gm = build_model(parse_scene(data, path))
     lin = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
+    a = analyze(lin, sizes)
     r = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal=True)
     assert r.K is not None
     # H2 in kinetic-energy coordinates ũ = Cᵀ u (Mo = C Cᵀ): Γ̃ᵀ C⁻¹GKGᵀC⁻ᵀ Ñ = 0

@@ -92,39 +92,119 @@ def test_G_against_textbook_and_pinocchio(models: dict[str, GraspModel], scene: 
 
 @pytest.mark.parametrize("scene", [p.stem for p in SCENES])
 def test_preload_balances_inside_cones(models: dict[str, GraspModel], scene: str) -> None:
+    """Every shipped grasp has force closure: the preload balances the wrench, its normal forces
+    lie in the stated bounds, and each contact's reported margin equals μ f_n − ‖f_t‖ (with
+    the torsion term μ m / μ_t for soft fingers) computed here from the contact rows."""
     gm = models[scene]
+    f = gm.forces
+    assert f.force_closure and f.reason is None
     np.testing.assert_allclose(
         gm.G @ gm.t_o + gm.w_ext, 0, atol=1e-6 * max(1.0, np.abs(gm.t_o).max())
     )
     planar = gm.scene.plane is not None
     k = 0
-    for c in gm.contacts:
-        f = gm.t_o[k : k + c.rows]
-        if c.normal_defined and not planar:
-            fn = f[0] if c.model == "frictionless" else f[2]
-            assert fn >= gm.scene.squeeze - 1e-6
-            if c.model != "frictionless":
-                assert np.linalg.norm(f[:2]) <= c.friction * fn + 1e-6
+    for i, c in enumerate(gm.contacts):
+        t = gm.t_o[k : k + c.rows]
         k += c.rows
+        if not c.normal_defined:
+            assert np.isnan(f.margin[i])
+            continue
+        if planar:
+            fn, ft, m = t[1], abs(t[0]), 0.0
+        else:
+            fn, ft = t[2], float(np.linalg.norm(t[:2]))
+            m = t[3] * c.friction / c.torsional_friction if c.model == "soft_finger" else 0.0
+        assert gm.scene.squeeze - 1e-6 <= fn <= f.f_max + 1e-6
+        expected = c.friction * fn - np.hypot(ft, m)
+        assert f.margin[i] == pytest.approx(expected, abs=1e-9 * max(1.0, fn))
+        assert f.margin_relative[i] == pytest.approx(expected / (c.friction * fn), abs=1e-9)
+        assert f.margin_relative[i] >= f.margin_relative_min - 1e-12 > 0
 
 
-def test_infeasible_preload_names_the_constraint() -> None:
-    """Frictionless side contacts (horizontal normals) cannot carry the box's weight."""
+def test_two_finger_pinch_margin_equals_its_closed_form() -> None:
+    """A planar pinch: two fingers pressing along ∓x on an object at their midpoint, a weight W
+    along −y. By symmetry each tangential force is W/2, so the best smallest relative margin
+    with normal forces at most f̄ is 1 − W / (2 μ f̄) (at f_n = f̄ on both), from the default
+    cap 4 max(squeeze, W) or a stated one."""
     import yaml
 
-    from geograsp.errors import SolverError
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    W, mu = 2.0, 0.5
+    data["object"]["wrench"] = [0.0, -W, 0.0, 0.0, 0.0, 0.0]
+    data["squeeze"] = 0.5
+    for c, n in zip(data["contacts"], ([1.0, 0, 0], [-1.0, 0, 0]), strict=True):
+        del c["axes"]
+        c["normal"] = n
+        c["friction"] = mu
+    for cap, expect_cap in ((None, 4 * W), (3.0, 3.0)):
+        if cap is not None:
+            data["max_normal_force"] = cap
+        gm = build_model(parse_scene(data, path))
+        f = gm.forces
+        assert f.force_closure and f.f_max == expect_cap
+        assert f.margin_relative_min == pytest.approx(1 - W / (2 * mu * expect_cap), abs=1e-6)
+    data["max_normal_force"] = 1.0  # μ f̄ = W/4 per finger: W/2 each cannot be carried
+    gm = build_model(parse_scene(data, path))
+    assert not gm.forces.force_closure
+    assert "needs a normal force above max_normal_force = 1 N" in str(gm.forces.reason)
+    assert gm.forces.margin_relative_min < 0  # the least-violating balance, reported
+    np.testing.assert_allclose(gm.G @ gm.t_o + gm.w_ext, 0, atol=1e-9)
+
+
+def test_infeasible_preload_is_a_verdict_naming_the_reason() -> None:
+    """Frictionless side contacts (horizontal normals) cannot carry the box's weight: the model
+    still builds, with ``force_closure`` false and the reason, not an exception."""
+    import yaml
 
     path = ROOT / "urdf/scenes/baxter_hug.yaml"
     data = yaml.safe_load(path.read_text())
     for c in data["contacts"]:
         c["model"] = "frictionless"
         c["stiffness"] = 8000.0
-    with pytest.raises(
-        SolverError,
-        match=r"preload: no contact forces balance the object wrench .*"
-        r"normal forces ≥ 5.0 N inside the friction cones",
+    gm = build_model(parse_scene(data, path))
+    assert not gm.forces.force_closure
+    assert "cannot balance the object wrench" in str(gm.forces.reason)
+
+
+def test_contact_parameters_refused_with_one_line() -> None:
+    """μ = 0 on a contact with friction rows, a non-positive torsional friction, a cap below
+    the squeeze: one error naming the field."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+    for key, value, field in (
+        ("friction", 0.0, r"contacts\[0\]\.friction"),
+        ("friction", -0.1, r"contacts\[0\]\.friction"),
+        ("torsional_friction", 0.0, r"contacts\[0\]\.torsional_friction"),
+        ("torsional_friction", -1.0, r"contacts\[0\]\.torsional_friction"),
     ):
-        build_model(parse_scene(data, path))
+        data = yaml.safe_load(path.read_text())
+        data["contacts"][0][key] = value
+        with pytest.raises(SceneError, match=field):
+            parse_scene(data, path)
+    data = yaml.safe_load(path.read_text())
+    data["max_normal_force"] = 1.0
+    with pytest.raises(
+        SceneError, match=r"max_normal_force: got 1\.0, expected a force no smaller"
+    ):
+        parse_scene(data, path)
+
+
+def test_automatic_contacts_that_do_not_touch_are_gaps() -> None:
+    """The embrace's automatic candidates 4.85 mm and 1.15 mm from the cylinder carry no force:
+    they are gaps, not contacts; a wider touch tolerance makes them contacts again."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/panda_embrace_auto.yaml"
+    gm = build_model(load_scene(path))
+    assert {g.link for g in gm.gaps} == {"panda_link5", "panda_hand"} or len(gm.gaps) == 2
+    assert all(g.distance > 0.0005 for g in gm.gaps)
+    assert all(c.distance is not None and c.distance <= 0.0005 for c in gm.contacts)
+    data = yaml.safe_load(path.read_text())
+    data["contacts"]["auto"]["touch_tolerance"] = 0.01
+    wide = build_model(parse_scene(data, path))
+    assert len(wide.contacts) == len(gm.contacts) + len(gm.gaps) and not wide.gaps
 
 
 def test_auto_contact_distance_gradient() -> None:
@@ -183,6 +263,7 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
     frame_from_normal(s) are rotations with z along the normal (y world z in a plane)."""
     import scipy.linalg as sla
 
+    from geograsp.model.cones import _csc
     from geograsp.model.geometry import (
         DistanceQuery,
         _distance,
@@ -192,7 +273,6 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
         frames_from_normals,
         object_geometry,
     )
-    from geograsp.model.preload import _csc
 
     sc = load_scene(ROOT / "urdf" / "scenes" / "allegro_cylinder.yaml")
     gm = build_model(sc)

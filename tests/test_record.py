@@ -280,7 +280,7 @@ def test_demo_writes_a_recording(tmp_path: Path, capsys: pytest.CaptureFixture[s
     verdict = text.split("verdict:\n")[1].split("\n\n")[0].splitlines()
     assert len(verdict) == 4
     assert "decoupled on the linear plant: squeeze of 1 N reached" in verdict[0]
-    assert "the object stays still" in verdict[0]
+    assert "no rigid-body motion along Γ_uc" in verdict[0]
     assert "baseline on the linear plant" in verdict[1] and "the object moves" in verdict[1]
 
 

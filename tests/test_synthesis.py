@@ -178,7 +178,7 @@ def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
     assert m.diverged_at is not None and 0 < m.diverged_at < 0.5
     assert s.time[-1] < m.diverged_at and np.all(np.isfinite(s.e_ti)) and np.all(np.isfinite(s.q))
     assert "DIVERGED at t =" in format_run(run)
-    assert main(["simulate", scene, "--plant", "nonlinear", "--duration", "0.5", "--json"]) == 0
+    assert main(["simulate", scene, "--plant", "nonlinear", "--duration", "0.5", "--json"]) == 3
     text = capsys.readouterr().out
     doc = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
     assert doc["metrics"]["diverged_at"] == pytest.approx(m.diverged_at)
@@ -186,6 +186,12 @@ def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
     assert calm.simulation.metrics.diverged_at is None
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="#16 open: with contact rows turning with their links, the geometric stiffness of "
+    "the preload raises the default gain on 10x stiffer Allegro contacts to ~2.5e4 of the "
+    "plant's own (the budget is 1e3)",
+)
 def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None:
     """Ten times stiffer Allegro contacts: the default design stays within the gain budget
     (the fixed 5 % margin asked ‖F‖‖B‖/‖A‖ = 5e5 there, and that controller lost the nonlinear

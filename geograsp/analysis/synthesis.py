@@ -180,7 +180,17 @@ def synthesize(
     reuse = _same_subspace(Sh, a.vstar.Vstar_design)
     if reuse:
         Sh = a.vstar.Vstar_design  # the basis the V* friend was computed on
-    probe = a.vstar.friend if reuse else ss.friend(A, B, Sh, assign=False)
+    try:
+        probe = a.vstar.friend if reuse else ss.friend(A, B, Sh, assign=False)
+    except InputError:
+        if route != "theorem1" or not a.by_Vstar:
+            raise
+        # Theorem 1's subspace is invariant on the paper's model; the geometric stiffness of
+        # a large preload can break that, while V* (which contains it when it holds) stays
+        route, S = "vstar", a.vstar.Vstar
+        Sh = a.vstar.Vstar_design
+        reuse = True
+        probe = a.vstar.friend
     # the outer-loop design weights coordinates of R_S: take the basis the subspace defines
     R = ss.canonical_basis(probe.R)
     if reuse:

@@ -125,6 +125,8 @@ class Contact:
         K, B: stiffness [N/m] and damping [N·s/m] in contact rows.
         friction: Coulomb coefficient μ. normal_defined: False for ``axes: world`` contacts.
         distance: signed distance found by coal for automatic contacts [m], else None.
+        torsional_friction: ``μ_t`` [m]: the largest torsion about the normal is ``μ_t f_n``
+            (soft-finger and complete contacts in space; see docs/conventions.md).
     """
 
     link: str
@@ -140,6 +142,48 @@ class Contact:
     friction: float
     normal_defined: bool
     distance: float | None = None
+    torsional_friction: float = 0.0
+
+    @property
+    def unilateral(self) -> bool:
+        """A contact that can slip and separate: one with a normal (``axes: world`` contacts
+        stay the paper's bonded bilateral springs)."""
+        return self.normal_defined
+
+    @property
+    def roles(self) -> ContactRoles:
+        """Which of the contact's rows is the normal force, the tangential forces and the
+        torsion about the normal (indices into its ``rows``)."""
+        return contact_roles(self.directions, self.rotation[:, 2], self.normal_defined)
+
+
+@dataclass(frozen=True)
+class ContactRoles:
+    """Row roles of one contact: ``normal`` (index or None), ``tangents`` (indices of the
+    friction-limited force rows), ``torsion`` (index of the moment about the normal, or None;
+    in a plane the moment row is about world z, a rolling moment, and is not limited)."""
+
+    normal: int | None
+    tangents: tuple[int, ...]
+    torsion: int | None
+
+
+def contact_roles(D: Array, n: Array, normal_defined: bool) -> ContactRoles:
+    """:class:`ContactRoles` from the row directions ``D`` (r × 6) and the unit normal ``n``."""
+    if not normal_defined:
+        return ContactRoles(None, (), None)
+    normal = torsion = None
+    tangents: list[int] = []
+    for j, row in enumerate(D):
+        lin, ang = row[:3], row[3:]
+        if not np.any(ang):
+            if abs(float(lin @ n)) > 0.5:
+                normal = j
+            else:
+                tangents.append(j)
+        elif not np.any(lin) and abs(float(ang @ n)) > 0.5:
+            torsion = j
+    return ContactRoles(normal, tuple(tangents), torsion)
 
 
 def _set_q0(robot: Robot, scene: Scene) -> Array:

@@ -26,12 +26,12 @@ import numpy as np
 
 from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError
+from geograsp.model.auto import Gap, automatic_contacts
 from geograsp.model.geometry import (
     _SPATIAL_ROWS,
     GRAVITY,
     PLANAR_DOFS,
     Contact,
-    DistanceQuery,
     _cross,
     _distance,
     _geom_placement,
@@ -41,12 +41,11 @@ from geograsp.model.geometry import (
     _set_q0,
     block_diag,
     frame_from_normal,
-    frames_from_normals,
     object_geometry,
     row_directions,
     spatial_inertia,
 )
-from geograsp.model.preload import preload
+from geograsp.model.preload import GraspForces, grasp_forces
 from geograsp.model.robot import Robot, load_robot
 from geograsp.model.scene import Scene, contact_matrices
 from geograsp.threads import single_threaded
@@ -66,6 +65,8 @@ class GraspModel(GraspDimensions):
         t_o: preload contact forces balancing ``w_ext`` inside the friction cones [N].
         tau_o: joint torques holding the preload, ``g(q0) + Jᵀ t_o`` [N·m].
         object_position, object_rotation: object frame in world.
+        forces: the grasp-force verdict (force closure, friction margins) of ``t_o``.
+        gaps: automatic contact candidates that do not touch the object (no force).
     """
 
     scene: Scene
@@ -83,6 +84,8 @@ class GraspModel(GraspDimensions):
     tau_o: Array
     object_position: Array
     object_rotation: Array
+    forces: GraspForces = field(repr=False)
+    gaps: tuple[Gap, ...] = ()
 
     @single_threaded
     def linearize(self, geometric: bool = False) -> LinearModel:
@@ -104,7 +107,7 @@ def build_model(scene: Scene) -> GraspModel:
 
     Raises:
         SceneError: unknown link/joint, contact point away from its link's geometry, an object
-            without shape where one is needed, no contact found, infeasible preload.
+            without shape where one is needed, no contact found.
         RobotError: the robot cannot be loaded.
     """
     import pinocchio as pin
@@ -123,59 +126,12 @@ def build_model(scene: Scene) -> GraspModel:
     oMo = pin.SE3(Ro, po)
     ogeom = object_geometry(scene)
 
-    specs: list[tuple[str, int, Array, Array, bool, str, Any, Any, float, float | None, str]] = []
+    specs: list[
+        tuple[str, int, Array, Array, bool, str, Any, Any, float, float | None, str, float]
+    ] = []
+    gaps: list[Gap] = []
     if scene.auto is not None:
-        a = scene.auto
-        if ogeom is None:
-            raise SceneError("object.shape", None, "a primitive shape for contacts: {auto: ...}")
-        if not robot.geometries:
-            raise SceneError(
-                "contacts.auto", "a robot without collision geometry", "collision geometry"
-            )
-        allowed = set(a.links) if a.links else None
-        if allowed:
-            for ln in allowed:
-                _link_frame(robot, ln, "contacts.auto.links")
-        near = DistanceQuery(ogeom, oMo)
-        found: list[tuple[Any, float, Array, Array]] = []  # geometry, distance, point, normal
-        for go in robot.geometries:
-            if allowed is not None and go.link not in allowed:
-                continue
-            dauto = near(go.geometry, data.oMi[go.joint] * go.placement)
-            if dauto < a.threshold:
-                p1, _p2, n = near.witness()  # of that same query
-                found.append((go, dauto, p1, n))
-        if found:
-            N = np.array([f[3] for f in found])
-            bad = ~(np.isfinite(N).all(axis=1) & (np.einsum("ki,ki->k", N, N) > 0.25))
-            if bad.any():
-                raise SceneError(
-                    f"contacts.auto[{found[int(np.argmax(bad))][0].name}]",
-                    "no contact normal from coal",
-                    "a geometry that touches the object at a regular point",
-                )
-            for (go, dauto, p1, _), R in zip(found, frames_from_normals(N), strict=True):
-                specs.append(
-                    (
-                        go.link,
-                        go.frame,
-                        p1,
-                        R,
-                        True,
-                        a.model,
-                        a.stiffness,
-                        a.damping,
-                        a.friction,
-                        dauto,
-                        f"contacts.auto[{go.name}]",
-                    )
-                )
-        if not specs:
-            raise SceneError(
-                "contacts.auto.threshold",
-                a.threshold,
-                "a distance within which some robot geometry touches the object",
-            )
+        specs, gaps = automatic_contacts(scene.auto, robot, data, ogeom, oMo)
     for i, c in enumerate(scene.contacts):
         fld = f"contacts[{i}]"
         fid = _link_frame(robot, c.link, f"{fld}.link")
@@ -261,6 +217,7 @@ def build_model(scene: Scene) -> GraspModel:
                 c.friction,
                 dist,
                 fld,
+                c.torsional_friction,
             )
         )
 
@@ -279,7 +236,8 @@ def build_model(scene: Scene) -> GraspModel:
         f = Ro.T @ (o.mass * GRAVITY)
         w6 += np.concatenate([f, _cross(o.com, f)])
     w = w6[dofs]
-    t_o = preload(G, w, contacts, scene.squeeze, planar)
+    forces = grasp_forces(G, w, contacts, scene.squeeze, planar, scene.max_normal_force, po)
+    t_o = forces.preload
     g = np.array(pin.computeGeneralizedGravity(model, data, q0))
     tau_o = g + J.T @ t_o
     return GraspModel(
@@ -298,6 +256,8 @@ def build_model(scene: Scene) -> GraspModel:
         tau_o=tau_o,
         object_position=po,
         object_rotation=Ro,
+        forces=forces,
+        gaps=tuple(gaps),
     )
 
 
@@ -344,9 +304,8 @@ def _assemble(
     P_j = np.einsum("kji,kj->ki", Rj, r)  # the points in their joint frames
     matrices: dict[tuple[int, int, int], tuple[Array, Array]] = {}
     contacts: list[Contact] = []
-    for i, (link, _fid, _p, _R, normal_defined, cmodel, stiff, damp, mu, cdist, fld) in enumerate(
-        specs
-    ):
+    for i, sp in enumerate(specs):
+        link, _fid, _p, _R, normal_defined, cmodel, stiff, damp, mu, cdist, fld, mu_t = sp
         rows = len(Ds[i])  # = model_rows(cmodel, planar): planar frames lie in the plane
         key = (id(stiff), id(damp), rows)  # automatic contacts share one stiffness
         if key not in matrices:
@@ -370,6 +329,7 @@ def _assemble(
                 friction=mu,
                 normal_defined=normal_defined,
                 distance=cdist,
+                torsional_friction=mu_t,
             )
         )
     K = block_diag([c.K for c in contacts])

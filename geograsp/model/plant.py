@@ -8,23 +8,30 @@ applied explicitly (the combined model's gravity is zero): the robot's through i
 the scene turns it on. The scene's extra object wrench is a follower wrench (constant in object
 axes).
 
-Contact ``i`` has constant world row directions ``D_i`` (those of the reference configuration),
-a robot point ``p_r(q)`` fixed in its link and an object point ``p_o(u)`` fixed in the object,
-both at the contact point in the reference configuration. Its force rows are
+Contact ``i`` has a robot point ``p_r(q)`` fixed in its link and an object point ``p_o(u)``
+fixed in the object, both at the contact point in the reference configuration, and row
+directions that turn with the link, :math:`D_i(q) = D_{i0}\,{\rm diag}(R_{rel}^T, R_{rel}^T)`
+with :math:`R_{rel} = R_r R_{r0}^T`. Its trial force rows are
 
-.. math:: t_i = t_{o,i} + K_i\,\delta_i + B_i D_i (v_r - v_o), \qquad
-   \delta_i = D_i \begin{bmatrix} p_r - p_o \\ \log(R_r R_{r0}^T) - \log(R_o R_{o0}^T)\end{bmatrix}
+.. math:: t_i = t_{o,i} + K_i\,(r_i - s_i) + B_i D_i(q) (v_r - v_o), \qquad
+   r_i = D_i(q) \begin{bmatrix} p_r - p_o \\ \log(R_r R_{r0}^T) - \log(R_o R_{o0}^T)
+   \end{bmatrix}
 
-and the world wrench :math:`D_i^T t_i` acts on the object at ``p_o`` and its opposite on the link
-at ``p_r``. The equations of motion are :math:`M(x)\,\dot v = Q - c(x, v)` with the generalized
-force :math:`Q = [\tau - g_r(q);\ g_o(u) + w] - \sum_i J_{rel,i}^T D_i^T t_i` and Coriolis terms
-``c``. At the reference configuration with :math:`\tau = \tau_o` this is an equilibrium, and its
-Jacobian is eq. (1) plus the geometric stiffness
+(``s_i`` the slip offsets), limited by :mod:`geograsp.model.contact_law`: no tension, Coulomb
+friction with an elliptic torsion limit. The world wrench :math:`D_i(q)^T t_i` acts on the
+object at ``p_o`` and its opposite on the link at ``p_r``. The equations of motion are
+:math:`M(x)\,\dot v = Q - c(x, v)` with the generalized force
+:math:`Q = [\tau - g_r(q);\ g_o(u) + w] - \sum_i J_{rel,i}^T D_i(q)^T t_i` and Coriolis terms
+``c``. At the reference configuration with :math:`\tau = \tau_o` and a preload inside the cones
+this is a sticking equilibrium, and its Jacobian is eq. (1) plus the geometric stiffness
 
 .. math:: K_{geo} = \frac{\partial g}{\partial x} + \sum_i \sum_a (D_i^T t_{o,i})_a\,
    \frac{\partial J_{rel,i}[a]}{\partial x}
+   - \sum_i J_{rel,i}^T \begin{bmatrix} [F_i]_\times \\ [M_i]_\times \end{bmatrix} J_{\omega,i}
 
-(kinematic Hessians), which the paper neglects.
+(kinematic Hessians; :math:`(F_i, M_i) = D_{i0}^T t_{o,i}` and :math:`J_{\omega,i}` the
+angular Jacobian of contact ``i``'s link: the preload turning with it), which the paper
+neglects.
 """
 
 from __future__ import annotations
@@ -33,8 +40,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg as sla
 
+from geograsp.model.contact_law import ContactForces, ContactLaw
 from geograsp.model.geometry import GRAVITY, PLANAR_DOFS, skew
 from geograsp.threads import single_threaded
 
@@ -73,8 +80,9 @@ class GraspPlant:
     R_r0: tuple[Array, ...] = field(repr=False)
     R_o0: Array = field(repr=False)
     tau_o: Array = field(repr=False)
-    D: Array = field(repr=False)
+    D0: Array = field(repr=False)
     angular: tuple[bool, ...] = field(repr=False)
+    law: ContactLaw = field(repr=False)
 
     @property
     def model(self) -> Any:
@@ -107,32 +115,51 @@ class GraspPlant:
         )
         return np.asarray(Jr - Jo)
 
-    def _contacts(self, x: Array, v: Array) -> tuple[Array, Array]:
-        """Contact force rows and the stacked relative Jacobians (6·nc × nv), from one
-        kinematics pass. The rotation part of the deflection is evaluated only for contacts
-        with moment rows."""
+    def _contacts(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
+        """The contact law of the module docstring at state ``(x, v)`` with slip offsets
+        ``slip`` (t,; None: zero), from one kinematics pass."""
         import pinocchio as pin
 
         self._kinematics(x)
         nc = len(self.grasp.contacts)
-        d6 = np.zeros(6 * nc)
+        d6 = np.zeros((nc, 6))
+        Rrel = np.empty((nc, 3, 3))
         jrel = np.empty((6 * nc, self.nv))
+        Ro = self._data.oMf[self.object_frames[0]].rotation if nc else np.eye(3)
+        rot_o = pin.log3(Ro @ self.R_o0.T) if any(self.angular) else None
         for i in range(nc):
             Mr = self._data.oMf[self.robot_frames[i]]
             Mo = self._data.oMf[self.object_frames[i]]
-            d6[6 * i : 6 * i + 3] = Mr.translation - Mo.translation
+            Rrel[i] = Mr.rotation @ self.R_r0[i].T
+            d6[i, :3] = Mr.translation - Mo.translation
             if self.angular[i]:
-                d6[6 * i + 3 : 6 * i + 6] = pin.log3(Mr.rotation @ self.R_r0[i].T) - pin.log3(
-                    Mo.rotation @ self.R_o0.T
-                )
+                d6[i, 3:] = pin.log3(Rrel[i]) - rot_o
             jrel[6 * i : 6 * i + 6] = self._jrel(i)
         g = self.grasp
-        t = g.t_o + g.K @ (self.D @ d6) + g.B @ (self.D @ (jrel @ v))
-        return t, jrel
+        ci = self.law.row_contact
+        # rows turn with the link: D_i(q) = D_i0 diag(R_relᵀ, R_relᵀ)
+        Dq = np.empty_like(self.D0)
+        Dq[:, :3] = np.einsum("rab,rb->ra", Rrel[ci], self.D0[:, :3])
+        Dq[:, 3:] = np.einsum("rab,rb->ra", Rrel[ci], self.D0[:, 3:])
+        r = np.einsum("ra,ra->r", Dq, d6[ci])
+        rdot = np.einsum("ra,ra->r", Dq, (jrel @ v).reshape(nc, 6)[ci])
+        e = r if slip is None else r - slip
+        elastic = g.t_o + g.K @ e
+        t = elastic + g.B @ rdot
+        new_slip = None
+        state = np.zeros(nc, dtype=np.int8)
+        if self.law.cones.contact.size:
+            t, state, new_slip = self.law.limit(t, elastic, r, e, state)
+        return ContactForces(t=t, jrel=jrel, rows=Dq, state=state, slip=new_slip)
 
-    def contact_forces(self, x: Array, v: Array) -> Array:
+    def contact_forces(self, x: Array, v: Array, slip: Array | None = None) -> Array:
         """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m]."""
-        return self._contacts(x, v)[0]
+        return self._contacts(x, v, slip).t
+
+    def contact_law(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
+        """The contact law at state ``(x, v)`` with slip offsets ``slip`` [m, rad] (rows;
+        None: zero): forces, contact states and the offsets after the return mapping."""
+        return self._contacts(x, v, slip)
 
     def _object_gravity(self, x: Array) -> Array:
         """Generalized object gravity force (object axes at its origin) [N, N·m]; needs the
@@ -154,15 +181,22 @@ class GraspPlant:
     ) -> tuple[Array, Array]:
         """``(Q, t)``: the generalized force of the module docstring and the contact rows;
         ``wrench``: an extra disturbance on the object (object axes, d components)."""
+
+        Q, cf = self._generalized_force(x, v, tau, wrench)
+        return Q, cf.t
+
+    def _generalized_force(
+        self, x: Array, v: Array, tau: Array, wrench: Array | None, slip: Array | None = None
+    ) -> tuple[Array, ContactForces]:
         import pinocchio as pin
 
         rm = self.grasp.robot._model
-        t, jrel = self._contacts(x, v)
+        cf = self._contacts(x, v, slip)
         g_r = np.asarray(pin.computeGeneralizedGravity(rm, self._robot_data, x[: rm.nq]))
         w = self._scene_wrench() if wrench is None else self._scene_wrench() + wrench
         Q = np.concatenate([tau - g_r, self._object_gravity(x) + w])
-        Q -= jrel.T @ (self.D.T @ t)
-        return Q, t
+        Q -= cf.jrel.T @ cf.world_wrenches(self.law.row_sum).ravel()
+        return Q, cf
 
     def mass_matrix(self, x: Array) -> Array:
         """``M(x)``: crba of the combined model, robot block ``I`` for ``inertia: identity``."""
@@ -178,11 +212,20 @@ class GraspPlant:
         self, x: Array, v: Array, tau: Array, wrench: Array | None = None
     ) -> tuple[Array, Array]:
         """``(v̇, t)``: accelerations ``M⁻¹ (Q − c)`` [rad/s², m/s²] and contact rows [N]."""
+
+        acc, cf = self.step(x, v, tau, wrench)
+        return acc, cf.t
+
+    def step(
+        self, x: Array, v: Array, tau: Array, wrench: Array | None = None, slip: Array | None = None
+    ) -> tuple[Array, ContactForces]:
+        """``(v̇, contact law)`` at state ``(x, v)`` with slip offsets ``slip``: what a
+        simulation step needs (the new offsets are in the returned law)."""
         import pinocchio as pin
 
-        Q, t = self.generalized_force(x, v, tau, wrench)
+        Q, cf = self._generalized_force(x, v, tau, wrench, slip)
         c = np.asarray(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))  # no gravity
-        return np.linalg.solve(self.mass_matrix(x), Q - c), t
+        return np.linalg.solve(self.mass_matrix(x), Q - c), cf
 
     def acceleration(self, x: Array, v: Array, tau: Array) -> Array:
         """``v̇ = M⁻¹ (Q − c)`` [rad/s², m/s²] at state ``(x, v)`` under torques ``tau``."""
@@ -236,6 +279,12 @@ class GraspPlant:
                 )
             )
             Kg += np.einsum("a,aik->ik", w, Hr - Ho)
+            # the rows turn with the link: ∂(R_rel w)/∂x = −[w]× J_ω of the link
+            Jr = pin.getFrameJacobian(
+                self._model, self._data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
+            )
+            Jw = np.asarray(Jr)[3:]
+            Kg -= self._jrel(i).T @ np.vstack([skew(w[:3]) @ Jw, skew(w[3:]) @ Jw])
             k += c.rows
         return Kg
 
@@ -315,7 +364,8 @@ def build_plant(gm: GraspModel) -> GraspPlant:
         _model=full,
         _data=data,
         _robot_data=gm.robot._model.createData(),
-        D=sla.block_diag(*[c.directions for c in gm.contacts]),
+        D0=np.concatenate([c.directions for c in gm.contacts]),
+        law=ContactLaw.of(gm.contacts, gm.t_o, gm.K, planar),
         angular=tuple(bool(np.any(c.directions[:, 3:])) for c in gm.contacts),
         x0=x0,
         nv_r=gm.robot._model.nv,

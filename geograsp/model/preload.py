@@ -1,98 +1,177 @@
-"""The preload: contact forces that balance the object's external wrench inside the friction cones
-(a second-order cone program)."""
+r"""The preload: grasp force optimization.
+
+The preload ``t_o`` is the set of contact forces that balances the object's external wrench,
+:math:`G t_o + w = 0`, with every normal force in :math:`[f_{min}, f_{max}]` (``squeeze`` and
+``max_normal_force`` of the scene) and the **largest smallest relative friction margin**
+:math:`\rho^* = \max \min_i (1 - \lambda_i)` (:mod:`geograsp.model.cones`); among the forces that
+reach it, the one of smallest :math:`\|t\|` with moment rows divided by a stated length ``ℓ``
+(the RMS distance of the contacts from the object origin), so newtons and newton-metres are
+weighed alike. The upper bound is needed: without it the margin grows towards its supremum as
+the squeeze grows without end. Its default is ``4 max(squeeze, ‖f_ext‖)`` with ``f_ext`` the
+force part of the external wrench.
+
+A grasp whose wrench cannot be balanced strictly inside the cones is a verdict, not an error:
+``force_closure`` is False with the reason, and the preload is then the balance of least
+relative friction violation (or, when the normal bounds cannot be met, the least-squares
+balance).
+"""
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp.errors import SolverError
+from geograsp.model.cones import Cones, maximize_margin
 from geograsp.model.geometry import Contact
 
 Array = np.ndarray
 
+MARGIN_TOL = 1e-6
+"""Relative margin below which a balance counts as on the cone boundary (no force closure)."""
 
-def preload(
-    G: Array, w: Array, contacts: tuple[Contact, ...] | list[Contact], squeeze: float, planar: bool
-) -> Array:
-    r"""Preload ``t_o``: minimum-norm contact forces with :math:`G t_o + w = 0`, every defined
-    normal force :math:`\ge` ``squeeze`` [N], inside the friction cones.
 
-    A second-order-cone QP, :math:`\min \|t\|^2` with the balance as a zero cone, the normal
-    bounds as a non-negative cone and one Lorentz cone :math:`(\mu f_z, f_x, f_y)` per
-    contact with friction (two half-planes :math:`\mu f_n \pm f_t \ge 0` in a plane), solved
-    with Clarabel directly (0.5 ms for 15 contacts; through cvxpy's canonicalization it took
-    twenty times longer, which dominated building a grasp in a batch).
+@dataclass(frozen=True)
+class GraspForces:
+    """The grasp-force verdict and the preload.
 
-    Raises:
-        SolverError: the balance cannot be met inside the cones (names the constraint).
+    Attributes:
+        force_closure: the external wrench is balanced strictly inside every friction cone
+            with normal forces in the bounds.
+        reason: why not (None when it is).
+        preload: ``t_o`` [N, N·m] (t,). margin, margin_relative: per contact, the friction
+            margin [N] and relative margin of ``t_o`` (NaN for contacts without a normal).
+        margin_relative_min: the smallest relative margin (NaN without limited contacts).
+        f_min, f_max: the normal-force bounds used [N]. length: ``ℓ`` [m] weighing moments.
+        steps: Dinkelbach steps taken.
     """
-    t = G.shape[1]
+
+    force_closure: bool
+    reason: str | None
+    preload: Array
+    margin: Array
+    margin_relative: Array
+    margin_relative_min: float
+    f_min: float
+    f_max: float
+    length: float
+    steps: int
+
+    def balance_residual(self, G: Array, w: Array) -> float:
+        """``‖G t_o + w‖`` [N, N·m]: zero unless the wrench cannot be balanced at all."""
+        return float(np.linalg.norm(G @ self.preload + w))
+
+
+def grasp_forces(
+    G: Array,
+    w: Array,
+    contacts: tuple[Contact, ...] | list[Contact],
+    squeeze: float,
+    planar: bool,
+    max_normal: float | None = None,
+    object_position: Array | None = None,
+) -> GraspForces:
+    """The preload and its verdict (module docstring)."""
+    T = G.shape[1]
+    cones = Cones.of(contacts, planar)
+    f_ext = float(np.linalg.norm(w[:2] if planar else w[:3]))
+    f_max = max_normal if max_normal is not None else 4.0 * max(squeeze, f_ext)
+    o = np.zeros(3) if object_position is None else object_position
+    length = float(np.sqrt(np.mean([np.sum((c.point - o) ** 2) for c in contacts]))) or 1.0
+    weights = np.concatenate(
+        [np.where(np.any(c.directions[:, 3:] != 0, axis=1), 1.0 / length, 1.0) for c in contacts]
+    )
+
+    def verdict(t: Array, closure: bool, reason: str | None, steps: int) -> GraspForces:
+        a, r = cones.margins(t)
+        lim = r[cones.contact[cones.frictional]] if cones.contact.size else np.array([])
+        rmin = float(np.min(lim)) if lim.size else float("nan")
+        return GraspForces(closure, reason, t, a, r, rmin, squeeze, f_max, length, steps)
+
     if squeeze == 0 and not np.any(w):
-        return np.zeros(t)
+        return verdict(np.zeros(T), True, None, 0)
+    prog = maximize_margin(cones, np.zeros(T), np.eye(T), G, -w, squeeze, f_max, weights=weights)
+    if prog.status == "solved" and prog.rho > MARGIN_TOL:
+        return verdict(prog.t, True, None, prog.steps)
+    if prog.status == "solved":
+        return verdict(
+            prog.t,
+            False,
+            f"the object wrench is balanced only on the friction-cone boundary (best relative "
+            f"margin {prog.rho:.2g})",
+            prog.steps,
+        )
+    if prog.status == "unbounded":  # no friction rows to limit: the smallest balance
+        t = _smallest_balance(cones, G, w, squeeze, np.inf, weights)
+        if t is not None:
+            return verdict(t, True, None, prog.steps)
+        t_nb, why = _no_balance(cones, G, w, squeeze, np.inf, weights)
+        return verdict(t_nb, False, why, prog.steps)
+    t, reason = _no_balance(cones, G, w, squeeze, f_max, weights)
+    if np.all(np.isfinite(prog.t)):  # the balance of least friction violation
+        t = prog.t
+    return verdict(t, False, reason, prog.steps)
+
+
+def _no_balance(
+    cones: Cones, G: Array, w: Array, f_min: float, f_max: float, weights: Array
+) -> tuple[Array, str]:
+    """A fallback preload and the reason no balance lies inside the cones."""
+    t_ls, *_ = np.linalg.lstsq(G, -w, rcond=None)
+    res = float(np.linalg.norm(G @ t_ls + w))
+    if res > 1e-9 * max(float(np.linalg.norm(w)), 1e-300):
+        return t_ls, (
+            f"the contacts cannot balance the object wrench {np.round(w, 4).tolist()} at all "
+            f"(it is not in im G; least-squares residual {res:.3g})"
+        )
+    t = _smallest_balance(cones, G, w, f_min, f_max, weights)
+    if np.isfinite(f_max) and cones.frictional.any():
+        wide = maximize_margin(cones, np.zeros(G.shape[1]), np.eye(G.shape[1]), G, -w, f_min)
+        if wide.status == "solved":
+            return (t if t is not None else t_ls), (
+                f"balancing the object wrench inside the friction cones needs a normal force "
+                f"above max_normal_force = {f_max:.4g} N"
+            )
+    return (t if t is not None else t_ls), (
+        f"no contact forces inside the friction cones balance the object wrench "
+        f"{np.round(w, 4).tolist()} with normal forces ≥ {f_min:.4g} N"
+    )
+
+
+def _smallest_balance(
+    cones: Cones, G: Array, w: Array, f_min: float, f_max: float, weights: Array
+) -> Array | None:
+    """The balance of smallest weighted norm with the normal bounds and no friction limit
+    (a QP), or None when the bounds cannot be met."""
     import clarabel
 
-    # A x + s = b, s in the cones: the balance (zero cone), then per contact with a defined
-    # normal −f_n + s = −squeeze (non-negative), then the friction rows: in a plane two
-    # half-planes μ f_n ∓ f_t ≥ 0 (non-negative), in space the Lorentz cone (μ f_n, f_x, f_y)
-    d = G.shape[0]
-    normal: list[int] = []  # column of each bounded normal force
-    planar_rows: list[tuple[int, int, float]] = []  # tangent column, normal column, μ
-    cones_3d: list[tuple[int, int, float]] = []
-    k = 0
-    for c in contacts:
-        if c.normal_defined:
-            rn = k + (0 if c.model == "frictionless" else (1 if planar else 2))
-            normal.append(rn)
-            if c.model != "frictionless":
-                (planar_rows if planar else cones_3d).append((k, rn, c.friction))
-        k += c.rows
-    n_nn = len(normal) + 2 * len(planar_rows)
-    A = np.zeros((d + n_nn + 3 * len(cones_3d), t))
-    b = np.zeros(A.shape[0])
-    A[:d] = G
-    b[:d] = -w
-    i = d + np.arange(len(normal))
-    A[i, normal] = -1.0
-    b[i] = -squeeze
-    for j, (kt, rn, mu) in enumerate(planar_rows):
-        r0 = d + len(normal) + 2 * j
-        A[r0, kt], A[r0 + 1, kt] = 1.0, -1.0
-        A[r0, rn] = A[r0 + 1, rn] = -mu
-    for j, (kt, rn, mu) in enumerate(cones_3d):
-        r0 = d + n_nn + 3 * j
-        A[r0, rn], A[r0 + 1, kt], A[r0 + 2, kt + 1] = -mu, -1.0, -1.0
-    cones: list[Any] = [clarabel.ZeroConeT(d)]
-    if n_nn:
-        cones.append(clarabel.NonnegativeConeT(n_nn))
-    cones += [clarabel.SecondOrderConeT(3) for _ in cones_3d]
+    T = G.shape[1]
+    nn = len(cones.normal)
+    A = [G]
+    b = [-w]
+    cone: list[object] = [clarabel.ZeroConeT(G.shape[0])]
+    if nn:
+        S = np.zeros((nn, T))
+        S[np.arange(nn), cones.normal] = 1.0
+        A.append(-S)
+        b.append(np.full(nn, -f_min))
+        k = nn
+        if np.isfinite(f_max):
+            A.append(S)
+            b.append(np.full(nn, f_max))
+            k += nn
+        cone.append(clarabel.NonnegativeConeT(k))
+    from geograsp.model.cones import _csc
+
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    solver = clarabel.DefaultSolver(_identity2(t), np.zeros(t), _csc(A), b, cones, settings)
-    sol = solver.solve()
+    P = _csc(np.diag(2.0 * weights**2))
+    sol = clarabel.DefaultSolver(
+        P, np.zeros(T), _csc(np.vstack(A)), np.concatenate(b), cone, settings
+    ).solve()
     if str(sol.status) not in ("Solved", "AlmostSolved"):
-        raise SolverError(
-            f"preload: no contact forces balance the object wrench {np.round(w, 4).tolist()} "
-            f"with normal forces ≥ {squeeze} N inside the friction cones ({sol.status})"
-        )
+        return None
     return np.asarray(sol.x, dtype=float)
 
 
-@lru_cache(maxsize=16)
-def _identity2(t: int) -> Any:
-    """``2 I`` (t × t) in CSC form: the preload's quadratic cost (Clarabel copies it)."""
-    import scipy.sparse as sp
-
-    return sp.csc_matrix((np.full(t, 2.0), np.arange(t), np.arange(t + 1)), shape=(t, t))
-
-
-def _csc(M: Array) -> Any:
-    """``M`` as a scipy CSC matrix, built from its nonzeros column by column."""
-    import scipy.sparse as sp
-
-    nz = M.T != 0
-    rows = np.nonzero(nz)[1]
-    indptr = np.concatenate([[0], np.cumsum(nz.sum(axis=1))])
-    return sp.csc_matrix((M.T[nz], rows, indptr), shape=M.shape)
+__all__ = ["MARGIN_TOL", "GraspForces", "grasp_forces"]

@@ -63,9 +63,34 @@ def model_to_json(gm: GraspModel, geometric: bool = False) -> dict[str, Any]:
                 "rotation": c.rotation.tolist(),
                 "rows": c.rows,
                 "distance": c.distance,
+                "friction": c.friction,
+                "torsional_friction": c.torsional_friction,
             }
             for c in gm.contacts
         ],
+        "gaps": [{"link": g.link, "geometry": g.geometry, "distance": g.distance} for g in gm.gaps],
+        "grasp_forces": grasp_forces_to_json(gm),
+    }
+
+
+def _num(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def grasp_forces_to_json(gm: GraspModel) -> dict[str, Any]:
+    """The ``grasp_forces`` document (``model --json`` and ``analyze --json``): the verdict,
+    the smallest relative friction margin and the preload per contact (force rows)."""
+    f = gm.forces
+    k = np.cumsum([0] + [c.rows for c in gm.contacts])
+    return {
+        "force_closure": f.force_closure,
+        "reason": f.reason,
+        "margin_relative": _num(f.margin_relative_min),
+        "margins_relative": [_num(x) for x in f.margin_relative],
+        "margins": [_num(x) for x in f.margin],
+        "preload": [f.preload[k[i] : k[i + 1]].tolist() for i in range(len(gm.contacts))],
+        "normal_force_bounds": [f.f_min, f.f_max],
+        "moment_length": f.length,
     }
 
 
@@ -88,7 +113,26 @@ def format_model(gm: GraspModel) -> str:
         f"rank G = {np.linalg.matrix_rank(gm.G)}, object mass {gm.scene.object.mass:.4g} kg"
     )
     lines.append(f"  preload t_o: max normal {np.max(np.abs(gm.t_o)) if gm.t_o.size else 0:.4g} N")
+    lines.append("  " + format_grasp_forces(gm))
+    for g in gm.gaps:
+        lines.append(
+            f"  gap: {g.link} ({g.geometry}) is {g.distance * 1e3:.3g} mm from the object: "
+            "no contact, no force"
+        )
     return "\n".join(lines)
+
+
+def format_grasp_forces(gm: GraspModel) -> str:
+    """One line: the grasp-force verdict."""
+    f = gm.forces
+    if not f.force_closure:
+        return f"grasp forces: NO force closure: {f.reason}"
+    if not np.isfinite(f.margin_relative_min):
+        return "grasp forces: balanced (no friction-limited contacts)"
+    return (
+        f"grasp forces: force closure, smallest friction margin {f.margin_relative_min:.1%} of "
+        f"μ f_n (normal forces in [{f.f_min:.4g}, {f.f_max:.4g}] N)"
+    )
 
 
 def dumps(doc: dict[str, Any]) -> str:

@@ -24,10 +24,13 @@ from geograsp.model.fields import (
     read_yaml_file,
 )
 from geograsp.model.scene_contacts import (
+    TORSIONAL_FRICTION,
+    TOUCH_TOLERANCE,
     _contact,
     _damping_value,
     _stiffness_value,
     contact_matrices,
+    friction_coefficient,
     model_rows,
 )
 from geograsp.model.scene_object import _object
@@ -45,7 +48,16 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     top = _Node(
         data,
         "",
-        ("robot", "plane", "object", "contacts", "squeeze", "point_tolerance", "description"),
+        (
+            "robot",
+            "plane",
+            "object",
+            "contacts",
+            "squeeze",
+            "max_normal_force",
+            "point_tolerance",
+            "description",
+        ),
     )
     base = path.parent if path is not None else Path.cwd()
     rn = top.node("robot", ("urdf", "name", "q0", "inertia"))
@@ -79,10 +91,31 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     contacts: list[ContactSpec] = []
     auto = None
     cv = top.get("contacts")
-    keys = ("link", "point", "frame", "normal", "axes", "model", "stiffness", "damping", "friction")
+    keys = (
+        "link",
+        "point",
+        "frame",
+        "normal",
+        "axes",
+        "model",
+        "stiffness",
+        "damping",
+        "friction",
+        "torsional_friction",
+    )
     if isinstance(cv, dict):
         an = _Node(cv, "contacts", ("auto",)).node(
-            "auto", ("threshold", "model", "stiffness", "damping", "friction", "links")
+            "auto",
+            (
+                "threshold",
+                "touch_tolerance",
+                "model",
+                "stiffness",
+                "damping",
+                "friction",
+                "torsional_friction",
+                "links",
+            ),
         )
         model = an.string("model", CONTACT_MODELS, "hard_finger")
         links = an.get("links")
@@ -98,7 +131,9 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
             model=model,
             stiffness=stiff,
             damping=damp,
-            friction=an.number("friction", 0.5, nonneg=True),
+            friction=friction_coefficient(an, model),
+            torsional_friction=an.number("torsional_friction", TORSIONAL_FRICTION, positive=True),
+            touch_tolerance=an.number("touch_tolerance", TOUCH_TOLERANCE, nonneg=True),
             links=tuple(links) if links else None,
         )
         if plane is not None:
@@ -111,6 +146,13 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     else:
         raise SceneError("contacts", _short(cv), "a non-empty list of contacts or {auto: {...}}")
     squeeze = top.number("squeeze", 0.0, nonneg=True)
+    max_normal = (
+        top.number("max_normal_force", 0.0, positive=True) if top.has("max_normal_force") else None
+    )
+    if max_normal is not None and max_normal < squeeze:
+        raise SceneError(
+            "max_normal_force", max_normal, f"a force no smaller than squeeze ({squeeze} N)"
+        )
     tol = top.number("point_tolerance", 0.005, positive=True)
     return Scene(
         path=path,
@@ -122,6 +164,7 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
         auto=auto,
         squeeze=squeeze,
         point_tolerance=tol,
+        max_normal_force=max_normal,
     )
 
 

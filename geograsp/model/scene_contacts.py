@@ -20,6 +20,25 @@ def model_rows(model: str, planar: bool) -> int:
     return {"frictionless": 1, "hard_finger": 3, "soft_finger": 4, "complete": 6}[model]
 
 
+TORSIONAL_FRICTION = 0.005
+"""Default torsional friction ``μ_t`` [m]: the largest torsion about the normal is ``μ_t f_n``
+(about ⅔ μ a for a circular patch of radius a: 0.005 m is a 1 cm patch at μ = 0.8)."""
+
+TOUCH_TOLERANCE = 0.0005
+"""Default signed distance [m] above which an automatic contact candidate does not touch: it is
+reported as a gap and carries no force."""
+
+
+def friction_coefficient(c: _Node, model: str) -> float:
+    """The Coulomb coefficient μ of a contact: positive for models with friction rows."""
+    mu = c.number("friction", 0.5, nonneg=True)
+    if mu == 0 and model != "frictionless":
+        raise SceneError(
+            c.field("friction"), mu, f"μ > 0 for a {model} contact (or model: frictionless)"
+        )
+    return mu
+
+
 def _stiffness_value(v: Any, fld: str) -> Any:
     """Keep the raw stiffness (scalar, per-axis list or matrix); sized and checked later."""
     if isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -104,7 +123,8 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
         raise SceneError(c.field("model"), model, "a model with in-plane rows for axes: world")
     stiffness = _stiffness_value(c.get("stiffness", 1.0), c.field("stiffness"))
     damping = _damping_value(c.get("damping", 0.0), c.field("damping"))
-    friction = c.number("friction", 0.5, nonneg=True)
+    friction = friction_coefficient(c, model)
+    torsional = c.number("torsional_friction", TORSIONAL_FRICTION, positive=True)
     rows = model_rows(model, planar)
     contact_matrices(stiffness, damping, rows, c.path)
     return ContactSpec(
@@ -117,4 +137,5 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
         stiffness=stiffness,
         damping=damping,
         friction=friction,
+        torsional_friction=torsional,
     )

@@ -73,6 +73,8 @@ class ContactSpec:
         stiffness: r×r SPD stiffness in contact axes [N/m, N·m/rad].
         damping: r×r damping [N·s/m] (β K when given as β).
         friction: Coulomb coefficient μ [-].
+        torsional_friction: μ_t [m], the largest torsion about the normal over the normal
+            force (soft-finger and complete contacts in space).
     """
 
     link: str
@@ -84,12 +86,14 @@ class ContactSpec:
     stiffness: Any
     damping: Any
     friction: float
+    torsional_friction: float = 0.005
 
 
 @dataclass(frozen=True)
 class AutoContacts:
     """Contacts found from collision geometry: every robot geometry within ``threshold`` [m]
-    of the object gets one contact at its witness point, normal from coal."""
+    of the object is a candidate at its witness point, normal from coal; a candidate whose
+    signed distance is above ``touch_tolerance`` [m] does not touch (a gap, no force)."""
 
     threshold: float
     model: str
@@ -97,6 +101,8 @@ class AutoContacts:
     damping: Any
     friction: float
     links: tuple[str, ...] | None
+    torsional_friction: float = 0.005
+    touch_tolerance: float = 0.0005
 
 
 @dataclass(frozen=True)
@@ -112,6 +118,8 @@ class Scene:
     auto: AutoContacts | None
     squeeze: float
     point_tolerance: float = field(default=0.005)
+    max_normal_force: float | None = None
+    """Upper bound on every normal force of the preload [N]; None: 4 max(squeeze, ‖f_ext‖)."""
 
     @property
     def d(self) -> int:

@@ -1,7 +1,8 @@
 """The ``geograsp`` command line. Each subcommand calls plain library functions.
 
 User mistakes (any :class:`~geograsp.errors.GeograspError`) print one line on stderr and exit
-with code 2, without a traceback.
+with code 2, without a traceback. ``simulate`` exits 3 when the run finished but the grasp did
+not hold (a contact slipped or separated, or the plant diverged).
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ import numpy as np
 
 from geograsp.errors import GeograspError
 from geograsp.pipeline.cli_parser import _joined_lists, build_parser
+
+NOT_HELD = 3
+"""Exit code of ``simulate`` when the grasp did not hold."""
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -56,8 +60,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
         write_recording(record, gm, a)
         _wrote(record, args.json)
+    from geograsp.model.report import format_grasp_forces, grasp_forces_to_json
+
     doc = analysis_to_json(a)
-    text = format_analysis(a)
+    doc["grasp_forces"] = grasp_forces_to_json(gm)
+    text = format_grasp_forces(gm) + "\n" + format_analysis(a)
     if args.repair and a.repair is not None and a.repair.K is not None:
         from geograsp.analysis.analyze import repaired_model
 
@@ -120,7 +127,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         _wrote(record, args.json)
     print(dumps(run_to_json(run)) if args.json else format_run(run))
-    return 0
+    return 0 if run.simulation.metrics.held else NOT_HELD
 
 
 def _wrote(path: Path, json_out: bool) -> None:

@@ -84,7 +84,7 @@ def _verdict(kind: str, plant: str, run: object) -> str:
         return f"{kind} on the {plant} plant: left the grasp at t = {m.diverged_at:.3g} s"
     reached = "reached" if m.tracking_error <= 0.02 else "not reached"
     moved = (
-        "the object stays still"
+        "no rigid-body motion along Γ_uc"
         if m.e_uc_max < 1e-9
         else f"the object moves by up to {m.e_uc_max:.2g} m or rad along Γ_uc"
     )

@@ -115,6 +115,21 @@ def run_to_json(run: Run) -> dict[str, Any]:
             "e_uc_final": _f(m.e_uc_final),
             "tau_peak": _f(m.tau_peak),
             "diverged_at": m.diverged_at,
+            "outcome": m.outcome,
+            "first_loss": None
+            if m.first_loss is None
+            else {
+                "contact": m.first_loss.contact,
+                "link": m.first_loss.link,
+                "time": m.first_loss.time,
+                "state": m.first_loss.state,
+            },
+            "friction_margin_min": _f(m.friction_margin_min),
+            "friction_margin_min_relative": _f(m.friction_margin_min_relative),
+            "friction_margin_min_contact": m.friction_margin_min_contact,
+            "friction_margin_min_time": m.friction_margin_min_time,
+            "object_translation_max": _f(m.object_translation_max),
+            "object_rotation_max": _f(m.object_rotation_max),
         },
     }
 
@@ -123,6 +138,7 @@ def format_run(run: Run) -> str:
     """A readable summary."""
     c, m = run.controller, run.simulation.metrics
     lines = [
+        _outcome_line(run),
         f"{c.kind} controller (route {c.route}) on the {run.simulation.plant} plant",
         f"  closed loop: spectral abscissa {c.spectral_abscissa():.4g} s⁻¹, ‖F‖ = "
         f"{np.linalg.norm(c.F, 2):.4g}"
@@ -146,18 +162,46 @@ def format_run(run: Run) -> str:
         ),
         f"  internal force: final ‖e_ti‖ = {m.e_ti_final_norm:.4g} N, tracking error "
         f"{m.tracking_error:.2e}, settling time {m.settling_time:.3g} s",
-        f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}",
+        f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}; "
+        f"whole object displacement: max {m.object_translation_max:.3e} m, "
+        f"{m.object_rotation_max:.3e} rad",
         f"  peak joint torque departure {m.tau_peak:.4g} N·m",
     ]
     if m.diverged_at is not None:
         lines.insert(
-            2,
+            3,
             f"  DIVERGED at t = {m.diverged_at:.3g} s: a configuration deviation passed "
             f"{DIVERGED:.3g} rad (or m), and the run stopped there (the figures below are up "
             "to then); the squeeze is too large for the design at the equilibrium on this "
             "plant: try a smaller --reference",
         )
     return "\n".join(lines)
+
+
+def _outcome_line(run: Run) -> str:
+    """The report's first line: did the grasp hold, and by what margin."""
+    m = run.simulation.metrics
+    where = (
+        ""
+        if m.first_loss is None
+        else (
+            f": contact {m.first_loss.contact} ({m.first_loss.link}) {m.first_loss.state} first, "
+            f"at t = {m.first_loss.time:.4g} s"
+        )
+    )
+    margin = (
+        ""
+        if not math.isfinite(m.friction_margin_min_relative)
+        else f"; smallest friction margin {m.friction_margin_min_relative:.1%} of μ f_n "
+        f"({m.friction_margin_min:.3g} N)"
+    )
+    linear = (
+        " (the linear model's contacts cannot let go: this says where its forces leave the "
+        "friction cones)"
+        if run.simulation.plant == "linear" and m.outcome != "held"
+        else ""
+    )
+    return f"outcome: {m.outcome.upper()}{where}{margin}{linear}"
 
 
 E_UC_ZERO = 1e-9

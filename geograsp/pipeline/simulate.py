@@ -26,32 +26,19 @@ import scipy.linalg as sla
 from geograsp.analysis.synthesis import Controller, augmented_loop
 from geograsp.errors import InputError
 from geograsp.model.grasp import GraspModel
+from geograsp.pipeline.metrics import (
+    DIVERGED,
+    OUTCOMES,
+    FirstLoss,
+    Metrics,
+    _holding,
+    _links,
+    _metrics,
+    _object_displacement,
+)
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class Metrics:
-    """Figures of a simulation.
-
-    Attributes:
-        e_ti_final_norm: ``‖e_ti(T)‖`` [N]. tracking_error: ``‖y(T) − y_ref‖ / ‖y_ref‖``.
-        settling_time: last time ``‖y − y_ref‖ > 2 % ‖y_ref‖`` [s] (NaN if never settled).
-        e_uc_max, e_uc_final: max and final ``‖e_uc‖`` (object leakage, [m, rad]).
-        tau_peak: peak ``|τ − τ_o|`` over joints and time [N·m].
-        diverged_at: the time [s] the nonlinear plant left the grasp (a configuration
-            deviation beyond :data:`DIVERGED`, or not finite), where the run was stopped; the
-            other figures then describe the run up to that time. None: it did not.
-    """
-
-    e_ti_final_norm: float
-    tracking_error: float
-    settling_time: float
-    e_uc_max: float
-    e_uc_final: float
-    tau_peak: float
-    diverged_at: float | None = None
 
 
 @dataclass(frozen=True)
@@ -70,6 +57,12 @@ class Simulation:
     u: Array = field(repr=False)
     contact_forces: Array = field(repr=False)
     metrics: Metrics
+    contact_state: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    """Per sample and contact: 0 stick, 1 slip, 2 separated."""
+    friction_margin: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    """Per sample and contact [N] (NaN for contacts without a normal)."""
+    friction_margin_relative: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    """Per sample and contact, the margin over μ f_n."""
 
     @property
     def e_ti_norm(self) -> Array:
@@ -102,41 +95,6 @@ def reference(ctrl: Controller, gm: GraspModel, value: float) -> Array:
     from geograsp.analysis.synthesis import reference_direction
 
     return value * reference_direction(ctrl.linear, ctrl.W, inward_rows(gm))
-
-
-DIVERGED = np.pi
-"""A configuration deviation [rad or m] past which the nonlinear run is no longer a grasp (half
-a turn of a joint, or the object metres away) and is stopped as diverged."""
-
-
-def _metrics(
-    time: Array,
-    y: Array,
-    y_ref: Array,
-    e_ti: Array,
-    e_uc: Array,
-    dtau: Array,
-    diverged_at: float | None = None,
-) -> Metrics:
-    ref = float(np.linalg.norm(y_ref)) or 1.0
-    err = np.linalg.norm(y - y_ref[None, :], axis=1) / ref
-    out = np.nonzero(err > 0.02)[0]
-    if out.size == 0:
-        settle = 0.0
-    elif out[-1] == len(time) - 1:
-        settle = float("nan")
-    else:
-        settle = float(time[out[-1] + 1])
-    nuc = np.linalg.norm(e_uc, axis=1)
-    return Metrics(
-        e_ti_final_norm=float(np.linalg.norm(e_ti[-1])),
-        tracking_error=float(err[-1]),
-        settling_time=settle,
-        e_uc_max=float(nuc.max()),
-        e_uc_final=float(nuc[-1]),
-        tau_peak=float(np.abs(dtau).max()),
-        diverged_at=diverged_at,
-    )
 
 
 @single_threaded
@@ -187,6 +145,11 @@ def simulate_linear(
     dtau = x @ ctrl.F.T + z @ ctrl.K_z.T
     sl = lin.slices()
     time = np.arange(steps + 1) * dt
+    du = x[:, sl["du"]]
+    lin_part, ang_part = (du[:, :2], du[:, 2:]) if lin.d == 3 else (du[:, :3], du[:, 3:])
+    disp = np.stack([np.linalg.norm(lin_part, axis=1), np.linalg.norm(ang_part, axis=1)], 1)
+    ts_all = gm.t_o[None, :] + t_rows
+    hold = _holding(gm, ts_all, None, disp)
     return Simulation(
         plant="linear",
         controller=ctrl.kind,
@@ -198,8 +161,11 @@ def simulate_linear(
         tau=gm.tau_o[None, :] + dtau,
         q=x[:, sl["dq"]],
         u=x[:, sl["du"]],
-        contact_forces=gm.t_o[None, :] + t_rows,
-        metrics=_metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau),
+        contact_forces=ts_all,
+        metrics=_metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, None, hold, _links(gm)),
+        contact_state=hold.state,
+        friction_margin=hold.margin,
+        friction_margin_relative=hold.relative,
     )
 
 
@@ -268,6 +234,8 @@ def simulate_nonlinear(
     dxs = np.empty((steps + 1, 2 * nv))
     zs = np.empty((steps + 1, r))
     ts = np.empty((steps + 1, gm.t))
+    states = np.zeros((steps + 1, len(gm.contacts)), dtype=np.int8)
+    slip: Array | None = None
     x, v, z = pl.x0.copy(), np.zeros(nv), np.zeros(r)
     diverged_at = None
     ticks: Any = range(steps + 1)
@@ -282,8 +250,11 @@ def simulate_nonlinear(
             diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
             break
         tau = gm.tau_o + ctrl.F @ dx + ctrl.K_z @ z
-        acc, t = pl.step_dynamics(x, v, tau, w)
-        xs[k], dxs[k], zs[k], ts[k] = x, dx, z, t
+        acc, cf = pl.step(x, v, tau, w, slip)
+        t = cf.t
+        if cf.slip is not None:
+            slip = cf.slip  # the return mapping moved the anchors of slipping contacts
+        xs[k], dxs[k], zs[k], ts[k], states[k] = x, dx, z, t, cf.state
         if k == steps:
             break
         f = np.concatenate([v, acc, y_ref - WtP @ (t - gm.t_o)])
@@ -292,7 +263,10 @@ def simulate_nonlinear(
         v = v + d[nv : 2 * nv]
         z = z + d[2 * nv :]
     xs, dxs, zs, ts = xs[: steps + 1], dxs[: steps + 1], zs[: steps + 1], ts[: steps + 1]
+    states = states[: steps + 1]
     time = np.arange(steps + 1) * dt
+    disp = _object_displacement(pl.x0[nq_r:], xs[:, nq_r:], gm.d == 3)
+    hold = _holding(gm, ts, states, disp)
     e_ti = (ts - gm.t_o[None, :]) @ P.T
     y = e_ti @ ctrl.W
     dtau = dxs @ ctrl.F.T + zs @ ctrl.K_z.T
@@ -309,12 +283,17 @@ def simulate_nonlinear(
         q=xs[:, :nq_r],
         u=xs[:, nq_r:],
         contact_forces=ts,
-        metrics=_metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at),
+        metrics=_metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at, hold, _links(gm)),
+        contact_state=hold.state,
+        friction_margin=hold.margin,
+        friction_margin_relative=hold.relative,
     )
 
 
 __all__ = [
     "DIVERGED",
+    "OUTCOMES",
+    "FirstLoss",
     "Metrics",
     "Simulation",
     "inward_rows",

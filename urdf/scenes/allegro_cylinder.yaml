@@ -17,6 +17,10 @@ object:
   mass: 0.3
   gravity: true
 squeeze: 1.0
+# the preload maximizes the smallest friction margin with every normal force in [1, 3] N (a
+# stronger preload raises the margin, 84 % at 11.8 N, but stiffens the geometric terms and
+# shrinks the squeeze the nonlinear plant takes)
+max_normal_force: 3.0
 contacts:
   - {link: palm_link, point: nearest, model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}
   - {link: link_1.0, point: nearest, model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}

@@ -1,0 +1,159 @@
+r"""The nonlinear plant's contact law: unilateral, with Coulomb friction on an elastic tangential
+spring and an elliptic limit on the torsion (see docs/conventions.md).
+
+The trial force rows are those of the bonded spring–damper, :math:`t = t_o + K (r - s) + B\,\dot
+r`, with ``r`` the relative displacement in the contact's rows (which turn with the link) and
+``s`` the slip offsets. Then, per contact with a normal:
+
+* **separated** when the elastic normal force :math:`t_{o,n} + (K (r - s))_n \le 0`: all its rows
+  carry zero;
+* **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2} / (\mu f_n) > 1`: the
+  tangential forces and the torsion are scaled by :math:`1/\lambda` onto the limit surface;
+* **sticking** otherwise, the trial force unchanged.
+
+After a slip or a separation the offsets ``s`` of that contact's friction rows are moved so
+that the elastic force there equals the limited one (the return mapping of elastic–plastic
+friction: the spring's anchor moves on the object), and the next step starts from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geograsp.model.cones import Cones
+from geograsp.model.geometry import Contact
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class ContactForces:
+    """The contact law evaluated at one state.
+
+    Attributes:
+        t: contact force rows (t,) in the contact frames as they move [N, N·m].
+        jrel: stacked relative point Jacobians (6·nc × nv, world axes).
+        rows: the row directions ``D_i(q)`` stacked (t × 6).
+        state: per contact 0 stick, 1 slip, 2 separated (contacts without a normal: 0).
+        slip: the slip offsets after the return mapping (t,), or None when no contact
+            slipped or separated (the offsets are unchanged).
+    """
+
+    t: Array
+    jrel: Array
+    rows: Array
+    state: Array
+    slip: Array | None
+
+    def world_wrenches(self, row_sum: Array) -> Array:
+        """Per contact the world-axes wrench ``D_i(q)ᵀ t_i`` on the object (nc × 6)."""
+        return np.asarray(row_sum @ (self.rows * self.t[:, None]))
+
+
+STICK, SLIP, SEPARATED = 0, 1, 2
+"""Contact states along a run."""
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Index arrays and matrices of the contact law of a grasp (built once per plant).
+
+    Attributes:
+        cones: the friction limits. t_o, K: preload and stiffness (t,), (t × t).
+        row_contact: contact of each row. row_sum: (nc × t) 0/1 matrix summing rows by contact.
+        contact_rows: the rows of each contact. friction_of: its friction rows (tangents, and
+            the torsion in space). fric_rows, fric_owner: all friction rows of the limited
+            contacts and the index of their contact among ``cones.contact``.
+    """
+
+    cones: Cones
+    t_o: Array
+    K: Array
+    row_contact: Array
+    row_sum: Array
+    contact_rows: tuple[Array, ...]
+    friction_of: tuple[Array, ...]
+    fric_rows: Array
+    fric_owner: Array
+
+    @staticmethod
+    def of(contacts: tuple[Contact, ...], t_o: Array, K: Array, planar: bool) -> ContactLaw:
+        cones = Cones.of(contacts, planar)
+        starts = np.cumsum([0] + [c.rows for c in contacts])
+        nc = len(contacts)
+        contact_rows = tuple(np.arange(starts[i], starts[i + 1]) for i in range(nc))
+
+        def friction_rows(i: int, c: Contact) -> Array:
+            if not c.unilateral or c.model == "frictionless":
+                return np.zeros(0, dtype=int)
+            rows = [starts[i] + j for j in c.roles.tangents]
+            if c.roles.torsion is not None and not planar:
+                rows.append(starts[i] + c.roles.torsion)
+            return np.array(rows, dtype=int)
+
+        friction_of = tuple(friction_rows(i, c) for i, c in enumerate(contacts))
+        owner = [np.full(len(friction_of[i]), j) for j, i in enumerate(cones.contact)]
+        row_contact = np.repeat(np.arange(nc), [c.rows for c in contacts])
+        empty = np.zeros(0, dtype=int)
+        return ContactLaw(
+            cones=cones,
+            t_o=t_o,
+            K=K,
+            row_contact=row_contact,
+            row_sum=(row_contact[None, :] == np.arange(nc)[:, None]).astype(float),
+            contact_rows=contact_rows,
+            friction_of=friction_of,
+            fric_rows=np.concatenate([friction_of[i] for i in cones.contact]).astype(int)
+            if cones.contact.size
+            else empty,
+            fric_owner=np.concatenate(owner).astype(int) if owner else empty,
+        )
+
+    def limit(
+        self, t: Array, elastic: Array, r: Array, e: Array, state: Array
+    ) -> tuple[Array, Array, Array | None]:
+        """The limits of the module docstring on the trial rows ``t`` (``elastic`` their
+        elastic part, ``r`` the displacement, ``e = r − s``): the limited rows, the contact
+        states and the new offsets (None when no contact slipped or separated)."""
+        cn = self.cones
+        te = np.append(t, 0.0)
+        fn_el = np.append(elastic, 0.0)[cn.normal]
+        fn = np.maximum(te[cn.normal], 0.0)
+        apart = fn_el <= 0.0
+        fn = np.where(apart, 0.0, fn)
+        _, ft = cn.parts(t)
+        lam = np.zeros_like(fn)
+        fr = cn.mu > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam[fr] = np.where(fn[fr] > 0, ft[fr] / (cn.mu[fr] * fn[fr]), np.inf)
+        slipping = (lam > 1.0) & ~apart
+        if not (apart.any() or slipping.any()):
+            return t, state, None
+        out = te.copy()
+        out[cn.normal] = fn
+        scale = np.ones_like(fn)
+        scale[slipping] = 1.0 / lam[slipping]
+        scale[apart] = 0.0
+        out[self.fric_rows] *= scale[self.fric_owner]
+        out = out[:-1]
+        for j in np.nonzero(apart)[0]:  # a separated contact carries nothing at all
+            out[self.contact_rows[cn.contact[j]]] = 0.0
+        state[cn.contact[slipping]] = SLIP
+        state[cn.contact[apart]] = SEPARATED
+        # return mapping: offsets on the friction rows of the changed contacts so that
+        # t_o + K (r − s) equals the limited force there (the normal row stays elastic)
+        changed = np.concatenate(
+            [self.friction_of[cn.contact[j]] for j in np.nonzero(slipping | apart)[0]]
+        ).astype(int)
+        slip = r - e
+        if changed.size:
+            rest = np.setdiff1d(np.arange(r.size), changed)
+            rhs = out[changed] - self.t_o[changed] - self.K[np.ix_(changed, rest)] @ e[rest]
+            slip = slip.copy()
+            slip[changed] = r[changed] - np.linalg.solve(self.K[np.ix_(changed, changed)], rhs)
+        return out, state, slip
+
+
+__all__ = ["SEPARATED", "SLIP", "STICK", "ContactForces", "ContactLaw"]
