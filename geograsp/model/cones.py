@@ -20,7 +20,8 @@ program. It is solved by Dinkelbach's iteration: with :math:`N_i = \mu f_n - \|\
 :math:`D_i = \mu f_n`, each step solves the second-order cone program
 :math:`\max_{y, s}\ s` s.t. :math:`N_i - \rho_k D_i \ge s` (one Lorentz cone per contact, two
 half-planes in a plane), then sets :math:`\rho_{k+1} = \min_i N_i / D_i`; ``ρ`` rises
-monotonically to the optimum, in 2–5 steps on the shipped grasps (Clarabel, solved directly).
+monotonically to the optimum, in 2–10 steps on the shipped grasps (Clarabel, solved directly),
+and one last solve picks the smallest forces that keep it.
 """
 
 from __future__ import annotations
@@ -176,7 +177,7 @@ def maximize_margin(
     q[ny] = -1.0
     Ee = np.vstack([E, np.zeros((1, ny))])
     ce = np.concatenate([c, [0.0]])
-    rho, steps, y, status = 0.0, 0, np.zeros(ny), "solved"
+    rho, steps, y = 0.0, 0, np.zeros(ny)
     dk = np.ones(len(cones.mu))  # D_i(t_k): each contact's margin measured relative to it
     settings = clarabel.DefaultSettings()
     settings.verbose = False
@@ -216,7 +217,7 @@ def maximize_margin(
     if str(sol.status) in ("Solved", "AlmostSolved"):
         y = np.asarray(sol.x[:ny], dtype=float)
         rho = float(np.min(cones.margins(c + E @ y)[1][cones.contact[fr]]))
-    return MarginProgram(y, c + E @ y, rho, steps, status)
+    return MarginProgram(y, c + E @ y, rho, steps, "solved")
 
 
 def _program(

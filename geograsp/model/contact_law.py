@@ -112,12 +112,14 @@ class ContactLaw:
         )
 
     def limit(
-        self, t: Array, elastic: Array, r: Array, e: Array, state: Array
+        self, t: Array, elastic: Array, r: Array, slip: Array | None
     ) -> tuple[Array, Array, Array | None]:
         """The limits of the module docstring on the trial rows ``t`` (``elastic`` their
-        elastic part, ``r`` the displacement, ``e = r − s``): the limited rows, the contact
-        states and the new offsets (None when no contact slipped or separated)."""
+        elastic part, ``r`` the displacement, ``slip`` the offsets, None: zero): the limited
+        rows, the contact states and the new offsets (None when no contact slipped or
+        separated)."""
         cn = self.cones
+        state = np.zeros(len(self.contact_rows), dtype=np.int8)
         te = np.append(t, 0.0)
         fn_el = np.append(elastic, 0.0)[cn.normal]
         fn = np.maximum(te[cn.normal], 0.0)
@@ -147,13 +149,13 @@ class ContactLaw:
         changed = np.concatenate(
             [self.friction_of[cn.contact[j]] for j in np.nonzero(slipping | apart)[0]]
         ).astype(int)
-        slip = r - e
+        new = np.zeros_like(r) if slip is None else slip.copy()
         if changed.size:
             rest = np.setdiff1d(np.arange(r.size), changed)
-            rhs = out[changed] - self.t_o[changed] - self.K[np.ix_(changed, rest)] @ e[rest]
-            slip = slip.copy()
-            slip[changed] = r[changed] - np.linalg.solve(self.K[np.ix_(changed, changed)], rhs)
-        return out, state, slip
+            e_rest = r[rest] - new[rest]
+            rhs = out[changed] - self.t_o[changed] - self.K[np.ix_(changed, rest)] @ e_rest
+            new[changed] = r[changed] - np.linalg.solve(self.K[np.ix_(changed, changed)], rhs)
+        return out, state, new
 
 
 __all__ = ["SEPARATED", "SLIP", "STICK", "ContactForces", "ContactLaw"]

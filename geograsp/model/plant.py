@@ -104,7 +104,8 @@ class GraspPlant:
         pin.computeJointJacobians(self._model, self._data, x)
         pin.updateFramePlacements(self._model, self._data)
 
-    def _jrel(self, i: int) -> Array:
+    def _jacobians(self, i: int) -> tuple[Array, Array]:
+        """World-aligned Jacobians (6 × nv) of contact ``i``'s robot and object points."""
         import pinocchio as pin
 
         Jr = pin.getFrameJacobian(
@@ -113,7 +114,11 @@ class GraspPlant:
         Jo = pin.getFrameJacobian(
             self._model, self._data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
         )
-        return np.asarray(Jr - Jo)
+        return np.asarray(Jr), np.asarray(Jo)
+
+    def _jrel(self, i: int) -> Array:
+        Jr, Jo = self._jacobians(i)
+        return Jr - Jo
 
     def _contacts(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
         """The contact law of the module docstring at state ``(x, v)`` with slip offsets
@@ -146,10 +151,7 @@ class GraspPlant:
         e = r if slip is None else r - slip
         elastic = g.t_o + g.K @ e
         t = elastic + g.B @ rdot
-        new_slip = None
-        state = np.zeros(nc, dtype=np.int8)
-        if self.law.cones.contact.size:
-            t, state, new_slip = self.law.limit(t, elastic, r, e, state)
+        t, state, new_slip = self.law.limit(t, elastic, r, slip)
         return ContactForces(t=t, jrel=jrel, rows=Dq, state=state, slip=new_slip)
 
     def contact_forces(self, x: Array, v: Array, slip: Array | None = None) -> Array:
@@ -280,11 +282,9 @@ class GraspPlant:
             )
             Kg += np.einsum("a,aik->ik", w, Hr - Ho)
             # the rows turn with the link: ∂(R_rel w)/∂x = −[w]× J_ω of the link
-            Jr = pin.getFrameJacobian(
-                self._model, self._data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
-            )
-            Jw = np.asarray(Jr)[3:]
-            Kg -= self._jrel(i).T @ np.vstack([skew(w[:3]) @ Jw, skew(w[3:]) @ Jw])
+            Jr, Jo = self._jacobians(i)
+            Jw = Jr[3:]
+            Kg -= (Jr - Jo).T @ np.vstack([skew(w[:3]) @ Jw, skew(w[3:]) @ Jw])
             k += c.rows
         return Kg
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp.model.cones import Cones, maximize_margin
+from geograsp.model.cones import Cones, _csc, maximize_margin
 from geograsp.model.geometry import Contact
 
 Array = np.ndarray
@@ -105,34 +105,39 @@ def grasp_forces(
         t = _smallest_balance(cones, G, w, squeeze, np.inf, weights)
         if t is not None:
             return verdict(t, True, None, prog.steps)
-        t_nb, why = _no_balance(cones, G, w, squeeze, np.inf, weights)
-        return verdict(t_nb, False, why, prog.steps)
-    t, reason = _no_balance(cones, G, w, squeeze, f_max, weights)
+        return verdict(
+            _least_squares(G, w), False, _reason(cones, G, w, squeeze, np.inf), prog.steps
+        )
     if np.all(np.isfinite(prog.t)):  # the balance of least friction violation
         t = prog.t
-    return verdict(t, False, reason, prog.steps)
+    else:  # the normal bounds cannot be met with friction: without it, else least squares
+        smallest = _smallest_balance(cones, G, w, squeeze, f_max, weights)
+        t = smallest if smallest is not None else _least_squares(G, w)
+    return verdict(t, False, _reason(cones, G, w, squeeze, f_max), prog.steps)
 
 
-def _no_balance(
-    cones: Cones, G: Array, w: Array, f_min: float, f_max: float, weights: Array
-) -> tuple[Array, str]:
-    """A fallback preload and the reason no balance lies inside the cones."""
-    t_ls, *_ = np.linalg.lstsq(G, -w, rcond=None)
-    res = float(np.linalg.norm(G @ t_ls + w))
+def _least_squares(G: Array, w: Array) -> Array:
+    """The least-squares balance ``argmin ‖G t + w‖`` of smallest norm."""
+    return np.asarray(np.linalg.lstsq(G, -w, rcond=None)[0])
+
+
+def _reason(cones: Cones, G: Array, w: Array, f_min: float, f_max: float) -> str:
+    """Why no balance lies inside the cones: not in im G at all, the bound on the normal forces,
+    or the cones themselves."""
+    res = float(np.linalg.norm(G @ _least_squares(G, w) + w))
     if res > 1e-9 * max(float(np.linalg.norm(w)), 1e-300):
-        return t_ls, (
+        return (
             f"the contacts cannot balance the object wrench {np.round(w, 4).tolist()} at all "
             f"(it is not in im G; least-squares residual {res:.3g})"
         )
-    t = _smallest_balance(cones, G, w, f_min, f_max, weights)
     if np.isfinite(f_max) and cones.frictional.any():
         wide = maximize_margin(cones, np.zeros(G.shape[1]), np.eye(G.shape[1]), G, -w, f_min)
         if wide.status == "solved":
-            return (t if t is not None else t_ls), (
+            return (
                 f"balancing the object wrench inside the friction cones needs a normal force "
                 f"above max_normal_force = {f_max:.4g} N"
             )
-    return (t if t is not None else t_ls), (
+    return (
         f"no contact forces inside the friction cones balance the object wrench "
         f"{np.round(w, 4).tolist()} with normal forces ≥ {f_min:.4g} N"
     )
@@ -161,8 +166,6 @@ def _smallest_balance(
             b.append(np.full(nn, f_max))
             k += nn
         cone.append(clarabel.NonnegativeConeT(k))
-    from geograsp.model.cones import _csc
-
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     P = _csc(np.diag(2.0 * weights**2))

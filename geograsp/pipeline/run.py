@@ -153,8 +153,8 @@ def format_run(run: Run) -> str:
             else [
                 f"  squeeze reference {run.reference:+.4g} N"
                 + (
-                    " (negative: the contacts are asked to pull, which the model's bonded "
-                    "contacts allow and real ones do not)"
+                    " (negative: the contacts are asked to pull, which the linear model's "
+                    "bonded contacts allow; the nonlinear plant's, like real ones, let go)"
                     if run.reference < 0
                     else ""
                 )
