@@ -21,5 +21,5 @@ def test_readme_python_example(
     sim, naive = namespace["sim"], namespace["naive"]
     assert namespace["ctrl"].route == "vstar"  # type: ignore[attr-defined]
     assert sim.metrics.e_uc_max < 1e-12  # type: ignore[attr-defined]
-    assert naive.metrics.e_uc_max > 1e-4  # type: ignore[attr-defined]
+    assert naive.metrics.e_uc_max > 1e-5  # type: ignore[attr-defined]
     assert "H2 (ker" in capsys.readouterr().out

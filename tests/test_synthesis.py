@@ -168,21 +168,22 @@ def test_disturbance_wrench_moves_the_object_on_both_plants() -> None:
 def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """A 1 N squeeze on the soft Allegro contacts (300 N/m) drives the joints away from the
-    grasp (they drift once the squeeze passes ~0.3 N, where 0.2 N settles); the run stops at
-    the divergence with finite series and says so (it reported NaN metrics), and the JSON stays
-    valid JSON."""
+    """A 6 N squeeze on the soft Allegro contacts (300 N/m) drives the joints away from the
+    grasp (about 0.27 rad of joint deflection; the default 1 N settles, 3 N already leaves);
+    the run stops at the divergence with finite series and says so (it reported NaN metrics),
+    and the JSON stays valid JSON."""
     scene = str(ROOT / "urdf/scenes/allegro_cylinder.yaml")
-    run = run_scene(scene, "decoupled", "nonlinear", reference=1.0, duration=0.5)
+    run = run_scene(scene, "decoupled", "nonlinear", reference=6.0, duration=0.5)
     s, m = run.simulation, run.simulation.metrics
     assert m.diverged_at is not None and 0 < m.diverged_at < 0.5
     assert s.time[-1] < m.diverged_at and np.all(np.isfinite(s.e_ti)) and np.all(np.isfinite(s.q))
     assert "DIVERGED at t =" in format_run(run)
-    assert main(["simulate", scene, "--plant", "nonlinear", "--duration", "0.5", "--json"]) == 3
+    argv = ["simulate", scene, "--plant", "nonlinear", "--duration", "0.5", "--reference", "6"]
+    assert main([*argv, "--json"]) == 3
     text = capsys.readouterr().out
     doc = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
     assert doc["metrics"]["diverged_at"] == pytest.approx(m.diverged_at)
-    calm = run_scene(run.model, "decoupled", "nonlinear", reference=0.2, duration=0.5)
+    calm = run_scene(run.model, "decoupled", "nonlinear", reference=1.0, duration=0.5)
     assert calm.simulation.metrics.diverged_at is None
 
 

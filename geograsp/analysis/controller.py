@@ -9,6 +9,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp.analysis.analyze import GraspAnalysis
+from geograsp.analysis.forces import internal_force_projector
 from geograsp.analysis.linear import LinearModel
 
 Array = np.ndarray
@@ -97,10 +98,37 @@ def _sorted(ev: Array) -> Array:
     return ev[np.lexsort((ev.imag, ev.real))]
 
 
+def squeeze_reach(lin: LinearModel, W: Array) -> Array:
+    r""":math:`C = M M_h^{-1} M^T` (r × r, symmetric positive semidefinite) with
+    :math:`M = W^T P_{NG} K J`: the tracked internal force a joint deflection makes, weighed in
+    the robot's kinetic-energy metric. A squeeze ``y`` needs at least the deflection
+    :math:`\|\delta q\|_{M_h} = \sqrt{y^T C^{-1} y}` [√(kg)·m]; a direction the joints reach
+    only through a weak lever has a small eigenvalue of ``C``."""
+    M = W.T @ (internal_force_projector(lin.G, lin.K) @ (lin.K @ lin.J))
+    C = M @ np.linalg.solve(lin.Mh, M.T)
+    return np.asarray(0.5 * (C + C.T))
+
+
 def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
-    """Unit squeeze direction in the tracked coordinates: the projection of ``inward`` (t rows
-    of the forces that push every contact into the object) on ``im W``."""
+    r"""Unit squeeze direction in the tracked coordinates ``y = Wᵀ e_ti``: the internal force the
+    joints make when each closes in proportion to how much it adds to the inward squeeze.
+
+    With :math:`M = W^T P_{NG} K J` (tracked internal force per joint deflection, [N/rad] or
+    [N/m]) and ``inward`` the t rows of forces that push every contact into the object, the
+    steepest-ascent deflection of the inward squeeze in the robot's kinetic-energy metric is
+    :math:`\delta q \propto M_h^{-1} M^T W^T f_{in}` and the direction it makes is
+    :math:`y \propto M M_h^{-1} M^T W^T f_{in}`. Unlike the plain projection :math:`W^T f_{in}`,
+    it leaves out the internal forces the joints reach only through a weak lever (a singular
+    value ``σ`` of ``M`` enters as ``σ²``): on the Allegro grasp the projection needs 0.30 rad of
+    joint deflection a newton, this direction 0.045 rad. It is the projection itself when one
+    internal force is reachable (the paper's case), and unit-consistent (``M_h`` weighs joints
+    in [kg·m²] and [kg] alike). Falls back to the projection when ``M`` is zero."""
     y = W.T @ inward
+    if W.shape[1]:
+        C = squeeze_reach(lin, W)
+        reach = C @ y
+        if np.linalg.norm(reach) > 1e-12 * np.linalg.norm(C, 2) * float(np.linalg.norm(y)):
+            y = reach
     nrm = float(np.linalg.norm(y))
     if nrm < 1e-12:
         y = np.zeros(W.shape[1])

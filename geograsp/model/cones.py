@@ -153,16 +153,20 @@ def maximize_margin(
     y_max: float | None = None,
     weights: Array | None = None,
     max_steps: int = 12,
+    balls: list[tuple[Array, float]] | None = None,
 ) -> MarginProgram:
     r"""Forces ``t = c + E y`` with the largest smallest relative friction margin (module
-    docstring), subject to ``A_eq y = b_eq``, every normal force in ``[f_min, f_max]`` [N] and
-    ``‖y‖ ≤ y_max``. Among the maximizers it takes the one of smallest
-    :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows, one over a stated length on
-    moment rows): a last solve minimizes it with the margin held to within 1e-7 of the best.
+    docstring), subject to ``A_eq y = b_eq``, every normal force in ``[f_min, f_max]`` [N],
+    ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``. Among the maximizers
+    it takes the one of smallest :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows,
+    one over a stated length on moment rows): a last solve minimizes it with the margin held to
+    within 1e-7 of the best.
     """
     import clarabel
 
     T, ny = E.shape
+    ball = [(np.eye(ny), y_max)] if y_max is not None else []
+    ball += balls or []
     fr = np.nonzero(cones.frictional)[0]
     if fr.size == 0:
         return MarginProgram(np.zeros(ny), c.copy(), np.nan, 0, "unbounded")
@@ -182,7 +186,7 @@ def maximize_margin(
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     while steps < max_steps:
-        A, b, cone = _program(cones, fr, Ee, ce, ny, rho, dk, A_eq, b_eq, f_min, f_max, y_max)
+        A, b, cone = _program(cones, fr, Ee, ce, ny, rho, dk, A_eq, b_eq, f_min, f_max, ball)
         sol = clarabel.DefaultSolver(_csc(np.triu(P)), q, _csc(A), b, cone, settings).solve()
         steps += 1
         if str(sol.status) not in ("Solved", "AlmostSolved"):
@@ -204,7 +208,7 @@ def maximize_margin(
         dk = np.maximum(cones.mu * cones.parts(t)[0], 1e-12 * scale)
     # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
     target = rho - 1e-7 * max(abs(rho), 1e-3)
-    A, b, cone = _program(cones, fr, Ee, ce, ny, target, dk, A_eq, b_eq, f_min, f_max, y_max)
+    A, b, cone = _program(cones, fr, Ee, ce, ny, target, dk, A_eq, b_eq, f_min, f_max, ball)
     A = np.vstack([A, np.eye(1, ny + 1, ny) * -1.0])  # s ≥ 0
     b = np.append(b, 0.0)
     cone.append(clarabel.NonnegativeConeT(1))
@@ -232,7 +236,7 @@ def _program(
     b_eq: Array | None,
     f_min: float,
     f_max: float,
-    y_max: float | None,
+    balls: list[tuple[Array, float]],
 ) -> tuple[Array, Array, list[Any]]:
     """The step program at ``rho`` in Clarabel's form ``A x + s = b``, ``s`` in the cones
     (``x = [y, s]``; rows of ``t`` are ``ce + Ee y``, with the zero row appended): contact
@@ -289,12 +293,12 @@ def _program(
                 parts_A.append(np.concatenate([-a_m[0], [0.0]]))
                 parts_b.append(float(c_m[0]))
             add(np.array(parts_A), np.array(parts_b), clarabel.SecondOrderConeT(len(parts_b)))
-    if y_max is not None:  # (y_max, y) in the Lorentz cone
-        Ay = np.zeros((ny + 1, ny + 1))
-        Ay[1:, :ny] = -np.eye(ny)
-        by = np.zeros(ny + 1)
-        by[0] = y_max
-        add(Ay, by, clarabel.SecondOrderConeT(ny + 1))
+    for R, r in balls:  # (r, R y) in the Lorentz cone
+        Ay = np.zeros((R.shape[0] + 1, ny + 1))
+        Ay[1:, :ny] = -R
+        by = np.zeros(R.shape[0] + 1)
+        by[0] = r
+        add(Ay, by, clarabel.SecondOrderConeT(R.shape[0] + 1))
     return np.vstack(rows_A), np.concatenate(rows_b), cones_out
 
 

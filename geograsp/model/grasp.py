@@ -27,6 +27,7 @@ import numpy as np
 from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError
 from geograsp.model.auto import Gap, automatic_contacts
+from geograsp.model.cones import Cones
 from geograsp.model.geometry import (
     _SPATIAL_ROWS,
     GRAVITY,
@@ -99,6 +100,28 @@ class GraspModel(GraspDimensions):
 
             K_geo = build_plant(self).geometric_stiffness()
         return LinearModel.from_matrices(self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo)
+
+    @property
+    def planar(self) -> bool:
+        """The grasp lies in a plane (``d = 3``)."""
+        return self.d == 3
+
+    def cones(self) -> Cones:
+        """The friction limits of the contacts (:class:`geograsp.model.cones.Cones`)."""
+        return Cones.of(self.contacts, self.planar)
+
+    def inward(self) -> Array:
+        """t rows of unit forces pushing every contact into the object (its normal, or towards
+        the object origin for contacts with explicit axes) [N]."""
+        rows = []
+        for c in self.contacts:
+            if c.normal_defined:
+                f = c.rotation[:, 2]
+            else:
+                dvec = self.object_position - c.point
+                f = dvec / max(float(np.linalg.norm(dvec)), 1e-12)
+            rows.append(c.directions @ np.concatenate([f, np.zeros(3)]))
+        return np.concatenate(rows)
 
 
 @single_threaded

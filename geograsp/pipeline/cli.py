@@ -60,11 +60,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
         write_recording(record, gm, a)
         _wrote(record, args.json)
+    from geograsp.analysis.squeeze import grasp_squeeze
     from geograsp.model.report import format_grasp_forces, grasp_forces_to_json
 
+    sq = grasp_squeeze(gm, lin, a)
     doc = analysis_to_json(a)
     doc["grasp_forces"] = grasp_forces_to_json(gm)
-    text = format_grasp_forces(gm) + "\n" + format_analysis(a)
+    doc["squeeze"] = sq.to_json()
+    links = [c.link for c in gm.contacts]
+    text = format_grasp_forces(gm) + "\n" + sq.summary(links) + "\n" + format_analysis(a)
     if args.repair and a.repair is not None and a.repair.K is not None:
         from geograsp.analysis.analyze import repaired_model
 

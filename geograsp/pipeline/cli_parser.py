@@ -51,6 +51,18 @@ def _suggestion(message: str) -> str:
     return ""
 
 
+def _reference(text: str) -> float | str:
+    """``--reference``: a number [N] or ``auto``."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected an internal force [N] or 'auto'"
+        ) from None
+
+
 def _output_args(p: argparse.ArgumentParser) -> None:
     """``--json`` and ``--record [PATH]``, shared by analyze and simulate."""
     p.add_argument("--json", action="store_true", help="print one JSON document")
@@ -106,7 +118,15 @@ def build_parser() -> argparse.ArgumentParser:
     ss_.add_argument("scene", help="scene YAML file")
     ss_.add_argument("--controller", default="decoupled", help="decoupled | baseline")
     ss_.add_argument("--plant", default="linear", help="linear | nonlinear")
-    ss_.add_argument("--reference", type=float, default=1.0, help="internal force step [N]")
+    ss_.add_argument(
+        "--reference",
+        type=_reference,
+        default=1.0,
+        help=(
+            "internal force step [N] along the default squeeze direction (signed), or 'auto': "
+            "the squeeze of largest friction margin within 1 N (analyze reports it)"
+        ),
+    )
     ss_.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     ss_.add_argument(
         "--poles",

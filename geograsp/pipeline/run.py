@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.analysis.analyze import GraspAnalysis, analyze
+from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError
 from geograsp.model import GraspModel, build_model, load_scene
@@ -28,7 +29,10 @@ class Run:
     controller: Controller
     simulation: Simulation
     reference: float | None = None
-    """The squeeze asked for [N], signed as given (positive: inwards), when known."""
+    """The squeeze asked for [N], signed as given (positive: inwards), when known (for
+    ``reference="auto"``: the magnitude of the optimal squeeze)."""
+    squeeze: Squeeze | None = None
+    """The optimal squeeze the run tracked (``reference="auto"``), else None."""
 
 
 @single_threaded
@@ -36,7 +40,7 @@ def run_scene(
     scene: str | Path | GraspModel,
     controller: str = "decoupled",
     plant: str = "linear",
-    reference: float = 1.0,
+    reference: float | str = 1.0,
     duration: float = 10.0,
     poles: Array | None = None,
     repair: bool = False,
@@ -47,7 +51,9 @@ def run_scene(
 ) -> Run:
     """Build, analyse, synthesize and simulate.
 
-    ``geometric`` (default: True for the nonlinear plant, False for the linear one) designs
+    ``reference``: the squeeze [N] along the default direction (signed), or ``"auto"``: the
+    optimal squeeze of :mod:`geograsp.analysis.squeeze` (largest smallest friction margin within
+    1 N). ``geometric`` (default: True for the nonlinear plant, False for the linear one) designs
     on eq. (1) with the geometric-stiffness terms: on the Allegro grasp a design on the paper's
     simplified model is unstable on the real dynamics (spectral abscissa +21 s⁻¹).
     """
@@ -55,8 +61,11 @@ def run_scene(
         raise InputError("--controller", controller, "'decoupled' or 'baseline'")
     if plant not in ("linear", "nonlinear"):
         raise InputError("--plant", plant, "'linear' or 'nonlinear'")
-    if not math.isfinite(reference):
-        raise InputError("--reference", reference, "a finite internal force [N]")
+    if isinstance(reference, str):
+        if reference != "auto":
+            raise InputError("--reference", reference, "a finite internal force [N] or 'auto'")
+    elif not math.isfinite(reference):
+        raise InputError("--reference", reference, "a finite internal force [N] or 'auto'")
     gm = scene if isinstance(scene, GraspModel) else build_model(load_scene(scene))
     geo = (plant == "nonlinear") if geometric is None else geometric
     lin = gm.linearize(geometric=geo)
@@ -68,11 +77,14 @@ def run_scene(
         if poles is not None:
             raise InputError("--poles", "a pole list", "no poles for the baseline (PD + integral)")
         ctrl = baseline(lin, a)
+    sq = grasp_squeeze(gm, lin, a) if reference == "auto" else None
+    value: float | Array = sq.reference if sq is not None else float(reference)
     if plant == "linear":
-        sim = simulate_linear(ctrl, gm, reference, duration, dt, wrench)
+        sim = simulate_linear(ctrl, gm, value, duration, dt, wrench)
     else:  # progress: a bar on stderr once the run has taken a second
-        sim = simulate_nonlinear(ctrl, gm, reference, duration, dt, wrench, progress=progress)
-    return Run(gm, a, ctrl, sim, float(reference))
+        sim = simulate_nonlinear(ctrl, gm, value, duration, dt, wrench, progress=progress)
+    size = float(np.linalg.norm(sq.reference)) if sq is not None else float(reference)
+    return Run(gm, a, ctrl, sim, size, sq)
 
 
 def _f(x: float) -> float | None:
@@ -107,6 +119,7 @@ def run_to_json(run: Run) -> dict[str, Any]:
         "controller": controller_to_json(run.controller),
         "reference": run.simulation.y_ref.tolist(),
         "squeeze": run.reference,
+        "squeeze_mode": "value" if run.squeeze is None else "auto",
         "metrics": {
             "e_ti_final_norm": _f(m.e_ti_final_norm),
             "tracking_error": _f(m.tracking_error),
@@ -152,6 +165,14 @@ def format_run(run: Run) -> str:
             if run.reference is None
             else [
                 f"  squeeze reference {run.reference:+.4g} N"
+                + (
+                    f" (auto: the optimal squeeze, smallest friction margin at rest "
+                    f"{run.squeeze.margin_relative:.1%})"
+                    if run.squeeze is not None and math.isfinite(run.squeeze.margin_relative)
+                    else " (auto: the optimal squeeze)"
+                    if run.squeeze is not None
+                    else ""
+                )
                 + (
                     " (negative: the contacts are asked to pull, which the linear model's "
                     "bonded contacts allow; the nonlinear plant's, like real ones, let go)"

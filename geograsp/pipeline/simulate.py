@@ -76,32 +76,27 @@ class Simulation:
 
 
 def inward_rows(gm: GraspModel) -> Array:
-    """t rows of unit forces pushing every contact into the object (the normal, or towards the
-    object origin for contacts with explicit axes)."""
-    rows = []
-    for c in gm.contacts:
-        if c.normal_defined:
-            f = c.rotation[:, 2]
-        else:
-            dvec = gm.object_position - c.point
-            f = dvec / max(float(np.linalg.norm(dvec)), 1e-12)
-        rows.append(c.directions @ np.concatenate([f, np.zeros(3)]))
-    return np.concatenate(rows)
+    """t rows of unit forces pushing every contact into the object (:meth:`GraspModel.inward`)."""
+    return gm.inward()
 
 
-def reference(ctrl: Controller, gm: GraspModel, value: float) -> Array:
-    """``y_ref``: ``value`` [N] of internal force along the squeeze direction (the reachable
-    part of :func:`inward_rows`)."""
+def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
+    """``y_ref``: ``value`` [N] of internal force along the default squeeze direction
+    (:func:`geograsp.analysis.controller.reference_direction`), or, for a t-vector ``value``,
+    that internal force itself in the tracked coordinates (``Wᵀ value``; the optimal squeeze of
+    :mod:`geograsp.analysis.squeeze`)."""
     from geograsp.analysis.synthesis import reference_direction
 
-    return value * reference_direction(ctrl.linear, ctrl.W, inward_rows(gm))
+    if np.ndim(value):
+        return np.asarray(ctrl.W.T @ np.asarray(value, dtype=float))
+    return float(value) * reference_direction(ctrl.linear, ctrl.W, gm.inward())
 
 
 @single_threaded
 def simulate_linear(
     ctrl: Controller,
     gm: GraspModel,
-    value: float = 1.0,
+    value: float | Array = 1.0,
     duration: float = 10.0,
     dt: float = 1e-3,
     wrench: Array | None = None,
@@ -191,7 +186,7 @@ def _check_times(duration: float, dt: float) -> None:
 def simulate_nonlinear(
     ctrl: Controller,
     gm: GraspModel,
-    value: float = 1.0,
+    value: float | Array = 1.0,
     duration: float = 10.0,
     dt: float = 1e-3,
     wrench: Array | None = None,

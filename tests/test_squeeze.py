@@ -1,0 +1,182 @@
+"""The squeeze chosen for the grasp: the optimal squeeze against a closed form and against random
+admissible squeezes, the largest squeeze along a direction against bisection on the margins, the
+default direction's properties, and the CLI contract (``analyze --json`` ``squeeze``,
+``simulate --reference auto``)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geograsp.analysis.analyze import analyze
+from geograsp.analysis.controller import reference_direction, squeeze_reach
+from geograsp.analysis.squeeze import grasp_squeeze, max_along
+from geograsp.model import build_model, load_scene, parse_scene
+from geograsp.model.grasp import GraspModel
+from geograsp.pipeline.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
+
+
+@pytest.fixture(scope="module")
+def models() -> dict[str, GraspModel]:
+    return {p.stem: build_model(load_scene(p)) for p in SCENES}
+
+
+def _pinch(W: float, mu: float, cap: float) -> GraspModel:
+    """The paper's planar robot as a pinch: normals ±x, friction μ, weight W along −y."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["object"]["wrench"] = [0.0, -W, 0.0, 0.0, 0.0, 0.0]
+    data["squeeze"] = 0.5
+    data["max_normal_force"] = cap
+    for c, n in zip(data["contacts"], ([1.0, 0, 0], [-1.0, 0, 0]), strict=True):
+        del c["axes"]
+        c["normal"] = n
+        c["friction"] = mu
+    return build_model(parse_scene(data, path))
+
+
+def test_pinch_squeeze_equals_its_closed_form() -> None:
+    """The pinch's one reachable internal force presses both fingers equally: a squeeze of size
+    s adds s/√2 to each normal force and leaves the tangential W/2, so the best margin within s
+    is 1 − W / (2 μ (f̄ + s/√2)); inward it never leaves the cones (no limit); outward it
+    does when a finger's normal force reaches W / (2 μ), at σ = √2 (f̄ − W / (2μ))."""
+    W, mu, cap, s = 2.0, 0.5, 3.0, 0.8
+    gm = _pinch(W, mu, cap)
+    lin = gm.linearize()
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    assert a.internal.dim == 1
+    sq = grasp_squeeze(gm, lin, a, bound=s)
+    best = 1 - W / (2 * mu * (cap + s / math.sqrt(2)))
+    assert sq.margin_relative == pytest.approx(best, abs=1e-6)
+    assert np.linalg.norm(sq.reference) == pytest.approx(s, rel=1e-6)
+    assert sq.preload_margin_relative == pytest.approx(1 - W / (2 * mu * cap), abs=1e-6)
+    assert math.isinf(sq.max_along_reference) and sq.limiting_contact is None
+    sigma, which = max_along(gm.cones(), gm.t_o, -sq.direction)
+    assert sigma == pytest.approx(math.sqrt(2) * (cap - W / (2 * mu)), rel=1e-6)
+    # exactly, from the preload's own rows (f_n, f_t of each finger; the polish leaves f_n a
+    # hair below the cap): σ_i = √2 (f_n,i − |f_t,i| / μ)
+    fn, ft = gm.t_o[[1, 3]], gm.t_o[[0, 2]]  # rows: (tangent, normal) per finger
+    assert sigma == pytest.approx(float(np.min(math.sqrt(2) * (fn - np.abs(ft) / mu))), rel=1e-12)
+    assert which in (0, 1)
+
+
+@pytest.mark.parametrize("scene", [p.stem for p in SCENES])
+def test_optimal_squeeze_is_internal_bounded_and_beats_random_ones(
+    models: dict[str, GraspModel], scene: str
+) -> None:
+    """e* lies in R_ti (and so in ker G), within the magnitude and deflection bounds, and no
+    admissible random squeeze (seeded, 300 of them, inside both bounds) has a larger smallest
+    margin (tolerance 1e-6); it never does worse than the preload alone."""
+    gm = models[scene]
+    lin = gm.linearize()
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    sq = grasp_squeeze(gm, lin, a, bound=1.0)
+    Wb = a.internal.basis
+    e = sq.reference
+    assert np.linalg.norm(e - Wb @ (Wb.T @ e)) <= 1e-12 * max(1.0, float(np.linalg.norm(e)))
+    assert sq.residual(gm.G) < 1e-12
+    assert np.linalg.norm(e) <= 1.0 + 1e-6
+    if not math.isfinite(sq.margin_relative):
+        return  # no friction-limited contact (the paper's bonded springs)
+    C = squeeze_reach(lin, Wb)
+    Ci = np.linalg.pinv(C)
+    yd = Wb.T @ sq.direction
+    budget = float(yd @ Ci @ yd)
+    y = Wb.T @ e
+    assert y @ Ci @ y <= budget * (1 + 1e-5)
+    assert sq.margin_relative >= sq.preload_margin_relative - 1e-7
+    cones = gm.cones()
+    rng = np.random.default_rng(7)
+    fr = cones.contact[cones.frictional]
+    for _ in range(300):
+        z = rng.standard_normal(Wb.shape[1])
+        z *= rng.uniform(0, 1) / max(np.linalg.norm(z), math.sqrt(z @ Ci @ z / budget))
+        rel = cones.margins(gm.t_o + Wb @ z)[1][fr]
+        assert rel.min() <= sq.margin_relative + 1e-6
+
+
+@pytest.mark.parametrize("scene", [p.stem for p in SCENES])
+def test_max_along_reference_agrees_with_bisection(
+    models: dict[str, GraspModel], scene: str
+) -> None:
+    """The closed-form largest squeeze along the default direction: every contact inside its
+    cone just below it, the limiting contact outside just above (or: inside at 1e4 N when it
+    is unlimited); the same σ from bisection on the margins to 1e-9 relative."""
+    gm = models[scene]
+    cones = gm.cones()
+    lin = gm.linearize()
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    sq = grasp_squeeze(gm, lin, a)
+    d, sig = sq.direction, sq.max_along_reference
+    lim = cones.contact
+
+    def inside(s: float) -> bool:
+        rel = cones.margins(gm.t_o + s * d)[1][lim]
+        return bool(np.all(rel >= -1e-12))
+
+    if math.isinf(sig):
+        assert inside(1e4)
+        return
+    assert inside(sig * (1 - 1e-9)) and not inside(sig * (1 + 1e-6))
+    lo, hi = 0.0, 1.0
+    while inside(hi):
+        hi *= 2
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if inside(mid) else (lo, mid)
+    assert sig == pytest.approx(lo, rel=1e-9)
+
+
+def test_default_direction_avoids_weak_levers(models: dict[str, GraspModel]) -> None:
+    """The default direction y ∝ C Wᵀ f_in presses inwards (positive inward component) and,
+    per newton, needs no more joint deflection than the plain projection Wᵀ f_in: on the
+    Allegro grasp several times less (0.30 against 0.045 rad a newton, measured)."""
+    for name, gm in models.items():
+        lin = gm.linearize()
+        a = analyze(lin, [c.rows for c in gm.contacts])
+        Wb = a.internal.basis
+        if not Wb.shape[1]:
+            continue
+        g = Wb.T @ gm.inward()
+        y = reference_direction(lin, Wb, gm.inward())
+        assert y @ g > 0, name
+        Ci = np.linalg.pinv(squeeze_reach(lin, Wb))
+        p = g / np.linalg.norm(g)
+        assert y @ Ci @ y <= p @ Ci @ p * (1 + 1e-9), name
+    gm = models["allegro_cylinder"]
+    lin = gm.linearize()
+    Wb = analyze(lin, [c.rows for c in gm.contacts]).internal.basis
+    y = reference_direction(lin, Wb, gm.inward())
+    g = Wb.T @ gm.inward()
+    Ci = np.linalg.pinv(squeeze_reach(lin, Wb))
+    assert (g @ Ci @ g) / (g @ g) > 4 * (y @ Ci @ y)
+
+
+def test_cli_squeeze_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    """``analyze --json`` has ``squeeze`` with the contract keys; ``simulate --reference auto``
+    tracks it (y_ref = Wᵀ e*) and says so; a word that is not ``auto`` is one line, exit 2."""
+    scene = str(ROOT / "urdf/scenes/panda_embrace.yaml")
+    assert main(["analyze", scene, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    sq = doc["squeeze"]
+    assert {"reference", "margin_relative", "max_along_reference"} <= set(sq)
+    assert len(sq["reference"]) == sum(len(f) for f in doc["grasp_forces"]["preload"])
+    assert sq["margin_relative"] >= doc["grasp_forces"]["margin_relative"] - 1e-7
+    assert main(["simulate", scene, "--reference", "auto", "--duration", "0.5", "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    assert run["squeeze_mode"] == "auto"
+    assert run["squeeze"] == pytest.approx(np.linalg.norm(sq["reference"]), rel=1e-9)
+    with pytest.raises(SystemExit) as ex:
+        main(["simulate", scene, "--reference", "hard"])
+    assert ex.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'hard'" in err[0] and "auto" in err[0]
