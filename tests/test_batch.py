@@ -271,10 +271,20 @@ def test_dask_path_equals_local(tmp_path: Path) -> None:
 
 def test_columns_and_simulation(tmp_path: Path) -> None:
     rows, _ = run_batch(
-        load_spec(ALLEGRO), tmp_path / "s.parquet", limit=3, simulate=True, quiet=True
+        load_spec(ALLEGRO), tmp_path / "s.parquet", limit=4, simulate=True, quiet=True
     )
     r = next(r for r in rows if r["status"] == "ok")
     for k in (
+        "contact_set",
+        "force_closure",
+        "grasp_margin_relative",
+        "squeeze_margin_relative",
+        "squeeze_max_along_reference",
+        "plant",
+        "outcome",
+        "friction_margin_min_relative",
+        "object_translation_max",
+        "object_rotation_max",
         "grasp_id",
         "seed",
         "radius",
@@ -305,6 +315,15 @@ def test_columns_and_simulation(tmp_path: Path) -> None:
         assert k in r, k
     assert r["spectral_abscissa"] < 0 and r["tracking_error"] < 0.1
     assert np.isfinite(r["t_model"]) and r["t_simulation"] > 0
+    # the family holds power grasps (no rigid-body motion left) and fingertip-and-palm ones
+    # (coordinated rigid-body motions): grasp 3 draws the second set
+    by_set = {x["contact_set"]: x for x in rows if x["status"] == "ok"}
+    assert by_set[0]["dim_coordinated"] == 0 and by_set[1]["dim_coordinated"] > 0
+    for x in rows:
+        assert x["outcome"] in ("held", "slipped", "separated", "diverged")
+        assert x["force_closure"] == (x["grasp_margin_relative"] > 1e-6)
+        if x["force_closure"]:  # the optimal squeeze never does worse than the preload alone
+            assert x["squeeze_margin_relative"] >= x["grasp_margin_relative"] - 1e-7
     # text columns stay text in a batch without failures
     schema = pq.read_schema(tmp_path / "s.parquet")
     assert all(r["error"] is None for r in rows)
@@ -468,7 +487,15 @@ def test_spec_mistakes_every_grasp_shares_fail_before_the_batch(tmp_path: Path) 
     with pytest.raises(InputError, match=r"^closing.penetration: got .*expected a number"):
         load_spec(bad_pen)
     # the same for the scene structure every grasp shares
-    contacts = dict(data["contacts"], auto=dict(data["contacts"]["auto"], threshold=-1))
-    bad = _allegro_spec(tmp_path, contacts=contacts)
+    power = data["contact_sets"][0]
+    contacts = dict(power, auto=dict(power["auto"], threshold=-1))
+    bad = _allegro_spec(tmp_path, contacts=contacts, contact_sets=None)
     with pytest.raises(InputError, match=r"^contacts.auto.threshold: got -1"):
         run_batch(load_spec(bad), out, limit=3, quiet=True)
+    # each alternative contact set is checked, named by its place in the list
+    bad = _allegro_spec(tmp_path, contact_sets=[power, contacts])
+    with pytest.raises(InputError, match=r"^contact_sets\[1\].auto.threshold: got -1"):
+        run_batch(load_spec(bad), out, limit=3, quiet=True)
+    both = _allegro_spec(tmp_path, contacts=power)
+    with pytest.raises(InputError, match=r"^contact_sets: .*expected one of them"):
+        load_spec(both)

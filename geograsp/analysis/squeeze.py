@@ -53,8 +53,10 @@ class Squeeze:
         max_along_reference: the largest squeeze ``σ`` [N] along ``d`` that keeps every contact
             inside its cone (``inf``: no limit; 0 when the preload is on the boundary already).
         limiting_contact: the contact that sets ``σ`` (None when unlimited).
-        status: ``solved``, ``unbounded`` (no friction-limited contact: ``e* = s d``) or
-            ``none`` (no reachable internal force).
+        status: ``solved``; ``infeasible`` (no squeeze within the bounds puts every contact
+            inside its cone: ``e*`` is the least-violating one, possibly zero); ``unbounded``
+            (no friction-limited contact: ``e* = s d``); ``none`` (no reachable internal
+            force).
     """
 
     reference: Array
@@ -152,19 +154,19 @@ def optimal_squeeze(
     balls = [] if reach is None else [_deflection_ball(reach, W.T @ direction, magnitude)]
     prog = maximize_margin(cones, t_o, W, y_max=magnitude, balls=balls) if magnitude > 0 else None
     if prog is None or prog.status != "solved":
-        e = magnitude * direction
-        rel = cones.margins(t_o + e)[1][cones.contact[fr]]
-        status = "unbounded" if prog is not None and prog.status == "unbounded" else "solved"
-        return Squeeze(
-            e,
-            float(np.min(rel)) if rel.size else math.nan,
-            pre,
-            magnitude,
-            direction,
-            sigma,
-            which,
-            status,
-        )
+        # no optimum inside the cones: the least-violating squeeze when the program found one,
+        # the default squeeze without friction limits, and nothing rather than a worse one
+        options = [np.zeros_like(t_o), magnitude * direction]
+        if prog is not None and np.all(np.isfinite(prog.y)):
+            options.append(W @ prog.y)
+        rels = [cones.margins(t_o + e)[1][cones.contact[fr]] for e in options]
+        if not rels[0].size:
+            e, rho = options[1], math.nan
+        else:
+            k = int(np.argmax([r.min() for r in rels]))
+            e, rho = options[k], float(rels[k].min())
+        status = "infeasible" if prog is not None and prog.status == "infeasible" else "unbounded"
+        return Squeeze(e, rho, pre, magnitude, direction, sigma, which, status)
     e = W @ prog.y
     return Squeeze(e, prog.rho, pre, magnitude, direction, sigma, which, "solved")
 

@@ -169,7 +169,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         workers=args.workers if args.workers is not None else available_cores(),
         scheduler=args.scheduler,
         record_dir=Path(args.record) if args.record else None,
-        simulate=args.simulate,
+        simulate=args.simulate or False,
         limit=args.limit,
         quiet=bool(os.environ.get("CI")),
     )

@@ -178,7 +178,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="write one small .rrd per grasp and robot.rrd (rerun --asset)",
     )
-    sb.add_argument("--simulate", action="store_true", help="simulate each grasp (linear, 2 s)")
+    sb.add_argument(
+        "--simulate",
+        nargs="?",
+        const="linear",
+        default=None,
+        metavar="PLANT",
+        help="simulate each grasp's 2 s unit squeeze on PLANT: linear (default) | nonlinear",
+    )
     sb.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
     sv.add_argument("paths", nargs="+", help=".rrd files")

@@ -1,7 +1,10 @@
-# An Allegro power-grasp family: cylinders of varied radius, length and mass laid across the
-# palm; every finger starts open and closes, phalanx after phalanx, until it touches the
-# cylinder; contacts are found automatically from the collision boxes.
-description: Allegro power grasps of cylinders
+# An Allegro grasp family: cylinders of varied radius, length and mass laid across the palm;
+# every finger starts open and closes, phalanx after phalanx, until it touches the cylinder;
+# contacts are found automatically from the collision boxes. Each grasp draws one of two
+# contact sets: the whole power grasp (every phalanx and the palm that touches: no rigid-body
+# motion is left, Γ_uc = 0) or the fingertips with the palm (fewer contacts: the object keeps
+# coordinated rigid-body motions, Γ_uc ≠ 0, where the decoupling has something to keep still).
+description: Allegro power and fingertip-and-palm grasps of cylinders
 base: ../scenes/allegro_cylinder.yaml
 count: 400
 seed: 7
@@ -18,5 +21,7 @@ closing:
            joint_7.0: 0.0, joint_9.0: 0.0, joint_10.0: 0.0, joint_11.0: 0.0,
            joint_14.0: 0.0, joint_15.0: -0.2}
   penetration: 0.001
-contacts:
-  auto: {threshold: 0.002, model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}
+contact_sets:
+  - auto: {threshold: 0.002, model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}
+  - auto: {threshold: 0.002, links: [palm_link, link_3.0, link_7.0, link_11.0, link_15.0],
+           model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}

@@ -24,10 +24,13 @@ STAGES = ("model", "analysis", "synthesis", "simulation", "record")
 
 
 def evaluate(
-    spec: BatchSpec, grasp_id: int, simulate: bool = False, record_dir: str | None = None
+    spec: BatchSpec, grasp_id: int, simulate: bool | str = False, record_dir: str | None = None
 ) -> dict[str, Any]:
-    """One row of the results table (never raises for a grasp's own failure)."""
+    """One row of the results table (never raises for a grasp's own failure). ``simulate``:
+    False, ``"linear"`` (or True) or ``"nonlinear"``: a 2 s unit squeeze on that plant (the
+    nonlinear one designed on the model with geometric stiffness, as ``simulate`` does)."""
     from geograsp.analysis.analyze import analyze
+    from geograsp.analysis.squeeze import grasp_squeeze
     from geograsp.analysis.synthesis import synthesize
     from geograsp.model import build_model, load_scene, parse_scene
 
@@ -52,15 +55,24 @@ def evaluate(
                     row[f"q_{k}"] = v
             scene = parse_scene(data, spec.base)
         gm = build_model(scene)
-        lin = gm.linearize()
+        plant = "linear" if simulate is True else simulate or None
+        lin = gm.linearize(geometric=plant == "nonlinear")
         times["model"] = time.perf_counter() - t0
         row["n_contacts"] = len(gm.contacts)
         stage = "analysis"
         t0 = time.perf_counter()
         sizes = [c.rows for c in gm.contacts]
         a = analyze(lin, sizes, repair=True)
+        sq = grasp_squeeze(gm, lin, a)
         times["analysis"] = time.perf_counter() - t0
         cl = a.classification
+        f = gm.forces
+        row.update(
+            force_closure=f.force_closure,
+            grasp_margin_relative=_num(f.margin_relative_min),
+            squeeze_margin_relative=_num(sq.margin_relative),
+            squeeze_max_along_reference=_num(sq.max_along_reference),
+        )
         row.update(
             dim_ker_J=cl.dim_ker_J,
             dim_ker_JT=cl.dim_ker_JT,
@@ -93,16 +105,22 @@ def evaluate(
             invariance_residual=ctrl.invariance_residual,
         )
         run = None
-        if simulate:
+        if plant is not None:
             stage = "simulation"
             from geograsp.pipeline.run import Run
-            from geograsp.pipeline.simulate import simulate_linear
+            from geograsp.pipeline.simulate import simulate_linear, simulate_nonlinear
 
             t0 = time.perf_counter()
-            sim = simulate_linear(ctrl, gm, 1.0, 2.0, 1e-3)
+            run_plant = simulate_linear if plant == "linear" else simulate_nonlinear
+            sim = run_plant(ctrl, gm, 1.0, 2.0, 1e-3)
             times["simulation"] = time.perf_counter() - t0
             m = sim.metrics
             row.update(
+                plant=plant,
+                outcome=m.outcome,
+                friction_margin_min_relative=_num(m.friction_margin_min_relative),
+                object_translation_max=_num(m.object_translation_max),
+                object_rotation_max=_num(m.object_rotation_max),
                 e_ti_final_norm=m.e_ti_final_norm,
                 tracking_error=m.tracking_error,
                 settling_time=None if math.isnan(m.settling_time) else m.settling_time,
@@ -140,8 +158,13 @@ def evaluate(
     return row
 
 
+def _num(x: float) -> float | None:
+    """A float column value: None for NaN and ±inf (null in the table)."""
+    return float(x) if math.isfinite(x) else None
+
+
 def run_chunk(
-    spec: BatchSpec, ids: list[int], simulate: bool, record_dir: str | None
+    spec: BatchSpec, ids: list[int], simulate: bool | str, record_dir: str | None
 ) -> list[dict[str, Any]]:
     """Evaluate a chunk of grasps: their rows, in order (:func:`run_part` encodes them for the
     trip to the parent).
@@ -167,7 +190,7 @@ class Part:
     """An Arrow IPC file of the chunk's rows."""
 
 
-def run_part(spec: BatchSpec, ids: list[int], simulate: bool, record_dir: str | None) -> Part:
+def run_part(spec: BatchSpec, ids: list[int], simulate: bool | str, record_dir: str | None) -> Part:
     """:func:`run_chunk`, encoded as a :class:`Part` (the task every execution path runs)."""
     rows = run_chunk(spec, ids, simulate, record_dir)
     table = _table(rows, spec.fingerprint)

@@ -68,7 +68,7 @@ def run_batch(
     workers: int = 1,
     scheduler: str | None = None,
     record_dir: Path | None = None,
-    simulate: bool = False,
+    simulate: bool | str = False,
     limit: int | None = None,
     chunk_size: int | None = None,
     quiet: bool = False,
@@ -80,6 +80,8 @@ def run_batch(
         workers: local worker processes (1: in this process).
         scheduler: a Dask scheduler address; the same chunks then run on that cluster.
         limit: only the first ``limit`` grasps of the spec.
+        simulate: False, ``"linear"`` (or True) or ``"nonlinear"``: each grasp's 2 s unit
+            squeeze on that plant.
     """
     if workers < 1:
         raise InputError("--workers", workers, "a whole number ≥ 1")
@@ -92,6 +94,8 @@ def run_batch(
         )
     if limit is not None and limit < 1:
         raise InputError("--limit", limit, "a whole number ≥ 1")
+    if isinstance(simulate, str) and simulate not in ("linear", "nonlinear"):
+        raise InputError("--simulate", simulate, "'linear' or 'nonlinear' (or no value: linear)")
     out = Path(out)
     if out.suffix != ".parquet":
         raise InputError("--out", str(out), "a path ending in .parquet")
@@ -146,7 +150,7 @@ def _execute(
     chunks: list[list[int]],
     workers: int,
     scheduler: str | None,
-    simulate: bool,
+    simulate: bool | str,
     rec: str | None,
 ) -> Iterable[Part]:
     """The chunks' parts as they complete: in process, on local processes, or on Dask."""

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from geograsp.errors import InputError
 from geograsp.pipeline.batch.spec import BatchSpec, _check_closing_joints, _range
 
 Array = np.ndarray
@@ -76,6 +77,10 @@ def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, 
         pose.pop("quaternion")
     if spec.contacts is not None:
         data["contacts"] = spec.contacts
+    if spec.contact_sets:  # drawn last: the object and pose draws stay those of older specs
+        k = int(rng.integers(len(spec.contact_sets)))
+        data["contacts"] = pickle.loads(pickle.dumps(spec.contact_sets[k], pickle.HIGHEST_PROTOCOL))
+        params["contact_set"] = k
     return data, params
 
 
@@ -161,5 +166,11 @@ def _check_generator(spec: BatchSpec) -> None:
         return
     data, _ = generate(spec, 0)
     scene = parse_scene(data, spec.base)
+    for i, contacts in enumerate(spec.contact_sets):  # each alternative parses
+        try:
+            parse_scene({**data, "contacts": contacts}, spec.base)
+        except InputError as e:  # the scene's field, named as the spec's
+            fld = e.field.removeprefix("contacts")
+            raise InputError(f"contact_sets[{i}]{fld}", e.value, e.expected) from None
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
     _check_closing_joints((spec.closing or {}).get("joints", {}), robot.joint_names)

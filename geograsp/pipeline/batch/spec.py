@@ -36,6 +36,9 @@ class BatchSpec:
     pose: dict[str, Any]
     closing: dict[str, Any] | None
     contacts: Any
+    contact_sets: tuple[Any, ...] = ()
+    """Alternatives for the base scene's ``contacts``; grasp ``i`` draws one (its row's
+    ``contact_set``). Empty: ``contacts`` (or the base scene's own) for every grasp."""
 
     def __len__(self) -> int:
         return len(self.scenes) if self.scenes else self.count
@@ -76,6 +79,8 @@ class BatchSpec:
                 "contacts": self.contacts,
                 "seed": self.seed,
             }
+            if self.contact_sets:  # only when used: older specs keep their fingerprint
+                rules["contact_sets"] = list(self.contact_sets)
             # in the spec's own key order: the closing joints close in that order (sorting
             # them would give two different batches one fingerprint)
             h.update(json.dumps(rules, default=str).encode())
@@ -130,7 +135,18 @@ def load_spec(path: str | Path) -> BatchSpec:
     d = _check_keys(
         data,
         "",
-        ("scenes", "base", "count", "seed", "object", "pose", "closing", "contacts", "description"),
+        (
+            "scenes",
+            "base",
+            "count",
+            "seed",
+            "object",
+            "pose",
+            "closing",
+            "contacts",
+            "contact_sets",
+            "description",
+        ),
     )
     base_dir = p.resolve().parent
     if "scenes" in d:
@@ -197,6 +213,21 @@ def load_spec(path: str | Path) -> BatchSpec:
             _number(v, f"closing.joints.{k}")
         if "penetration" in closing:
             _number(closing["penetration"], "closing.penetration", nonneg=True)
+    sets = d.get("contact_sets")
+    if sets is not None:
+        if "contacts" in d:
+            raise InputError(
+                "contact_sets", "both contacts and contact_sets", "one of them (or neither)"
+            )
+        if not isinstance(sets, list) or not sets:
+            raise InputError("contact_sets", repr(sets)[:60], "a non-empty list of contact specs")
+        for i, c in enumerate(sets):
+            if not isinstance(c, (list, dict)) or not c:
+                raise InputError(
+                    f"contact_sets[{i}]",
+                    repr(c)[:60],
+                    "a scene's contacts: a list of contacts or {auto: {...}}",
+                )
     return BatchSpec(
         p.resolve(),
         (),
@@ -208,6 +239,7 @@ def load_spec(path: str | Path) -> BatchSpec:
         pose,
         closing,
         d.get("contacts"),
+        tuple(sets or ()),
     )
 
 

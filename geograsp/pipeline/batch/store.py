@@ -17,7 +17,9 @@ from geograsp.pipeline.batch.spec import BatchSpec
 Array = np.ndarray
 
 
-TEXT_COLUMNS = frozenset({"status", "error", "scene", "shape", "route", "stiffness_repair_status"})
+TEXT_COLUMNS = frozenset(
+    {"status", "error", "scene", "shape", "route", "stiffness_repair_status", "plant", "outcome"}
+)
 """Columns that are text whatever their values (``error`` is null in a batch without failures,
 and must not become a float column there)."""
 
