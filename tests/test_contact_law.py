@@ -1,6 +1,7 @@
 """The nonlinear plant's contact law (issue #16): a block between two compliant fingers sticks
 while its tangential load is below μ f_n, slips exactly at μ f_n (the anchor moves, and it
-unloads elastically from there), and separates when pulled away; hand-derived values."""
+unloads elastically from there), and separates when pulled away; a soft finger's torsion is
+limited at μ_t f_n on the elliptic surface; hand-derived values."""
 
 from __future__ import annotations
 
@@ -84,3 +85,46 @@ def test_separates_when_pulled_and_carries_no_tension() -> None:
         else:
             assert law.state[0] == STICK
             assert law.t[1] == pytest.approx(F_N - K_N * frac * gap, rel=1e-9)
+
+
+@pytest.mark.parametrize("frac", [0.5, 0.99, 1.01, 2.0])
+def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
+    """A soft-finger contact of the Baxter hug (torsional friction μ_t [m] as the scene states,
+    μ = 0.8) loaded by pure torsion m = frac · μ_t f_n: it sticks below μ_t f_n with m
+    unchanged and slips above it with m brought exactly to μ_t f_n (the elliptic surface
+    λ = √(‖f_t‖² + (μ m / μ_t)²) / (μ f_n) at f_t = 0); with a tangential load as well it slips
+    where the ellipse says, f_t and m scaled by the same 1/λ."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+    data = yaml.safe_load(path.read_text())
+    mu_t = 0.01
+    data["contacts"][0]["torsional_friction"] = mu_t
+    gm = build_model(parse_scene(data, path))
+    law = build_plant(gm).law
+    c = gm.contacts[0]
+    assert c.model == "soft_finger" and c.torsional_friction == mu_t
+    rows = law.contact_rows[0]
+    assert c.roles.normal is not None and c.roles.torsion is not None
+    n, tor = rows[c.roles.normal], rows[c.roles.torsion]
+    ta, tb = (rows[j] for j in c.roles.tangents)
+    fn = 5.0
+    t = gm.t_o.copy()
+    t[rows] = 0.0
+    t[n] = fn
+    t[tor] = -frac * mu_t * fn
+    out, state, _ = law.limit(t, t, np.zeros(gm.t), None)
+    assert out[n] == pytest.approx(fn)
+    if frac < 1:
+        assert state[0] == STICK and out[tor] == t[tor]
+    else:
+        assert state[0] == SLIP and out[tor] == pytest.approx(-mu_t * fn, rel=1e-12)
+    assert np.all(state[1:] == STICK)  # the others keep the preload, inside their cones
+    # tangential a μ f_n and torsion a μ_t f_n: λ = a √2, both scaled by 1/λ above 1
+    mu = c.friction
+    for a in (0.7, 0.75):  # λ = 0.990 sticks, 1.061 slips
+        t[ta], t[tb], t[tor] = a * mu * fn, 0.0, a * mu_t * fn
+        out, state, _ = law.limit(t, t, np.zeros(gm.t), None)
+        lam = a * np.sqrt(2.0)
+        assert state[0] == (SLIP if lam > 1 else STICK)
+        np.testing.assert_allclose(out[[ta, tor]], t[[ta, tor]] / max(lam, 1.0), rtol=1e-12)
