@@ -24,6 +24,8 @@ from geograsp.model.fields import (
     read_yaml_file,
 )
 from geograsp.model.scene_contacts import (
+    FLATNESS,
+    LINE_POINTS,
     TORSIONAL_FRICTION,
     TOUCH_TOLERANCE,
     _contact,
@@ -115,6 +117,8 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
                 "friction",
                 "torsional_friction",
                 "links",
+                "line_points",
+                "flatness",
             ),
         )
         model = an.string("model", CONTACT_MODELS, "hard_finger")
@@ -135,6 +139,8 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
             torsional_friction=an.number("torsional_friction", TORSIONAL_FRICTION, positive=True),
             touch_tolerance=an.number("touch_tolerance", TOUCH_TOLERANCE, nonneg=True),
             links=tuple(links) if links else None,
+            line_points=_line_points(an.get("line_points", LINE_POINTS), an.field("line_points")),
+            flatness=an.number("flatness", FLATNESS, nonneg=True),
         )
         if plane is not None:
             raise SceneError(
@@ -166,6 +172,14 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
         point_tolerance=tol,
         max_normal_force=max_normal,
     )
+
+
+def _line_points(v: Any, fld: str) -> int:
+    """``contacts.auto.line_points``: a whole number from 1 to 16."""
+    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 16:
+        shown = v if isinstance(v, (int, float)) else _short(v)
+        raise SceneError(fld, shown, "a whole number of points from 1 to 16")
+    return v
 
 
 def load_scene(path: str | Path) -> Scene:

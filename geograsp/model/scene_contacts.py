@@ -25,6 +25,10 @@ TORSIONAL_FRICTION = 0.005
 (about ⅔ μ a for a circular patch of radius a: 0.005 m is a 1 cm patch at μ = 0.8)."""
 
 TOUCH_TOLERANCE = 0.0005
+LINE_POINTS = 2
+"""Default points along an automatic line contact (its two end points)."""
+FLATNESS = 1e-5
+"""Default depth [m] within which an automatic contact counts as touching along a line or patch."""
 """Default signed distance [m] above which an automatic contact candidate does not touch: it is
 reported as a gap and carries no force."""
 

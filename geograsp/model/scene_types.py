@@ -93,7 +93,10 @@ class ContactSpec:
 class AutoContacts:
     """Contacts found from collision geometry: every robot geometry within ``threshold`` [m]
     of the object is a candidate at its witness point, normal from coal; a candidate whose
-    signed distance is above ``touch_tolerance`` [m] does not touch (a gap, no force)."""
+    signed distance is above ``touch_tolerance`` [m] does not touch (a gap, no force). A
+    candidate that touches along a line (within ``flatness`` [m] of its deepest point over
+    more than 1 mm) becomes ``line_points`` points from end to end, one along a patch its
+    extreme points; the candidate's stiffness is shared among them."""
 
     threshold: float
     model: str
@@ -103,6 +106,8 @@ class AutoContacts:
     links: tuple[str, ...] | None
     torsional_friction: float = 0.005
     touch_tolerance: float = 0.0005
+    line_points: int = 2
+    flatness: float = 1e-5
 
 
 @dataclass(frozen=True)
