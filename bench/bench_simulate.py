@@ -18,11 +18,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
+    # the default 1 N squeeze, which every shipped scene holds on the nonlinear plant
     for name, ref in (
-        ("allegro_cylinder", 1e-3),
-        ("panda_embrace", 0.5),
-        ("baxter_hug", 0.5),
-        ("planar_squeeze", 0.05),
+        ("allegro_cylinder", 1.0),
+        ("allegro_fingertips", 1.0),
+        ("hand20_cylinder", 1.0),
+        ("panda_embrace", 1.0),
+        ("baxter_hug", 1.0),
+        ("planar_squeeze", 1.0),
     ):
         gm = build_model(load_scene(ROOT / "urdf" / "scenes" / f"{name}.yaml"))
         run_scene(gm, "decoupled", "linear", duration=0.1)  # warm caches

@@ -128,3 +128,33 @@ def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
         lam = a * np.sqrt(2.0)
         assert state[0] == (SLIP if lam > 1 else STICK)
         np.testing.assert_allclose(out[[ta, tor]], t[[ta, tor]] / max(lam, 1.0), rtol=1e-12)
+
+
+def test_vectorized_contact_kinematics_equal_pinocchio_frame_jacobians() -> None:
+    """The plant's per-step contact kinematics (one world Jacobian through each body's support
+    columns) against ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` of every contact frame, at
+    seeded random states of every shipped scene: the generalized contact force equals
+    ``−Σ J_rel,iᵀ D_i(q)ᵀ t_i`` and the damping force ``t(v) − t(0)`` equals ``B D(q) J_rel v``
+    (near the reference, so every contact sticks; 1e-9 relative)."""
+    from geograsp.model import load_scene
+
+    rng = np.random.default_rng(3)
+    for path in sorted((ROOT / "urdf" / "scenes").glob("*.yaml")):
+        gm = build_model(load_scene(path))
+        pl = build_plant(gm)
+        nc = len(gm.contacts)
+        for _ in range(3):
+            x = pl.integrate(pl.x0, 1e-5 * rng.standard_normal(pl.nv))
+            v = 1e-4 * rng.standard_normal(pl.nv)
+            cf = pl.contact_law(x, v)
+            still = pl.contact_law(x, np.zeros(pl.nv))
+            assert np.all(cf.state == STICK) and np.all(still.state == STICK)
+            ref = np.vstack([pl._jrel(i) for i in range(nc)])  # 6 nc × nv
+            gen = -ref.T @ cf.world_wrenches(pl.law.row_sum).ravel()
+            scale = float(np.abs(gen).max()) or 1.0
+            np.testing.assert_allclose(cf.generalized, gen, rtol=0, atol=1e-9 * scale)
+            rdot = np.einsum("ra,ra->r", cf.rows, (ref @ v).reshape(nc, 6)[pl.law.row_contact])
+            damp = gm.B @ rdot
+            np.testing.assert_allclose(
+                cf.t - still.t, damp, rtol=0, atol=1e-9 * (float(np.abs(damp).max()) or 1.0)
+            )

@@ -34,7 +34,8 @@ class ContactForces:
 
     Attributes:
         t: contact force rows (t,) in the contact frames as they move [N, N·m].
-        jrel: stacked relative point Jacobians (6·nc × nv, world axes).
+        generalized: the contacts' generalized force on the combined model,
+            ``−Σ_i J_rel,iᵀ D_i(q)ᵀ t_i`` (nv,) [N, N·m].
         rows: the row directions ``D_i(q)`` stacked (t × 6).
         state: per contact 0 stick, 1 slip, 2 separated (contacts without a normal: 0).
         slip: the slip offsets after the return mapping (t,), or None when no contact
@@ -42,7 +43,7 @@ class ContactForces:
     """
 
     t: Array
-    jrel: Array
+    generalized: Array
     rows: Array
     state: Array
     slip: Array | None
@@ -51,6 +52,8 @@ class ContactForces:
         """Per contact the world-axes wrench ``D_i(q)ᵀ t_i`` on the object (nc × 6)."""
         return np.asarray(row_sum @ (self.rows * self.t[:, None]))
 
+
+_ZERO = np.zeros(1)
 
 STICK, SLIP, SEPARATED = 0, 1, 2
 """Contact states along a run."""
@@ -120,12 +123,19 @@ class ContactLaw:
         separated)."""
         cn = self.cones
         state = np.zeros(len(self.contact_rows), dtype=np.int8)
-        te = np.append(t, 0.0)
-        fn_el = np.append(elastic, 0.0)[cn.normal]
-        fn = np.maximum(te[cn.normal], 0.0)
+        te = np.concatenate((t, _ZERO))
+        fn = te[cn.normal]
+        fn_el = elastic[cn.normal]  # every limited contact has a real normal row
+        ftv = te[cn.tangent]
+        m = te[cn.torsion] * cn.torsion_scale
+        ft2 = (ftv * ftv).sum(axis=1) + m * m
+        # the common case first: every contact pressing and inside its limit surface
+        inside = (fn_el > 0.0) & (fn > 0.0) & (ft2 <= (cn.mu * fn) ** 2)
+        if inside.all():
+            return t, state, None
         apart = fn_el <= 0.0
-        fn = np.where(apart, 0.0, fn)
-        _, ft = cn.parts(t)
+        fn = np.where(apart, 0.0, np.maximum(fn, 0.0))
+        ft = np.sqrt(ft2)
         lam = np.zeros_like(fn)
         fr = cn.mu > 0
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -37,12 +37,14 @@ neglects.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from geograsp.model.contact_law import ContactForces, ContactLaw
 from geograsp.model.geometry import GRAVITY, PLANAR_DOFS, skew
+from geograsp.model.plant_kinematics import ContactKinematics, contact_kinematics
 from geograsp.threads import single_threaded
 
 if TYPE_CHECKING:  # a type only: grasp.py builds the plant for GraspModel.linearize
@@ -83,6 +85,7 @@ class GraspPlant:
     D0: Array = field(repr=False)
     angular: tuple[bool, ...] = field(repr=False)
     law: ContactLaw = field(repr=False)
+    kin: ContactKinematics = field(repr=False)
 
     @property
     def model(self) -> Any:
@@ -121,38 +124,24 @@ class GraspPlant:
         return Jr - Jo
 
     def _contacts(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
-        """The contact law of the module docstring at state ``(x, v)`` with slip offsets
-        ``slip`` (t,; None: zero), from one kinematics pass."""
-        import pinocchio as pin
+        r"""The contact law of the module docstring at state ``(x, v)`` with slip offsets
+        ``slip`` (t,; None: zero), from one kinematics pass.
 
-        self._kinematics(x)
-        nc = len(self.grasp.contacts)
-        d6 = np.zeros((nc, 6))
-        Rrel = np.empty((nc, 3, 3))
-        jrel = np.empty((6 * nc, self.nv))
-        Ro = self._data.oMf[self.object_frames[0]].rotation if nc else np.eye(3)
-        rot_o = pin.log3(Ro @ self.R_o0.T) if any(self.angular) else None
-        for i in range(nc):
-            Mr = self._data.oMf[self.robot_frames[i]]
-            Mo = self._data.oMf[self.object_frames[i]]
-            Rrel[i] = Mr.rotation @ self.R_r0[i].T
-            d6[i, :3] = Mr.translation - Mo.translation
-            if self.angular[i]:
-                d6[i, 3:] = pin.log3(Rrel[i]) - rot_o
-            jrel[6 * i : 6 * i + 6] = self._jrel(i)
+        The kinematics are vectorized over contacts
+        (:class:`geograsp.model.plant_kinematics.ContactKinematics`)."""
+        ps = self.kin.evaluate(self._model, self._data, x, v, self.R_o0)
         g = self.grasp
         ci = self.law.row_contact
         # rows turn with the link: D_i(q) = D_i0 diag(R_relᵀ, R_relᵀ)
-        Dq = np.empty_like(self.D0)
-        Dq[:, :3] = np.einsum("rab,rb->ra", Rrel[ci], self.D0[:, :3])
-        Dq[:, 3:] = np.einsum("rab,rb->ra", Rrel[ci], self.D0[:, 3:])
-        r = np.einsum("ra,ra->r", Dq, d6[ci])
-        rdot = np.einsum("ra,ra->r", Dq, (jrel @ v).reshape(nc, 6)[ci])
+        Dq = (self.kin.D0r @ ps.Rrel[ci].transpose(0, 2, 1)).reshape(-1, 6)
+        r, rdot = (ps.X[ci] @ Dq[:, :, None])[:, :, 0].T
         e = r if slip is None else r - slip
         elastic = g.t_o + g.K @ e
         t = elastic + g.B @ rdot
         t, state, new_slip = self.law.limit(t, elastic, r, slip)
-        return ContactForces(t=t, jrel=jrel, rows=Dq, state=state, slip=new_slip)
+        W = self.law.row_sum @ (Dq * t[:, None])  # nc × 6, world axes
+        gen = self.kin.generalized(ps, W)
+        return ContactForces(t=t, generalized=gen, rows=Dq, state=state, slip=new_slip)
 
     def contact_forces(self, x: Array, v: Array, slip: Array | None = None) -> Array:
         """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m]."""
@@ -166,17 +155,31 @@ class GraspPlant:
     def _object_gravity(self, x: Array) -> Array:
         """Generalized object gravity force (object axes at its origin) [N, N·m]; needs the
         kinematics of ``x`` to be current."""
+        if self._gravity_map is None:
+            return np.zeros(self.d)
+        R = self._data.oMi[self._model.njoints - 1].rotation
+        return np.asarray(self._gravity_map @ (R.T @ self._weight))
+
+    @cached_property
+    def _weight(self) -> Array:
+        """The object's weight ``m g`` (world) [N]."""
+        return np.asarray(self.grasp.scene.object.mass * GRAVITY)
+
+    @cached_property
+    def _gravity_map(self) -> Array | None:
+        """``[I; [c]×]`` (rows of the object's dofs): the wrench at the object origin of a force
+        at its centre of mass ``c`` (object axes); None without gravity."""
         o = self.grasp.scene.object
         if not o.gravity:
-            return np.zeros(self.d)
-        R = np.array(self._data.oMi[self._model.njoints - 1].rotation)
-        f = R.T @ (o.mass * GRAVITY)
-        w6 = np.concatenate([f, skew(o.com) @ f])
-        return w6[PLANAR_DOFS] if self.d == 3 else w6
+            return None
+        G = np.vstack([np.eye(3), skew(o.com)])
+        return G[PLANAR_DOFS] if self.d == 3 else G
 
+    @cached_property
     def _scene_wrench(self) -> Array:
+        """The scene's follower wrench on the object (object axes, its dofs) [N, N·m]."""
         w6 = self.grasp.scene.object.wrench
-        return w6[PLANAR_DOFS] if self.d == 3 else w6
+        return np.asarray(w6[PLANAR_DOFS] if self.d == 3 else w6)
 
     def generalized_force(
         self, x: Array, v: Array, tau: Array, wrench: Array | None = None
@@ -194,10 +197,12 @@ class GraspPlant:
 
         rm = self.grasp.robot._model
         cf = self._contacts(x, v, slip)
-        g_r = np.asarray(pin.computeGeneralizedGravity(rm, self._robot_data, x[: rm.nq]))
-        w = self._scene_wrench() if wrench is None else self._scene_wrench() + wrench
-        Q = np.concatenate([tau - g_r, self._object_gravity(x) + w])
-        Q -= cf.jrel.T @ cf.world_wrenches(self.law.row_sum).ravel()
+        g_r = pin.computeGeneralizedGravity(rm, self._robot_data, x[: rm.nq])
+        Q = cf.generalized.copy()
+        Q[: self.nv_r] += tau - g_r
+        Q[self.nv_r :] += self._object_gravity(x) + self._scene_wrench
+        if wrench is not None:
+            Q[self.nv_r :] += wrench
         return Q, cf
 
     def mass_matrix(self, x: Array) -> Array:
@@ -226,8 +231,12 @@ class GraspPlant:
         import pinocchio as pin
 
         Q, cf = self._generalized_force(x, v, tau, wrench, slip)
-        c = np.asarray(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))  # no gravity
-        return np.linalg.solve(self.mass_matrix(x), Q - c), cf
+        if self.grasp.scene.robot.inertia == "identity":  # the robot's inertia overridden
+            c = np.asarray(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))
+            return np.linalg.solve(self.mass_matrix(x), Q - c), cf
+        # the articulated-body algorithm: M⁻¹ (Q − c) in one O(n) pass (the combined model's
+        # gravity is zero; gravity is in Q)
+        return np.asarray(pin.aba(self._model, self._data, x, v, Q)), cf
 
     def acceleration(self, x: Array, v: Array, tau: Array) -> Array:
         """``v̇ = M⁻¹ (Q − c)`` [rad/s², m/s²] at state ``(x, v)`` under torques ``tau``."""
@@ -359,6 +368,8 @@ def build_plant(gm: GraspModel) -> GraspPlant:
         )
         Rr0.append(np.array(dr.oMi[c.joint].rotation))
     data = full.createData()  # after every frame is added
+    angular = tuple(bool(np.any(c.directions[:, 3:])) for c in gm.contacts)
+    kin = contact_kinematics(full, gm, rf, jo, Rr0, angular)
     return GraspPlant(
         grasp=gm,
         _model=full,
@@ -366,7 +377,8 @@ def build_plant(gm: GraspModel) -> GraspPlant:
         _robot_data=gm.robot._model.createData(),
         D0=np.concatenate([c.directions for c in gm.contacts]),
         law=ContactLaw.of(gm.contacts, gm.t_o, gm.K, planar),
-        angular=tuple(bool(np.any(c.directions[:, 3:])) for c in gm.contacts),
+        angular=angular,
+        kin=kin,
         x0=x0,
         nv_r=gm.robot._model.nv,
         d=gm.d,

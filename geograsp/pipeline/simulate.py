@@ -239,20 +239,28 @@ def simulate_nonlinear(
 
         # shown only once the run has taken a second (tqdm's delay), on stderr
         ticks = tqdm(ticks, desc="nonlinear plant", unit="step", delay=1.0, leave=False)
+    FK = np.hstack([ctrl.F, ctrl.K_z])  # τ = τ_o + [F K_z] [dx; z]
+    xz = np.zeros(2 * nv + r)  # [dx; z]
+    M_ref = np.vstack([np.zeros((2 * nv, r)), np.eye(r)])  # y_ref enters ż only
+    f_ref = M_ref @ y_ref + np.concatenate([np.zeros(2 * nv), WtP @ gm.t_o])
+    S = np.vstack([np.zeros((2 * nv, gm.t)), -WtP])  # ż = y_ref − WᵀP (t − t_o)
     for k in ticks:
-        dx = np.concatenate([pl.difference(pl.x0, x), v])
-        if not (np.all(np.isfinite(dx)) and np.abs(dx[:nv]).max() <= DIVERGED):
+        xz[:nv] = pl.difference(pl.x0, x)
+        xz[nv : 2 * nv] = v
+        xz[2 * nv :] = z
+        if not np.abs(xz[:nv]).max() <= DIVERGED or not np.isfinite(v).all():
             diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
             break
-        tau = gm.tau_o + ctrl.F @ dx + ctrl.K_z @ z
-        acc, cf = pl.step(x, v, tau, w, slip)
+        acc, cf = pl.step(x, v, gm.tau_o + FK @ xz, w, slip)
         t = cf.t
         if cf.slip is not None:
             slip = cf.slip  # the return mapping moved the anchors of slipping contacts
-        xs[k], dxs[k], zs[k], ts[k], states[k] = x, dx, z, t, cf.state
+        xs[k], dxs[k], zs[k], ts[k], states[k] = x, xz[: 2 * nv], z, t, cf.state
         if k == steps:
             break
-        f = np.concatenate([v, acc, y_ref - WtP @ (t - gm.t_o)])
+        f = S @ t + f_ref
+        f[:nv] = v
+        f[nv : 2 * nv] = acc
         d = dt * (step_inv @ f)
         x = pl.integrate(x, d[:nv])
         v = v + d[nv : 2 * nv]
