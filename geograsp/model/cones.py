@@ -174,6 +174,7 @@ def maximize_margin(
     scale = max(f_max if np.isfinite(f_max) else 0.0, f_min, float(np.abs(c).max()), 1e-300)
     nx = ny + 1  # y, then s
     Ew = w[:, None] * E
+    # a small pull towards small forces keeps a step bounded when f_max is infinite
     P = np.zeros((nx, nx))
     P[:ny, :ny] = 2e-6 / scale * (Ew.T @ Ew)
     q = np.zeros(nx)
@@ -182,7 +183,10 @@ def maximize_margin(
     Ee = np.vstack([E, np.zeros((1, ny))])
     ce = np.concatenate([c, [0.0]])
     rho, steps, y = 0.0, 0, np.zeros(ny)
-    dk = np.ones(len(cones.mu))  # D_i(t_k): each contact's margin measured relative to it
+    # D_i(t_k): each contact's margin measured relative to it; the first step's from the
+    # normal forces of c (the preload, when squeezing) or the upper bound
+    fn0 = cones.parts(c)[0] if np.any(c) else np.full(len(cones.mu), scale)
+    dk = np.maximum(cones.mu * np.maximum(fn0, f_min), 1e-12 * scale)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     while steps < max_steps:
