@@ -495,3 +495,28 @@ def test_planar_nearest_point_contact_lies_in_the_plane() -> None:
     data["object"]["pose"]["position"] = [1.0, 2.0, 0.3]  # above link1: the normal is along z
     with pytest.raises(SceneError, match=r"contacts\[0\]\.point: got .nearest, with a normal"):
         build_model(parse_scene(data, path))
+
+
+@pytest.mark.parametrize("grasp_id", [0, 1, 3, 11])
+def test_random_sticking_grasps_plant_jacobian_is_the_geometric_A(grasp_id: int) -> None:
+    """Generated Allegro grasps (the shipped family: random cylinders and poses, closing rule,
+    automatic contacts with line contacts split, power or fingertip sets) whose preload holds
+    inside the cones: the reference is a sticking equilibrium of the nonlinear plant and its
+    finite-difference Jacobian is eq. (1)'s A with the geometric stiffness (1e-6 relative)."""
+    from geograsp.model.plant import build_plant
+    from geograsp.pipeline.batch import load_spec
+    from geograsp.pipeline.batch.generate import _close_joints, generate
+
+    spec = load_spec(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    data, _ = generate(spec, grasp_id)
+    _close_joints(data, spec, spec.base)
+    gm = build_model(parse_scene(data, spec.base))
+    assert gm.forces.force_closure
+    plant = build_plant(gm)
+    z = np.zeros(plant.nv)
+    law = plant.contact_law(plant.x0, z)
+    assert np.all(law.state == 0)  # every contact sticks at the reference
+    A_fd = plant.linearize_fd(1e-6)
+    scale = np.abs(A_fd).max()
+    assert np.abs(plant.acceleration(plant.x0, z, plant.tau_o)).max() < 1e-8 * scale
+    assert np.abs(gm.linearize(geometric=True).A - A_fd).max() < 1e-6 * scale
