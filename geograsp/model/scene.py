@@ -23,6 +23,7 @@ from geograsp.model.fields import (
     check_keys,
     read_yaml_file,
 )
+from geograsp.model.keys import SCENE_KEYS
 from geograsp.model.scene_contacts import (
     FLATNESS,
     LINE_POINTS,
@@ -47,22 +48,9 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     Raises:
         SceneError: the first problem found, naming the field, the value and what was expected.
     """
-    top = _Node(
-        data,
-        "",
-        (
-            "robot",
-            "plane",
-            "object",
-            "contacts",
-            "squeeze",
-            "max_normal_force",
-            "point_tolerance",
-            "description",
-        ),
-    )
+    top = _Node(data, "", SCENE_KEYS[""])
     base = path.parent if path is not None else Path.cwd()
-    rn = top.node("robot", ("urdf", "name", "q0", "inertia"))
+    rn = top.node("robot", SCENE_KEYS["robot"])
     if rn.has("urdf") == rn.has("name"):
         raise SceneError(
             "robot", "both or neither of urdf and name", "exactly one of robot.urdf, robot.name"
@@ -85,42 +73,13 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     plane = None
     if top.has("plane"):
         plane = top.string("plane", ("xy",))
-    obj = _object(
-        top.node(
-            "object", ("pose", "mass", "density", "inertia", "com", "shape", "gravity", "wrench")
-        )
-    )
+    obj = _object(top.node("object", SCENE_KEYS["object"]))
     contacts: list[ContactSpec] = []
     auto = None
     cv = top.get("contacts")
-    keys = (
-        "link",
-        "point",
-        "frame",
-        "normal",
-        "axes",
-        "model",
-        "stiffness",
-        "damping",
-        "friction",
-        "torsional_friction",
-    )
+    keys = SCENE_KEYS["contacts[]"]
     if isinstance(cv, dict):
-        an = _Node(cv, "contacts", ("auto",)).node(
-            "auto",
-            (
-                "threshold",
-                "touch_tolerance",
-                "model",
-                "stiffness",
-                "damping",
-                "friction",
-                "torsional_friction",
-                "links",
-                "line_points",
-                "flatness",
-            ),
-        )
+        an = _Node(cv, "contacts", SCENE_KEYS["contacts"]).node("auto", SCENE_KEYS["contacts.auto"])
         model = an.string("model", CONTACT_MODELS, "hard_finger")
         links = an.get("links")
         if links is not None and not (

@@ -8,6 +8,7 @@ import numpy as np
 
 from geograsp.errors import SceneError
 from geograsp.model.fields import SHAPES, _matrix, _Node, _short, _spd, _vector
+from geograsp.model.keys import SCENE_KEYS
 from geograsp.model.scene_types import ObjectSpec
 
 Array = np.ndarray
@@ -81,13 +82,13 @@ _SHAPE_SIZES = {
 
 
 def _object(node: _Node) -> ObjectSpec:
-    pose = node.node("pose", ("position", "rpy", "quaternion")) if node.has("pose") else None
+    pose = node.node("pose", SCENE_KEYS["object.pose"]) if node.has("pose") else None
     position = pose.vector("position", 3) if pose and pose.has("position") else np.zeros(3)
     rotation = _rotation(pose) if pose else np.eye(3)
     shape: str | None = None
     size: tuple[float, ...] = ()
     if node.has("shape"):
-        sh = node.node("shape", ("type", "size", "radius", "length"))
+        sh = node.node("shape", SCENE_KEYS["object.shape"])
         shape = sh.string("type", SHAPES)
         if shape == "box":
             size = tuple(float(x) for x in sh.vector("size", 3))

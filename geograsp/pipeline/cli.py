@@ -209,6 +209,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from geograsp.schema import dumps
+
+    print(dumps(args.format))
+    return 0
+
+
 COMMANDS = {
     "paper": _cmd_paper,
     "model": _cmd_model,
@@ -217,6 +224,7 @@ COMMANDS = {
     "demo": _cmd_demo,
     "batch": _cmd_batch,
     "view": _cmd_view,
+    "schema": _cmd_schema,
 }
 
 

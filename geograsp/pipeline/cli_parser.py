@@ -189,6 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
     sv.add_argument("paths", nargs="+", help=".rrd files")
+    sc = sub.add_parser(
+        "schema", help="print the JSON Schema of the scene or batch-spec format (for editors)"
+    )
+    sc.add_argument("format", choices=("scene", "batch"), help="scene | batch")
     return p
 
 

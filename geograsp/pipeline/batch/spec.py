@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import InputError
+from geograsp.model.keys import SPEC_KEYS
 
 Array = np.ndarray
 
@@ -132,22 +133,7 @@ def load_spec(path: str | Path) -> BatchSpec:
 
     p = Path(path)
     _, data = read_yaml_file(p, "spec", "batch spec file", MAX_SPEC_BYTES, InputError)
-    d = _check_keys(
-        data,
-        "",
-        (
-            "scenes",
-            "base",
-            "count",
-            "seed",
-            "object",
-            "pose",
-            "closing",
-            "contacts",
-            "contact_sets",
-            "description",
-        ),
-    )
+    d = _check_keys(data, "", SPEC_KEYS[""])
     base_dir = p.resolve().parent
     if "scenes" in d:
         if "base" in d:
@@ -180,11 +166,7 @@ def load_spec(path: str | Path) -> BatchSpec:
     if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
         raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
     seed = _seed(d.get("seed", 0))
-    obj = _check_keys(
-        d.get("object", {}),
-        "object",
-        ("shape", "radius", "length", "size_x", "size_y", "size_z", "mass", "density"),
-    )
+    obj = _check_keys(d.get("object", {}), "object", SPEC_KEYS["object"])
     shape = obj.get("shape", (base_data.get("object", {}).get("shape") or {}).get("type"))
     if shape not in ("box", "cylinder", "sphere"):
         raise InputError("object.shape", shape, "box, cylinder or sphere")
@@ -193,9 +175,9 @@ def load_spec(path: str | Path) -> BatchSpec:
             lo, _ = _range(v, f"object.{k}")
             if lo <= 0:
                 raise InputError(f"object.{k}", v, "positive values")
-    pose = _check_keys(d.get("pose", {}), "pose", ("position", "rpy"))
+    pose = _check_keys(d.get("pose", {}), "pose", SPEC_KEYS["pose"])
     for k, v in pose.items():
-        _check_keys(v, f"pose.{k}", ("center", "half_width"))
+        _check_keys(v, f"pose.{k}", SPEC_KEYS["pose.position"])
         for kk in ("center", "half_width"):
             if kk in v:
                 from geograsp.model.fields import _vector
@@ -203,7 +185,7 @@ def load_spec(path: str | Path) -> BatchSpec:
                 _vector(v[kk], f"pose.{k}.{kk}", 3)
     closing = d.get("closing")
     if closing is not None:
-        closing = _check_keys(closing, "closing", ("joints", "penetration"))
+        closing = _check_keys(closing, "closing", SPEC_KEYS["closing"])
         js = closing.get("joints")
         if not isinstance(js, dict) or not js:
             raise InputError("closing.joints", js, "a mapping joint name → open value [rad, m]")

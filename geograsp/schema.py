@@ -1,0 +1,222 @@
+"""JSON Schemas of the scene and batch-spec formats, for editors and for checking files before
+a run: ``geograsp schema scene`` / ``geograsp schema batch`` print them.
+
+The models here are typed descriptions of the formats (pydantic v2): keys, types, defaults,
+bounds and units. The readers (:func:`geograsp.model.parse_scene`,
+:func:`geograsp.pipeline.batch.load_spec`) stay the one place files are validated, with their
+one-line messages (field path, value, expectation, "did you mean") and the untrusted-input
+limits; a test checks that every mapping here has exactly the keys its reader accepts
+(:mod:`geograsp.model.keys`), that every shipped scene and spec validates against the models,
+and that ``docs/scene.md`` and ``docs/batch.md`` name every key. pydantic is imported only by
+this module (the ``schema`` command and the tests), not on the analysis path.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Vec4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
+Matrix = list[list[float]]
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Range = Positive | Annotated[list[Positive], Field(min_length=2, max_length=2)]
+ContactModel = Literal["frictionless", "hard_finger", "soft_finger", "complete"]
+Stiffness = Positive | list[Positive] | Matrix
+Damping = NonNegative | Matrix
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Robot(_Strict):
+    """The robot: exactly one of ``urdf`` and ``name``."""
+
+    urdf: str | None = Field(None, description="URDF path, relative to the scene file")
+    name: str | None = Field(None, description="an example-robot-data robot name")
+    q0: dict[str, float] = Field(
+        default_factory=dict,
+        description="joint name → value [rad, m]; others: the SRDF reference posture, else "
+        "Pinocchio's neutral",
+    )
+    inertia: Literal["model", "identity"] = Field(
+        "model", description="identity: Mh = I (the paper's normalized case)"
+    )
+
+
+class Pose(_Strict):
+    """A pose in the world."""
+
+    position: Vec3 | None = Field(None, description="[m]")
+    rpy: Vec3 | None = Field(None, description="roll, pitch, yaw [rad]")
+    quaternion: Vec4 | None = Field(None, description="[x, y, z, w] (instead of rpy)")
+
+
+class Shape(_Strict):
+    """The object's primitive shape (axis z for cylinders and capsules)."""
+
+    type: Literal["box", "cylinder", "sphere", "capsule"]
+    size: Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="box edge lengths [m]"
+    )
+    radius: Positive | None = Field(None, description="[m] (cylinder, capsule, sphere)")
+    length: Positive | None = Field(None, description="[m] (cylinder, capsule)")
+
+
+class ObjectSpec(_Strict):
+    """The grasped object: mass or density, and an inertia or a shape to derive it from."""
+
+    pose: Pose | None = None
+    mass: Positive | None = Field(None, description="[kg]")
+    density: Positive | None = Field(None, description="[kg/m³], with a shape")
+    inertia: Literal["identity"] | Vec3 | Matrix | None = Field(
+        None, description="3 values, a 3×3 matrix at the com [kg·m²], or identity"
+    )
+    com: Vec3 | None = Field(None, description="centre of mass, object axes [m]")
+    shape: Shape | None = None
+    gravity: bool = Field(True, description="include gravity in the object's wrench")
+    wrench: Vec6 | None = Field(None, description="extra wrench, object axes [N, N·m]")
+
+
+class Contact(_Strict):
+    """A hand-placed contact."""
+
+    link: str = Field(description="robot link")
+    point: Vec3 | Literal["nearest"] = Field(
+        "nearest",
+        description="[m], or nearest: the point of the link's collision geometry nearest to "
+        "the object (coal)",
+    )
+    frame: Literal["world", "link"] = Field("world", description="coordinates of point and normal")
+    normal: Vec3 | None = Field(None, description="from the link into the object")
+    axes: Literal["world"] | None = Field(None, description="world-aligned contact axes")
+    model: ContactModel = "hard_finger"
+    stiffness: Stiffness = Field(1.0, description="scalar, per-axis list or SPD matrix [N/m]")
+    damping: Damping = Field(0.0, description="β of B = β K [s], or a matrix")
+    friction: NonNegative = Field(0.5, description="Coulomb μ (> 0 unless frictionless)")
+    torsional_friction: Positive = Field(
+        0.005, description="μ_t [m]: torsion limit μ_t f_n (soft finger, complete)"
+    )
+
+
+class AutoContacts(_Strict):
+    """Contacts found from collision geometry."""
+
+    threshold: Positive = Field(0.01, description="search distance [m]")
+    touch_tolerance: NonNegative = Field(
+        0.0005, description="a candidate farther than this [m] is a gap (no force)"
+    )
+    model: ContactModel = "hard_finger"
+    stiffness: Stiffness = Field(1.0, description="per candidate, shared among its points [N/m]")
+    damping: Damping = Field(0.0, description="β of B = β K [s], or a matrix")
+    friction: NonNegative = Field(0.5, description="Coulomb μ (> 0 unless frictionless)")
+    torsional_friction: Positive = Field(0.005, description="μ_t [m]")
+    links: list[str] | None = Field(None, description="only these links' geometry")
+    line_points: Annotated[int, Field(ge=1, le=16)] = Field(
+        2, description="points along a line contact, end to end"
+    )
+    flatness: NonNegative = Field(
+        1e-5, description="depth [m] within which a region touches along a line or patch"
+    )
+
+
+class Auto(_Strict):
+    """``contacts: {auto: {...}}``."""
+
+    auto: AutoContacts
+
+
+class Scene(_Strict):
+    """A geograsp scene file."""
+
+    description: str | None = None
+    robot: Robot
+    plane: Literal["xy"] | None = Field(None, description="planar analysis (x, y, θ)")
+    object: ObjectSpec
+    contacts: list[Contact] | Auto
+    squeeze: NonNegative = Field(0.0, description="minimum normal preload per contact [N]")
+    max_normal_force: Positive | None = Field(
+        None, description="largest normal preload [N] (default 4 max(squeeze, ‖f_ext‖))"
+    )
+    point_tolerance: Positive = Field(
+        0.005, description="how far a given point may be from its link [m]"
+    )
+
+
+class GeneratedObject(_Strict):
+    """Object rules of a generator: a number is fixed, [low, high] sampled uniformly."""
+
+    shape: Literal["box", "cylinder", "sphere"] | None = None
+    radius: Range | None = Field(None, description="[m]")
+    length: Range | None = Field(None, description="[m]")
+    size_x: Range | None = Field(None, description="[m]")
+    size_y: Range | None = Field(None, description="[m]")
+    size_z: Range | None = Field(None, description="[m]")
+    mass: Range | None = Field(None, description="[kg]")
+    density: Range | None = Field(None, description="[kg/m³]")
+
+
+class Spread(_Strict):
+    """Centre ± half-width, uniform per axis (world)."""
+
+    center: Vec3 | None = None
+    half_width: Vec3 | None = None
+
+
+class GeneratedPose(_Strict):
+    """Pose rules of a generator."""
+
+    position: Spread | None = Field(None, description="[m]")
+    rpy: Spread | None = Field(None, description="[rad]")
+
+
+class Closing(_Strict):
+    """The closing rule: each joint closes from its open value until its link touches."""
+
+    joints: dict[str, float] = Field(description="joint → open value [rad, m], in order")
+    penetration: NonNegative = Field(0.001, description="[m] inside the object")
+
+
+class BatchSpec(_Strict):
+    """A batch spec: a list of scene files, or a generator around a base scene."""
+
+    description: str | None = None
+    scenes: list[str] | None = Field(None, description="scene files, relative to the spec")
+    base: str | None = Field(None, description="the generator's base scene")
+    count: Annotated[int, Field(ge=1, le=10_000_000)] | None = Field(
+        None, description="grasps of a generator"
+    )
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = Field(
+        0, description="grasp i draws from numpy.random.default_rng([seed, i])"
+    )
+    object: GeneratedObject | None = None
+    pose: GeneratedPose | None = None
+    closing: Closing | None = None
+    contacts: list[Contact] | Auto | None = Field(None, description="replace the base's")
+    contact_sets: list[list[Contact] | Auto] | None = Field(
+        None, description="alternatives, one drawn per grasp"
+    )
+
+
+MODELS: dict[str, type[BaseModel]] = {"scene": Scene, "batch": BatchSpec}
+"""The published schemas by name (``geograsp schema NAME``)."""
+
+
+def json_schema(name: str) -> dict[str, Any]:
+    """The JSON Schema of format ``name`` (``scene`` or ``batch``)."""
+    schema = MODELS[name].model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    return schema
+
+
+def dumps(name: str) -> str:
+    """:func:`json_schema` as indented JSON text."""
+    return json.dumps(json_schema(name), indent=2, ensure_ascii=False)
+
+
+__all__ = ["MODELS", "BatchSpec", "Scene", "dumps", "json_schema"]
