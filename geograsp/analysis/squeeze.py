@@ -152,7 +152,13 @@ def optimal_squeeze(
         z = np.zeros_like(t_o)
         return Squeeze(z, pre, pre, magnitude, z, math.inf, None, "none")
     balls = [] if reach is None else [_deflection_ball(reach, W.T @ direction, magnitude)]
-    prog = maximize_margin(cones, t_o, W, y_max=magnitude, balls=balls) if magnitude > 0 else None
+    prog = (  # y = 0 (the preload alone) reaches its own margin: the first step starts there
+        maximize_margin(
+            cones, t_o, W, y_max=magnitude, balls=balls, rho0=pre if math.isfinite(pre) else 0.0
+        )
+        if magnitude > 0
+        else None
+    )
     if prog is None or prog.status != "solved":
         # no optimum inside the cones: the least-violating squeeze when the program found one,
         # the default squeeze without friction limits, and nothing rather than a worse one

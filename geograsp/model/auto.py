@@ -3,15 +3,15 @@ coal witness point; candidates that do not touch are gaps (no force).
 
 A candidate that touches along a line or a patch (a cylindrical link lying along a cylinder, a
 box face on a box) would be one point chosen by coal's tie-break. Its contact region is probed
-instead: the geometry is tilted by ``ε = 0.05`` rad about its witness point ``p`` around eight
-axes in the tangent plane, and each tilted query's witness, taken back to the untilted link, is
-a point of the region when its own distance is within ``flatness`` of the deepest. Regions
-longer than :data:`MIN_EXTENT` become points: a line (second principal extent under a fifth of
-the first) ``line_points`` points evenly from end to end, a patch its extreme points along both
-principal directions. The candidate's stiffness (and a damping matrix) is divided among its
-points, so the region's translational stiffness stays the candidate's while it now resists
-rotation about the tangent axes, as a line or patch contact does. Every point keeps the
-candidate's normal.
+instead: the geometry is tilted by ``ε = 0.05`` rad about its witness point ``p`` both ways
+around two axes of the tangent plane, and each tilted query's witness, taken back to the
+untilted link, is a point of the region when its own distance is within ``flatness`` of the
+deepest. Regions longer than :data:`MIN_EXTENT` become points: a line (second principal
+extent under a fifth of the first) ``line_points`` points evenly from end to end, a patch its
+extreme points along both principal directions. The candidate's stiffness (and a damping
+matrix) is divided among its points, so the region's translational stiffness stays the
+candidate's while it now resists rotation about the tangent axes, as a line or patch contact
+does. Every point keeps the candidate's normal.
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ def contact_region(
         return [p]
     dot = coal.Sphere(1e-9)
     found = [p]
-    for th in np.arange(8) * (np.pi / 4):
+    for th in np.arange(4) * (np.pi / 2):  # ± two tangent axes: both ends of any line
         u = np.cos(th) * R[:, 0] + np.sin(th) * R[:, 1]
         Rt = pin.exp3(TILT * u)
         T = pin.SE3(Rt, p - Rt @ p)

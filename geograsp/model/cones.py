@@ -154,10 +154,13 @@ def maximize_margin(
     weights: Array | None = None,
     max_steps: int = 12,
     balls: list[tuple[Array, float]] | None = None,
+    rho0: float = 0.0,
 ) -> MarginProgram:
     r"""Forces ``t = c + E y`` with the largest smallest relative friction margin (module
     docstring), subject to ``A_eq y = b_eq``, every normal force in ``[f_min, f_max]`` [N],
-    ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``. Among the maximizers
+    ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``; ``rho0``: a smallest
+    relative margin some admissible ``y`` is known to reach (the first step's level; 0 when
+    none is known). Steps stop when the margin gains less than 1e-6 of itself. Among the maximizers
     it takes the one of smallest :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows,
     one over a stated length on moment rows): a last solve minimizes it with the margin held to
     within 1e-7 of the best.
@@ -182,16 +185,18 @@ def maximize_margin(
     q[ny] = -1.0
     Ee = np.vstack([E, np.zeros((1, ny))])
     ce = np.concatenate([c, [0.0]])
-    rho, steps, y = 0.0, 0, np.zeros(ny)
+    rho, steps, y = max(rho0, 0.0), 0, np.zeros(ny)
     # D_i(t_k): each contact's margin measured relative to it; the first step's from the
     # normal forces of c (the preload, when squeezing) or the upper bound
     fn0 = cones.parts(c)[0] if np.any(c) else np.full(len(cones.mu), scale)
     dk = np.maximum(cones.mu * np.maximum(fn0, f_min), 1e-12 * scale)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
+    step = _Steps.of(cones, fr, Ee, ce, ny, A_eq, b_eq, f_min, f_max, ball)
+    Pc = _csc(np.triu(P))
     while steps < max_steps:
-        A, b, cone = _program(cones, fr, Ee, ce, ny, rho, dk, A_eq, b_eq, f_min, f_max, ball)
-        sol = clarabel.DefaultSolver(_csc(np.triu(P)), q, _csc(A), b, cone, settings).solve()
+        A, b = step.at(rho, dk)
+        sol = clarabel.DefaultSolver(Pc, q, _csc(A), b, step.cones, settings).solve()
         steps += 1
         if str(sol.status) not in ("Solved", "AlmostSolved"):
             if steps == 1:
@@ -205,17 +210,17 @@ def maximize_margin(
         new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
         if steps == 1 and s < -1e-9:  # no forces inside the cones: the least violating ones
             return MarginProgram(y, t, new, steps, "infeasible")
-        if s <= 1e-9 or new - rho <= 1e-7 * max(abs(rho), 1e-3):
+        if s <= 1e-9 or new - rho <= 1e-6 * max(abs(rho), 1e-3):
             rho = max(rho, new)
             break
         rho = new
         dk = np.maximum(cones.mu * cones.parts(t)[0], 1e-12 * scale)
     # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
     target = rho - 1e-7 * max(abs(rho), 1e-3)
-    A, b, cone = _program(cones, fr, Ee, ce, ny, target, dk, A_eq, b_eq, f_min, f_max, ball)
+    A, b = step.at(target, dk)
     A = np.vstack([A, np.eye(1, ny + 1, ny) * -1.0])  # s ≥ 0
     b = np.append(b, 0.0)
-    cone.append(clarabel.NonnegativeConeT(1))
+    cone = [*step.cones, clarabel.NonnegativeConeT(1)]
     Pp = np.zeros((nx, nx))
     Pp[:ny, :ny] = 2.0 * (Ew.T @ Ew)
     qp = np.zeros(nx)
@@ -226,6 +231,53 @@ def maximize_margin(
         y = np.asarray(sol.x[:ny], dtype=float)
         rho = float(np.min(cones.margins(c + E @ y)[1][cones.contact[fr]]))
     return MarginProgram(y, c + E @ y, rho, steps, "solved")
+
+
+@dataclass(frozen=True)
+class _Steps:
+    """The step programs of one :func:`maximize_margin` call, affine in ``ρ`` and in the
+    per-contact scales ``dk``: ``A(ρ, dk) = A0 + ρ ΔA`` with ``dk`` in column ``ny`` of the rows
+    ``dk_rows`` (contact ``dk_owner``), ``b(ρ) = b0 + ρ Δb``; built from two
+    :func:`_program` calls instead of one a step."""
+
+    A0: Array
+    dA: Array
+    b0: Array
+    db: Array
+    dk_rows: Array
+    dk_owner: Array
+    ny: int
+    cones: list[Any]
+
+    @staticmethod
+    def of(
+        cones: Cones,
+        fr: Array,
+        Ee: Array,
+        ce: Array,
+        ny: int,
+        A_eq: Array | None,
+        b_eq: Array | None,
+        f_min: float,
+        f_max: float,
+        balls: list[tuple[Array, float]],
+    ) -> _Steps:
+        tag = np.arange(1.0, len(cones.mu) + 1.0)  # dk_j = j + 1 marks contact j's rows
+        args = (A_eq, b_eq, f_min, f_max, balls)
+        A0, b0, cone = _program(cones, fr, Ee, ce, ny, 0.0, tag, *args)
+        A1, b1, _ = _program(cones, fr, Ee, ce, ny, 1.0, tag, *args)
+        rows = np.nonzero(A0[:, ny])[0]
+        owner = np.rint(A0[rows, ny]).astype(int) - 1
+        A0 = A0.copy()
+        A0[:, ny] = 0.0
+        A1[:, ny] = 0.0
+        return _Steps(A0, A1 - A0, b0, b1 - b0, rows, owner, ny, cone)
+
+    def at(self, rho: float, dk: Array) -> tuple[Array, Array]:
+        """``(A, b)`` of the step at ``rho`` with scales ``dk``."""
+        A = self.A0 + rho * self.dA
+        A[self.dk_rows, self.ny] = dk[self.dk_owner]
+        return A, self.b0 + rho * self.db
 
 
 def _program(
