@@ -189,9 +189,9 @@ def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="#16 open: with contact rows turning with their links, the geometric stiffness of "
-    "the preload raises the default gain on 10x stiffer Allegro contacts to ~2.5e4 of the "
-    "plant's own (the budget is 1e3)",
+    reason="open (#18, synthesis): on 10x stiffer Allegro contacts the default theorem1 design "
+    "asks ||F|| ||B||/||A|| = 2.5e4 (3.8e4 without the geometric terms, so not the contact "
+    "law's doing); the budget is 1e3",
 )
 def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None:
     """Ten times stiffer Allegro contacts: the default design stays within the gain budget
