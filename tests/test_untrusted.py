@@ -537,3 +537,92 @@ def test_a_subnormal_number_is_refused_where_the_scene_is_read(tmp_path: Path) -
     p.write_text(text.replace("stiffness: 1.0,", "stiffness: 5.0e-324,", 1))
     with pytest.raises(SceneError, match=r"^contacts\[0\]\.stiffness: got 5e-324, expected 0 or"):
         load_scene(p)
+
+
+def _chain(n: int, joint: str = "revolute") -> str:
+    links = "".join(
+        f'<link name="l{i}"><collision><geometry><box size="0.1 0.1 0.1"/></geometry>'
+        "</collision></link>"
+        for i in range(n)
+    )
+    joints = "".join(
+        f'<joint name="j{i}" type="{joint}"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        for i in range(n - 1)
+    )
+    return f'<robot name="c">{links}{joints}</robot>'
+
+
+@pytest.mark.parametrize(
+    ("n", "joint", "message"),
+    [
+        (102, "revolute", "101 degrees of freedom', expected at most 100 degrees of freedom"),
+        (501, "fixed", "501 links', expected at most 500 links"),
+    ],
+)
+def test_robot_size_is_bounded_before_pinocchio(
+    tmp_path: Path, n: int, joint: str, message: str
+) -> None:
+    """Robots larger than any real one are refused by the check, before Pinocchio (whose Data
+    took 8 GB for a 500-joint chain and whose parser crashed at 4,000 links): one line."""
+    import time
+
+    u = tmp_path / "big.urdf"
+    u.write_text(_chain(n, joint))
+    t0 = time.perf_counter()
+    with pytest.raises(RobotError, match=message):
+        load_robot(u, None, collision=True)
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_cycle_check_is_linear(tmp_path: Path) -> None:
+    """The cycle check walks each link once: 500 links and a cycle among the last ones."""
+    import time
+
+    text = _chain(400, "fixed").replace("</robot>", "")
+    text += '<joint name="back" type="fixed"><parent link="l399"/><child link="l0"/></joint>'
+    u = tmp_path / "cycle.urdf"
+    u.write_text(text + "</robot>")
+    t0 = time.perf_counter()
+    with pytest.raises(RobotError, match="cycle|root link"):
+        load_robot(u, None, collision=True)
+    assert time.perf_counter() - t0 < 2.0
+
+
+@pytest.mark.parametrize("bom", [True, False])
+def test_a_utf16_urdf_is_refused_unparsed(tmp_path: Path, bom: bool) -> None:
+    """A UTF-16 file would hide a DTD from the byte scan: it is refused as not UTF-8, with or
+    without a byte-order mark, before any XML parser reads it."""
+    dtd = '<!DOCTYPE r [<!ENTITY a "aaaaaaaa">]>'
+    text = f'<?xml version="1.0" encoding="UTF-16"?>{dtd}{robot_text()}'
+    u = tmp_path / "u16.urdf"
+    u.write_bytes(text.encode("utf-16" if bom else "utf-16-le"))
+    with pytest.raises(RobotError, match="expected a UTF-8 XML file"):
+        load_robot(u, None, collision=True)
+
+
+def test_ros_package_path_adds_no_mesh_folders(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """``ROS_PACKAGE_PATH`` names a folder outside the allowed ones that holds the mesh a
+    ``package://`` reference asks for: the robot does not load it (Pinocchio sees only the
+    allowed package folders), so it fails as a missing mesh instead of reading the outside
+    file."""
+    outside = tmp_path / "outside" / "pkg"
+    outside.mkdir(parents=True)
+    (outside / "m.stl").write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+        "endloop\nendfacet\nendsolid t\n"
+    )
+    here = tmp_path / "robot"
+    here.mkdir()
+    mesh = '<collision><geometry><mesh filename="package://pkg/m.stl"/></geometry></collision>'
+    u = here / "r.urdf"
+    u.write_text(robot_text(extra=f'<link name="extra">{mesh}</link>'
+                            '<joint name="je" type="fixed"><parent link="l1"/>'
+                            '<child link="extra"/></joint>'))
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "outside"))
+    try:
+        r = load_robot(u, None, collision=True)
+    except RobotError:
+        return  # refused: the outside mesh was not read
+    names = [g.name for g in r.geometries]
+    assert not any(n.startswith("extra") for n in names), names

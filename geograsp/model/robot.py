@@ -14,6 +14,7 @@ import contextlib
 import os
 import stat
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -145,6 +146,19 @@ class _Quiet:
         os.close(self.null)
 
 
+@contextlib.contextmanager
+def _no_ros_paths() -> Iterator[None]:
+    """Without ``ROS_PACKAGE_PATH`` and ``AMENT_PREFIX_PATH``: Pinocchio adds their folders to
+    the package folders it resolves ``package://`` meshes in, which would load meshes from
+    outside the folders :func:`check_urdf` allowed."""
+    keys = ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")
+    saved = {k: os.environ.pop(k) for k in keys if k in os.environ}
+    try:
+        yield
+    finally:
+        os.environ.update(saved)
+
+
 @lru_cache(maxsize=32)
 def _load_cached(
     urdf: str,
@@ -160,7 +174,7 @@ def _load_cached(
 
     check_urdf(Path(urdf), [Path(p) for p in pkgs])
     try:
-        with _Quiet():
+        with _Quiet(), _no_ros_paths():
             if collision:
                 model, cmodel = pin.buildModelsFromUrdf(
                     urdf, package_dirs=list(pkgs), geometry_types=pin.GeometryType.COLLISION

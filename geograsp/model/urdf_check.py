@@ -2,7 +2,10 @@
 
 URDFs are treated as untrusted input. A file is accepted only if:
 
-* it is at most :data:`MAX_URDF_BYTES` and decodes as UTF-8;
+* it is at most :data:`MAX_URDF_BYTES`, decodes as UTF-8 (no NUL bytes, no other declared
+  encoding: a UTF-16 file would hide a DTD from a byte scan) and has at most
+  :data:`MAX_LINKS` links and joints, :data:`MAX_DOFS` degrees of freedom and
+  :data:`MAX_GEOMETRIES` collision and visual elements, counted before Pinocchio sees it;
 * it declares no DTD (``<!DOCTYPE``) and no entity (``<!ENTITY``): URDFs never need them, and
   they are how billion-laughs and XXE attacks work, so they are refused rather than expanded;
 * it is well-formed XML with a ``<robot>`` root;
@@ -30,7 +33,18 @@ from pathlib import Path
 from geograsp.errors import RobotError
 
 MAX_URDF_BYTES = 50 * 1024 * 1024
+MAX_LINKS = 500
+"""Links (and joints) a URDF may have: real robots have tens to a few hundred; Pinocchio's
+parser takes time quadratic in a chain's length (1 s at 1,000 links, 8 s at 2,000) and crashed
+at 4,000."""
+MAX_GEOMETRIES = 2000
+"""Collision and visual elements a URDF may have."""
+MAX_DOFS = 100
+"""Degrees of freedom a URDF may have: Pinocchio's Data holds second-order derivative tensors
+of nv³ entries (0.6 GB at nv = 200); two arms with two 20-joint hands have about 60."""
+_DOFS = {"revolute": 1, "continuous": 1, "prismatic": 1, "planar": 3, "floating": 6}
 _DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+_DECLARED = re.compile(rb"""<\?xml[^>]*encoding\s*=\s*["']([^"']+)["']""", re.IGNORECASE)
 
 
 def _numbers(text: str | None, fld: str, n: int | None = None) -> list[float]:
@@ -106,6 +120,11 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
     if size > MAX_URDF_BYTES:
         raise RobotError("robot.urdf", f"{name} ({size} bytes)", f"at most {MAX_URDF_BYTES} bytes")
     data = path.read_bytes()
+    declared = _DECLARED.search(data[:200])
+    if b"\x00" in data or (
+        declared is not None and declared.group(1).lower() not in (b"utf-8", b"utf8", b"ascii")
+    ):
+        raise RobotError("robot.urdf", name, "a UTF-8 XML file")
     if _DTD.search(data):
         raise RobotError(
             "robot.urdf",
@@ -122,6 +141,22 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         raise RobotError("robot.urdf", f"{name}: {e}"[:120], "well-formed XML") from None
     if root.tag != "robot":
         raise RobotError("robot.urdf", f"{name}: root <{root.tag}>", "a <robot> root element")
+    for what, n, cap in (
+        ("links", len(root.findall("link")), MAX_LINKS),
+        ("joints", len(root.findall("joint")), MAX_LINKS),
+        (
+            "collision and visual elements",
+            sum(1 for e in root.iter() if e.tag in ("collision", "visual")),
+            MAX_GEOMETRIES,
+        ),
+        (
+            "degrees of freedom",
+            sum(_DOFS.get(str(j.get("type")), 0) for j in root.findall("joint")),
+            MAX_DOFS,
+        ),
+    ):
+        if n > cap:
+            raise RobotError("robot.urdf", f"{name}: {n} {what}", f"at most {cap} {what}")
     links: set[str] = set()
     for link in root.findall("link"):
         ln = link.get("name")
@@ -180,17 +215,21 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         if lim is not None:
             for k in ("lower", "upper", "effort", "velocity"):
                 _numbers(lim.get(k), f"{name}: joint '{jn}' limit {k}", 1)
-    # cycle check: walk up from every link
+    # cycle check: walk up from every link, each link walked once (linear in the links)
+    done: set[str] = set()
     for start in links:
-        seen = {start}
+        path_seen: set[str] = set()
         node = start
-        while node in parent_of:
-            node = parent_of[node]
-            if node in seen:
+        while node not in done:
+            if node in path_seen:
                 raise RobotError(
                     f"{name}: joint graph", f"a cycle through link '{node}'", "a tree of links"
                 )
-            seen.add(node)
+            path_seen.add(node)
+            if node not in parent_of:
+                break
+            node = parent_of[node]
+        done |= path_seen
     roots = [ln for ln in links if ln not in parent_of]
     if len(roots) != 1:
         raise RobotError(
@@ -198,4 +237,11 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         )
 
 
-__all__ = ["MAX_URDF_BYTES", "check_urdf", "resolve_resource"]
+__all__ = [
+    "MAX_DOFS",
+    "MAX_GEOMETRIES",
+    "MAX_LINKS",
+    "MAX_URDF_BYTES",
+    "check_urdf",
+    "resolve_resource",
+]
