@@ -584,7 +584,7 @@ def test_cycle_check_is_linear(tmp_path: Path) -> None:
     u = tmp_path / "cycle.urdf"
     u.write_text(text + "</robot>")
     t0 = time.perf_counter()
-    with pytest.raises(RobotError, match="cycle|root link"):
+    with pytest.raises(RobotError, match=r"cycle|root link"):
         load_robot(u, None, collision=True)
     assert time.perf_counter() - t0 < 2.0
 
@@ -616,9 +616,13 @@ def test_ros_package_path_adds_no_mesh_folders(tmp_path: Path, monkeypatch) -> N
     here.mkdir()
     mesh = '<collision><geometry><mesh filename="package://pkg/m.stl"/></geometry></collision>'
     u = here / "r.urdf"
-    u.write_text(robot_text(extra=f'<link name="extra">{mesh}</link>'
-                            '<joint name="je" type="fixed"><parent link="l1"/>'
-                            '<child link="extra"/></joint>'))
+    u.write_text(
+        robot_text(
+            extra=f'<link name="extra">{mesh}</link>'
+            '<joint name="je" type="fixed"><parent link="l1"/>'
+            '<child link="extra"/></joint>'
+        )
+    )
     monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "outside"))
     try:
         r = load_robot(u, None, collision=True)
