@@ -630,3 +630,46 @@ def test_ros_package_path_adds_no_mesh_folders(tmp_path: Path, monkeypatch) -> N
         return  # refused: the outside mesh was not read
     names = [g.name for g in r.geometries]
     assert not any(n.startswith("extra") for n in names), names
+
+
+def test_a_scheduler_address_that_is_not_dask_or_has_no_workers(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A scheduler without workers (the batch waited silently) and an HTTP server at the
+    scheduler address (its reply made distributed allocate 3 EiB, then the handshake hung) are
+    each one line naming --scheduler, within seconds, before any grasp runs. The HTTP case runs
+    the CLI in its own process: the abandoned handshake keeps distributed's event loop busy."""
+    pytest.importorskip("distributed")
+    import http.server
+    import threading
+    import time
+
+    from distributed import LocalCluster
+
+    from geograsp.pipeline.batch import execute, load_spec, run_batch
+
+    monkeypatch.setattr(execute, "WORKERS_TIMEOUT", 2.0)  # the default waits 10 s
+    spec_path = ROOT / "urdf/batches/allegro_cylinders.yaml"
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+        t0 = time.perf_counter()
+        with pytest.raises(InputError, match=r"expected a Dask scheduler with workers"):
+            run_batch(
+                load_spec(spec_path),
+                tmp_path / "w.parquet",
+                scheduler=cluster.scheduler_address,
+                limit=2,
+                quiet=True,
+            )
+        assert time.perf_counter() - t0 < 20
+    assert not (tmp_path / "w.parquet").exists()
+    srv = http.server.HTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    try:
+        addr = f"tcp://127.0.0.1:{srv.server_address[1]}"
+        t0 = time.perf_counter()
+        r = cli("batch", str(spec_path), "--out", str(tmp_path / "h.parquet"), "--scheduler", addr)
+        assert time.perf_counter() - t0 < 20
+    finally:
+        srv.shutdown()
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"--scheduler: got '{addr}', expected the address of a running Dask" in r.stderr

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -210,15 +211,53 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
+CONNECT_TIMEOUT = 5.0
+"""Seconds a Dask scheduler has to answer (distributed's own default is 30)."""
+WORKERS_TIMEOUT = 10.0
+"""Seconds a Dask scheduler has to show one worker before the batch is refused."""
+
+
 def _connect(address: str) -> Any:
-    """A Dask client on the scheduler at ``address``; an address that is malformed or where no
-    scheduler answers (within distributed's connect timeout) is the user's mistake."""
+    """A Dask client on the scheduler at ``address`` that has at least one worker. An address
+    that is malformed, where nothing answers within :data:`CONNECT_TIMEOUT`, where something
+    else answers (an HTTP server's reply is not Dask's protocol), or a scheduler without a
+    worker within :data:`WORKERS_TIMEOUT` is the user's mistake: one line, nothing run."""
+    import dask
+    from dask.utils import parse_timedelta
     from distributed import Client
 
+    def refuse(expected: str, e: BaseException | None = None) -> InputError:
+        reason = "" if e is None else str(e).splitlines()[0] if str(e) else type(e).__name__
+        return InputError("--scheduler", address, expected + (f" ({reason})" if reason else ""))
+
+    configured = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"))
+    timeout = min(CONNECT_TIMEOUT, configured or CONNECT_TIMEOUT)
+    # in a daemon thread with a deadline: a server that is not Dask (an HTTP server) can keep
+    # the handshake reading forever, past distributed's own connect timeout
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(address, timeout=timeout)
+        except BaseException as e:
+            box["error"] = e
+
+    th = threading.Thread(target=connect, daemon=True, name="geograsp-dask-connect")
+    th.start()
+    th.join(timeout + 2.0)
+    if "client" not in box:
+        e = box.get("error")
+        if e is None:
+            raise refuse(
+                f"the address of a running Dask scheduler (no answer within {timeout:g} s)"
+            )
+        raise refuse("the address of a running Dask scheduler", e) from None
+    client = box["client"]
     try:
-        return Client(address)
-    except (OSError, ValueError, TypeError) as e:
-        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise InputError(
-            "--scheduler", address, f"the address of a running Dask scheduler ({reason})"
+        client.wait_for_workers(1, timeout=WORKERS_TIMEOUT)
+    except Exception:
+        client.close()
+        raise refuse(
+            f"a Dask scheduler with workers (none joined within {WORKERS_TIMEOUT:g} s)"
         ) from None
+    return client
