@@ -673,3 +673,29 @@ def test_a_scheduler_address_that_is_not_dask_or_has_no_workers(
         srv.shutdown()
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert f"--scheduler: got '{addr}', expected the address of a running Dask" in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"object": 3}, "base: object"),
+        ({"object": {"shape": 5, "mass": 1}}, "base: object.shape"),
+        ({"object": {"pose": [1, 2], "mass": 1}}, "base: object.pose"),
+    ],
+)
+def test_a_base_scene_of_the_wrong_shape_is_one_line(
+    tmp_path: Path, change: dict[str, object], field: str
+) -> None:
+    """The generator reads the base's object, shape and pose before the scene is checked: a
+    wrong type there was an internal error (AttributeError); now it names the field."""
+    import yaml
+
+    data = yaml.safe_load((ROOT / "urdf/scenes/allegro_cylinder.yaml").read_text())
+    data["robot"].pop("urdf", None)
+    data.update(change)
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(data))
+    spec = tmp_path / "s.yaml"
+    spec.write_text("base: base.yaml\ncount: 2\nobject: {shape: cylinder, radius: [0.03, 0.04]}\n")
+    r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"{field}: got 'base.yaml: " in r.stderr and "expected a mapping" in r.stderr

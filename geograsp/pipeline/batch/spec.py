@@ -162,6 +162,15 @@ def load_spec(path: str | Path) -> BatchSpec:
     _, base_data = read_yaml_file(base, "base", "scene file", MAX_SCENE_BYTES, InputError)
     if not isinstance(base_data, dict):
         raise InputError("base", f"{base.name}: {type(base_data).__name__}", "a scene mapping")
+    # what the generator reads of the base before its scene is checked must be mappings
+    obj_base = base_data.get("object", {})
+    for fld, v in (
+        ("object", obj_base),
+        ("object.shape", obj_base.get("shape") if isinstance(obj_base, dict) else None),
+        ("object.pose", obj_base.get("pose") if isinstance(obj_base, dict) else None),
+    ):
+        if v is not None and not isinstance(v, dict):
+            raise InputError(f"base: {fld}", f"{base.name}: {type(v).__name__}", "a mapping")
     count = d.get("count")
     if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
         raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
