@@ -106,11 +106,19 @@ _REPR = reprlib.Repr()
 _REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 3, 6, 6, 50, 50
 
 
+class _Shown(str):
+    """A value's text for a message: shown as it is (an error message quotes ``repr`` of its
+    value, which would quote this text a second time)."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
 def _short(v: Any) -> Any:
     """A value for a message, at most 60 characters, built without expanding it (a nested
     alias structure is never walked whole: reprlib stops at depth 3 and 6 items a level)."""
     s = _REPR.repr(v)
-    return s if len(s) <= 60 else s[:57] + "..."
+    return _Shown(s if len(s) <= 60 else s[:57] + "...")
 
 
 def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> float:
