@@ -32,7 +32,9 @@ from pathlib import Path
 
 from geograsp.errors import RobotError
 
-MAX_URDF_BYTES = 50 * 1024 * 1024
+MAX_URDF_BYTES = 4 * 1024 * 1024
+"""Bytes a URDF may have: 20 times example-robot-data's largest (tiago_dual, 0.2 MB); a 49 MB
+one kept ``analyze --record`` busy 26 s and 600 MB (4 MB: 1.7 s, 260 MB)."""
 MAX_LINKS = 500
 """Links (and joints) a URDF may have: real robots have tens to a few hundred; Pinocchio's
 parser takes time quadratic in a chain's length (1 s at 1,000 links, 8 s at 2,000) and crashed
