@@ -648,7 +648,7 @@ def test_a_scheduler_address_that_is_not_dask_or_has_no_workers(
 
     from geograsp.pipeline.batch import execute, load_spec, run_batch
 
-    monkeypatch.setattr(execute, "WORKERS_TIMEOUT", 2.0)  # the default waits 10 s
+    monkeypatch.setattr(execute, "WORKERS_TIMEOUT", 1.0)  # the default waits 3 s
     spec_path = ROOT / "urdf/batches/allegro_cylinders.yaml"
     with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
         t0 = time.perf_counter()
@@ -668,7 +668,7 @@ def test_a_scheduler_address_that_is_not_dask_or_has_no_workers(
         addr = f"tcp://127.0.0.1:{srv.server_address[1]}"
         t0 = time.perf_counter()
         r = cli("batch", str(spec_path), "--out", str(tmp_path / "h.parquet"), "--scheduler", addr)
-        assert time.perf_counter() - t0 < 20
+        assert time.perf_counter() - t0 < 10  # 4 s of deadline, and the CLI's start
     finally:
         srv.shutdown()
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
@@ -699,3 +699,13 @@ def test_a_base_scene_of_the_wrong_shape_is_one_line(
     r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert f"{field}: got 'base.yaml: " in r.stderr and "expected a mapping" in r.stderr
+
+
+def test_a_scene_list_entry_that_is_a_device_is_refused_unread(tmp_path: Path) -> None:
+    """``scenes: [/dev/zero]`` was read whole for the spec's fingerprint (3 GB in 3 s): a scene
+    entry that exists but is not a regular file is one line naming it, before any grasp."""
+    spec = tmp_path / "s.yaml"
+    spec.write_text("scenes: [/dev/zero]\n")
+    r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"), timeout=20)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "scenes[0]: got '/dev/zero', expected a scene file (a regular file)" in r.stderr

@@ -211,10 +211,12 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-CONNECT_TIMEOUT = 5.0
-"""Seconds a Dask scheduler has to answer (distributed's own default is 30)."""
-WORKERS_TIMEOUT = 10.0
-"""Seconds a Dask scheduler has to show one worker before the batch is refused."""
+CONNECT_TIMEOUT = 2.0
+"""Seconds a Dask scheduler has to answer, unless ``distributed.comm.timeouts.connect`` is set
+to something other than distributed's default (30 s); a refusal stays within 5 s."""
+WORKERS_TIMEOUT = 3.0
+"""Seconds a Dask scheduler has to show one worker before the batch is refused (start the
+workers with the scheduler)."""
 
 
 def _connect(address: str) -> Any:
@@ -231,7 +233,7 @@ def _connect(address: str) -> Any:
         return InputError("--scheduler", address, expected + (f" ({reason})" if reason else ""))
 
     configured = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"))
-    timeout = min(CONNECT_TIMEOUT, configured or CONNECT_TIMEOUT)
+    timeout = CONNECT_TIMEOUT if not configured or configured == 30 else float(configured)
     # in a daemon thread with a deadline: a server that is not Dask (an HTTP server) can keep
     # the handshake reading forever, past distributed's own connect timeout
     box: dict[str, Any] = {}
@@ -244,7 +246,7 @@ def _connect(address: str) -> Any:
 
     th = threading.Thread(target=connect, daemon=True, name="geograsp-dask-connect")
     th.start()
-    th.join(timeout + 2.0)
+    th.join(timeout + 1.0)
     if "client" not in box:
         e = box.get("error")
         if e is None:

@@ -3,6 +3,7 @@ checked before any grasp runs."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -66,11 +67,19 @@ class BatchSpec:
 
         h = hashlib.sha256()
         if self.scenes:
+            from geograsp.model.fields import MAX_SCENE_BYTES
+
             for sc in self.scenes:
+                # only a regular file within the scene size limit is read (a scene-list entry
+                # /dev/zero was read whole: 3 GB in 3 s); any other fails its own row, and its
+                # name stands in
                 try:
-                    h.update(hashlib.sha256(sc.read_bytes()).digest())
-                except OSError:  # a missing scene fails its own row; its name stands in
-                    h.update(str(sc).encode())
+                    regular = sc.is_file() and sc.stat().st_size <= MAX_SCENE_BYTES
+                    with sc.open("rb") if regular else open(os.devnull, "rb") as fh:
+                        data = fh.read(MAX_SCENE_BYTES + 1) if regular else b""
+                except (OSError, ValueError):
+                    regular, data = False, b""
+                h.update(hashlib.sha256(data).digest() if regular else str(sc).encode())
         else:
             rules = {
                 "base": self.base_data,
@@ -143,9 +152,13 @@ def load_spec(path: str | Path) -> BatchSpec:
         sc = d["scenes"]
         if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
             raise InputError("scenes", repr(sc)[:60], "a non-empty list of scene file paths")
+        paths = tuple((base_dir / x).resolve() for x in sc)
+        for i, sp in enumerate(paths):  # a device or FIFO is never a scene (nor read)
+            if sp.exists() and not sp.is_file():
+                raise InputError(f"scenes[{i}]", str(sp), "a scene file (a regular file)")
         return BatchSpec(
             p.resolve(),
-            tuple((base_dir / x).resolve() for x in sc),
+            paths,
             None,
             {},
             len(sc),
