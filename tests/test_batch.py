@@ -319,6 +319,10 @@ def test_columns_and_simulation(tmp_path: Path) -> None:
     # (coordinated rigid-body motions): grasp 3 draws the second set
     by_set = {x["contact_set"]: x for x in rows if x["status"] == "ok"}
     assert by_set[0]["dim_coordinated"] == 0 and by_set[1]["dim_coordinated"] > 0
+    summary = summarize(rows, 1.0)
+    assert summary.force_closure == sum(bool(x["force_closure"]) for x in rows)
+    assert summary.outcomes is not None and sum(summary.outcomes.values()) == len(rows)
+    assert "in force closure" in summary.format() and "simulated: " in summary.format()
     for x in rows:
         assert x["outcome"] in ("held", "slipped", "separated", "diverged")
         assert x["force_closure"] == (x["grasp_margin_relative"] > 1e-6)

@@ -30,6 +30,11 @@ class Summary:
     evaluated: int | None = None
     """Grasps this run evaluated (the rest of ``total`` came from earlier runs); None when
     unknown (a summary of a table)."""
+    force_closure: int = 0
+    """Grasps whose preload balances the object inside every friction cone."""
+    outcomes: dict[str, int] | None = None
+    """Simulated grasps by outcome (held, slipped, separated, diverged); None without
+    simulation."""
 
     def format(self) -> str:
         """A readable summary."""
@@ -46,9 +51,13 @@ class Summary:
         lines = [
             f"{self.total} grasps: {self.ok} ok, {self.failed} failed; "
             f"{self.defective} defective, {self.h2_failures} with H2 failing, "
-            f"{self.repairs} with a proposed stiffness repair",
+            f"{self.repairs} with a proposed stiffness repair; {self.force_closure} in force "
+            "closure",
             f"{speed}; mean per stage [ms]: {stages}",
         ]
+        if self.outcomes:
+            told = ", ".join(f"{n} {k}" for k, n in self.outcomes.items())
+            lines.insert(1, f"simulated: {told}")
         for cause, n in sorted(self.failures_by_cause.items(), key=lambda kv: -kv[1]):
             lines.append(f"  failed ({n}): {cause}")
         return "\n".join(lines)
@@ -87,7 +96,18 @@ def summarize(rows: list[dict[str, Any]], rate: float, evaluated: int | None = N
         rate=rate,
         stage_means=means,
         evaluated=evaluated,
+        force_closure=sum(1 for r in ok if r.get("force_closure")),
+        outcomes=_outcomes(ok),
     )
+
+
+def _outcomes(ok: list[dict[str, Any]]) -> dict[str, int] | None:
+    """Counts of the simulated outcomes, in the order held, slipped, separated, diverged."""
+    got = [r["outcome"] for r in ok if r.get("outcome")]
+    if not got:
+        return None
+    order = ("held", "slipped", "separated", "diverged")
+    return {k: got.count(k) for k in order if k in got}
 
 
 def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
@@ -108,17 +128,35 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ("stiffness_repair_change", "repair: relative ΔK"),
         ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
         ("e_uc_max", "max ‖e_uc‖ (simulated)"),
+        ("grasp_margin_relative", "preload: smallest margin / μ f_n (≤ −1 at −1)"),
+        ("squeeze_margin_relative", "optimal squeeze: smallest margin / μ f_n"),
+        ("friction_margin_min_relative", "simulated: smallest margin / μ f_n"),
+        ("outcome", "simulated outcome"),
     ]
     whole_keys = {"dim_ker_JT", "dim_internal_forces", "dim_coordinated", "n_contacts"}
-    fig = Figure(figsize=(16, 7), dpi=90)
-    axes = fig.subplots(2, 4)
+    margin_keys = {
+        "grasp_margin_relative",
+        "squeeze_margin_relative",
+        "friction_margin_min_relative",
+    }
+    fig = Figure(figsize=(16, 10.5), dpi=90)
+    axes = fig.subplots(3, 4)
     for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
         vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
-        if vals:
+        if k == "outcome" and vals:  # categorical: one bar per outcome
+            counts_by = _outcomes([r for r in rows if r.get("status") == "ok"]) or {}
+            ax.bar(list(counts_by), list(counts_by.values()), color="#4477aa")
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.set_ylabel("grasps")
+        elif vals:
             x = np.asarray(vals, dtype=float)
+            if k in margin_keys:  # relative margins: [−1, 1], a violation beyond −1 at −1
+                x = np.clip(x, -1.0, 1.0)
             whole = k in whole_keys and np.ptp(x) <= 60
             # whole-number columns (dimensions, counts): one bar per value
             bins: Any = np.arange(x.min() - 0.5, x.max() + 1.5) if whole else 30
+            if k in margin_keys:
+                bins = np.linspace(-1.0, 1.0, 41)
             counts, edges = np.histogram(x, bins=bins)
             ax.stairs(counts, edges, fill=True, color="#4477aa")
             ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of grasps
@@ -131,6 +169,8 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
             if any(r.get("status") == "ok" for r in rows):
                 why = {
                     "e_uc_max": "not simulated (--simulate)",
+                    "friction_margin_min_relative": "not simulated (--simulate)",
+                    "outcome": "not simulated (--simulate)",
                     "stiffness_repair_change": "no repair: H2 held in every grasp",
                 }.get(k, why)
             ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
@@ -140,6 +180,6 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.grid(alpha=0.3)
     n_ok = sum(1 for r in rows if r.get("status") == "ok")
     fig.suptitle(f"{len(rows)} grasps ({n_ok} ok)")
-    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.06, top=0.9, wspace=0.25, hspace=0.35)
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.05, top=0.93, wspace=0.25, hspace=0.4)
     fig.savefig(path)
     return path
