@@ -17,21 +17,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from corpus import chain_urdf  # noqa: E402  (the tests' own builders of bad inputs)
+
 PLANAR = (ROOT / "urdf/scenes/planar_squeeze.yaml").read_text()
-
-
-def _chain(n: int, joint: str) -> str:
-    links = "".join(
-        f'<link name="l{i}"><collision><geometry><box size="0.1 0.1 0.1"/></geometry>'
-        "</collision></link>"
-        for i in range(n)
-    )
-    joints = "".join(
-        f'<joint name="j{i}" type="{joint}"><parent link="l{i}"/><child link="l{i + 1}"/>'
-        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-        for i in range(n - 1)
-    )
-    return f'<robot name="c">{links}{joints}</robot>'
 
 
 def _scene_with_urdf(d: Path, name: str, urdf_text: str | bytes) -> list[str]:
@@ -51,8 +40,10 @@ def _cases(d: Path, http_port: int) -> dict[str, Callable[[], list[str]]]:
         "URDF of 49 MB": lambda: _scene_with_urdf(
             d, "big", "<!-- " + "x" * (48 << 20) + " -->\n" + big
         ),
-        "URDF chain of 4,000 links": lambda: _scene_with_urdf(d, "long", _chain(4000, "fixed")),
-        "URDF of 500 revolute joints": lambda: _scene_with_urdf(d, "dofs", _chain(500, "revolute")),
+        "URDF chain of 4,000 links": lambda: _scene_with_urdf(d, "long", chain_urdf(4000, "fixed")),
+        "URDF of 500 revolute joints": lambda: _scene_with_urdf(
+            d, "dofs", chain_urdf(500, "revolute")
+        ),
         "URDF in UTF-16 with a DTD": lambda: _scene_with_urdf(
             d,
             "u16",

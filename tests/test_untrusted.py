@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from corpus import chain_urdf
 
 from geograsp.errors import InputError, RobotError, SceneError
 from geograsp.model import build_model, load_scene, parse_scene
@@ -539,20 +540,6 @@ def test_a_subnormal_number_is_refused_where_the_scene_is_read(tmp_path: Path) -
         load_scene(p)
 
 
-def _chain(n: int, joint: str = "revolute") -> str:
-    links = "".join(
-        f'<link name="l{i}"><collision><geometry><box size="0.1 0.1 0.1"/></geometry>'
-        "</collision></link>"
-        for i in range(n)
-    )
-    joints = "".join(
-        f'<joint name="j{i}" type="{joint}"><parent link="l{i}"/><child link="l{i + 1}"/>'
-        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-        for i in range(n - 1)
-    )
-    return f'<robot name="c">{links}{joints}</robot>'
-
-
 @pytest.mark.parametrize(
     ("n", "joint", "message"),
     [
@@ -568,7 +555,7 @@ def test_robot_size_is_bounded_before_pinocchio(
     import time
 
     u = tmp_path / "big.urdf"
-    u.write_text(_chain(n, joint))
+    u.write_text(chain_urdf(n, joint))
     t0 = time.perf_counter()
     with pytest.raises(RobotError, match=message):
         load_robot(u, None, collision=True)
@@ -579,7 +566,7 @@ def test_cycle_check_is_linear(tmp_path: Path) -> None:
     """The cycle check walks each link once: 500 links and a cycle among the last ones."""
     import time
 
-    text = _chain(400, "fixed").replace("</robot>", "")
+    text = chain_urdf(400, "fixed").replace("</robot>", "")
     text += '<joint name="back" type="fixed"><parent link="l399"/><child link="l0"/></joint>'
     u = tmp_path / "cycle.urdf"
     u.write_text(text + "</robot>")
