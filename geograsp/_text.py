@@ -6,6 +6,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 
+def finite_or_none(x: float) -> float | None:
+    """``x`` as a JSON number, or None (null) for NaN and ±inf (JSON has neither)."""
+    return float(x) if np.isfinite(x) else None
+
+
 def format_spectrum(eigenvalues: ArrayLike, digits: int = 4) -> str:
     """A spectrum as people write it: ``-4 (×2), -1 ± 1j, -0.5``.
 

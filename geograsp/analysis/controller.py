@@ -98,18 +98,22 @@ def _sorted(ev: Array) -> Array:
     return ev[np.lexsort((ev.imag, ev.real))]
 
 
-def squeeze_reach(lin: LinearModel, W: Array) -> Array:
+def squeeze_reach(lin: LinearModel, W: Array, P_NG: Array | None = None) -> Array:
     r""":math:`C = M M_h^{-1} M^T` (r × r, symmetric positive semidefinite) with
     :math:`M = W^T P_{NG} K J`: the tracked internal force a joint deflection makes, weighed in
     the robot's kinetic-energy metric. A squeeze ``y`` needs at least the deflection
     :math:`\|\delta q\|_{M_h} = \sqrt{y^T C^{-1} y}` [√(kg)·m]; a direction the joints reach
-    only through a weak lever has a small eigenvalue of ``C``."""
-    M = W.T @ (internal_force_projector(lin.G, lin.K) @ (lin.K @ lin.J))
+    only through a weak lever has a small eigenvalue of ``C``. ``P_NG``: the projector onto
+    ker G along im(K Gᵀ) when the analysis has it (computed here otherwise)."""
+    P = internal_force_projector(lin.G, lin.K) if P_NG is None else P_NG
+    M = W.T @ (P @ (lin.K @ lin.J))
     C = M @ np.linalg.solve(lin.Mh, M.T)
     return np.asarray(0.5 * (C + C.T))
 
 
-def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
+def reference_direction(
+    lin: LinearModel, W: Array, inward: Array, reach: Array | None = None
+) -> Array:
     r"""Unit squeeze direction in the tracked coordinates ``y = Wᵀ e_ti``: the internal force the
     joints make when each closes in proportion to how much it adds to the inward squeeze.
 
@@ -122,10 +126,11 @@ def reference_direction(lin: LinearModel, W: Array, inward: Array) -> Array:
     value ``σ`` of ``M`` enters as ``σ²``): on the Allegro grasp the projection needs 0.30 rad of
     joint deflection a newton, this direction 0.045 rad. It is the projection itself when one
     internal force is reachable (the paper's case), and unit-consistent (``M_h`` weighs joints
-    in [kg·m²] and [kg] alike). Falls back to the projection when ``M`` is zero."""
+    in [kg·m²] and [kg] alike). Falls back to the projection when ``M`` is zero. ``reach``:
+    :func:`squeeze_reach` when the caller has it."""
     y = W.T @ inward
     if W.shape[1]:
-        C = squeeze_reach(lin, W)
+        C = squeeze_reach(lin, W) if reach is None else reach
         reach = C @ y
         if np.linalg.norm(reach) > 1e-12 * np.linalg.norm(C, 2) * float(np.linalg.norm(y)):
             y = reach

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geograsp._text import finite_or_none
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.controller import reference_direction, squeeze_reach
 from geograsp.analysis.linear import LinearModel
@@ -71,15 +72,11 @@ class Squeeze:
     def to_json(self) -> dict[str, object]:
         """The ``squeeze`` document of ``analyze --json`` (``max_along_reference``: null when
         unlimited; margins null without friction-limited contacts)."""
-
-        def num(x: float) -> float | None:
-            return float(x) if math.isfinite(x) else None
-
         return {
             "reference": self.reference.tolist(),
-            "margin_relative": num(self.margin_relative),
-            "max_along_reference": num(self.max_along_reference),
-            "preload_margin_relative": num(self.preload_margin_relative),
+            "margin_relative": finite_or_none(self.margin_relative),
+            "max_along_reference": finite_or_none(self.max_along_reference),
+            "preload_margin_relative": finite_or_none(self.preload_margin_relative),
             "bound": self.magnitude,
             "direction": self.direction.tolist(),
             "limiting_contact": self.limiting_contact,
@@ -128,8 +125,9 @@ def grasp_squeeze(
     W = a.internal.basis
     if not W.shape[1]:
         return optimal_squeeze(W, gm.t_o, gm.cones(), np.zeros(gm.t), bound)
-    d = W @ reference_direction(lin, W, gm.inward())
-    return optimal_squeeze(W, gm.t_o, gm.cones(), d, bound, squeeze_reach(lin, W))
+    C = squeeze_reach(lin, W, a.internal.P_NG)  # the direction and the deflection bound's
+    d = W @ reference_direction(lin, W, gm.inward(), C)
+    return optimal_squeeze(W, gm.t_o, gm.cones(), d, bound, C)
 
 
 def optimal_squeeze(

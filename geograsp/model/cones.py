@@ -35,6 +35,8 @@ from geograsp.model.geometry import Contact
 
 Array = np.ndarray
 
+_ZERO = np.zeros(1)
+
 
 @dataclass(frozen=True)
 class Cones:
@@ -103,11 +105,20 @@ class Cones:
 
     def parts(self, t: Array) -> tuple[Array, Array]:
         """``(f_n, ‖(f_t, μ m / μ_t)‖)`` of each limited contact [N]; ``t`` may be (..., T)."""
-        te = np.concatenate([t, np.zeros((*t.shape[:-1], 1))], axis=-1)
-        fn = te[..., self.normal]
-        ft = te[..., self.tangent]
-        m = te[..., self.torsion] * self.torsion_scale
-        return fn, np.sqrt(np.einsum("...k,...k->...", ft, ft) + m * m)
+        fn, ft2 = self.squared_parts(t)
+        return fn, np.sqrt(ft2)
+
+    def squared_parts(self, t: Array) -> tuple[Array, Array]:
+        """``(f_n, ‖(f_t, μ m / μ_t)‖²)`` of each limited contact [N, N²] (no square root: the
+        contact law's all-inside test compares squares)."""
+        if t.ndim == 1:  # one sample, on the plant's hot path: plain indexing
+            te = np.concatenate((t, _ZERO))
+            ft, fn, m = te[self.tangent], te[self.normal], te[self.torsion]
+        else:
+            te = np.concatenate([t, np.zeros((*t.shape[:-1], 1))], axis=-1)
+            ft, fn, m = te[..., self.tangent], te[..., self.normal], te[..., self.torsion]
+        m = m * self.torsion_scale
+        return fn, (ft * ft).sum(axis=-1) + m * m
 
     def margins(self, t: Array) -> tuple[Array, Array]:
         """Per contact of the list (NaN where unlimited): friction margin ``μ f_n (1 − λ)`` [N]

@@ -123,12 +123,8 @@ class ContactLaw:
         separated)."""
         cn = self.cones
         state = np.zeros(len(self.contact_rows), dtype=np.int8)
-        te = np.concatenate((t, _ZERO))
-        fn = te[cn.normal]
+        fn, ft2 = cn.squared_parts(t)
         fn_el = elastic[cn.normal]  # every limited contact has a real normal row
-        ftv = te[cn.tangent]
-        m = te[cn.torsion] * cn.torsion_scale
-        ft2 = (ftv * ftv).sum(axis=1) + m * m
         # the common case first: every contact pressing and inside its limit surface
         inside = (fn_el > 0.0) & (fn > 0.0) & (ft2 <= (cn.mu * fn) ** 2)
         if inside.all():
@@ -143,7 +139,7 @@ class ContactLaw:
         slipping = (lam > 1.0) & ~apart
         if not (apart.any() or slipping.any()):
             return t, state, None
-        out = te.copy()
+        out = np.concatenate((t, _ZERO))
         out[cn.normal] = fn
         scale = np.ones_like(fn)
         scale[slipping] = 1.0 / lam[slipping]

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from geograsp._text import finite_or_none
 from geograsp.analysis.linear import LinearModel
 from geograsp.model.grasp import GraspModel
 
@@ -73,10 +74,6 @@ def model_to_json(gm: GraspModel, geometric: bool = False) -> dict[str, Any]:
     }
 
 
-def _num(x: float) -> float | None:
-    return float(x) if np.isfinite(x) else None
-
-
 def grasp_forces_to_json(gm: GraspModel) -> dict[str, Any]:
     """The ``grasp_forces`` document (``model --json`` and ``analyze --json``): the verdict,
     the smallest relative friction margin and the preload per contact (force rows)."""
@@ -85,9 +82,9 @@ def grasp_forces_to_json(gm: GraspModel) -> dict[str, Any]:
     return {
         "force_closure": f.force_closure,
         "reason": f.reason,
-        "margin_relative": _num(f.margin_relative_min),
-        "margins_relative": [_num(x) for x in f.margin_relative],
-        "margins": [_num(x) for x in f.margin],
+        "margin_relative": finite_or_none(f.margin_relative_min),
+        "margins_relative": [finite_or_none(x) for x in f.margin_relative],
+        "margins": [finite_or_none(x) for x in f.margin],
         "preload": [f.preload[k[i] : k[i + 1]].tolist() for i in range(len(gm.contacts))],
         "normal_force_bounds": [f.f_min, f.f_max],
         "moment_length": f.length,

@@ -92,9 +92,7 @@ def _holding(gm: GraspModel, ts: Array, state: Array | None, du: Array) -> _Hold
     """Margins of the force samples ``ts``; ``state`` from the plant, or (linear plant) from
     where the forces leave the cones; ``du`` the object displacement (samples × 2: translation
     [m], rotation [rad])."""
-    from geograsp.model.cones import Cones
-
-    cones = Cones.of(gm.contacts, gm.d == 3)
+    cones = gm.cones()
     margin, rel = cones.margins(ts)
     if state is None:
         state = np.zeros(margin.shape, dtype=np.int8)

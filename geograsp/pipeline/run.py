@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from geograsp._text import finite_or_none
 from geograsp.analysis.analyze import GraspAnalysis, analyze
 from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
@@ -87,10 +88,6 @@ def run_scene(
     return Run(gm, a, ctrl, sim, size, sq)
 
 
-def _f(x: float) -> float | None:
-    return None if not math.isfinite(x) else float(x)
-
-
 def controller_to_json(c: Controller) -> dict[str, Any]:
     """The ``controller`` document of ``geograsp simulate --json``."""
     dec = c.kind == "decoupled"
@@ -121,12 +118,12 @@ def run_to_json(run: Run) -> dict[str, Any]:
         "squeeze": run.reference,
         "squeeze_mode": "value" if run.squeeze is None else "auto",
         "metrics": {
-            "e_ti_final_norm": _f(m.e_ti_final_norm),
-            "tracking_error": _f(m.tracking_error),
-            "settling_time": _f(m.settling_time),
-            "e_uc_max": _f(m.e_uc_max),
-            "e_uc_final": _f(m.e_uc_final),
-            "tau_peak": _f(m.tau_peak),
+            "e_ti_final_norm": finite_or_none(m.e_ti_final_norm),
+            "tracking_error": finite_or_none(m.tracking_error),
+            "settling_time": finite_or_none(m.settling_time),
+            "e_uc_max": finite_or_none(m.e_uc_max),
+            "e_uc_final": finite_or_none(m.e_uc_final),
+            "tau_peak": finite_or_none(m.tau_peak),
             "diverged_at": m.diverged_at,
             "outcome": m.outcome,
             "first_loss": None
@@ -137,12 +134,12 @@ def run_to_json(run: Run) -> dict[str, Any]:
                 "time": m.first_loss.time,
                 "state": m.first_loss.state,
             },
-            "friction_margin_min": _f(m.friction_margin_min),
-            "friction_margin_min_relative": _f(m.friction_margin_min_relative),
+            "friction_margin_min": finite_or_none(m.friction_margin_min),
+            "friction_margin_min_relative": finite_or_none(m.friction_margin_min_relative),
             "friction_margin_min_contact": m.friction_margin_min_contact,
             "friction_margin_min_time": m.friction_margin_min_time,
-            "object_translation_max": _f(m.object_translation_max),
-            "object_rotation_max": _f(m.object_rotation_max),
+            "object_translation_max": finite_or_none(m.object_translation_max),
+            "object_rotation_max": finite_or_none(m.object_rotation_max),
         },
     }
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from geograsp._text import finite_or_none
 from geograsp.errors import GeograspError
 from geograsp.pipeline.batch.generate import _close_joints, generate
 from geograsp.pipeline.batch.spec import BatchSpec
@@ -69,9 +70,9 @@ def evaluate(
         f = gm.forces
         row.update(
             force_closure=f.force_closure,
-            grasp_margin_relative=_num(f.margin_relative_min),
-            squeeze_margin_relative=_num(sq.margin_relative),
-            squeeze_max_along_reference=_num(sq.max_along_reference),
+            grasp_margin_relative=finite_or_none(f.margin_relative_min),
+            squeeze_margin_relative=finite_or_none(sq.margin_relative),
+            squeeze_max_along_reference=finite_or_none(sq.max_along_reference),
         )
         row.update(
             dim_ker_J=cl.dim_ker_J,
@@ -118,9 +119,9 @@ def evaluate(
             row.update(
                 plant=plant,
                 outcome=m.outcome,
-                friction_margin_min_relative=_num(m.friction_margin_min_relative),
-                object_translation_max=_num(m.object_translation_max),
-                object_rotation_max=_num(m.object_rotation_max),
+                friction_margin_min_relative=finite_or_none(m.friction_margin_min_relative),
+                object_translation_max=finite_or_none(m.object_translation_max),
+                object_rotation_max=finite_or_none(m.object_rotation_max),
                 e_ti_final_norm=m.e_ti_final_norm,
                 tracking_error=m.tracking_error,
                 settling_time=None if math.isnan(m.settling_time) else m.settling_time,
@@ -156,11 +157,6 @@ def evaluate(
     for k, v in times.items():
         row[f"t_{k}"] = v
     return row
-
-
-def _num(x: float) -> float | None:
-    """A float column value: None for NaN and ±inf (null in the table)."""
-    return float(x) if math.isfinite(x) else None
 
 
 def run_chunk(
