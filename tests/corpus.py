@@ -1,6 +1,13 @@
-"""Builders of bad inputs shared by the untrusted-input tests and bench/bench_untrusted.py."""
+"""Builders shared by tests and benches: bad inputs (the untrusted-input tests and
+bench/bench_untrusted.py) and closed-form grasps."""
 
 from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from geograsp.model.grasp import GraspModel
 
 
 def chain_urdf(n: int, joint: str = "revolute") -> str:
@@ -17,3 +24,23 @@ def chain_urdf(n: int, joint: str = "revolute") -> str:
         for i in range(n - 1)
     )
     return f'<robot name="c">{links}{joints}</robot>'
+
+
+def pinch_model(W: float, mu: float, cap: float | None = None) -> GraspModel:
+    """The paper's planar robot as a two-finger pinch: normals ±x, friction μ, a weight W along
+    −y, squeeze 0.5 N and, unless None, ``max_normal_force: cap`` (a closed-form case)."""
+    import yaml
+
+    from geograsp.model import build_model, parse_scene
+
+    path = Path(__file__).resolve().parents[1] / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["object"]["wrench"] = [0.0, -W, 0.0, 0.0, 0.0, 0.0]
+    data["squeeze"] = 0.5
+    if cap is not None:
+        data["max_normal_force"] = cap
+    for c, n in zip(data["contacts"], ([1.0, 0, 0], [-1.0, 0, 0]), strict=True):
+        del c["axes"]
+        c["normal"] = n
+        c["friction"] = mu
+    return build_model(parse_scene(data, path))

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from corpus import pinch_model
 
 from geograsp.errors import GeograspError, RobotError, SceneError
 from geograsp.model import build_model, load_scene, parse_scene
@@ -126,26 +127,12 @@ def test_two_finger_pinch_margin_equals_its_closed_form() -> None:
     along −y. By symmetry each tangential force is W/2, so the best smallest relative margin
     with normal forces at most f̄ is 1 − W / (2 μ f̄) (at f_n = f̄ on both), from the default
     cap 4 max(squeeze, W) or a stated one."""
-    import yaml
-
-    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
-    data = yaml.safe_load(path.read_text())
     W, mu = 2.0, 0.5
-    data["object"]["wrench"] = [0.0, -W, 0.0, 0.0, 0.0, 0.0]
-    data["squeeze"] = 0.5
-    for c, n in zip(data["contacts"], ([1.0, 0, 0], [-1.0, 0, 0]), strict=True):
-        del c["axes"]
-        c["normal"] = n
-        c["friction"] = mu
     for cap, expect_cap in ((None, 4 * W), (3.0, 3.0)):
-        if cap is not None:
-            data["max_normal_force"] = cap
-        gm = build_model(parse_scene(data, path))
-        f = gm.forces
+        f = pinch_model(W, mu, cap).forces
         assert f.force_closure and f.f_max == expect_cap
         assert f.margin_relative_min == pytest.approx(1 - W / (2 * mu * expect_cap), abs=1e-6)
-    data["max_normal_force"] = 1.0  # μ f̄ = W/4 per finger: W/2 each cannot be carried
-    gm = build_model(parse_scene(data, path))
+    gm = pinch_model(W, mu, 1.0)  # μ f̄ = W/4 per finger: W/2 each cannot be carried
     assert not gm.forces.force_closure
     assert "needs a normal force above max_normal_force = 1 N" in str(gm.forces.reason)
     assert gm.forces.margin_relative_min < 0  # the least-violating balance, reported

@@ -11,11 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from corpus import pinch_model
 
 from geograsp.analysis.analyze import analyze
 from geograsp.analysis.controller import reference_direction, squeeze_reach
 from geograsp.analysis.squeeze import grasp_squeeze, max_along
-from geograsp.model import build_model, load_scene, parse_scene
+from geograsp.model import build_model, load_scene
 from geograsp.model.grasp import GraspModel
 from geograsp.pipeline.cli import main
 
@@ -28,29 +29,13 @@ def models() -> dict[str, GraspModel]:
     return {p.stem: build_model(load_scene(p)) for p in SCENES}
 
 
-def _pinch(W: float, mu: float, cap: float) -> GraspModel:
-    """The paper's planar robot as a pinch: normals ±x, friction μ, weight W along −y."""
-    import yaml
-
-    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
-    data = yaml.safe_load(path.read_text())
-    data["object"]["wrench"] = [0.0, -W, 0.0, 0.0, 0.0, 0.0]
-    data["squeeze"] = 0.5
-    data["max_normal_force"] = cap
-    for c, n in zip(data["contacts"], ([1.0, 0, 0], [-1.0, 0, 0]), strict=True):
-        del c["axes"]
-        c["normal"] = n
-        c["friction"] = mu
-    return build_model(parse_scene(data, path))
-
-
 def test_pinch_squeeze_equals_its_closed_form() -> None:
     """The pinch's one reachable internal force presses both fingers equally: a squeeze of size
     s adds s/√2 to each normal force and leaves the tangential W/2, so the best margin within s
     is 1 − W / (2 μ (f̄ + s/√2)); inward it never leaves the cones (no limit); outward it
     does when a finger's normal force reaches W / (2 μ), at σ = √2 (f̄ − W / (2μ))."""
     W, mu, cap, s = 2.0, 0.5, 3.0, 0.8
-    gm = _pinch(W, mu, cap)
+    gm = pinch_model(W, mu, cap)
     lin = gm.linearize()
     a = analyze(lin, [c.rows for c in gm.contacts])
     assert a.internal.dim == 1
