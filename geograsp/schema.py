@@ -131,6 +131,34 @@ class Auto(_Strict):
     auto: AutoContacts
 
 
+class SensorNoise(_Strict):
+    """Standard deviations of the sensor channels and the filter's process noise."""
+
+    joint_position: Positive = Field(1e-4, description="[rad or m] per joint")
+    joint_velocity: Positive = Field(1e-2, description="[rad/s or m/s] per joint")
+    force: Positive = Field(0.05, description="[N] per contact-force row")
+    moment: Positive = Field(1e-3, description="[N·m] per contact-moment row")
+    object_position: Positive = Field(1e-3, description="[m] per coordinate")
+    object_rotation: Positive = Field(1e-2, description="[rad] per coordinate")
+    joint_acceleration: Positive = Field(
+        1.0, description="unmodelled joint accelerations [rad/s² or m/s²] (process noise)"
+    )
+    object_acceleration: Positive = Field(1e-1, description="unmodelled [m/s²] (process noise)")
+    object_angular_acceleration: Positive = Field(
+        1.0, description="unmodelled [rad/s²] (process noise)"
+    )
+
+
+SensorSet = Literal["full", "joints", "joints+forces", "joints+object_pose"]
+
+
+class Sensors(_Strict):
+    """What the robot measures: the controllers then act on an observer's estimate."""
+
+    set: SensorSet = Field("full", description="full | joints | joints+forces | joints+object_pose")
+    noise: SensorNoise | None = None
+
+
 class Scene(_Strict):
     """A geograsp scene file."""
 
@@ -145,6 +173,9 @@ class Scene(_Strict):
     )
     point_tolerance: Positive = Field(
         0.005, description="how far a given point may be from its link [m]"
+    )
+    sensors: SensorSet | Sensors = Field(
+        "full", description="the default sensor set of simulate (a name or {set, noise})"
     )
 
 

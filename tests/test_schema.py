@@ -29,6 +29,8 @@ SCENE_MODELS: dict[str, type[BaseModel]] = {
     "contacts[]": sc.Contact,
     "contacts": sc.Auto,
     "contacts.auto": sc.AutoContacts,
+    "sensors": sc.Sensors,
+    "sensors.noise": sc.SensorNoise,
 }
 SPEC_MODELS: dict[str, type[BaseModel]] = {
     "": sc.BatchSpec,

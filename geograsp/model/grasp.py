@@ -110,6 +110,10 @@ class GraspModel(GraspDimensions):
         """The friction limits of the contacts (:class:`geograsp.model.cones.Cones`)."""
         return Cones.of(self.contacts, self.planar)
 
+    def moment_rows(self) -> Array:
+        """t booleans: which contact-force rows are moments [N·m] (torsion, rolling)."""
+        return np.concatenate([np.abs(c.directions[:, 3:]).sum(axis=1) > 0 for c in self.contacts])
+
     def inward(self) -> Array:
         """t rows of unit forces pushing every contact into the object (its normal, or towards
         the object origin for contacts with explicit axes) [N]."""

@@ -119,6 +119,7 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
             "max_normal_force", max_normal, f"a force no smaller than squeeze ({squeeze} N)"
         )
     tol = top.number("point_tolerance", 0.005, positive=True)
+    sensors, noise = _sensors(top)
     return Scene(
         path=path,
         text=text,
@@ -130,7 +131,35 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
         squeeze=squeeze,
         point_tolerance=tol,
         max_normal_force=max_normal,
+        sensors=sensors,
+        sensor_noise=noise,
     )
+
+
+def _sensors(top: _Node) -> tuple[str, tuple[tuple[str, float], ...]]:
+    """``sensors``: a set name, or ``{set: NAME, noise: {channel: σ}}``."""
+    from geograsp.analysis.sensors import SENSOR_SETS, NoiseLevels
+
+    if not top.has("sensors"):
+        return "full", ()
+    v = top.get("sensors")
+    if isinstance(v, str):
+        node_set, noise = v, None
+    elif isinstance(v, dict):
+        sn = top.node("sensors", SCENE_KEYS["sensors"])
+        node_set = sn.string("set", SENSOR_SETS, "full")
+        noise = sn.get("noise")
+        if noise is not None and not isinstance(noise, dict):
+            raise SceneError("sensors.noise", _short(noise), "a mapping channel → σ")
+        if noise is not None:
+            check_keys(noise, "sensors.noise", SCENE_KEYS["sensors.noise"])
+    else:
+        raise SceneError("sensors", _short(v), f"one of {', '.join(SENSOR_SETS)} or a mapping")
+    if node_set not in SENSOR_SETS:
+        raise SceneError("sensors", node_set, " | ".join(SENSOR_SETS))
+    levels = NoiseLevels.of(noise)
+    given = tuple((str(k), float(getattr(levels, str(k)))) for k in (noise or {}))
+    return node_set, given
 
 
 def _line_points(v: Any, fld: str) -> int:

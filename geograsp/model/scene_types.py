@@ -125,6 +125,10 @@ class Scene:
     point_tolerance: float = field(default=0.005)
     max_normal_force: float | None = None
     """Upper bound on every normal force of the preload [N]; None: 4 max(squeeze, ‖f_ext‖)."""
+    sensors: str = "full"
+    """The controllers' default sensor set (:data:`geograsp.analysis.sensors.SENSOR_SETS`)."""
+    sensor_noise: tuple[tuple[str, float], ...] = ()
+    """Noise levels given in the scene (``sensors.noise``), the others default."""
 
     @property
     def d(self) -> int:

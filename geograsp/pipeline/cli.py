@@ -69,6 +69,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     doc["squeeze"] = sq.to_json()
     links = [c.link for c in gm.contacts]
     text = format_grasp_forces(gm) + "\n" + sq.summary(links) + "\n" + format_analysis(a)
+    if args.sensors is not None:
+        from geograsp.analysis.sensors import detectability
+        from geograsp.pipeline.run import scene_sensors
+
+        det = detectability(lin, scene_sensors(gm, lin, args.sensors))
+        doc["detectability"] = det.to_json()
+        text += "\n" + det.summary()
     if args.repair and a.repair is not None and a.repair.K is not None:
         from geograsp.analysis.analyze import repaired_model
 
@@ -88,7 +95,7 @@ def _numbers(text: str, flag: str) -> np.ndarray:
         raise InputError(flag, text, "comma-separated numbers") from None
 
 
-def _poles(text: str | None) -> np.ndarray | None:
+def _poles(text: str | None, flag: str = "--poles") -> np.ndarray | None:
     from geograsp.errors import InputError
 
     if text is None:
@@ -98,7 +105,7 @@ def _poles(text: str | None) -> np.ndarray | None:
         try:
             out.append(complex(item.replace("i", "j")))
         except ValueError:
-            raise InputError("--poles", item, "numbers like -1, -2.5, -1+2j") from None
+            raise InputError(flag, item, "numbers like -1, -2.5, -1+2j") from None
     return np.array(out)
 
 
@@ -119,6 +126,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         geometric=True if args.geometric else None,
         wrench=None if args.wrench is None else _numbers(args.wrench, "--wrench"),
         progress=sys.stderr.isatty(),
+        sensors=args.sensors,
+        observer_poles=_poles(args.observer_poles, "--observer-poles"),
+        noise=args.noise,
+        estimate_error=args.estimate_error,
+        seed=args.seed,
     )
     if record is not None:
         from geograsp.pipeline.record import write_recording

@@ -6,6 +6,10 @@ from __future__ import annotations
 import argparse
 from typing import Any, NoReturn
 
+SENSOR_SETS = ("full", "joints", "joints+forces", "joints+object_pose")
+"""``--sensors`` (:data:`geograsp.analysis.sensors.SENSOR_SETS`, repeated here so that
+``--help`` does not import numpy; a test checks they are equal)."""
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
@@ -115,6 +119,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="apply the repaired stiffness and analyse again (else only proposed)",
     )
+    sa.add_argument(
+        "--sensors",
+        default=None,
+        choices=SENSOR_SETS,
+        help="also report the grasp's detectability from this sensor set",
+    )
     ss_ = sub.add_parser("simulate", help="synthesize a controller and simulate a step squeeze")
     ss_.add_argument("scene", help="scene YAML file")
     ss_.add_argument("--controller", default="decoupled", help="decoupled | baseline")
@@ -152,6 +162,28 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="constant disturbance wrench on the object, object axes (d numbers)",
     )
+    ss_.add_argument(
+        "--sensors",
+        default=None,
+        choices=SENSOR_SETS,
+        help="what the robot measures (default: the scene's sensors, else full); other than "
+        "full, the controller acts on a Kalman filter's estimate",
+    )
+    ss_.add_argument(
+        "--observer-poles",
+        default=None,
+        help="a Luenberger observer instead: eig(A − L C), 2 (nv + d) of them (observable "
+        "sensors only)",
+    )
+    ss_.add_argument(
+        "--estimate-error",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="the estimate starts with the object's position off by M [m]",
+    )
+    ss_.add_argument("--noise", action="store_true", help="sensor noise at the sensor set's levels")
+    ss_.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     _output_args(ss_)
     sd = sub.add_parser(
         "demo", help="the paper's case end to end: analysis, both controllers, figures"
@@ -197,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-_LIST_FLAGS = ("--poles", "--wrench")
+_LIST_FLAGS = ("--poles", "--wrench", "--observer-poles")
 
 
 def _joined_lists(argv: list[str]) -> list[str]:

@@ -48,6 +48,10 @@ class Metrics:
             contacts cannot let go, the outcome says where its forces leave the cones.
         object_translation_max [m], object_rotation_max [rad]: the object's largest
             displacement from its reference pose (all of it, not only the part along Γ_uc).
+        estimation_error_max, estimation_error_final [m]: with an observer, the largest and the
+            final error of the estimated object position; estimation_rotation_error_max [rad]
+            of its orientation; estimation_joint_error_max [rad or m] of a joint (None: the
+            controller measured the whole state).
     """
 
     e_ti_final_norm: float
@@ -65,6 +69,10 @@ class Metrics:
     friction_margin_min_time: float | None = None
     object_translation_max: float = 0.0
     object_rotation_max: float = 0.0
+    estimation_error_max: float | None = None
+    estimation_error_final: float | None = None
+    estimation_rotation_error_max: float | None = None
+    estimation_joint_error_max: float | None = None
 
     @property
     def held(self) -> bool:

@@ -11,10 +11,14 @@ import numpy as np
 
 from geograsp._text import finite_or_none
 from geograsp.analysis.analyze import GraspAnalysis, analyze
+from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.observer import Observer
+from geograsp.analysis.sensors import Sensors
 from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError
 from geograsp.model import GraspModel, build_model, load_scene
+from geograsp.pipeline.estimation import Estimation
 from geograsp.pipeline.simulate import DIVERGED, Simulation, simulate_linear, simulate_nonlinear
 from geograsp.threads import single_threaded
 
@@ -34,6 +38,8 @@ class Run:
     ``reference="auto"``: the magnitude of the optimal squeeze)."""
     squeeze: Squeeze | None = None
     """The optimal squeeze the run tracked (``reference="auto"``), else None."""
+    observer: Observer | None = None
+    """The observer the controller acted through (sensors other than ``full``), else None."""
 
 
 @single_threaded
@@ -49,6 +55,11 @@ def run_scene(
     dt: float = 1e-3,
     wrench: Array | None = None,
     progress: bool = False,
+    sensors: str | None = None,
+    observer_poles: Array | None = None,
+    noise: bool = False,
+    estimate_error: float = 0.0,
+    seed: int = 0,
 ) -> Run:
     """Build, analyse, synthesize and simulate.
 
@@ -57,6 +68,12 @@ def run_scene(
     1 N). ``geometric`` (default: True for the nonlinear plant, False for the linear one) designs
     on eq. (1) with the geometric-stiffness terms: on the Allegro grasp a design on the paper's
     simplified model is unstable on the real dynamics (spectral abscissa +21 s⁻¹).
+
+    ``sensors`` (default: the scene's ``sensors``, else ``full``): with a set other than
+    ``full`` the controller acts on a Kalman filter's estimate (or, with ``observer_poles``, a
+    Luenberger observer's) from those sensors (:mod:`geograsp.analysis.observer`);
+    ``estimate_error`` [m]: the estimate starts with the object's position off by that much;
+    ``noise``: sensor noise at the set's levels, drawn from ``seed``.
     """
     if controller not in ("decoupled", "baseline"):
         raise InputError("--controller", controller, "'decoupled' or 'baseline'")
@@ -78,14 +95,56 @@ def run_scene(
         if poles is not None:
             raise InputError("--poles", "a pole list", "no poles for the baseline (PD + integral)")
         ctrl = baseline(lin, a)
+    est = _estimation(gm, ctrl, sensors, observer_poles, noise, estimate_error, seed)
     sq = grasp_squeeze(gm, lin, a) if reference == "auto" else None
     value: float | Array = sq.reference if sq is not None else float(reference)
     if plant == "linear":
-        sim = simulate_linear(ctrl, gm, value, duration, dt, wrench)
+        sim = simulate_linear(ctrl, gm, value, duration, dt, wrench, estimation=est)
     else:  # progress: a bar on stderr once the run has taken a second
-        sim = simulate_nonlinear(ctrl, gm, value, duration, dt, wrench, progress=progress)
+        sim = simulate_nonlinear(
+            ctrl, gm, value, duration, dt, wrench, progress=progress, estimation=est
+        )
     size = float(np.linalg.norm(sq.reference)) if sq is not None else float(reference)
-    return Run(gm, a, ctrl, sim, size, sq)
+    return Run(gm, a, ctrl, sim, size, sq, est.observer if est is not None else None)
+
+
+def scene_sensors(gm: GraspModel, lin: LinearModel, name: str | None = None) -> Sensors:
+    """The sensor set ``name`` (default: the scene's) on ``lin``, with the scene's noise."""
+    from geograsp.analysis.sensors import NoiseLevels, sensor_model
+
+    noise = NoiseLevels.of(dict(gm.scene.sensor_noise))
+    chosen = name if name is not None else gm.scene.sensors
+    return sensor_model(lin, chosen, noise, gm.moment_rows())
+
+
+def _estimation(
+    gm: GraspModel,
+    ctrl: Controller,
+    sensors: str | None,
+    poles: Array | None,
+    noise: bool,
+    error: float,
+    seed: int,
+) -> Estimation | None:
+    """The observer of the run, or None when the controller measures the whole state."""
+    from geograsp.analysis.observer import design_observer, with_controller
+    from geograsp.pipeline.estimation import Estimation, object_position_error
+
+    if not (math.isfinite(error) and error >= 0):
+        raise InputError("--estimate-error", error, "a non-negative distance [m]")
+    se = scene_sensors(gm, ctrl.linear, sensors)
+    if se.name == "full":
+        for flag, given in (
+            ("--observer-poles", poles is not None),
+            ("--noise", noise),
+            ("--estimate-error", error > 0),
+        ):
+            if given:
+                raise InputError(flag, "given", "a sensor set other than full (--sensors)")
+        return None
+    obs = with_controller(ctrl, design_observer(ctrl.linear, se, poles))
+    lin = ctrl.linear
+    return Estimation(obs, object_position_error(lin.d, lin.nv, lin.n, error), noise, seed)
 
 
 def controller_to_json(c: Controller) -> dict[str, Any]:
@@ -140,8 +199,17 @@ def run_to_json(run: Run) -> dict[str, Any]:
             "friction_margin_min_time": m.friction_margin_min_time,
             "object_translation_max": finite_or_none(m.object_translation_max),
             "object_rotation_max": finite_or_none(m.object_rotation_max),
+            "estimation_error_max": _maybe(m.estimation_error_max),
+            "estimation_error_final": _maybe(m.estimation_error_final),
+            "estimation_rotation_error_max": _maybe(m.estimation_rotation_error_max),
+            "estimation_joint_error_max": _maybe(m.estimation_joint_error_max),
         },
+        "observer": None if run.observer is None else run.observer.to_json(),
     }
+
+
+def _maybe(x: float | None) -> float | None:
+    return None if x is None else finite_or_none(x)
 
 
 def format_run(run: Run) -> str:
@@ -184,6 +252,7 @@ def format_run(run: Run) -> str:
         f"whole object displacement: max {m.object_translation_max:.3e} m, "
         f"{m.object_rotation_max:.3e} rad",
         f"  peak joint torque departure {m.tau_peak:.4g} N·m",
+        *_observer_lines(run),
     ]
     if m.diverged_at is not None:
         lines.insert(
@@ -194,6 +263,28 @@ def format_run(run: Run) -> str:
             "plant: try a smaller --reference",
         )
     return "\n".join(lines)
+
+
+def _observer_lines(run: Run) -> list[str]:
+    """What the controller saw: the observer and its estimation error (none for ``full``)."""
+    o, m = run.observer, run.simulation.metrics
+    if o is None:
+        return ["  sensors: full state (no observer)"]
+    ev = o.eigenvalues
+    lines = [
+        f"  sensors {o.sensors.name} ({o.sensors.outputs} channels) through a {o.kind} "
+        f"observer: error eigenvalues from {-float(ev.real.max()):.4g} to "
+        f"{float(np.abs(ev).max()):.4g} s⁻¹ ({o.detectability.unobservable_dim} unobservable "
+        f"modes)"
+    ]
+    if m.estimation_error_max is not None:
+        lines.append(
+            f"  estimation error: object position max {m.estimation_error_max:.3e} m, final "
+            f"{m.estimation_error_final:.3e} m; orientation max "
+            f"{m.estimation_rotation_error_max:.3e} rad; joints max "
+            f"{m.estimation_joint_error_max:.3e}"
+        )
+    return lines
 
 
 def _outcome_line(run: Run) -> str:

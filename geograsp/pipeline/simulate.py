@@ -23,9 +23,11 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from geograsp.analysis.observer import observer_loop
 from geograsp.analysis.synthesis import Controller, augmented_loop
 from geograsp.errors import InputError
 from geograsp.model.grasp import GraspModel
+from geograsp.pipeline.estimation import Estimation, object_position_error, with_estimation
 from geograsp.pipeline.metrics import (
     DIVERGED,
     OUTCOMES,
@@ -63,6 +65,10 @@ class Simulation:
     """Per sample and contact [N] (NaN for contacts without a normal)."""
     friction_margin_relative: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
     """Per sample and contact, the margin over μ f_n."""
+    estimate: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    """Per sample, the observer's estimate ``x̂`` of eq. (1)'s state (empty without one)."""
+    estimation_error: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    """Per sample, ``x − x̂`` (empty without an observer)."""
 
     @property
     def e_ti_norm(self) -> Array:
@@ -100,31 +106,46 @@ def simulate_linear(
     duration: float = 10.0,
     dt: float = 1e-3,
     wrench: Array | None = None,
+    estimation: Estimation | None = None,
 ) -> Simulation:
     """Step of internal-force reference ``value`` [N] (and an optional constant object wrench
-    ``wrench`` [N, N·m], object axes) on the linear model, exact ZOH at ``dt`` [s]."""
+    ``wrench`` [N, N·m], object axes) on the linear model, exact ZOH at ``dt`` [s]; with
+    ``estimation`` the controller acts on an observer's estimate (:mod:`..observer`), the loop
+    ``[x; z; x̂]`` discretized the same way (the noise held over each step)."""
     _check_times(duration, dt)
     lin = ctrl.linear
-    A, Bref = ctrl.augmented()
     y_ref = reference(ctrl, gm, value)
     n, r = lin.n, y_ref.size
     w = _wrench(wrench, lin.d)
-    Bw = np.vstack([lin.B_w, np.zeros((r, lin.d))])
+    if estimation is None:
+        A, Bref = ctrl.augmented()
+        Bw = np.vstack([lin.B_w, np.zeros((r, lin.d))])
+        Bv = np.zeros((A.shape[0], 0))
+    else:
+        loop = observer_loop(ctrl, estimation.observer)
+        A, Bref, Bw, Bv = loop.A, loop.B_ref, loop.B_w, loop.B_v
     u_in = Bref @ y_ref + Bw @ w
-    N = A.shape[0]
-    blk = np.zeros((N + 1, N + 1))
+    N, p = A.shape[0], Bv.shape[1]
+    blk = np.zeros((N + 1 + p, N + 1 + p))
     blk[:N, :N] = A * dt
     blk[:N, N] = u_in * dt
+    blk[:N, N + 1 :] = Bv * dt
     E = sla.expm(blk)
-    Phi, gam = E[:N, :N], E[:N, N]
+    Phi, gam, Gv = E[:N, :N], E[:N, N], E[:N, N + 1 :]
     steps = round(duration / dt)
     X = np.empty((steps + 1, N))
     xa = np.zeros(N)
+    if estimation is not None:
+        xa[n + r :] = -estimation.initial_error  # x(0) = 0, x̂(0) = −ε(0)
     X[0] = xa
+    V = estimation.draws(steps) if estimation is not None else None
     for k in range(steps):
         xa = Phi @ xa + gam
+        if V is not None:
+            xa += Gv @ V[k]
         X[k + 1] = xa
-    x, z = X[:, :n], X[:, n:]
+    x, z = X[:, :n], X[:, n : n + r]
+    xh = X[:, n + r :] if estimation is not None else x
     from geograsp.analysis.structure import (
         internal_force_projector,
         object_motion_output,
@@ -137,7 +158,7 @@ def simulate_linear(
     t_rows = x @ lin.C_t.T
     e_ti = t_rows @ P.T
     y = x @ ctrl.T.T
-    dtau = x @ ctrl.F.T + z @ ctrl.K_z.T
+    dtau = xh @ ctrl.F.T + z @ ctrl.K_z.T
     sl = lin.slices()
     time = np.arange(steps + 1) * dt
     du = x[:, sl["du"]]
@@ -145,6 +166,8 @@ def simulate_linear(
     disp = np.stack([np.linalg.norm(lin_part, axis=1), np.linalg.norm(ang_part, axis=1)], 1)
     ts_all = gm.t_o[None, :] + t_rows
     hold = _holding(gm, ts_all, None, disp)
+    metrics = _metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, None, hold, _links(gm))
+    est, err = (xh, x - xh) if estimation is not None else (np.zeros((0, 0)),) * 2
     return Simulation(
         plant="linear",
         controller=ctrl.kind,
@@ -157,10 +180,12 @@ def simulate_linear(
         q=x[:, sl["dq"]],
         u=x[:, sl["du"]],
         contact_forces=ts_all,
-        metrics=_metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, None, hold, _links(gm)),
+        metrics=with_estimation(metrics, err, lin),
         contact_state=hold.state,
         friction_margin=hold.margin,
         friction_margin_relative=hold.relative,
+        estimate=est,
+        estimation_error=err,
     )
 
 
@@ -192,9 +217,13 @@ def simulate_nonlinear(
     wrench: Array | None = None,
     plant: Any = None,
     progress: bool = False,
+    estimation: Estimation | None = None,
 ) -> Simulation:
     """The same controller on the nonlinear plant (see the module docstring); ``wrench``: a
     constant disturbance on the object from t = 0 (object axes, on top of the scene's).
+    ``estimation``: the controller acts on an observer's estimate, the observer fed with the
+    plant's measured joints, contact forces and object pose (as its sensor set has them), in the
+    same linearly implicit step.
 
     A squeeze too large for the design at the equilibrium can drive the plant out of the grasp:
     once a configuration deviation passes :data:`DIVERGED` (or stops being finite) the run ends
@@ -217,7 +246,11 @@ def simulate_nonlinear(
     from geograsp.analysis.linear import LinearModel
 
     lin_g = LinearModel.from_matrices(lin.J, lin.G, lin.K, lin.B, lin.Mh, lin.Mo, K_geo)
-    Jcl, _ = augmented_loop(lin_g.A, lin_g.B_tau, ctrl.F, ctrl.K_z, ctrl.T)
+    obs = estimation.observer if estimation is not None else None
+    if obs is None:
+        Jcl, _ = augmented_loop(lin_g.A, lin_g.B_tau, ctrl.F, ctrl.K_z, ctrl.T)
+    else:
+        Jcl = observer_loop(ctrl, obs, lin_g.A).A
     step_inv = np.linalg.inv(np.eye(Jcl.shape[0]) - dt * Jcl)
     P = internal_force_projector(lin.G, lin.K)
     WtP = ctrl.W.T @ P
@@ -240,31 +273,60 @@ def simulate_nonlinear(
         # shown only once the run has taken a second (tqdm's delay), on stderr
         ticks = tqdm(ticks, desc="nonlinear plant", unit="step", delay=1.0, leave=False)
     FK = np.hstack([ctrl.F, ctrl.K_z])  # τ = τ_o + [F K_z] [dx; z]
-    xz = np.zeros(2 * nv + r)  # [dx; z]
-    M_ref = np.vstack([np.zeros((2 * nv, r)), np.eye(r)])  # y_ref enters ż only
-    f_ref = M_ref @ y_ref + np.concatenate([np.zeros(2 * nv), WtP @ gm.t_o])
-    S = np.vstack([np.zeros((2 * nv, gm.t)), -WtP])  # ż = y_ref − WᵀP (t − t_o)
+    n = 2 * nv
+    xz = np.zeros(n + r)  # [dx; z], or [x̂; z] with an observer
+    M_ref = np.vstack([np.zeros((n, r)), np.eye(r)])  # y_ref enters ż only
+    f_ref = M_ref @ y_ref + np.concatenate([np.zeros(n), WtP @ gm.t_o])
+    S = np.vstack([np.zeros((n, gm.t)), -WtP])  # ż = y_ref − WᵀP (t − t_o)
+    f = np.zeros(Jcl.shape[0])
+    if estimation is not None:
+        assert obs is not None
+        xh = -estimation.initial_error.astype(float)  # x(0) on the equilibrium
+        xhs = np.empty((steps + 1, n))
+        V = estimation.draws(steps)
+        Ao = lin.A + lin.B_tau @ ctrl.F - obs.L @ obs.sensors.C  # x̂' = Ao x̂ + B K_z z + L y
+        BKz, Lo, Co = lin.B_tau @ ctrl.K_z, obs.L, obs.sensors.C
+        fr = obs.sensors.force_rows
+        by_forces = obs.sensors.measures_forces
     for k in ticks:
-        xz[:nv] = pl.difference(pl.x0, x)
-        xz[nv : 2 * nv] = v
-        xz[2 * nv :] = z
-        if not np.abs(xz[:nv]).max() <= DIVERGED or not np.isfinite(v).all():
+        dx = xz[:n] if estimation is None else np.empty(n)
+        dx[:nv] = pl.difference(pl.x0, x)
+        dx[nv:] = v
+        if estimation is not None:
+            xz[:n] = xh
+        xz[n:] = z
+        if not np.abs(dx[:nv]).max() <= DIVERGED or not np.isfinite(v).all():
             diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
             break
         acc, cf = pl.step(x, v, gm.tau_o + FK @ xz, w, slip)
         t = cf.t
         if cf.slip is not None:
             slip = cf.slip  # the return mapping moved the anchors of slipping contacts
-        xs[k], dxs[k], zs[k], ts[k], states[k] = x, xz[: 2 * nv], z, t, cf.state
+        xs[k], dxs[k], zs[k], ts[k], states[k] = x, dx, z, t, cf.state
+        if estimation is not None:
+            xhs[k] = xh
         if k == steps:
             break
-        f = S @ t + f_ref
+        f[: n + r] = S @ t + f_ref
         f[:nv] = v
-        f[nv : 2 * nv] = acc
+        f[nv:n] = acc
+        if estimation is not None:
+            y = Co @ dx  # the sensors: joints and object pose from the plant's state,
+            if by_forces:
+                y[fr] = t - gm.t_o  # contact forces from its contact law
+            if V is not None:
+                y += V[k]
+            if by_forces:
+                f[n : n + r] = y_ref - WtP @ y[fr]
+            else:
+                f[n : n + r] = y_ref - ctrl.T @ xh
+            f[n + r :] = Ao @ xh + BKz @ z + Lo @ y
         d = dt * (step_inv @ f)
         x = pl.integrate(x, d[:nv])
-        v = v + d[nv : 2 * nv]
-        z = z + d[2 * nv :]
+        v = v + d[nv:n]
+        z = z + d[n : n + r]
+        if estimation is not None:
+            xh = xh + d[n + r :]
     xs, dxs, zs, ts = xs[: steps + 1], dxs[: steps + 1], zs[: steps + 1], ts[: steps + 1]
     states = states[: steps + 1]
     time = np.arange(steps + 1) * dt
@@ -272,8 +334,11 @@ def simulate_nonlinear(
     hold = _holding(gm, ts, states, disp)
     e_ti = (ts - gm.t_o[None, :]) @ P.T
     y = e_ti @ ctrl.W
-    dtau = dxs @ ctrl.F.T + zs @ ctrl.K_z.T
+    xhat = xhs[: steps + 1] if estimation is not None else dxs
+    dtau = xhat @ ctrl.F.T + zs @ ctrl.K_z.T
     e_uc = dxs @ E_uc.T
+    metrics = _metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at, hold, _links(gm))
+    est, err = (xhat, dxs - xhat) if estimation is not None else (np.zeros((0, 0)),) * 2
     return Simulation(
         plant="nonlinear",
         controller=ctrl.kind,
@@ -286,20 +351,24 @@ def simulate_nonlinear(
         q=xs[:, :nq_r],
         u=xs[:, nq_r:],
         contact_forces=ts,
-        metrics=_metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at, hold, _links(gm)),
+        metrics=with_estimation(metrics, err, lin),
         contact_state=hold.state,
         friction_margin=hold.margin,
         friction_margin_relative=hold.relative,
+        estimate=est,
+        estimation_error=err,
     )
 
 
 __all__ = [
     "DIVERGED",
     "OUTCOMES",
+    "Estimation",
     "FirstLoss",
     "Metrics",
     "Simulation",
     "inward_rows",
+    "object_position_error",
     "reference",
     "simulate_linear",
     "simulate_nonlinear",

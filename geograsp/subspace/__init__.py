@@ -44,7 +44,8 @@ Modules (each name is re-exported here; import from ``geograsp.subspace``):
 * ``schur`` and ``placement``: eigenvalue assignment (:func:`place`);
 * ``riccati``: Riccati equations and :func:`lqr`;
 * ``friends``: :func:`friend` and :class:`Friend`;
-* ``zeros``: invariant zeros, stabilizability, disturbance decoupling.
+* ``zeros``: invariant zeros, stabilizability, disturbance decoupling;
+* ``observers``: the unobservable subspace, detectability, Kalman and Luenberger observers.
 """
 
 from __future__ import annotations
@@ -75,6 +76,13 @@ from geograsp.subspace.invariants import (
     max_invariant,
     min_conditioned_invariant,
     reachable_subspace,
+)
+from geograsp.subspace.observers import (
+    Estimator,
+    Observability,
+    kalman,
+    observability,
+    observer_place,
 )
 from geograsp.subspace.placement import (
     PLACE_FAIL,
@@ -124,7 +132,9 @@ __all__ = [
     "STAB_RTOL",
     "WEAK_INPUT_RTOL",
     "DecouplingTest",
+    "Estimator",
     "Friend",
+    "Observability",
     "RankAudit",
     "RankDecision",
     "Regulator",
@@ -149,6 +159,7 @@ __all__ = [
     "is_externally_stabilizable",
     "is_internally_stabilizable",
     "is_stable",
+    "kalman",
     "kernel",
     "lqr",
     "lqr_gain",
@@ -156,6 +167,8 @@ __all__ = [
     "max_invariant",
     "max_stabilizable_controlled_invariant",
     "min_conditioned_invariant",
+    "observability",
+    "observer_place",
     "orth",
     "place",
     "projector",

@@ -1,0 +1,178 @@
+r"""Observability and state observers: the unobservable subspace, detectability, the steady-state
+Kalman–Bucy filter and pole-placed (Luenberger) observers.
+
+Part of :mod:`geograsp.subspace` (see its docstring for the conventions). For
+:math:`\dot x = A x + B u`, :math:`y = C x`:
+
+* the unobservable subspace is :math:`\mathcal{N} = \max \mathcal{I}(A, \ker C)`, the largest
+  A-invariant subspace in :math:`\ker C` (Basile–Marro 3.2-1: the dual of the reachable
+  subspace); the pair is *detectable* when :math:`A|_\mathcal{N}` is stable (with the margin of
+  :func:`is_stable`);
+* an observer :math:`\dot{\hat x} = A\hat x + B u + L (y - C\hat x)` has error dynamics
+  :math:`\dot\varepsilon = (A - LC)\varepsilon`, whatever the input: the eigenvalues of
+  :math:`A|_\mathcal{N}` are in every :math:`A - LC` (they cannot be moved by ``L``), the
+  others can be placed (:func:`observer_place`, by duality with :func:`place`) or chosen by the
+  filter Riccati equation (:func:`kalman`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from geograsp.errors import InputError, SolverError
+from geograsp.subspace.invariants import max_invariant
+from geograsp.subspace.placement import place
+from geograsp.subspace.rank import RTOL, STAB_RTOL, _as_matrix, _norm2, _sorted, _square, kernel
+from geograsp.subspace.riccati import _care, _care_sda, time_scale
+from geograsp.subspace.zeros import is_stable
+from geograsp.threads import single_threaded
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Observability:
+    """The unobservable subspace of (A, C) and whether the pair is detectable.
+
+    Attributes:
+        N: orthonormal basis (n × k) of the unobservable subspace (``n × 0``: observable).
+        eigenvalues: eigenvalues of ``A`` restricted to it (sorted; they are in every observer's
+            error dynamics).
+        detectable: every one of them stable with the margin ``stab_rtol ‖A‖₂``.
+    """
+
+    N: Array
+    eigenvalues: Array
+    detectable: bool
+
+    @property
+    def dim(self) -> int:
+        """``dim N``: 0 when (A, C) is observable."""
+        return int(self.N.shape[1])
+
+    def invariance_residual(self, A: Array) -> float:
+        """``‖(I − N Nᵀ) A N‖₂ / ‖A‖₂``: how far ``N`` is from A-invariant (round-off)."""
+        if self.dim == 0:
+            return 0.0
+        AN = A @ self.N
+        return float(np.linalg.norm(AN - self.N @ (self.N.T @ AN), 2) / (_norm2(A) or 1.0))
+
+
+@single_threaded
+def observability(
+    A: object, C: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
+) -> Observability:
+    """Unobservable subspace ``max I(A, ker C)`` of (A, C), its eigenvalues and detectability.
+
+    ``ker C`` is decided on ``C``'s normalized rows (an output's units do not matter); the
+    invariant subspace by the algorithm of :func:`max_invariant` (thresholds relative to
+    ``‖A‖₂``)."""
+    a = _square(A)
+    n = a.shape[0]
+    c = _as_matrix(C, "C", cols=n)
+    norms = np.linalg.norm(c, axis=1)
+    c = c[norms > 0] / norms[norms > 0, None]
+    K = kernel(c, rtol) if c.shape[0] else np.eye(n)
+    N = max_invariant(a, K, rtol) if K.shape[1] else K
+    ev = _sorted(np.linalg.eigvals(N.T @ a @ N)) if N.shape[1] else np.zeros(0, dtype=complex)
+    return Observability(N, ev, is_stable(ev, _norm2(a), stab_rtol))
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """An observer gain and its error dynamics.
+
+    Attributes:
+        L: n × p gain (``ε̇ = (A − L C) ε``). eigenvalues: ``eig(A − L C)`` (sorted).
+        kind: ``kalman`` or ``luenberger``. P: the filter Riccati solution (error covariance
+            density, ``kalman`` only; else None).
+    """
+
+    L: Array
+    eigenvalues: Array
+    kind: str
+    P: Array | None = None
+
+    def spectrum_residual(self, A: Array, C: Array) -> float:
+        """Largest distance from an eigenvalue of ``A − L C`` to the nearest reported one,
+        relative to ``‖A‖₂`` (the object knows whether it describes its own error dynamics)."""
+        ev = np.linalg.eigvals(A - self.L @ C)
+        if ev.size == 0:
+            return 0.0
+        d = np.abs(ev[:, None] - self.eigenvalues[None, :]).min(axis=1)
+        return float(d.max() / (_norm2(A) or 1.0))
+
+
+@single_threaded
+def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
+    r"""Steady-state Kalman–Bucy gain :math:`L = P C^T R^{-1}` for process-noise density ``Q``
+    (n × n, ⪰ 0) and measurement-noise density ``R`` (p × p, ≻ 0), with ``P`` the stabilizing
+    solution of the filter Riccati equation
+
+    .. math:: A P + P A^T - P C^T R^{-1} C P + Q = 0,
+
+    the control equation of the dual pair :math:`(A^T, C^T)`: solved by the doubling algorithm
+    (Cayley shift 0.3 × the time scale of ``A``), else the Schur method, else scipy.
+
+    Raises:
+        SolverError: no stabilizing solution (the pair is not detectable, or ``Q`` leaves a
+            mode on the imaginary axis unexcited).
+    """
+    a = _square(A)
+    n = a.shape[0]
+    c = _as_matrix(C, "C", cols=n)
+    q = _as_matrix(Q, "Q", rows=n, cols=n)
+    r = _as_matrix(R, "R", rows=c.shape[0], cols=c.shape[0])
+    Ri = np.linalg.inv(r)
+    Gm = c.T @ Ri @ c
+    Gm = (Gm + Gm.T) / 2
+    q = (q + q.T) / 2
+    sol = _care_sda(a.T, Gm, q, 0.3 * time_scale(a))
+    if sol is None:
+        sol = _care(a.T, c.T, q, r)
+    if sol is None:
+        try:
+            P = sla.solve_continuous_are(a.T, c.T, q, r)
+        except (np.linalg.LinAlgError, ValueError) as e:
+            raise SolverError(f"kalman: no stabilizing filter Riccati solution ({e})") from None
+        ev = np.linalg.eigvals(a - P @ Gm)
+        if not np.all(ev.real < 0):
+            raise SolverError("kalman: the filter Riccati solution is not stabilizing")
+        sol = ((P + P.T) / 2, ev)
+    P, ev = sol
+    L = P @ c.T @ Ri
+    return Estimator(L, _sorted(np.asarray(ev)), "kalman", P)
+
+
+@single_threaded
+def observer_place(A: object, C: object, poles: Sequence[complex] | Array) -> Estimator:
+    """Gain ``L`` with ``eig(A − L C) = poles`` for an observable pair, by :func:`place` on the
+    dual pair: ``Aᵀ + Cᵀ G`` has the poles, ``L = −Gᵀ``.
+
+    Raises:
+        InputError: a pole list whose length is not ``n``.
+        SolverError: the pair is not observable, or the assignment fails.
+    """
+    a = _square(A)
+    n = a.shape[0]
+    c = _as_matrix(C, "C", cols=n)
+    p = np.asarray(poles, dtype=complex).ravel()
+    if p.size != n:
+        raise InputError("observer poles", f"{p.size} eigenvalues", f"{n} (the state dimension)")
+    obs = observability(a, c)
+    if obs.dim:
+        raise SolverError(
+            f"observer poles: {obs.dim} modes are unobservable (eigenvalues "
+            f"{', '.join(f'{z:.4g}' for z in obs.eigenvalues)}) and cannot be placed; "
+            "leave the poles out for the Kalman filter"
+        )
+    G = place(a.T, c.T, p)
+    L = -np.asarray(G).T
+    return Estimator(L, _sorted(np.linalg.eigvals(a - L @ c)), "luenberger")
+
+
+__all__ = ["Estimator", "Observability", "kalman", "observability", "observer_place"]
