@@ -175,11 +175,15 @@ def observer_loop(ctrl: Controller, obs: Observer, A_plant: Array | None = None)
 
 
 def with_controller(ctrl: Controller, obs: Observer) -> Observer:
-    """``obs`` with :attr:`Observer.closed_loop`, the spectrum of the loop with ``ctrl``.
+    """``obs`` with :attr:`Observer.closed_loop`, the spectrum of the loop with ``ctrl``: the
+    controller's and the observer's (the loop is block-triangular in ``[x; z; ε]``; tested
+    against the eigenvalues of :func:`observer_loop`).
 
     Raises:
         SolverError: the loop is not stable (the observer was designed on another model)."""
-    ev = np.linalg.eigvals(observer_loop(ctrl, obs).A)
+    if obs.L.shape[0] != ctrl.linear.n:
+        raise SolverError("observer and controller: designed on models of different sizes")
+    ev = np.concatenate([ctrl.eigenvalues, obs.eigenvalues])
     ev = ev[np.lexsort((ev.imag, ev.real))]
     if not ss.is_stable(ev, ctrl.linear.norm_A):
         raise SolverError(

@@ -243,7 +243,7 @@ def detectability(lin: LinearModel, sensors: Sensors) -> Detectability:
         dirs = ss.orth(obj[:, keep] / np.linalg.norm(obj[:, keep], axis=0))
     Cn = Ch / np.linalg.norm(Ch, axis=1)[:, None]
     resid = max(
-        float(np.linalg.norm(Cn @ obs.N, 2)) if obs.dim else 0.0,
+        float(np.linalg.norm(Cn @ obs.N)) if obs.dim else 0.0,
         obs.invariance_residual(dc.A),
     )
     return Detectability(

@@ -4,10 +4,10 @@ Kalman–Bucy filter and pole-placed (Luenberger) observers.
 Part of :mod:`geograsp.subspace` (see its docstring for the conventions). For
 :math:`\dot x = A x + B u`, :math:`y = C x`:
 
-* the unobservable subspace is :math:`\mathcal{N} = \max \mathcal{I}(A, \ker C)`, the largest
-  A-invariant subspace in :math:`\ker C` (Basile–Marro 3.2-1: the dual of the reachable
-  subspace); the pair is *detectable* when :math:`A|_\mathcal{N}` is stable (with the margin of
-  :func:`is_stable`);
+* the unobservable subspace is :math:`\mathcal{N} = \max \mathcal{I}(A, \ker C) =
+  \langle A^T \mid \operatorname{im} C^T\rangle^\perp`, the largest A-invariant subspace in
+  :math:`\ker C` (Basile–Marro 3.2-1: the dual of the reachable subspace); the pair is
+  *detectable* when :math:`A|_\mathcal{N}` is stable (with the margin of :func:`is_stable`);
 * an observer :math:`\dot{\hat x} = A\hat x + B u + L (y - C\hat x)` has error dynamics
   :math:`\dot\varepsilon = (A - LC)\varepsilon`, whatever the input: the eigenvalues of
   :math:`A|_\mathcal{N}` are in every :math:`A - LC` (they cannot be moved by ``L``), the
@@ -24,10 +24,11 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp.errors import InputError, SolverError
-from geograsp.subspace.invariants import max_invariant
+from geograsp.subspace.algebra import complement
+from geograsp.subspace.invariants import reachable_subspace
 from geograsp.subspace.placement import place
-from geograsp.subspace.rank import RTOL, STAB_RTOL, _as_matrix, _norm2, _sorted, _square, kernel
-from geograsp.subspace.riccati import _care, _care_sda, time_scale
+from geograsp.subspace.rank import RTOL, STAB_RTOL, _as_matrix, _norm2, _sorted, _square
+from geograsp.subspace.riccati import _care, _care_sda
 from geograsp.subspace.zeros import is_stable
 from geograsp.threads import single_threaded
 
@@ -58,8 +59,8 @@ class Observability:
         """``‖(I − N Nᵀ) A N‖₂ / ‖A‖₂``: how far ``N`` is from A-invariant (round-off)."""
         if self.dim == 0:
             return 0.0
-        AN = A @ self.N
-        return float(np.linalg.norm(AN - self.N @ (self.N.T @ AN), 2) / (_norm2(A) or 1.0))
+        AN = A @ self.N  # Frobenius norms: an upper bound of the 2-norm ratio, no SVD
+        return float(np.linalg.norm(AN - self.N @ (self.N.T @ AN)) / (np.linalg.norm(A) or 1.0))
 
 
 @single_threaded
@@ -68,16 +69,20 @@ def observability(
 ) -> Observability:
     """Unobservable subspace ``max I(A, ker C)`` of (A, C), its eigenvalues and detectability.
 
-    ``ker C`` is decided on ``C``'s normalized rows (an output's units do not matter); the
-    invariant subspace by the algorithm of :func:`max_invariant` (thresholds relative to
-    ``‖A‖₂``)."""
+    Computed as the orthogonal complement of the reachable subspace of the dual pair
+    ``(Aᵀ, Cᵀ)`` (:func:`reachable_subspace`, the same subspace as :func:`max_invariant` of
+    ``ker C`` and several times cheaper), on ``C``'s normalized rows (an output's units do not
+    matter; thresholds relative to ``‖A‖₂``)."""
     a = _square(A)
     n = a.shape[0]
     c = _as_matrix(C, "C", cols=n)
     norms = np.linalg.norm(c, axis=1)
     c = c[norms > 0] / norms[norms > 0, None]
-    K = kernel(c, rtol) if c.shape[0] else np.eye(n)
-    N = max_invariant(a, K, rtol) if K.shape[1] else K
+    if c.shape[0] == 0:
+        N = np.eye(n)
+    else:  # by duality: (⟨Aᵀ | im Cᵀ⟩)^⊥, a block Krylov iteration instead of the V* one
+        R = reachable_subspace(a.T, c.T, rtol)
+        N = complement(R) if R.shape[1] < n else np.zeros((n, 0))
     ev = _sorted(np.linalg.eigvals(N.T @ a @ N)) if N.shape[1] else np.zeros(0, dtype=complex)
     return Observability(N, ev, is_stable(ev, _norm2(a), stab_rtol))
 
@@ -116,7 +121,8 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     .. math:: A P + P A^T - P C^T R^{-1} C P + Q = 0,
 
     the control equation of the dual pair :math:`(A^T, C^T)`: solved by the doubling algorithm
-    (Cayley shift 0.3 × the time scale of ``A``), else the Schur method, else scipy.
+    (Cayley shift 0.3 ``‖A‖_F / √n``, an upper bound of the RMS eigenvalue modulus that costs
+    no eigenvalue decomposition), else the Schur method, else scipy.
 
     Raises:
         SolverError: no stabilizing solution (the pair is not detectable, or ``Q`` leaves a
@@ -131,7 +137,7 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     Gm = c.T @ Ri @ c
     Gm = (Gm + Gm.T) / 2
     q = (q + q.T) / 2
-    sol = _care_sda(a.T, Gm, q, 0.3 * time_scale(a))
+    sol = _care_sda(a.T, Gm, q, 0.3 * (float(np.linalg.norm(a)) / np.sqrt(n) or 1.0))
     if sol is None:
         sol = _care(a.T, c.T, q, r)
     if sol is None:
