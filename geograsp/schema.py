@@ -34,6 +34,29 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+class PassiveJoint(_Strict):
+    """A joint no actuator drives."""
+
+    stiffness: Positive = Field(description="[N·m/rad or N/m]")
+    damping: NonNegative = Field(0.0, description="[N·m·s/rad or N·s/m]")
+
+
+class Synergies(_Strict):
+    """Joints coupled to actuators: δq = S δz (rows: ``joints``, columns: actuators)."""
+
+    joints: list[str] = Field(min_length=1, description="the rows of S")
+    matrix: Matrix | None = Field(None, description="S, joints × actuators")
+    csv: str | None = Field(None, description="S from a CSV file, relative to the scene")
+
+
+class Actuation(_Strict):
+    """How the joints are driven (default: one actuator a joint, URDF mimic joints coupled)."""
+
+    mimic: bool = Field(True, description="honour the URDF's <mimic> joints")
+    passive: dict[str, PassiveJoint] | None = Field(None, description="joint → its spring")
+    synergies: Synergies | None = None
+
+
 class Robot(_Strict):
     """The robot: exactly one of ``urdf`` and ``name``."""
 
@@ -47,6 +70,7 @@ class Robot(_Strict):
     inertia: Literal["model", "identity"] = Field(
         "model", description="identity: Mh = I (the paper's normalized case)"
     )
+    actuation: Actuation | None = None
 
 
 class Pose(_Strict):

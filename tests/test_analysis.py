@@ -196,14 +196,15 @@ def _scene_analysis(name: str):  # type: ignore[no-untyped-def]
 
 def test_panda_embrace_structure() -> None:
     """Shoulder column, forearm and hand around a cylinder: 16 force rows against 7 arm joints
-    (the two finger joints touch nothing: ker J = 2, redundant). At least 9 force directions
+    (the finger pair, one coordinate through the URDF's mimic joint, touches nothing: ker J = 1,
+    redundant). At least 9 force directions
     cannot be commanded (defective), and 4 of the 10 internal forces lie in ker Jᵀ
     (hyperstatic): squeezes along the cylinder between shoulder and forearm that no torque
     produces. One coordinated rigid motion remains (the cylinder rolling with the arm), H2
     fails on it, yet V* decouples with the fixed internal eigenvalue at −1/β = −100."""
     _, a = _scene_analysis("panda_embrace")
     cl = a.classification
-    assert (cl.dim_ker_J, cl.dim_ker_JT) == (2, 9) and cl.defective and cl.hyperstatic
+    assert (cl.dim_ker_J, cl.dim_ker_JT) == (1, 9) and cl.defective and cl.hyperstatic
     assert a.internal.dim == cl.dim_ker_G - cl.dim_ker_JT_cap_ker_G
     assert a.rigid.dim_coordinated == 1
     assert not a.H2.holds and a.by_Vstar

@@ -142,6 +142,7 @@ def test_vectorized_contact_kinematics_equal_pinocchio_frame_jacobians() -> None
     for path in sorted((ROOT / "urdf" / "scenes").glob("*.yaml")):
         gm = build_model(load_scene(path))
         pl = build_plant(gm)
+        pl = getattr(pl, "base", pl)  # the full joints (a coupled robot's plant wraps them)
         nc = len(gm.contacts)
         for _ in range(3):
             x = pl.integrate(pl.x0, 1e-5 * rng.standard_normal(pl.nv))

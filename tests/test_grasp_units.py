@@ -10,6 +10,7 @@ seconds → milliseconds), mass in kg throughout, scales each quantity by its di
 * contact rows: a force row's displacement ×ℓ and force ×ℓ/τ², a torsion row's rotation ×1
   and moment ×ℓ²/τ²;
 * ``J' = D_c J D_q⁻¹``, ``G' = D_w G D_t⁻¹`` (``D_w``: object force ×ℓ/τ², moment ×ℓ²/τ²),
+  passive joints' ``K_q' = ℓ²/τ² D_q⁻¹ K_q D_q⁻¹`` and damping ``ℓ²/τ D_q⁻¹ D D_q⁻¹``,
   ``K' = D_t K D_c⁻¹``, ``B' = τ D_t B D_c⁻¹``, ``M' = ℓ² D⁻¹ M D⁻¹`` (kinetic energy
   ×ℓ²/τ², velocities ×1/τ), so eigenvalues [1/s] scale by 1/τ.
 """
@@ -32,12 +33,14 @@ SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
 
 
 def rescaled(lin: LinearModel, gm, ell: float, tau: float) -> LinearModel:  # type: ignore[no-untyped-def]
-    prismatic = np.zeros(lin.nv, dtype=bool)
     model = gm.robot.model
+    prismatic = np.zeros(model.nv, dtype=bool)
     for j in range(1, model.njoints):
         joint = model.joints[j]
         if joint.nv == 1 and "P" in joint.shortname().replace("Planar", ""):
             prismatic[joint.idx_v] = True
+    if gm.actuation is not None:  # a model coordinate moves joints of one kind (mimic pairs)
+        prismatic = np.array([prismatic[np.abs(c) > 0].any() for c in gm.actuation.T.T])
     Dq = np.where(prismatic, ell, 1.0)
     planar = lin.d == 3
     # object coordinates: translations first (x, y[, z]), then rotations
@@ -60,6 +63,10 @@ def rescaled(lin: LinearModel, gm, ell: float, tau: float) -> LinearModel:  # ty
         B=tau * D(Dt_) @ lin.B @ iD(Dc_),
         Mh=ell**2 * iD(Dq) @ lin.Mh @ iD(Dq),
         Mo=ell**2 * iD(Du) @ lin.Mo @ iD(Du),
+        # passive joints: potential energy ×ℓ²/τ², dissipated power ×ℓ²/τ³
+        K_q=None if lin.K_q is None else ell**2 / tau**2 * iD(Dq) @ lin.K_q @ iD(Dq),
+        D_q=None if lin.D_q is None else ell**2 / tau * iD(Dq) @ lin.D_q @ iD(Dq),
+        B_in=lin.B_in,
     )
 
 

@@ -457,7 +457,8 @@ def test_geometric_linearization_matches_finite_differences(
     assert np.abs(lin_geo.A - A_fd).max() < 1e-6 * scale
     lin = gm.linearize()
     m = plant.nv
-    M = np.block([[gm.Mh, np.zeros((gm.nv, gm.d))], [np.zeros((gm.d, gm.nv)), gm.Mo]])
+    nv = lin.nv  # the model coordinates (coupled and passive joints reduced by the actuation)
+    M = np.block([[lin.Mh, np.zeros((nv, gm.d))], [np.zeros((gm.d, nv)), gm.Mo]])
     dropped = -np.linalg.solve(M, lin_geo.K_geo)
     np.testing.assert_allclose(A_fd[m:, :m] - lin.A[m:, :m], dropped, atol=1e-6 * scale)
 

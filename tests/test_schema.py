@@ -23,6 +23,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENE_MODELS: dict[str, type[BaseModel]] = {
     "": sc.Scene,
     "robot": sc.Robot,
+    "robot.actuation": sc.Actuation,
+    "robot.actuation.passive{}": sc.PassiveJoint,
+    "robot.actuation.synergies": sc.Synergies,
     "object": sc.ObjectSpec,
     "object.pose": sc.Pose,
     "object.shape": sc.Shape,
@@ -129,7 +132,7 @@ def _all_keys(models: dict[str, type[BaseModel]]) -> set[str]:
 @pytest.mark.parametrize(
     ("doc", "models", "values"),
     [
-        ("scene.md", SCENE_MODELS, {"theta", "d"}),  # joint names in an example q0
+        ("scene.md", SCENE_MODELS, {"theta", "d", "distal"}),  # joint names in examples
         ("batch.md", SPEC_MODELS, set()),  # and the scene's contact keys
     ],
 )

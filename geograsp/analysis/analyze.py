@@ -31,6 +31,7 @@ from geograsp.analysis.repair import (
 from geograsp.analysis.report import analysis_to_json, format_analysis
 from geograsp.analysis.result import CHECK_RTOL, GraspAnalysis, SelfCheck, _verified, self_checks
 from geograsp.analysis.structure import (
+    Hypothesis,
     classify,
     hypothesis_h1,
     hypothesis_h2,
@@ -69,7 +70,8 @@ def analyze(
     ker = kernels(lin.J, lin.G, rtol)
     cl = classify(lin.J, lin.G, rtol, ker)
     t1 = time.perf_counter()
-    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B)
+    reach = None if lin.B_in is None or lin.actuators == lin.nv else lin.J_reach
+    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B, J_reach=reach)
     t2 = time.perf_counter()
     rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker)
     E_uc = object_motion_output(lin, rb)
@@ -77,6 +79,7 @@ def analyze(
     h1 = hypothesis_h1(lin.G, rtol, ker)
     h2 = hypothesis_h2(lin.G, lin.K, lin.Mo, rb.Gamma_uc)
     damp = proportional_damping(lin.K, lin.B)
+    actuated = Hypothesis(lin.fully_actuated, float(lin.actuators), float(lin.nv))
     t4 = time.perf_counter()
     assert itf.E_ti is not None
     vs = vstar_test(lin, E_uc, itf.E_ti, rtol, image=itf.output_basis)
@@ -108,6 +111,7 @@ def analyze(
         repair=rep,
         timings=tm,
         damping=damp,
+        actuated=actuated,
     )
     return _verified(replace(a, checks=self_checks(lin, a)))
 

@@ -35,18 +35,22 @@ def baseline(
     W = _tracked_basis(a)
     nv = lin.nv
     sl = lin.slices()
+    # the actuated coordinates (all of them for the paper's robot): PD and the Jᵀ loop act
+    # through the actuators only, passive joints keep their own springs
+    Bi = np.eye(nv) if lin.B_in is None else lin.B_in
     JKJ = lin.J.T @ lin.K @ lin.J
     kp = kp if kp is not None else float(np.linalg.norm(JKJ, 2)) or 1.0
     kd = kd if kd is not None else 2.0 * float(np.sqrt(kp * np.linalg.norm(lin.Mh, 2)))
-    F = np.zeros((nv, lin.n))
-    F[:, sl["dq"]] = -kp * np.eye(nv)
-    F[:, sl["qdot"]] = -kd * np.eye(nv)
+    F = np.zeros((Bi.shape[1], lin.n))
+    F[:, sl["dq"]] = -kp * Bi.T
+    F[:, sl["qdot"]] = -kd * Bi.T
     T = W.T @ E_ti
     # the force loop through Jᵀ, normalized by its DC gain so that every tracked coordinate has
     # loop gain k (for the paper's one-dimensional case this is a positive rescaling)
     A_pd = lin.A + lin.B_tau @ F
-    H = -T @ np.linalg.lstsq(A_pd, lin.B_tau @ lin.J.T @ W, rcond=None)[0]
-    base = lin.J.T @ W @ np.linalg.pinv(H)
+    JtW = Bi.T @ lin.J.T @ W
+    H = -T @ np.linalg.lstsq(A_pd, lin.B_tau @ JtW, rcond=None)[0]
+    base = JtW @ np.linalg.pinv(H)
 
     def make(k: float) -> Controller:
         K_z = k * base

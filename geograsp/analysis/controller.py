@@ -106,8 +106,13 @@ def squeeze_reach(lin: LinearModel, W: Array, P_NG: Array | None = None) -> Arra
     only through a weak lever has a small eigenvalue of ``C``. ``P_NG``: the projector onto
     ker G along im(K Gᵀ) when the analysis has it (computed here otherwise)."""
     P = internal_force_projector(lin.G, lin.K) if P_NG is None else P_NG
-    M = W.T @ (P @ (lin.K @ lin.J))
-    C = M @ np.linalg.solve(lin.Mh, M.T)
+    if lin.B_in is None or lin.actuators == lin.nv:
+        M = W.T @ (P @ (lin.K @ lin.J))
+        C = M @ np.linalg.solve(lin.Mh, M.T)
+    else:  # passive coordinates settle: the actuators' reach, their inverse inertia
+        M = W.T @ (P @ (lin.K @ lin.J_reach))
+        Mi = lin.B_in.T @ np.linalg.solve(lin.Mh, lin.B_in)
+        C = M @ Mi @ M.T
     return np.asarray(0.5 * (C + C.T))
 
 

@@ -79,9 +79,12 @@ def internal_forces(
     rtol: float = ss.RTOL,
     ker_G: Array | None = None,
     B: Array | None = None,
+    J_reach: Array | None = None,
 ) -> InternalForces:
     r"""Reachable internal forces of eq. (2)–(3) (``ker_G``: a basis of ker G when known;
-    ``B``: the damping, for the rank of ``im E_ti`` when it is not proportional).
+    ``B``: the damping, for the rank of ``im E_ti`` when it is not proportional; ``J_reach``:
+    the actuators' reach when some coordinates are passive,
+    :attr:`~geograsp.analysis.linear.LinearModel.J_reach`, in place of ``J`` for R_ti).
 
     With ``N`` an orthonormal basis of ``ker G``, :math:`P_{NG} K J = N W N^T J` with
     :math:`W = (N^T K^{-1} N)^{-1}` invertible, so :math:`\mathcal{R}_{ti} = N W
@@ -100,7 +103,12 @@ def internal_forces(
     W = np.linalg.inv(N.T @ KiN)  # (Nᵀ K⁻¹ N)⁻¹
     nJ = _nrm(J) if J.size else 1.0
     NJ = N.T @ J / nJ
-    U, s, _ = np.linalg.svd(NJ, full_matrices=True)
+    if J_reach is None:
+        NR = NJ
+    else:
+        nR = _nrm(J_reach) if J_reach.size else 1.0
+        NR = N.T @ J_reach / nR
+    U, s, _ = np.linalg.svd(NR, full_matrices=True)
     dec = ss.decide_rank(s, 1.0, rtol, "Nᵀ J (the joints' reach into ker G)")
     Q, _ = np.linalg.qr(W @ U[:, : dec.rank])
     # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g

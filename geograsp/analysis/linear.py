@@ -85,6 +85,14 @@ class LinearModel(GraspDimensions):
         A, B_tau, B_w, C_t: the matrices of eq. (1) and of the contact-force output.
         K_geo: optional (nv+d) × (nv+d) geometric stiffness added to ``Sᵀ K S`` (zero when
             the paper's simplification is used).
+        K_q, D_q: nv × nv stiffness and damping of the robot coordinates themselves (passive
+            joints' springs; zero by default).
+        B_in: nv × m where the m actuators act among the robot coordinates (``I`` by default:
+            every coordinate actuated); ``B_tau = [0; 0; Mh⁻¹ B_in; 0]``.
+
+    With an actuation (:mod:`geograsp.model.actuation`) the robot coordinates are the model
+    coordinates ``ξ = [z; q_p]`` (actuators, then passive joints), ``J`` and ``Mh`` the
+    joints' ones mapped by ``T`` (``J T``, ``Tᵀ Mh T``).
     """
 
     J: Array
@@ -98,6 +106,50 @@ class LinearModel(GraspDimensions):
     B_w: Array = field(repr=False)
     C_t: Array = field(repr=False)
     K_geo: Array = field(repr=False)
+    K_q: Array | None = field(default=None, repr=False)
+    D_q: Array | None = field(default=None, repr=False)
+    B_in: Array | None = field(default=None, repr=False)
+
+    @property
+    def actuators(self) -> int:
+        """Number of inputs ``m`` (columns of ``B_tau``)."""
+        return int(self.B_tau.shape[1])
+
+    @property
+    def fully_actuated(self) -> bool:
+        """Every robot coordinate has its own input and no spring or damper of its own (the
+        paper's setting, which Theorem 1 assumes; coupled joints reduced to their actuator
+        coordinates are)."""
+        square = self.B_in is None or (
+            self.B_in.shape[0] == self.B_in.shape[1]
+            and bool(np.array_equal(self.B_in, np.eye(self.nv)))
+        )
+        springs = any(M is not None and np.any(M) for M in (self.K_q, self.D_q))
+        return square and not springs
+
+    @cached_property
+    def J_reach(self) -> Array:
+        r"""t × m: contact displacement per actuator displacement with the passive coordinates
+        and the object at equilibrium (``J`` itself when fully actuated). The reachable internal
+        forces are ``im(P_NG K J_reach)``.
+
+        With ``S = [J B_in, J B_p, −Gᵀ]`` over ``[z, q_p, u]`` and ``H = Sᵀ K S + diag(0, K_p,
+        0)``, the free coordinates settle at ``f = −H_ff⁺ H_fa z`` (a null direction of
+        ``H_ff`` deforms no contact), so ``J_reach = J (B_in + B_p X_p)`` with ``X_p`` the
+        passive rows of ``−H_ff⁺ H_fa``."""
+        if self.B_in is None or self.B_in.shape[1] == self.nv:
+            return self.J
+        nv = self.nv
+        Bi = self.B_in
+        Bp = _complement_columns(Bi)
+        Sa, Sp = self.J @ Bi, self.J @ Bp
+        Sf = np.hstack([Sp, -self.G.T])
+        Kp = Bp.T @ (self.K_q if self.K_q is not None else np.zeros((nv, nv))) @ Bp
+        Hff = Sf.T @ self.K @ Sf
+        Hff[: Kp.shape[0], : Kp.shape[0]] += Kp
+        Hfa = Sf.T @ self.K @ Sa
+        X = -np.linalg.lstsq(Hff, Hfa, rcond=None)[0]
+        return np.asarray(Sa + Sp @ X[: Bp.shape[1]])
 
     @property
     def n(self) -> int:
@@ -141,8 +193,13 @@ class LinearModel(GraspDimensions):
         Mh: object,
         Mo: object,
         K_geo: object | None = None,
+        K_q: object | None = None,
+        D_q: object | None = None,
+        B_in: object | None = None,
     ) -> LinearModel:
-        """Build eq. (1) from the grasp matrices (shapes checked, K symmetric positive definite).
+        """Build eq. (1) from the grasp matrices (shapes checked, K symmetric positive definite);
+        ``K_q``, ``D_q``, ``B_in``: the robot coordinates' own springs and dampers and where the
+        actuators act (see the class docstring; None: the paper's fully actuated robot).
 
         Raises:
             InputError: a shape mismatch, non-finite entries, or K not SPD.
@@ -176,6 +233,12 @@ class LinearModel(GraspDimensions):
                     )
             m = nv + d
             Kg = np.zeros((m, m)) if K_geo is None else _mat(K_geo, "K_geo", (m, m))
+            Kq = None if K_q is None else _mat(K_q, "K_q", (nv, nv))
+            Dq = None if D_q is None else _mat(D_q, "D_q", (nv, nv))
+            Bin = None
+            if B_in is not None:
+                Ba = np.asarray(B_in, dtype=float)
+                Bin = _mat(Ba, "B_in", (nv, Ba.shape[1] if Ba.ndim == 2 else 0))
             S = np.hstack([Jm, -Gm.T])
             # M = diag(Mh, Mo): invert the blocks (assembled by slicing: np.block costs more than
             # the products at these sizes)
@@ -183,12 +246,16 @@ class LinearModel(GraspDimensions):
             A = np.zeros((2 * m, 2 * m))
             A[:m, m:] = np.eye(m)
             SK, SB = S.T @ Km @ S + Kg, S.T @ Bm @ S
+            if Kq is not None:
+                SK[:nv, :nv] += Kq
+            if Dq is not None:
+                SB[:nv, :nv] += Dq
             A[m : m + nv, :m] = -Mhi @ SK[:nv]
             A[m + nv :, :m] = -Moi @ SK[nv:]
             A[m : m + nv, m:] = -Mhi @ SB[:nv]
             A[m + nv :, m:] = -Moi @ SB[nv:]
-            B_tau = np.zeros((2 * m, nv))
-            B_tau[m : m + nv] = Mhi
+            B_tau = np.zeros((2 * m, nv if Bin is None else Bin.shape[1]))
+            B_tau[m : m + nv] = Mhi if Bin is None else Mhi @ Bin
             B_w = np.zeros((2 * m, d))
             B_w[m + nv :] = Moi
             C_t = np.hstack([Km @ Jm, -Km @ Gm.T, Bm @ Jm, -Bm @ Gm.T])
@@ -205,7 +272,27 @@ class LinearModel(GraspDimensions):
             )
         for a in arrays.values():
             a.setflags(write=False)
-        return cls(J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays)
+        return cls(J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays, K_q=Kq, D_q=Dq, B_in=Bin)
+
+    def with_contacts(self, K: object, B: object) -> LinearModel:
+        """The same robot, object and actuation with contact stiffness ``K`` and damping ``B``
+        (the stiffness repair)."""
+        return LinearModel.from_matrices(
+            self.J, self.G, K, B, self.Mh, self.Mo, self.K_geo, self.K_q, self.D_q, self.B_in
+        )
+
+    def with_geometric(self, K_geo: object) -> LinearModel:
+        """The same model with the geometric-stiffness terms ``K_geo``."""
+        return LinearModel.from_matrices(
+            self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q, self.B_in
+        )
+
+
+def _complement_columns(Bi: Array) -> Array:
+    """The unit columns of the robot coordinates ``B_in`` (a selection) does not act on."""
+    nv = Bi.shape[0]
+    acted = np.abs(Bi).sum(axis=1) > 0
+    return np.eye(nv)[:, ~acted]
 
 
 __all__ = ["GraspDimensions", "LinearModel"]

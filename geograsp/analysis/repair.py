@@ -231,6 +231,4 @@ def repaired_model(lin: LinearModel, K: Array, sizes: list[int]) -> LinearModel:
     ):
         beta = np.trace(Bi) / np.trace(Ki)
         Bb.append(beta * Kn if np.allclose(Bi, beta * Ki, rtol=1e-9, atol=1e-12) else Bi)
-    return LinearModel.from_matrices(
-        lin.J, lin.G, K, sla.block_diag(*Bb), lin.Mh, lin.Mo, lin.K_geo
-    )
+    return lin.with_contacts(K, sla.block_diag(*Bb))

@@ -64,6 +64,11 @@ def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
             "residual": a.damping.value,
             "tol": a.damping.tol,
         },
+        "full_actuation": {
+            "holds": a.actuated.holds,
+            "actuators": int(a.actuated.value),
+            "coordinates": int(a.actuated.tol),
+        },
         "self_checks": {c.name: c.value for c in a.checks},
         "decoupling": {
             "solvable": a.solvable,
@@ -128,6 +133,15 @@ def format_analysis(a: GraspAnalysis) -> str:
             else [
                 f"damping not proportional (B ≠ βK, residual {a.damping.value:.3g}): Theorem 1 "
                 "does not apply, only the V* route can decouple"
+            ]
+        ),
+        *(
+            []
+            if a.actuated.holds
+            else [
+                f"{int(a.actuated.value)} actuators for {int(a.actuated.tol)} robot coordinates "
+                "(passive joints or joint springs): Theorem 1 does not apply, only the V* route "
+                "can decouple"
             ]
         ),
         f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "

@@ -61,11 +61,15 @@ class GraspAnalysis:
     timings: dict[str, float]
     damping: Hypothesis = field(default_factory=lambda: Hypothesis(True, 0.0, 0.0))
     checks: tuple[SelfCheck, ...] = ()
+    actuated: Hypothesis = field(default_factory=lambda: Hypothesis(True, 0.0, 0.0))
+    """Every robot coordinate actuated, no joint springs (Theorem 1's setting; ``value``: the
+    actuators, ``tol``: the robot coordinates)."""
 
     @property
     def by_H2(self) -> bool:
-        """Decoupled control guaranteed by Theorem 1 (H1, H2 and proportional damping hold)."""
-        return self.H1.holds and self.H2.holds and self.damping.holds
+        """Decoupled control guaranteed by Theorem 1 (H1, H2, proportional damping and a fully
+        actuated robot hold)."""
+        return self.H1.holds and self.H2.holds and self.damping.holds and self.actuated.holds
 
     @property
     def by_Vstar(self) -> bool:

@@ -66,7 +66,12 @@ def _why_not(a: GraspAnalysis) -> str:
     """Why neither route decouples: the failed hypotheses of Theorem 1 and the V* verdict."""
     failed = [
         n
-        for n, h in (("H1", a.H1), ("H2", a.H2), ("proportional damping", a.damping))
+        for n, h in (
+            ("H1", a.H1),
+            ("H2", a.H2),
+            ("proportional damping", a.damping),
+            ("full actuation", a.actuated),
+        )
         if not h.holds
     ]
     if a.vstar.ambiguity is not None:

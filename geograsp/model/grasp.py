@@ -26,6 +26,7 @@ import numpy as np
 
 from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError
+from geograsp.model.actuation import Actuation, coupled_inertia, follow, robot_actuation
 from geograsp.model.auto import Gap, automatic_contacts
 from geograsp.model.cones import Cones
 from geograsp.model.geometry import (
@@ -87,6 +88,8 @@ class GraspModel(GraspDimensions):
     object_rotation: Array
     forces: GraspForces = field(repr=False)
     gaps: tuple[Gap, ...] = ()
+    actuation: Actuation | None = None
+    """How the joints are driven (None: one actuator a joint; :mod:`.actuation`)."""
 
     @single_threaded
     def linearize(self, geometric: bool = False) -> LinearModel:
@@ -98,8 +101,23 @@ class GraspModel(GraspDimensions):
         if geometric:
             from geograsp.model.plant import build_plant
 
-            K_geo = build_plant(self).geometric_stiffness()
-        return LinearModel.from_matrices(self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo)
+            K_geo = build_plant(self).geometric_stiffness()  # reduced by the actuation's T
+        a = self.actuation
+        if a is None:
+            return LinearModel.from_matrices(
+                self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo
+            )
+        T = a.T
+        return LinearModel.from_matrices(
+            self.J @ T, self.G, self.K, self.B, coupled_inertia(self.Mh, T), self.Mo, K_geo,
+            K_q=a.joint_stiffness(), D_q=a.joint_damping(), B_in=a.input_matrix,
+        )  # fmt: skip
+
+    def input_preload(self) -> Array:
+        """What the inputs supply at the preload: ``τ_o`` [N·m] per joint, or with an actuation
+        the actuators' generalized forces ``(Tᵀ τ_o)[:m]``."""
+        a = self.actuation
+        return self.tau_o if a is None else (a.T.T @ self.tau_o)[: a.actuators]
 
     @property
     def planar(self) -> bool:
@@ -145,7 +163,8 @@ def build_model(scene: Scene) -> GraspModel:
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
     model = robot._model
     data = model.createData()
-    q0 = _set_q0(robot, scene)
+    act = robot_actuation(robot, scene.robot.actuation)
+    q0 = follow(act, model, _set_q0(robot, scene), scene.robot.q0)
     pin.computeJointJacobians(model, data, q0)
     pin.updateFramePlacements(model, data)
     o = scene.object
@@ -285,6 +304,7 @@ def build_model(scene: Scene) -> GraspModel:
         object_rotation=Ro,
         forces=forces,
         gaps=tuple(gaps),
+        actuation=None if act.identity else act,
     )
 
 

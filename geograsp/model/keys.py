@@ -28,7 +28,10 @@ SCENE_KEYS: dict[str, tuple[str, ...]] = {
         "object_acceleration",
         "object_angular_acceleration",
     ),
-    "robot": ("urdf", "name", "q0", "inertia"),
+    "robot": ("urdf", "name", "q0", "inertia", "actuation"),
+    "robot.actuation": ("mimic", "passive", "synergies"),
+    "robot.actuation.passive{}": ("stiffness", "damping"),
+    "robot.actuation.synergies": ("joints", "matrix", "csv"),
     "object": ("pose", "mass", "density", "inertia", "com", "shape", "gravity", "wrench"),
     "object.pose": ("position", "rpy", "quaternion"),
     "object.shape": ("type", "size", "radius", "length"),
@@ -59,7 +62,7 @@ SCENE_KEYS: dict[str, tuple[str, ...]] = {
     ),
 }
 """Scene keys by mapping: ``""`` the top level, ``contacts[]`` a hand-placed contact,
-``contacts`` the ``{auto: ...}`` form."""
+``contacts`` the ``{auto: ...}`` form, ``robot.actuation.passive{}`` one passive joint's entry."""
 
 SPEC_KEYS: dict[str, tuple[str, ...]] = {
     "": (

@@ -317,8 +317,10 @@ class GraspPlant:
 
 
 @single_threaded
-def build_plant(gm: GraspModel) -> GraspPlant:
-    """The nonlinear plant of a grasp model (a fresh combined Pinocchio model)."""
+def build_plant(gm: GraspModel) -> Any:
+    """The nonlinear plant of a grasp model (a fresh combined Pinocchio model): a
+    :class:`GraspPlant`, or for coupled or passive joints the
+    :class:`~geograsp.model.plant_coupled.CoupledPlant` over it."""
     import pinocchio as pin
 
     o = gm.scene.object
@@ -370,7 +372,7 @@ def build_plant(gm: GraspModel) -> GraspPlant:
     data = full.createData()  # after every frame is added
     angular = tuple(bool(np.any(c.directions[:, 3:])) for c in gm.contacts)
     kin = contact_kinematics(full, gm, rf, jo, Rr0, angular)
-    return GraspPlant(
+    plant = GraspPlant(
         grasp=gm,
         _model=full,
         _data=data,
@@ -388,6 +390,11 @@ def build_plant(gm: GraspModel) -> GraspPlant:
         R_o0=Ro.copy(),
         tau_o=gm.tau_o.copy(),
     )
+    if gm.actuation is None:
+        return plant
+    from geograsp.model.plant_coupled import coupled_plant
+
+    return coupled_plant(plant, gm.actuation)
 
 
 __all__ = ["GraspPlant", "build_plant"]

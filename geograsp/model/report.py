@@ -15,23 +15,28 @@ from geograsp.model.grasp import GraspModel
 Array = np.ndarray
 
 
-def geometric_share(gm: GraspModel, K_geo: Array) -> float:
-    """``‖K_geo‖_F / ‖Sᵀ K S‖_F``: the relative size of the terms the paper neglects."""
-    S = np.hstack([gm.J, -gm.G.T])
-    return float(np.linalg.norm(K_geo) / max(float(np.linalg.norm(S.T @ gm.K @ S)), 1e-300))
+def geometric_share(lin: LinearModel) -> float:
+    """``‖K_geo‖_F / ‖Sᵀ K S‖_F`` of a model linearized with the geometric terms: the relative
+    size of the terms the paper neglects."""
+    S = lin.S
+    return float(np.linalg.norm(lin.K_geo) / max(float(np.linalg.norm(S.T @ lin.K @ S)), 1e-300))
 
 
 def model_to_json(gm: GraspModel, geometric: bool = False) -> dict[str, Any]:
-    """The ``geograsp model --json`` document (``A`` with geometric terms when asked)."""
-    from geograsp.model.plant import build_plant
+    """The ``geograsp model --json`` document (``A`` with geometric terms when asked; with an
+    actuation, eq. (1) in the model coordinates and ``B_tau`` with one column an actuator)."""
+    from geograsp.model.actuation import identity_actuation
 
-    K_geo = build_plant(gm).geometric_stiffness()
-    lin = LinearModel.from_matrices(
-        gm.J, gm.G, gm.K, gm.B, gm.Mh, gm.Mo, K_geo if geometric else None
+    lin_g = gm.linearize(geometric=True)
+    lin = lin_g if geometric else lin_g.with_geometric(None)
+    names = list(gm.robot.joint_names)
+    act = gm.actuation or identity_actuation(
+        names if len(names) == gm.nv else [f"q{i}" for i in range(gm.nv)]
     )
     return {
         "geometric": geometric,
-        "geometric_stiffness_relative": geometric_share(gm, K_geo),
+        "geometric_stiffness_relative": geometric_share(lin_g),
+        "actuation": act.to_json(),
         "scene": str(gm.scene.path) if gm.scene.path else None,
         "plane": gm.scene.plane,
         "nv": gm.nv,
@@ -110,6 +115,8 @@ def format_model(gm: GraspModel) -> str:
         f"rank G = {np.linalg.matrix_rank(gm.G)}, object mass {gm.scene.object.mass:.4g} kg"
     )
     lines.append(f"  preload t_o: max normal {np.max(np.abs(gm.t_o)) if gm.t_o.size else 0:.4g} N")
+    if gm.actuation is not None:
+        lines.append("  " + gm.actuation.summary())
     lines.append("  " + format_grasp_forces(gm))
     for g in gm.gaps:
         lines.append(

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import SceneError
+from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import (
     CONTACT_MODELS,
     MAX_SCENE_BYTES,
@@ -24,6 +25,7 @@ from geograsp.model.fields import (
     read_yaml_file,
 )
 from geograsp.model.keys import SCENE_KEYS
+from geograsp.model.scene_actuation import parse_actuation
 from geograsp.model.scene_contacts import (
     FLATNESS,
     LINE_POINTS,
@@ -70,6 +72,7 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
         for k, v in qn.items():
             q0[str(k)] = _number(v, f"robot.q0.{k}")
     inertia = rn.string("inertia", ("model", "identity"), "model")
+    actuation = parse_actuation(rn, base) if rn.has("actuation") else ActuationSpec()
     plane = None
     if top.has("plane"):
         plane = top.string("plane", ("xy",))
@@ -123,7 +126,7 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     return Scene(
         path=path,
         text=text,
-        robot=RobotSpec(urdf=urdf, name=name, q0=q0, inertia=inertia),
+        robot=RobotSpec(urdf=urdf, name=name, q0=q0, inertia=inertia, actuation=actuation),
         plane=plane,
         object=obj,
         contacts=tuple(contacts),

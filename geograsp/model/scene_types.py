@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from geograsp.model.actuation import ActuationSpec
+
 Array = np.ndarray
 
 
@@ -20,12 +22,14 @@ class RobotSpec:
         name: an example-robot-data robot name, or None.
         q0: joint name → value [rad or m] (unnamed joints take the neutral value).
         inertia: ``"model"`` (crba at q0) or ``"identity"`` (the paper's normalized case).
+        actuation: ``robot.actuation`` (:mod:`geograsp.model.actuation`).
     """
 
     urdf: Path | None
     name: str | None
     q0: dict[str, float]
     inertia: str
+    actuation: ActuationSpec = field(default_factory=ActuationSpec)
 
 
 @dataclass(frozen=True)

@@ -36,10 +36,9 @@ def _cmd_model(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(model_to_json(gm, geometric=args.geometric)))
     else:
-        from geograsp.model.plant import build_plant
         from geograsp.model.report import geometric_share
 
-        share = geometric_share(gm, build_plant(gm).geometric_stiffness())
+        share = geometric_share(gm.linearize(geometric=True))
         print(format_model(gm))
         how = "included" if args.geometric else "dropped as in the paper; --geometric adds it"
         print(f"  geometric stiffness (preload, gravity; {how}): {share:.2e} of ‖Sᵀ K S‖")
@@ -69,6 +68,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     doc["squeeze"] = sq.to_json()
     links = [c.link for c in gm.contacts]
     text = format_grasp_forces(gm) + "\n" + sq.summary(links) + "\n" + format_analysis(a)
+    if gm.actuation is not None:
+        text = gm.actuation.summary() + "\n" + text
+        doc["actuation"] = gm.actuation.to_json()
     if args.sensors is not None:
         from geograsp.analysis.sensors import detectability
         from geograsp.pipeline.run import scene_sensors

@@ -176,7 +176,7 @@ def simulate_linear(
         e_ti=e_ti,
         y=y,
         e_uc=x @ E_uc.T,
-        tau=gm.tau_o[None, :] + dtau,
+        tau=gm.input_preload()[None, :] + dtau,
         q=x[:, sl["dq"]],
         u=x[:, sl["du"]],
         contact_forces=ts_all,
@@ -243,9 +243,8 @@ def simulate_nonlinear(
     nv, r = pl.nv, y_ref.size
     # exact closed-loop Jacobian at the equilibrium: eq. (1) with geometric stiffness
     K_geo = pl.geometric_stiffness()
-    from geograsp.analysis.linear import LinearModel
 
-    lin_g = LinearModel.from_matrices(lin.J, lin.G, lin.K, lin.B, lin.Mh, lin.Mo, K_geo)
+    lin_g = lin.with_geometric(K_geo)
     obs = estimation.observer if estimation is not None else None
     if obs is None:
         Jcl, _ = augmented_loop(lin_g.A, lin_g.B_tau, ctrl.F, ctrl.K_z, ctrl.T)
@@ -273,6 +272,7 @@ def simulate_nonlinear(
         # shown only once the run has taken a second (tqdm's delay), on stderr
         ticks = tqdm(ticks, desc="nonlinear plant", unit="step", delay=1.0, leave=False)
     FK = np.hstack([ctrl.F, ctrl.K_z])  # τ = τ_o + [F K_z] [dx; z]
+    u_o = gm.input_preload()
     n = 2 * nv
     xz = np.zeros(n + r)  # [dx; z], or [x̂; z] with an observer
     M_ref = np.vstack([np.zeros((n, r)), np.eye(r)])  # y_ref enters ż only
@@ -298,7 +298,7 @@ def simulate_nonlinear(
         if not np.abs(dx[:nv]).max() <= DIVERGED or not np.isfinite(v).all():
             diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
             break
-        acc, cf = pl.step(x, v, gm.tau_o + FK @ xz, w, slip)
+        acc, cf = pl.step(x, v, u_o + FK @ xz, w, slip)
         t = cf.t
         if cf.slip is not None:
             slip = cf.slip  # the return mapping moved the anchors of slipping contacts
@@ -347,7 +347,7 @@ def simulate_nonlinear(
         e_ti=e_ti,
         y=y,
         e_uc=e_uc,
-        tau=gm.tau_o[None, :] + dtau,
+        tau=gm.input_preload()[None, :] + dtau,
         q=xs[:, :nq_r],
         u=xs[:, nq_r:],
         contact_forces=ts,

@@ -38,7 +38,9 @@ def _balance(A: Array) -> Array:
     _, _, _, scale, info = gebal(A, scale=1, permute=0)
     if info != 0:
         return np.ones(A.shape[0])
-    return np.asarray(scale, dtype=float)
+    D = np.asarray(scale, dtype=float)
+    D[~(np.isfinite(D) & (D > 0))] = 1.0  # never a zero or non-finite scale
+    return D
 
 
 class _Balanced:
