@@ -187,7 +187,7 @@ def test_enormous_files_fail_fast(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "text,field",
     [
-        ("- 1\n- 2\n", r"scene: got 'a list, not a mapping', expected a mapping"),
+        ("- 1\n- 2\n", r"scene: got 's.yaml: a list, not a mapping', expected a mapping"),
         ("robot: !!python/object/apply:os.system ['echo hi']\n", "invalid YAML"),
         ("robot: {name: panda}\nobject: {mass: .nan}\ncontacts: []\n", "object.mass: got nan"),
         ("robt: {name: panda}\n", "robt: got 'an unknown key'.*did you mean 'robot'"),
@@ -696,3 +696,141 @@ def test_a_scene_list_entry_that_is_a_device_is_refused_unread(tmp_path: Path) -
     r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"), timeout=20)
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "scenes[0]: got '/dev/zero', expected a scene file (a regular file)" in r.stderr
+
+
+# ------------------------------------------------------------------------------------------
+# the issue's probe re-run (bench/probe_untrusted.py): what it found, one class a test
+
+
+def test_fuzz_hostile_inputs_in_a_subprocess() -> None:
+    """Seeded fuzz of every class of issue #20 on the shipped scenes and specs (tests/
+    fuzz_hostile.py): each refused with one line for its own reason, no secret quoted, < 5 s."""
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "fuzz_scenes.py"), "200", "hostile"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert "FUZZ OK" in r.stdout and "self-alias" in r.stdout and "robot chain" in r.stdout
+
+
+@pytest.mark.slow
+def test_fuzz_hostile_inputs_long() -> None:
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "fuzz_scenes.py"), "3000", "hostile"],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+
+
+@pytest.mark.parametrize("make", [_nul, _loop], ids=["nul", "symlink-loop"])
+def test_paths_resolved_anywhere_are_one_line(tmp_path: Path, make) -> None:  # type: ignore[no-untyped-def]
+    """A symlink loop or a NUL byte as robot.urdf, base scene or scene-list entry was an
+    internal error where the path was resolved (RuntimeError, ValueError)."""
+    from geograsp.pipeline.batch import load_spec
+
+    bad = str(make(tmp_path)).replace("\x00", "\\0")
+    scene = tmp_path / "s.yaml"
+    scene.write_text(f'robot: {{urdf: "{bad}"}}\nobject: {{mass: 1}}\ncontacts: []\n')
+    with pytest.raises(SceneError, match=r"^robot\.urdf: .*(NUL byte|symlink loop)"):
+        load_scene(scene)
+    for body, field in ((f'base: "{bad}"\ncount: 2\n', "base"), (f'scenes: ["{bad}"]\n', "scenes")):
+        spec = tmp_path / "spec.yaml"
+        spec.write_text(body)
+        with pytest.raises(InputError, match=rf"^{field}(\[0\])?: .*(NUL byte|symlink loop)"):
+            load_spec(spec)
+
+
+def test_a_self_referencing_alias_is_refused_by_the_reader(tmp_path: Path) -> None:
+    """``description: &d [*d]`` built a model (the description was not checked) and made the
+    batch's fingerprint recurse ("Circular reference detected")."""
+    from geograsp.model.fields import read_yaml_file
+
+    for text in ("description: &d [*d]\n", "a: &m {b: [1, *m]}\n", "a: &x\n  b: *x\n"):
+        f = tmp_path / "a.yaml"
+        f.write_text(text)
+        with pytest.raises(SceneError, match="a self-referencing YAML alias"):
+            read_yaml_file(f, "scene", "scene file", 1 << 20)
+    f.write_text("a: &v [1, 2]\nb: *v\nc: *v\n")  # shared, not circular: fine
+    assert read_yaml_file(f, "scene", "scene file", 1 << 20)[1]["c"] == [1, 2]
+    f.write_text(PLANAR_TEXT() + "description: [a, list]\n")
+    with pytest.raises(SceneError, match=r"^description: .*expected a string"):
+        load_scene(f)
+
+
+def PLANAR_TEXT() -> str:
+    return (
+        (ROOT / "urdf/scenes/planar_squeeze.yaml")
+        .read_text()
+        .replace("../planar_squeeze.urdf", str(ROOT / "urdf/planar_squeeze.urdf"))
+        .replace("description: paper case study\n", "")
+    )
+
+
+def test_numbers_outside_the_float_safe_range_are_refused(tmp_path: Path) -> None:
+    """A stiffness of 1e-300 beside 1 underflowed a norm to 0 (ZeroDivisionError in the
+    repair) and 1e300 overflowed one (numpy's RuntimeWarning on stderr)."""
+    for v in ("1.0e-300", "1.0e+300", "-1.0e+31", "5.0e-324"):
+        f = tmp_path / "s.yaml"
+        f.write_text(PLANAR_TEXT().replace("stiffness: 1.0,", f"stiffness: {v},", 1))
+        with pytest.raises(SceneError, match=r"^contacts\[0\]\.stiffness: .*magnitude from 1e-30"):
+            load_scene(f)
+    f.write_text(PLANAR_TEXT().replace("stiffness: 1.0,", "stiffness: 1.0e-30,", 1))
+    load_scene(f)  # the edge itself is taken
+
+
+def test_a_file_that_is_not_a_scene_names_no_key(tmp_path: Path) -> None:
+    """A mapping none of whose keys is a scene key (or a typo of one) is not a scene: its
+    keys, which may be a secret's content, are not quoted; a typo still gets did-you-mean."""
+    f = tmp_path / "s.yaml"
+    f.write_text(f"{SECRET}: 1\npassword: hunter2\n")
+    with pytest.raises(SceneError, match=r"s\.yaml: a mapping without any scene key") as e:
+        load_scene(f)
+    assert SECRET not in str(e.value) and "hunter2" not in str(e.value)
+    f.write_text("robt: {name: panda}\n")
+    with pytest.raises(SceneError, match="did you mean 'robot'"):
+        load_scene(f)
+
+
+def test_urdf_root_tag_and_meshes_are_not_trusted(tmp_path: Path) -> None:
+    """Any XML's root tag was quoted (a secret file as URDF); a FIFO or a 2 GB sparse file as
+    mesh reached the mesh loader (15 s, 2.1 GB)."""
+    u = tmp_path / "x.urdf"
+    u.write_text(f"<{SECRET}/>")
+    with pytest.raises(RobotError) as e:
+        load_robot(u, None, collision=True)
+    assert SECRET not in str(e.value) and "another root element" in str(e.value)
+    for name, make in (
+        ("fifo.stl", lambda p: os.mkfifo(p)),
+        ("big.stl", lambda p: os.truncate(p.touch() or p, 2 << 30)),
+    ):
+        make(tmp_path / name)
+        u.write_text(
+            robot_text(visual=f'<visual><geometry><mesh filename="{name}"/></geometry></visual>')
+        )
+        with pytest.raises(RobotError, match=r"mesh: got '(fifo\.stl'.*regular file|big\.stl)"):
+            load_robot(u, None, collision=True)
+
+
+def test_record_naming_a_directory_and_bad_ports_fail_first(tmp_path: Path) -> None:
+    """``--record`` naming a directory ran the whole analysis, then IsADirectoryError; a
+    scheduler port above 65535 waited for the whole connect timeout."""
+    from geograsp.pipeline.cli import main
+
+    (tmp_path / "x.rrd").mkdir()
+    scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
+    assert main(["analyze", scene, "--record", str(tmp_path / "x.rrd")]) == 2
+    spec = str(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    r = cli(
+        "batch",
+        spec,
+        "--out",
+        str(tmp_path / "o.parquet"),
+        "--scheduler",
+        "tcp://127.0.0.1:99999",
+        timeout=20,
+    )
+    assert r.returncode == 2 and "a port from 1 to 65535" in r.stderr, r.stderr

@@ -7,7 +7,6 @@ from __future__ import annotations
 import difflib
 import math
 import reprlib
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,10 @@ SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "capsule")
 
 MAX_SCENE_BYTES = 1 << 20
 
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e30
+"""Every number a scene or spec gives is 0 or of a magnitude in this range (SI units: no mass,
+length, stiffness or force of a grasp is near either end)."""
+
 
 def check_keys(
     data: Any,
@@ -34,14 +37,23 @@ def check_keys(
     allowed: tuple[str, ...],
     error: type[InputError] = SceneError,
     root: str = "scene",
+    source: str = "",
 ) -> dict[str, Any]:
     """``data`` as a mapping whose keys are all ``allowed``, else one ``error`` naming the
-    dotted field (``root`` for the top level) and the nearest allowed key."""
+    dotted field (``root`` for the top level) and the nearest allowed key. At the top level
+    (``path`` empty) of the file named ``source``, a value that is not a mapping, or a mapping
+    none of whose keys is allowed or near one (a typo), is not this kind of file at all: it is
+    named by its type, its keys and values never quoted (it may be any file, a secret)."""
+    where = f"{source}: " if source else ""
     if not isinstance(data, dict):
-        # a whole file that is not a mapping is named by its type, never quoted (it may be
-        # any file: its content is not for an error message)
-        got = _short(data) if path else f"a {type(data).__name__}, not a mapping"
+        got = _short(data) if path else f"{where}a {type(data).__name__}, not a mapping"
         raise error(path or root, got, "a mapping")
+    if not path and data and not any(_near(k, allowed) for k in data):
+        raise error(
+            root,
+            f"{where}a mapping without any {root} key",
+            f"a {root} file (keys from {sorted(allowed)})",
+        )
     for k in data:
         if not isinstance(k, str) or k not in allowed:
             near = difflib.get_close_matches(str(k), allowed, n=1)
@@ -50,11 +62,18 @@ def check_keys(
     return data
 
 
+def _near(key: object, allowed: tuple[str, ...]) -> bool:
+    """Whether ``key`` is an allowed key or a typo of one (what did-you-mean would name)."""
+    return isinstance(key, str) and (
+        key in allowed or bool(difflib.get_close_matches(key, allowed, n=1))
+    )
+
+
 class _Node:
     """A mapping read from YAML, with its dotted path for error messages."""
 
-    def __init__(self, data: Any, path: str, allowed: tuple[str, ...]) -> None:
-        self.data = check_keys(data, path, allowed)
+    def __init__(self, data: Any, path: str, allowed: tuple[str, ...], source: str = "") -> None:
+        self.data = check_keys(data, path, allowed, source=source)
         self.path = path
 
     def has(self, key: str) -> bool:
@@ -130,9 +149,13 @@ def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> f
         raise SceneError(fld, f"a number of {len(str(abs(v)))} digits", "a finite number") from None
     if not math.isfinite(x):
         raise SceneError(fld, v, "a finite number")
-    if x != 0.0 and abs(x) < sys.float_info.min:
-        # a subnormal: 5e-324 N/m built a model whose analysis was meaningless (A underflows)
-        raise SceneError(fld, v, f"0 or a number of magnitude ≥ {sys.float_info.min:.3g}")
+    if x != 0.0 and not MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE:
+        # a subnormal (5e-324 N/m) built a model whose analysis was meaningless, and 1e-300
+        # next to 1 underflowed a norm to 0 (ZeroDivisionError) or overflowed one (numpy's
+        # RuntimeWarning on stderr): no product of a few such numbers leaves the floats
+        raise SceneError(
+            fld, v, f"0 or a number of magnitude from {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}"
+        )
     if positive and x <= 0:
         raise SceneError(fld, v, "a positive number")
     if nonneg and x < 0:
@@ -171,8 +194,26 @@ expand to gigabytes when a value is formatted or fingerprinted. With at most 8 a
 expanded document is at most about 20 times the file's own items however they are nested (the
 largest product of alias counts summing to 8 is 3·3·2 = 18), and the file is at most 1 MB."""
 
+_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""libyaml's safe loader where PyYAML has it: 8 times faster than the Python one (an accepted
+1 MB file took 4.5 s to scan and load, 0.7 s with libyaml), constructing the same objects."""
+
 MAX_YAML_DEPTH = 50
 """Deeper nesting than this in one file is refused (a scene is four levels deep)."""
+
+
+def resolved_path(path: Path, fld: str, what: str, error: type[InputError] = SceneError) -> Path:
+    """``path`` made absolute with its symbolic links followed, or one ``error`` naming ``fld``:
+    a NUL byte in it (``embedded null byte``) or a symlink loop (``Symlink loop from``), which
+    were internal errors wherever a path was resolved."""
+    if "\x00" in str(path):
+        raise error(fld, repr(str(path).replace("\x00", "\\0"))[:80], "a path without a NUL byte")
+    try:
+        return path.resolve()
+    except (OSError, RuntimeError, ValueError):
+        raise error(
+            fld, str(path), f"an existing {what} (a regular file, not a symlink loop)"
+        ) from None
 
 
 def read_yaml_file(
@@ -184,8 +225,7 @@ def read_yaml_file(
     than :data:`MAX_YAML_DEPTH`, with more than :data:`MAX_YAML_ALIASES` aliases, or invalid
     YAML (with its line). Safe loading only (no Python objects). No message quotes the file's
     content."""
-    if "\x00" in str(path):
-        raise error(fld, repr(str(path).replace("\x00", "\\0"))[:80], "a path without a NUL byte")
+    resolved_path(path, fld, what, error)
     try:
         regular = path.is_file()
         size = path.stat().st_size if regular else 0
@@ -205,7 +245,7 @@ def read_yaml_file(
         raise error(fld, str(path), f"a readable UTF-8 file ({type(e).__name__})") from None
     try:
         depth = aliases = 0
-        for token in yaml.scan(text, Loader=yaml.SafeLoader):
+        for token in yaml.scan(text, Loader=_LOADER):
             if isinstance(
                 token,
                 (
@@ -234,7 +274,7 @@ def read_yaml_file(
                         f"{path.name}: more than {MAX_YAML_ALIASES} YAML aliases",
                         f"at most {MAX_YAML_ALIASES} (anchors are not a way to repeat data)",
                     )
-        return text, yaml.safe_load(text)
+        data = yaml.load(text, Loader=_LOADER)  # a safe loader: no Python objects
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
@@ -243,3 +283,29 @@ def read_yaml_file(
         raise error(
             fld, f"{path.name}: nested too deep", f"at most {MAX_YAML_DEPTH} levels"
         ) from None
+    if _has_cycle(data):
+        raise error(fld, f"{path.name}: a self-referencing YAML alias", "data without alias cycles")
+    return text, data
+
+
+def _has_cycle(data: Any) -> bool:
+    """Whether a loaded YAML value contains itself (``a: &a [*a]``: json and every walk of it
+    recursed forever). Each distinct list or mapping is walked once, so the time is linear in
+    the file's own items, not in what its aliases expand to."""
+    on_path: set[int] = set()
+    done: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(data, False)]
+    while stack:
+        node, leaving = stack.pop()
+        if leaving:
+            on_path.discard(id(node))
+            done.add(id(node))
+            continue
+        if not isinstance(node, (list, dict)) or id(node) in done:
+            continue
+        if id(node) in on_path:
+            return True
+        on_path.add(id(node))
+        stack.append((node, True))
+        stack.extend((v, False) for v in (node.values() if isinstance(node, dict) else node))
+    return False

@@ -226,9 +226,12 @@ def load_robot(urdf: Path | None = None, name: str | None = None, collision: boo
         urdf, srdf, posture = resolve_erd(name)
     if urdf is None:
         raise RobotError("robot", "nothing", "robot.urdf or robot.name")
+    from geograsp.model.fields import resolved_path
+
+    resolved_path(Path(urdf), "robot.urdf", "URDF file", RobotError)
     try:
         st = os.stat(urdf)
-    except OSError:
+    except (OSError, ValueError):
         st = None
     if st is None or not stat.S_ISREG(st.st_mode):
         raise RobotError("robot.urdf", str(urdf), "an existing URDF file")

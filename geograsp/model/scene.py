@@ -22,6 +22,7 @@ from geograsp.model.fields import (
     _short,
     check_keys,
     read_yaml_file,
+    resolved_path,
 )
 from geograsp.model.keys import SCENE_KEYS
 from geograsp.model.scene_contacts import (
@@ -48,7 +49,9 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     Raises:
         SceneError: the first problem found, naming the field, the value and what was expected.
     """
-    top = _Node(data, "", SCENE_KEYS[""])
+    top = _Node(data, "", SCENE_KEYS[""], path.name if path is not None else "")
+    if top.has("description"):
+        top.string("description")  # free text, but text: a list or mapping is a mistake
     base = path.parent if path is not None else Path.cwd()
     rn = top.node("robot", SCENE_KEYS["robot"])
     if rn.has("urdf") == rn.has("name"):
@@ -59,7 +62,7 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     name = None
     if rn.has("urdf"):
         u = rn.string("urdf")
-        urdf = (base / u).resolve()
+        urdf = resolved_path(base / u, "robot.urdf", "URDF file")
     else:
         name = rn.string("name")
     q0: dict[str, float] = {}
@@ -149,7 +152,7 @@ def load_scene(path: str | Path) -> Scene:
     """
     p = Path(path)
     text, data = read_yaml_file(p, "scene", "scene file", MAX_SCENE_BYTES)
-    return parse_scene(data, p.resolve(), text)
+    return parse_scene(data, resolved_path(p, "scene", "scene file"), text)
 
 
 __all__ = [  # parse_scene and load_scene, and the names importable from here before the split

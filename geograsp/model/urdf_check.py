@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import math
 import re
+import stat
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,6 +45,11 @@ MAX_GEOMETRIES = 2000
 MAX_DOFS = 100
 """Degrees of freedom a URDF may have: Pinocchio's Data holds second-order derivative tensors
 of nv³ entries (0.6 GB at nv = 200); two arms with two 20-joint hands have about 60."""
+MAX_MESH_BYTES = 32 * 1024 * 1024
+"""Bytes one mesh a URDF references may have (example-robot-data's largest is 28.8 MB, go1's
+trunk): a 2 GB sparse file kept Pinocchio's mesh loader busy 15 s and 2.1 GB."""
+MAX_MESHES_BYTES = 128 * 1024 * 1024
+"""Bytes all the distinct meshes of one URDF may have together."""
 _DOFS = {"revolute": 1, "continuous": 1, "prismatic": 1, "planar": 3, "floating": 6}
 _DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 _DECLARED = re.compile(rb"""<\?xml[^>]*encoding\s*=\s*["']([^"']+)["']""", re.IGNORECASE)
@@ -121,7 +127,10 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         raise RobotError("robot.urdf", str(path), "an existing URDF file") from None
     if size > MAX_URDF_BYTES:
         raise RobotError("robot.urdf", f"{name} ({size} bytes)", f"at most {MAX_URDF_BYTES} bytes")
-    data = path.read_bytes()
+    with path.open("rb") as fh:  # at most the limit, even if the file grows meanwhile
+        data = fh.read(MAX_URDF_BYTES + 1)
+    if len(data) > MAX_URDF_BYTES:
+        raise RobotError("robot.urdf", f"{name} (grew)", f"at most {MAX_URDF_BYTES} bytes")
     declared = _DECLARED.search(data[:200])
     if b"\x00" in data or (
         declared is not None and declared.group(1).lower() not in (b"utf-8", b"utf8", b"ascii")
@@ -142,7 +151,8 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
     except ET.ParseError as e:
         raise RobotError("robot.urdf", f"{name}: {e}"[:120], "well-formed XML") from None
     if root.tag != "robot":
-        raise RobotError("robot.urdf", f"{name}: root <{root.tag}>", "a <robot> root element")
+        # the tag is not quoted: the file may be any XML (a secret's content)
+        raise RobotError("robot.urdf", f"{name}: another root element", "a <robot> root element")
     for what, n, cap in (
         ("links", len(root.findall("link")), MAX_LINKS),
         ("joints", len(root.findall("joint")), MAX_LINKS),
@@ -160,6 +170,7 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         if n > cap:
             raise RobotError("robot.urdf", f"{name}: {n} {what}", f"at most {cap} {what}")
     links: set[str] = set()
+    meshes: set[Path] = set()
     for link in root.findall("link"):
         ln = link.get("name")
         if not ln:
@@ -178,11 +189,11 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         for o in link.iter("origin"):
             _numbers(o.get("xyz"), f"{name}: link '{ln}' origin xyz", 3)
             _numbers(o.get("rpy"), f"{name}: link '{ln}' origin rpy", 3)
-        for tag in ("mesh",):
-            for m in link.iter(tag):
-                fn = m.get("filename")
-                if fn:
-                    resolve_resource(fn, path, package_dirs)
+        for m in link.iter("mesh"):
+            fn = m.get("filename")
+            if fn:
+                meshes.add(resolve_resource(fn, path, package_dirs))
+    _check_meshes(name, meshes)
     parent_of: dict[str, str] = {}
     children: dict[str, list[str]] = {}
     for j in root.findall("joint"):
@@ -239,10 +250,37 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         )
 
 
+def _check_meshes(name: str, meshes: set[Path]) -> None:
+    """Each mesh that exists is a regular file (a FIFO would block the loader, a device feed it
+    forever) of at most :data:`MAX_MESH_BYTES`, and all at most :data:`MAX_MESHES_BYTES`; a
+    missing one is left to the loader, which reports it."""
+    total = 0
+    for m in sorted(meshes):
+        try:
+            st = m.stat()
+        except (OSError, ValueError):
+            continue
+        if not stat.S_ISREG(st.st_mode):
+            raise RobotError(f"{name}: mesh", m.name, "a mesh file (a regular file)")
+        if st.st_size > MAX_MESH_BYTES:
+            raise RobotError(
+                f"{name}: mesh", f"{m.name} ({st.st_size} bytes)", f"at most {MAX_MESH_BYTES} bytes"
+            )
+        total += st.st_size
+    if total > MAX_MESHES_BYTES:
+        raise RobotError(
+            f"{name}: meshes",
+            f"{len(meshes)} meshes of {total} bytes",
+            f"at most {MAX_MESHES_BYTES} bytes together",
+        )
+
+
 __all__ = [
     "MAX_DOFS",
     "MAX_GEOMETRIES",
     "MAX_LINKS",
+    "MAX_MESHES_BYTES",
+    "MAX_MESH_BYTES",
     "MAX_URDF_BYTES",
     "check_urdf",
     "resolve_resource",

@@ -154,6 +154,8 @@ def _rrd_path(p: Path, value: str) -> Path:
 
     if p.suffix != ".rrd":
         raise InputError("--record", value, "a path ending in .rrd")
+    if p.is_dir():  # it was renamed onto after the whole run: IsADirectoryError
+        raise InputError("--record", value, "a recording file path, not a directory")
     writable_dir(p.parent, "--record", value)
     return p
 

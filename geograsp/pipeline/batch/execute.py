@@ -211,10 +211,11 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-CONNECT_TIMEOUT = 2.0
+CONNECT_TIMEOUT = 1.5
 """Seconds a Dask scheduler has to answer, unless ``distributed.comm.timeouts.connect`` is set
-to something other than distributed's default (30 s); a refusal stays within 5 s."""
-WORKERS_TIMEOUT = 3.0
+to something other than distributed's default (30 s); a refusal stays within 5 s with the
+interpreter's start (2 s and 3 s here took 5.1 s: bench/probe_untrusted.py)."""
+WORKERS_TIMEOUT = 2.0
 """Seconds a Dask scheduler has to show one worker before the batch is refused (start the
 workers with the scheduler)."""
 
@@ -232,6 +233,7 @@ def _connect(address: str) -> Any:
         reason = "" if e is None else str(e).splitlines()[0] if str(e) else type(e).__name__
         return InputError("--scheduler", address, expected + (f" ({reason})" if reason else ""))
 
+    _check_port(address, refuse)
     configured = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"))
     timeout = CONNECT_TIMEOUT if not configured or configured == 30 else float(configured)
     # in a daemon thread with a deadline: a server that is not Dask (an HTTP server) can keep
@@ -246,7 +248,7 @@ def _connect(address: str) -> Any:
 
     th = threading.Thread(target=connect, daemon=True, name="geograsp-dask-connect")
     th.start()
-    th.join(timeout + 1.0)
+    th.join(timeout + 0.5)
     if "client" not in box:
         e = box.get("error")
         if e is None:
@@ -263,3 +265,16 @@ def _connect(address: str) -> Any:
             f"a Dask scheduler with workers (none joined within {WORKERS_TIMEOUT:g} s)"
         ) from None
     return client
+
+
+def _check_port(address: str, refuse: Any) -> None:
+    """A TCP or TLS address's port is 1 to 65535 (99999 waited for the whole connect timeout)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, loc = parse_address(address)
+        port = parse_host_port(loc)[1] if scheme in ("tcp", "tls") else 1
+    except (ValueError, TypeError) as e:
+        raise refuse("the address of a running Dask scheduler", e) from None
+    if not 0 < int(port or 1) <= 65535:
+        raise refuse("an address tcp://HOST:PORT with a port from 1 to 65535")

@@ -111,10 +111,10 @@ def _range(v: Any, fld: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_keys(d: Any, fld: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+def _check_keys(d: Any, fld: str, allowed: tuple[str, ...], source: str = "") -> dict[str, Any]:
     from geograsp.model.scene import check_keys
 
-    return check_keys(d, fld, allowed, InputError, "spec")
+    return check_keys(d, fld, allowed, InputError, "spec", source)
 
 
 MAX_SEED = 2**63 - 1
@@ -138,12 +138,18 @@ def load_spec(path: str | Path) -> BatchSpec:
     Raises:
         InputError: missing file, invalid YAML, unknown keys, bad ranges or counts.
     """
+    from geograsp.model.fields import resolved_path
     from geograsp.model.scene import MAX_SCENE_BYTES, read_yaml_file
 
     p = Path(path)
     _, data = read_yaml_file(p, "spec", "batch spec file", MAX_SPEC_BYTES, InputError)
-    d = _check_keys(data, "", SPEC_KEYS[""])
-    base_dir = p.resolve().parent
+    d = _check_keys(data, "", SPEC_KEYS[""], p.name)
+    if d.get("description") is not None and not isinstance(d["description"], str):
+        from geograsp.model.fields import _short
+
+        raise InputError("description", _short(d["description"]), "a string")
+    p = resolved_path(p, "spec", "batch spec file", InputError)
+    base_dir = p.parent
     if "scenes" in d:
         if "base" in d:
             raise InputError(
@@ -152,7 +158,10 @@ def load_spec(path: str | Path) -> BatchSpec:
         sc = d["scenes"]
         if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
             raise InputError("scenes", repr(sc)[:60], "a non-empty list of scene file paths")
-        paths = tuple((base_dir / x).resolve() for x in sc)
+        paths = tuple(
+            resolved_path(base_dir / x, f"scenes[{i}]", "scene file", InputError)
+            for i, x in enumerate(sc)
+        )
         for i, sp in enumerate(paths):  # a device or FIFO is never a scene (nor read)
             if sp.exists() and not sp.is_file():
                 raise InputError(f"scenes[{i}]", str(sp), "a scene file (a regular file)")
@@ -170,11 +179,13 @@ def load_spec(path: str | Path) -> BatchSpec:
         )
     if "base" not in d or not isinstance(d["base"], str):
         raise InputError("base", d.get("base"), "a base scene file (or scenes: [...])")
-    base = (base_dir / d["base"]).resolve()
+    base = resolved_path(base_dir / d["base"], "base", "scene file", InputError)
     # the base scene gets the scene file's checks (size, encoding, YAML) under this field
     _, base_data = read_yaml_file(base, "base", "scene file", MAX_SCENE_BYTES, InputError)
-    if not isinstance(base_data, dict):
-        raise InputError("base", f"{base.name}: {type(base_data).__name__}", "a scene mapping")
+    from geograsp.model.keys import SCENE_KEYS
+    from geograsp.model.scene import check_keys
+
+    check_keys(base_data, "", SCENE_KEYS[""], InputError, "base", base.name)
     # what the generator reads of the base before its scene is checked must be mappings
     obj_base = base_data.get("object", {})
     for fld, v in (
@@ -184,6 +195,12 @@ def load_spec(path: str | Path) -> BatchSpec:
     ):
         if v is not None and not isinstance(v, dict):
             raise InputError(f"base: {fld}", f"{base.name}: {type(v).__name__}", "a mapping")
+    pose_base = obj_base.get("pose") if isinstance(obj_base, dict) else None
+    for key in ("position", "rpy"):  # the generator adds its draws to these
+        if isinstance(pose_base, dict) and pose_base.get(key) is not None:
+            from geograsp.model.fields import _vector
+
+            _vector(pose_base[key], f"base: object.pose.{key}", 3)
     count = d.get("count")
     if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
         raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
