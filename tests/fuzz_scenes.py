@@ -1,6 +1,11 @@
-"""Fuzz target: mutated shipped scenes must give a valid model or a typed GeograspError, never
-another exception, a hang or a crash. Run as a script (in a subprocess, so that a crash of the
-interpreter is caught by the test that runs it): ``python tests/fuzz_scenes.py N``."""
+"""Fuzz targets, run as a script (in a subprocess, so that a crash of the interpreter is caught by
+the test that runs it): ``python tests/fuzz_scenes.py N [hostile]``.
+
+* ``fuzz``: mutated shipped scenes give a valid model or a typed GeograspError, never another
+  exception, a hang or a crash.
+* ``hostile`` (:mod:`fuzz_hostile`): shipped scenes and batch specs carrying the hostile inputs
+  of issue #20 (paths, YAML bombs, huge numbers, secret files, oversized robots, bad seeds) are
+  each refused with one line that quotes no secret, within 5 s."""
 
 from __future__ import annotations
 
@@ -96,5 +101,11 @@ def fuzz(scene: Path, data: st.DataObject) -> None:
 
 
 if __name__ == "__main__":
-    fuzz()
-    print(f"FUZZ OK {OUTCOMES}")
+    if sys.argv[2:] == ["hostile"]:
+        sys.path.insert(0, str(ROOT / "tests"))
+        from fuzz_hostile import run_hostile
+
+        print(f"FUZZ OK {run_hostile(int(sys.argv[1]))}")
+    else:
+        fuzz()
+        print(f"FUZZ OK {OUTCOMES}")
