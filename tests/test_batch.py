@@ -355,7 +355,7 @@ def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["batch", str(f), "--out", str(tmp_path / "o.parquet")]) == 2
     assert "base: got 'base.yaml: invalid YAML" in capsys.readouterr().err
     base.write_text("- a list\n")
-    with pytest.raises(InputError, match=r"base: got .base.yaml: list., expected a scene mapping"):
+    with pytest.raises(InputError, match=r"base: got .base.yaml: a list, not a mapping."):
         load_spec(f)
     f.write_text("scenes: [unclosed\n")
     with pytest.raises(InputError, match=r"spec: got .s.yaml: invalid YAML at line 2."):
