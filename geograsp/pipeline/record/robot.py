@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -13,21 +14,28 @@ import numpy as np
 
 from geograsp.model import GraspModel
 from geograsp.model.erd import erd_share_dir
+from geograsp.pipeline.record.meshes import viewer_urdf
 from geograsp.pipeline.run import Run
 
 Array = np.ndarray
 
 
-@contextlib.contextmanager
-def _package_path(urdf: Path, package_dirs: Sequence[Path]) -> Iterator[None]:
-    """ROS_PACKAGE_PATH for Rerun's URDF importer (it resolves ``package://`` with it; without
-    it the meshes are silently dropped). Restored afterwards."""
+def _package_dirs(urdf: Path, package_dirs: Sequence[Path]) -> list[str]:
+    """Where ``package://`` URIs of ``urdf`` resolve: the scene's package dirs,
+    example-robot-data's share folder, the URDF's grandparent."""
     dirs = [str(p) for p in package_dirs]
     with contextlib.suppress(ImportError, OSError):
         dirs.append(str(erd_share_dir()))
     dirs.append(str(urdf.parent.parent))
+    return list(dict.fromkeys(dirs))
+
+
+@contextlib.contextmanager
+def _package_path(dirs: Sequence[str]) -> Iterator[None]:
+    """ROS_PACKAGE_PATH for Rerun's URDF importer (it resolves ``package://`` with it; without
+    it the meshes are silently dropped). Restored afterwards."""
     old = os.environ.get("ROS_PACKAGE_PATH")
-    os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(dict.fromkeys(dirs))
+    os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(dirs)
     try:
         yield
     finally:
@@ -114,9 +122,12 @@ def _log_robot(
     import rerun as rr
 
     urdf = Path(gm.robot.urdf)
-    with _package_path(urdf, gm.robot.package_dirs):
+    dirs = _package_dirs(urdf, gm.robot.package_dirs)
+    with _package_path(dirs), tempfile.TemporaryDirectory(prefix="geograsp-meshes-") as tmp:
+        # meshes the viewer cannot import (polygon COLLADA) handed over as GLB conversions
+        src = viewer_urdf(urdf, dirs, Path(tmp))[0] if meshes else urdf
         tree = rr.urdf.UrdfTree.from_file_path(
-            str(urdf), entity_path_prefix=f"robot_{name}", frame_prefix=f"{name}/"
+            str(src), entity_path_prefix=f"robot_{name}", frame_prefix=f"{name}/"
         )
         if meshes:
             tree.log_urdf_to_recording(rec)

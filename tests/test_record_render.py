@@ -1,0 +1,90 @@
+"""What the viewer draws: robot meshes it can import (Baxter's polygon COLLADA converted), and
+headless renders of the shipped scenes (slow; they need Mesa's lavapipe Vulkan driver, apt
+``mesa-vulkan-drivers``, and skip without it)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from geograsp.model import build_model, load_scene
+from geograsp.pipeline.record import write_recording
+from geograsp.pipeline.record.meshes import needs_conversion
+
+ROOT = Path(__file__).resolve().parents[1]
+rerun_chunk = pytest.importorskip("rerun.chunk")
+
+
+def _analysis_recording(scene: str, out: Path) -> Path:
+    from geograsp.analysis.analyze import analyze
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes" / scene))
+    a = analyze(gm.linearize(), [c.rows for c in gm.contacts])
+    return write_recording(out, gm, a)
+
+
+def _blobs(path: Path) -> dict[str, bytes]:
+    out = {}
+    stream = rerun_chunk.RrdReader(str(path)).stream()
+    for c in stream.filter(components="Asset3D:blob").to_chunks():
+        col = c.to_record_batch().column("Asset3D:blob")
+        while hasattr(col, "flatten") and not pa.types.is_integer(col.type):
+            col = col.flatten()  # list<list<uint8>> -> uint8
+        out[str(c.entity_path)] = np.asarray(col, dtype=np.uint8).tobytes()
+    return out
+
+
+def test_baxter_meshes_reach_the_file_in_a_form_the_viewer_imports(tmp_path: Path) -> None:
+    """Baxter's arm, head and pedestal meshes are polygon COLLADA, which the 0.41 viewer drops
+    ("references unknown geometry S0-mesh"): they are in the file as GLB, one a visual."""
+    path = _analysis_recording("baxter_hug.yaml", tmp_path / "baxter.rrd")
+    blobs = _blobs(path)
+    visual = {k: v for k, v in blobs.items() if "/visual_geometries/" in k}
+    for link in ("left_upper_shoulder", "right_wrist", "left_upper_forearm", "head"):
+        assert any(f"/{link}/" in k for k in visual), link
+    assert not [k for k, b in blobs.items() if b"<polylist" in b or b"<polygons" in b]
+    assert sum(b[:4] == b"glTF" for b in visual.values()) >= 14
+
+
+def test_only_polygon_collada_is_converted() -> None:
+    from geograsp.model.erd import erd_share_dir
+
+    robots = erd_share_dir() / "example-robot-data" / "robots"
+    assert needs_conversion(robots / "baxter_description/meshes/upper_shoulder/S0.DAE")
+    assert not needs_conversion(robots / "baxter_description/meshes/torso/base_link.DAE")
+    assert not needs_conversion(robots / "panda_description/meshes/visual/link1.dae")
+
+
+def _lavapipe() -> bool:
+    icd = Path("/usr/share/vulkan/icd.d")
+    return icd.is_dir() and any("lvp" in p.name for p in icd.iterdir())
+
+
+needs_renderer = pytest.mark.skipif(
+    not _lavapipe(), reason="needs Mesa's lavapipe (apt-get install mesa-vulkan-drivers)"
+)
+
+
+@pytest.mark.slow
+@needs_renderer
+@pytest.mark.parametrize(
+    "scene", ["baxter_hug.yaml", "panda_embrace.yaml", "allegro_cylinder.yaml"]
+)
+def test_headless_render_imports_every_mesh(scene: str, tmp_path: Path) -> None:
+    """The viewer loads the scene's recording without a mesh-import warning, and every view
+    of the layout draws something (no view reports a problem)."""
+    from geograsp.pipeline.record.screenshot import screenshot
+
+    path = _analysis_recording(scene, tmp_path / "a.rrd")
+    shot = screenshot([path], tmp_path / "a.png", settle=2.0)
+    importer = [w for w in shot.warnings if "importer" in w or "unknown geometry" in w]
+    assert not importer, importer
+    assert not [w for w in shot.warnings if "panicked" in w]
+    assert shot.views and not [v for v in shot.views if v[2]], shot.views
+    from PIL import Image
+
+    img = np.asarray(Image.open(shot.path).convert("L"), dtype=float)
+    assert img.shape[0] >= 800 and img.std() > 10  # a real picture, not a blank frame
