@@ -104,6 +104,52 @@ def test_series_equal_the_simulation(paper_recording) -> None:  # type: ignore[n
             np.testing.assert_allclose(v[:, col], getattr(sim, attr), rtol=1e-12, atol=1e-300)
 
 
+def _positions(path: Path, entity: str, column: str) -> tuple[np.ndarray, list[np.ndarray]]:
+    """(times [s], per time the positions) of a temporal 3-D component read back."""
+    chunks = rerun_chunk.RrdReader(str(path)).stream().filter(content=entity, is_static=False)
+    ts: list[float] = []
+    vs: list[np.ndarray] = []
+    for c in chunks.to_chunks():
+        rb = c.to_record_batch()
+        if column not in rb.schema.names:
+            continue
+        ts += list(rb.column("sim_time").cast(pa.int64()).to_numpy() / 1e9)
+        vs += [np.array(v, dtype=float) for v in rb.column(column).to_pylist()]
+    o = np.argsort(ts, kind="stable")
+    return np.array(ts)[o], [vs[k] for k in o]
+
+
+def test_contact_markers_move_with_the_bodies(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    """Contact points, frames and force-arrow origins are logged at every animation step:
+    where the run moves the grasp, their positions at the start and the end differ."""
+    path, runs = paper_recording
+    assert runs["baseline"].simulation.metrics.object_translation_max > 1e-3
+    for entity, column in (
+        ("/world/baseline/contacts/points", "Points3D:positions"),
+        ("/world/baseline/contacts/force", "Arrows3D:origins"),
+        ("/world/baseline/contacts/frames", "Arrows3D:origins"),
+        ("/world/baseline/internal_forces/dir_0", "Arrows3D:origins"),
+    ):
+        t, p = _positions(path, entity, column)
+        assert len(t) > 100 and t[0] == 0.0 and t[-1] == pytest.approx(2.0), entity
+        assert p[0].shape == p[-1].shape
+        assert np.max(np.abs(p[-1] - p[0])) > 1e-3, entity
+
+
+def test_force_scale_per_run_is_clamped() -> None:
+    """A run whose forces blew up gets shorter arrows of its own, within a factor 10 of the
+    reference scale, and does not shrink the other runs' arrows."""
+    from geograsp.pipeline.record.contacts import FORCE_SCALE_RANGE, force_scale
+
+    calm = np.full((50, 4), 2.0)
+    wild = calm.copy()
+    wild[-5:] = 1e9
+    wild[-1] = np.nan
+    s_calm, s_wild = force_scale(2.0, calm, 1.0), force_scale(2.0, wild, 1.0)
+    assert s_calm == pytest.approx(0.25 / 2.0)
+    assert s_calm / FORCE_SCALE_RANGE == pytest.approx(s_wild)
+
+
 def test_robot_meshes_are_resolved(tmp_path: Path) -> None:
     """The Allegro's visual meshes (package://example-robot-data/...) must be in the file:
     without ROS_PACKAGE_PATH Rerun's importer silently drops them."""

@@ -15,7 +15,6 @@ import numpy as np
 from geograsp.model import GraspModel
 from geograsp.model.erd import erd_share_dir
 from geograsp.pipeline.record.meshes import viewer_urdf
-from geograsp.pipeline.run import Run
 
 Array = np.ndarray
 
@@ -63,30 +62,10 @@ def _object_shape(gm: GraspModel) -> Any:
     return rr.Points3D([[0.0, 0.0, 0.0]], radii=0.01, colors=color)
 
 
-def _world_forces(gm: GraspModel, t_rows: Array) -> Array:
-    """(T, nc, 3) world force vectors ``D_iᵀ t_i`` (linear part) from (T, t) rows."""
-    out = np.zeros((t_rows.shape[0], len(gm.contacts), 3))
-    k = 0
-    for i, c in enumerate(gm.contacts):
-        out[:, i] = t_rows[:, k : k + c.rows] @ c.directions[:, :3]
-        k += c.rows
-    return out
-
-
 def _scene_size(gm: GraspModel) -> float:
     pts = np.array([c.point for c in gm.contacts] + [gm.object_position])
     span = float(np.max(np.ptp(pts, axis=0)))
     return max(span, 0.05)
-
-
-def _force_scale(gm: GraspModel, runs: dict[str, Run], size: float) -> float:
-    """Arrow length per newton [m/N], one for the whole file: the largest force (preload or
-    simulated) is drawn a quarter of the scene size long."""
-    fmax = max(
-        [float(np.max(np.abs(gm.t_o), initial=0.0))]
-        + [float(np.max(np.abs(r.simulation.contact_forces))) for r in runs.values()]
-    )
-    return 0.25 * size / max(fmax, 1e-9)
 
 
 def _has_visuals(gm: GraspModel) -> bool:

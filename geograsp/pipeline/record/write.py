@@ -13,24 +13,27 @@ from geograsp.analysis.analyze import GraspAnalysis, format_analysis
 from geograsp.model import GraspModel
 from geograsp.pipeline._paths import remove_stale_temporaries, temporary_path
 from geograsp.pipeline.record.blueprint import blueprint
+from geograsp.pipeline.record.contacts import force_scale, log_contacts, reference_force
 from geograsp.pipeline.record.robot import (
-    _force_scale,
     _has_visuals,
     _log_robot,
     _object_shape,
     _robot_name,
     _scene_size,
-    _world_forces,
 )
 from geograsp.pipeline.record.series import _configurations, _log_series, _sample_step
-from geograsp.pipeline.record.text import APP_ID, RUN_COLORS, _sigterm_exits, ascii_text
+from geograsp.pipeline.record.text import APP_ID, _sigterm_exits, ascii_text
 from geograsp.pipeline.run import Run, format_run
 
 Array = np.ndarray
 
 
 def _report(
-    title: str, gm: GraspModel, analysis: GraspAnalysis, runs: dict[str, Run], scale: float
+    title: str,
+    gm: GraspModel,
+    analysis: GraspAnalysis,
+    runs: dict[str, Run],
+    scales: dict[str, float],
 ) -> str:
     lines = [
         f"# geograsp: {title}",
@@ -47,7 +50,8 @@ def _report(
     lines += [
         "## Drawing",
         "",
-        f"- force arrows: {scale:.3g} m per N (contact force blue, internal part magenta)",
+        "- force arrows (contact force blue, internal part magenta), one scale a run: "
+        + ", ".join(f"{n} {s:.3g} m per N" for n, s in scales.items()),
         "- Γ_uc: the coordinated rigid-body object motion, translational part (yellow)",
         "- reachable internal-force directions: up to three basis vectors (cyan)",
     ]
@@ -104,7 +108,9 @@ def write_recording(
                 static=True,
             )
             spacing = 3.0 * size + 0.3
-            scale = _force_scale(gm, runs, size)
+            f_ref = reference_force(gm, [r.reference or 0.0 for r in runs.values()])
+            rows = {n: r.simulation.contact_forces for n, r in runs.items()}
+            scales = {n: force_scale(f_ref, rows.get(n, gm.t_o), size) for n in names}
             for k, name in enumerate(names):
                 run = runs.get(name)
                 _log_run(
@@ -116,14 +122,14 @@ def write_recording(
                     np.array([0.0, k * spacing, 0.0]),
                     robot,
                     size,
-                    scale,
+                    scales[name],
                     max_rate,
                 )
             _log_series(rec, gm, runs)
             rec.log(
                 "/report",
                 rr.TextDocument(
-                    ascii_text(_report(title, gm, analysis, runs, scale)),
+                    ascii_text(_report(title, gm, analysis, runs, scales)),
                     media_type=rr.MediaType.MARKDOWN,
                 ),
                 static=True,
@@ -188,54 +194,7 @@ def _log_run(
             ),
             static=True,
         )
-    pts = np.array([c.point for c in gm.contacts])
-    rec.log(
-        f"{base}/contacts/points",
-        rr.Points3D(
-            pts,
-            radii=size * 0.02,
-            labels=[ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)],
-            colors=[RUN_COLORS.get(name, [80, 80, 200])],
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{base}/contacts/frames",
-        rr.Arrows3D(
-            origins=np.repeat(pts, 3, axis=0),
-            vectors=np.concatenate([c.rotation.T * size * 0.08 for c in gm.contacts]),
-            colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]] * len(gm.contacts),
-        ),
-        static=True,
-    )
-    P = analysis.internal.P_NG
-    W = analysis.internal.basis
-    for k in range(min(3, W.shape[1])):
-        dirs = _world_forces(gm, W[:, k][None, :])[0]
-        rec.log(
-            f"{base}/internal_forces/dir_{k}",
-            rr.Arrows3D(origins=pts, vectors=dirs * size * 0.3, colors=[[0, 200, 220]]),
-            static=True,
-        )
     t_rows = gm.t_o[None, :] if run is None else run.simulation.contact_forces
     # ``time`` is already sampled at max_rate: take the force rows at the same instants
     idx = np.arange(0, len(t_rows), _sample_step(run.simulation.time, max_rate)) if run else [0]
-    fw = _world_forces(gm, t_rows[idx])
-    fi = _world_forces(gm, t_rows[idx] @ P.T)
-    nc = len(gm.contacts)
-    lengths = [nc] * len(idx)
-    for ent, vec, col in (("force", fw, [40, 120, 255]), ("internal", fi, [220, 0, 220])):
-        origins = np.tile(pts, (len(idx), 1))
-        cols = rr.Arrows3D.columns(origins=origins, vectors=vec.reshape(-1, 3) * scale).partition(
-            lengths
-        )
-        rec.log(
-            f"{base}/contacts/{ent}",
-            rr.Arrows3D.from_fields(colors=[col]),
-            static=True,
-        )
-        rec.send_columns(
-            f"{base}/contacts/{ent}",
-            indexes=[rr.TimeColumn("sim_time", duration=time)],
-            columns=cols,
-        )
+    log_contacts(rec, gm, analysis, base, name, time, q, t_rows[idx], scale, size)

@@ -1,0 +1,163 @@
+"""Contacts in a recording, moving with their links: points, contact frames, force arrows (and
+their internal-force part) and the reachable internal-force directions, logged at every
+animation step.
+
+The positions are the contact points carried by their link's placement along the run (the
+robot's forward kinematics at the recorded configurations: drawing, not physics); the force
+rows turn with the link as on the nonlinear plant (:mod:`geograsp.model.plant`), except for
+``axes: world`` contacts, whose rows stay in world axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from geograsp.analysis.analyze import GraspAnalysis
+from geograsp.model import GraspModel
+from geograsp.pipeline.record.text import RUN_COLORS, ascii_text
+
+Array = np.ndarray
+
+FORCE_SCALE_RANGE = 10.0
+"""A run's arrow scale stays within this factor of the file's reference scale (from the
+preload and the squeeze), so a run whose forces blew up neither hides the others' arrows nor
+draws its own a hundred scenes long."""
+
+
+@dataclass(frozen=True)
+class ContactPoses:
+    """Contacts along a run's animation steps (T samples, nc contacts).
+
+    Attributes:
+        points: world positions (T × nc × 3) [m]. rotations: the contact frames in world
+            (T × nc × 3 × 3, columns x, y, z = normal). turn: per sample and contact, the
+            rotation taking reference world axes to the current ones (T × nc × 3 × 3; the
+            identity for ``axes: world`` contacts).
+    """
+
+    points: Array
+    rotations: Array
+    turn: Array
+
+
+def contact_poses(gm: GraspModel, q: Array) -> ContactPoses:
+    """The contacts at the robot configurations ``q`` (T × nq), each fixed in its link."""
+    import pinocchio as pin
+
+    model = gm.robot._model
+    data = model.createData()
+    pin.forwardKinematics(model, data, gm.q0)
+    R0 = [data.oMi[c.joint].rotation.copy() for c in gm.contacts]
+    nc, T = len(gm.contacts), len(q)
+    pts = np.empty((T, nc, 3))
+    turn = np.empty((T, nc, 3, 3))
+    for k in range(T):
+        pin.forwardKinematics(model, data, q[k])
+        for i, c in enumerate(gm.contacts):
+            M = data.oMi[c.joint]
+            pts[k, i] = M.rotation @ c.point_in_joint + M.translation
+            turn[k, i] = M.rotation @ R0[i].T if c.normal_defined else np.eye(3)
+    rot = np.einsum("tiab,ibc->tiac", turn, np.array([c.rotation for c in gm.contacts]))
+    return ContactPoses(pts, rot, turn)
+
+
+def world_forces(gm: GraspModel, t_rows: Array) -> Array:
+    """(T, nc, 3) force vectors ``D_iᵀ t_i`` (linear part, reference world axes) of (T, t)
+    rows."""
+    out = np.zeros((t_rows.shape[0], len(gm.contacts), 3))
+    k = 0
+    for i, c in enumerate(gm.contacts):
+        out[:, i] = t_rows[:, k : k + c.rows] @ c.directions[:, :3]
+        k += c.rows
+    return out
+
+
+def reference_force(gm: GraspModel, squeezes: list[float]) -> float:
+    """The file's reference force [N]: the largest preload row or squeeze asked for."""
+    f = [float(np.max(np.abs(gm.t_o), initial=0.0))] + [abs(s) for s in squeezes]
+    return max(max(f), 1e-6)
+
+
+def force_scale(f_ref: float, t_rows: Array, size: float) -> float:
+    """Arrow length per newton [m/N] of one run: its 99th-percentile force row drawn a quarter
+    of the scene ``size`` [m] long, within :data:`FORCE_SCALE_RANGE` of the reference scale
+    (a quarter of the scene for ``f_ref`` [N])."""
+    finite = np.abs(t_rows[np.isfinite(t_rows)])
+    f = float(np.percentile(finite, 99)) if finite.size else f_ref
+    f = min(max(f, f_ref / FORCE_SCALE_RANGE), f_ref * FORCE_SCALE_RANGE)
+    return 0.25 * size / f
+
+
+def _columns(
+    rec: Any, path: str, time: Array, archetype: Any, lengths: list[int], **f: Any
+) -> None:
+    import rerun as rr
+
+    cols = archetype.columns(**f).partition(lengths)
+    rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=time)], columns=cols)
+
+
+def log_contacts(
+    rec: Any,
+    gm: GraspModel,
+    analysis: GraspAnalysis,
+    base: str,
+    run_name: str,
+    time: Array,
+    q: Array,
+    t_rows: Array,
+    scale: float,
+    size: float,
+) -> None:
+    """``{base}/contacts/points|frames|force|internal`` and ``{base}/internal_forces/dir_<k>``
+    at the animation samples ``time`` [s] (configurations ``q``, contact force rows
+    ``t_rows`` [N] at the same samples), arrows ``scale`` [m/N] long."""
+    import rerun as rr
+
+    poses = contact_poses(gm, q)
+    nc, T = len(gm.contacts), len(time)
+    flat = poses.points.reshape(-1, 3)
+    every = [nc] * T
+    rec.log(
+        f"{base}/contacts/points",
+        rr.Points3D.from_fields(
+            radii=size * 0.02,
+            labels=[ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)],
+            colors=[RUN_COLORS.get(run_name, [80, 80, 200])],
+        ),
+        static=True,
+    )
+    _columns(rec, f"{base}/contacts/points", time, rr.Points3D, every, positions=flat)
+    axes = np.swapaxes(poses.rotations, -1, -2).reshape(-1, 3) * size * 0.08  # rows: x, y, z
+    rec.log(
+        f"{base}/contacts/frames",
+        rr.Arrows3D.from_fields(colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]] * nc),
+        static=True,
+    )
+    _columns(
+        rec,
+        f"{base}/contacts/frames",
+        time,
+        rr.Arrows3D,
+        [3 * nc] * T,
+        origins=np.repeat(flat, 3, axis=0),
+        vectors=axes,
+    )
+    P = analysis.internal.P_NG
+    turned = [
+        ("contacts/force", world_forces(gm, t_rows), scale, [40, 120, 255]),
+        ("contacts/internal", world_forces(gm, t_rows @ P.T), scale, [220, 0, 220]),
+    ]
+    W = analysis.internal.basis
+    for k in range(min(3, W.shape[1])):
+        d = np.repeat(world_forces(gm, W[:, k][None, :]), T, axis=0)
+        turned.append((f"internal_forces/dir_{k}", d, size * 0.3, [0, 200, 220]))
+    for ent, vec, s, col in turned:
+        v = np.einsum("tiab,tib->tia", poses.turn, vec) * s
+        rec.log(f"{base}/{ent}", rr.Arrows3D.from_fields(colors=[col]), static=True)
+        _columns(
+            rec, f"{base}/{ent}", time, rr.Arrows3D, every, origins=flat, vectors=v.reshape(-1, 3)
+        )
