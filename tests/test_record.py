@@ -383,3 +383,56 @@ def test_headless_screenshot(paper_recording, tmp_path: Path) -> None:  # type: 
         p.terminate()
         _, err = p.communicate(timeout=30)
     assert "panicked" not in err
+
+
+def _views(node):  # type: ignore[no-untyped-def]
+    """Every view of a blueprint (containers walked)."""
+    import rerun.blueprint as rrb
+
+    if isinstance(node, rrb.Blueprint):
+        node = node.root_container
+    if hasattr(node, "contents") and not isinstance(node, rrb.View):
+        return [v for c in node.contents for v in _views(c)]
+    return [node]
+
+
+def test_blueprint_fits_the_content(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    """An analysis file gets no plots; a simulation file gets the norms (with units), the
+    object's displacement and one tab a run of its per-contact and per-joint series, every
+    view on an entity the file holds."""
+    import rerun.blueprint as rrb
+
+    from geograsp.pipeline.record.blueprint import blueprint
+
+    path, runs = paper_recording
+    analysis = _views(blueprint(["analysis"], [""]))
+    assert analysis and not [v for v in analysis if isinstance(v, rrb.TimeSeriesView)]
+    from geograsp.pipeline.record.series import run_series
+
+    gm = runs["decoupled"].model
+    keys = {n: list(run_series(gm, r)) for n, r in runs.items()}
+    views = _views(blueprint(list(runs), [""] * 2, runs, keys))
+    plots = {str(v.name): str(v.origin) for v in views if isinstance(v, rrb.TimeSeriesView)}
+    assert "‖e_uc‖ object rigid-body displacement [m, rad]" in plots
+    assert "‖e_ti‖ internal force [N]" in plots
+    assert {"/series/object_translation", "/series/object_rotation"} <= set(plots.values())
+    assert "/series/baseline/tau" in plots.values()
+    stored = set(rerun_chunk.RrdReader(str(path)).store().schema().entity_paths())
+    for v in views:
+        origin = str(v.origin)
+        assert origin == "/" or origin in stored, origin
+
+
+def test_series_are_named_by_contact_and_joint(tmp_path: Path) -> None:
+    from geograsp.pipeline.record.series import joint_names, run_series
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
+    run = run_scene(gm, "decoupled", "linear", duration=0.2)
+    series = run_series(gm, run)
+    vals, names = series["normal_forces"]
+    assert vals.shape[1] == len(names) and names[0] == f"c0 {gm.contacts[0].link}"
+    assert series["tau"][1] == joint_names(gm) and "joint_0.0" in joint_names(gm)
+    assert series["friction_margin"][1] == names
+    path = write_recording(tmp_path / "a.rrd", gm, run.analysis, {"decoupled": run})
+    _, v = scalar_series(path, "/series/object_translation")
+    np.testing.assert_allclose(v[:, 0], run.simulation.object_displacement[:, 0])

@@ -63,6 +63,10 @@ class Simulation:
     """Per sample and contact [N] (NaN for contacts without a normal)."""
     friction_margin_relative: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
     """Per sample and contact, the margin over μ f_n."""
+    object_displacement: Array = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
+    """Per sample, the object's whole displacement from its reference pose: translation [m]
+    and rotation angle [rad] (the series of ``metrics.object_translation_max`` and
+    ``object_rotation_max``)."""
 
     @property
     def e_ti_norm(self) -> Array:
@@ -161,6 +165,7 @@ def simulate_linear(
         contact_state=hold.state,
         friction_margin=hold.margin,
         friction_margin_relative=hold.relative,
+        object_displacement=disp,
     )
 
 
@@ -290,6 +295,7 @@ def simulate_nonlinear(
         contact_state=hold.state,
         friction_margin=hold.margin,
         friction_margin_relative=hold.relative,
+        object_displacement=disp,
     )
 
 

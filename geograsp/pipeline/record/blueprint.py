@@ -1,44 +1,150 @@
-"""The viewer layout of a recording: the 3-D view, the time-series plots and the report, scene, J
-and G tabs."""
+"""The viewer layout of a recording, fitted to its content: the 3-D view with a camera framing
+the robots and objects; for simulations the shared plots (‖e_ti‖, ‖e_uc‖, the object's whole
+displacement) over a window around the transient, one tab a run with its per-contact and
+per-joint series; the report, scene, J and G tabs. An analysis-only file gets no plots."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from geograsp.pipeline.run import E_UC_ZERO, Run
+
 Array = np.ndarray
 
+E_TI_ZERO = 1e-9
+"""[N] the floor of the ‖e_ti‖ plot's y range (round-off is not drawn as a response)."""
 
-def blueprint(runs: Sequence[str], robot_names: Sequence[str]) -> Any:
-    """3D view (collision geometry hidden), the two norms over time, and report/scene/tensors."""
+
+@dataclass(frozen=True)
+class Camera:
+    """A 3-D eye: position and look target [m, world], z up."""
+
+    position: Array
+    target: Array
+
+
+def camera(points: Array) -> Camera:
+    """An eye in front of (+x), left of and above the box of ``points`` (k × 3) [m], far enough
+    to see all of it at the viewer's default field of view."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    target = (lo + hi) / 2
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.1)
+    direction = np.array([1.0, -0.5, 0.6])
+    return Camera(target + direction / np.linalg.norm(direction) * 2.3 * radius, target)
+
+
+def time_window(runs: Sequence[Run]) -> float | None:
+    """The end [s] of the plots' default window: 1.5 × the slowest settling time (the run's
+    end if one never settled, its stop if it diverged), None if that is the whole run."""
+    ends = []
+    for r in runs:
+        m, T = r.simulation.metrics, float(r.simulation.time[-1])
+        if m.diverged_at is not None:
+            ends.append(min(1.2 * m.diverged_at + 0.05, T))
+        elif math.isfinite(m.settling_time):
+            ends.append(min(max(1.5 * m.settling_time, 0.1 * T), T))
+        else:
+            ends.append(T)
+    end = max(ends, default=None)
+    T = max((float(r.simulation.time[-1]) for r in runs), default=0.0)
+    return None if end is None or end >= T else end
+
+
+def _plot(
+    name: str, origin: str, window: float | None, floor: float | None = None, top: float = 0.0
+) -> Any:
     import rerun.blueprint as rrb
 
+    kw: dict[str, Any] = {}
+    if window is not None:
+        kw["axis_x"] = rrb.TimeAxis(
+            view_range=rrb.TimeRange(
+                start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+                end=rrb.TimeRangeBoundary.absolute(seconds=window),
+            )
+        )
+    if floor is not None:  # from 0 to at least the tolerance
+        kw["axis_y"] = rrb.ScalarAxis(range=(0.0, 1.05 * max(top, floor)), zoom_lock=False)
+    return rrb.TimeSeriesView(name=name, origin=origin, **kw)
+
+
+def _run_tab(name: str, keys: Sequence[str], window: float | None) -> Any:
+    import rerun.blueprint as rrb
+
+    titles = {
+        "normal_forces": "normal force by contact [N]",
+        "friction_margin": "friction margin mu f_n - |f_t| by contact [N]",
+        "tau": "joint torque by joint [N m]",
+        "contact_state": "contact state (0 stick, 1 slip, 2 separated)",
+    }
+    views = [
+        _plot(f"{name}: {title}", f"/series/{name}/{k}", window)
+        for k, title in titles.items()
+        if k in keys
+    ]
+    return rrb.Vertical(*views, name=name)
+
+
+def blueprint(
+    names: Sequence[str],
+    robot_names: Sequence[str],
+    runs: dict[str, Run] | None = None,
+    run_keys: dict[str, Sequence[str]] | None = None,
+    eye: Camera | None = None,
+) -> Any:
+    """The layout (see the module docstring). ``names``: the subtrees; ``robot_names``: the
+    URDF robot name of each (empty: no visuals, collision geometry shown); ``runs``: the
+    simulations (none: an analysis file); ``run_keys``: the per-run series logged."""
+    import rerun.blueprint as rrb
+
+    runs = runs or {}
     hidden = {
         f"/robot_{r}/{n}/collision_geometries": rrb.EntityBehavior(visible=False)
-        for r, n in zip(runs, robot_names, strict=True)
+        for r, n in zip(names, robot_names, strict=True)
         if n
     }
-    series = [
-        rrb.TimeSeriesView(name="‖e_ti‖ internal force [N]", origin="/series/e_ti_norm"),
-        rrb.TimeSeriesView(
-            name="‖e_uc‖ object rigid-body displacement", origin="/series/e_uc_norm"
-        ),
+    eye_kw: dict[str, Any] = {}
+    if eye is not None:
+        eye_kw["eye_controls"] = rrb.EyeControls3D(
+            position=eye.position.tolist(), look_target=eye.target.tolist(), eye_up=[0, 0, 1]
+        )
+    scene3d = rrb.Spatial3DView(name="grasp", origin="/", overrides=hidden, **eye_kw)  # type: ignore[arg-type]
+    docs = [
+        rrb.TextDocumentView(name="report", origin="/report"),
+        rrb.TextDocumentView(name="scene", origin="/scene"),
+        rrb.TensorView(name="J", origin="/matrices/J"),
+        rrb.TensorView(name="G", origin="/matrices/G"),
     ]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(name="grasp", origin="/", overrides=hidden),  # type: ignore[arg-type]
-            rrb.Vertical(
-                *series,
-                rrb.Tabs(
-                    rrb.TextDocumentView(name="report", origin="/report"),
-                    rrb.TextDocumentView(name="scene", origin="/scene"),
-                    rrb.TensorView(name="J", origin="/matrices/J"),
-                    rrb.TensorView(name="G", origin="/matrices/G"),
-                ),
+    if not runs:
+        right: Any = rrb.Tabs(*docs)
+    else:
+        w = time_window(list(runs.values()))
+        sims = [r.simulation for r in runs.values()]
+        top_ti = max(float(np.nanmax(s.e_ti_norm, initial=0.0)) for s in sims)
+        top_uc = max(float(np.nanmax(s.e_uc_norm, initial=0.0)) for s in sims)
+        keys = run_keys or {}
+        right = rrb.Vertical(
+            _plot("‖e_ti‖ internal force [N]", "/series/e_ti_norm", w, E_TI_ZERO, top_ti),
+            _plot(
+                "‖e_uc‖ object rigid-body displacement [m, rad]",
+                "/series/e_uc_norm",
+                w,
+                E_UC_ZERO,
+                top_uc,
             ),
-            column_shares=[3, 2],
-        ),
+            rrb.Horizontal(
+                _plot("object translation [m]", "/series/object_translation", w),
+                _plot("object rotation [rad]", "/series/object_rotation", w),
+            ),
+            rrb.Tabs(*docs[:1], *(_run_tab(n, keys.get(n, ()), w) for n in runs), *docs[1:]),
+            row_shares=[2, 2, 2, 5],
+        )
+    return rrb.Blueprint(
+        rrb.Horizontal(scene3d, right, column_shares=[3, 2]),
         rrb.TimePanel(state="collapsed"),
     )

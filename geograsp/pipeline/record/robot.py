@@ -68,6 +68,20 @@ def _scene_size(gm: GraspModel) -> float:
     return max(span, 0.05)
 
 
+def _frame_points(gm: GraspModel) -> Array:
+    """Points the camera frames [m, world]: the robot's joints at q0, the contacts and the
+    object's box (its position ± half its largest size)."""
+    import pinocchio as pin
+
+    model = gm.robot._model
+    data = model.createData()
+    pin.forwardKinematics(model, data, gm.q0)
+    joints = [np.array(data.oMi[j].translation) for j in range(model.njoints)]
+    half = 0.5 * float(max(gm.scene.object.size, default=0.05))
+    box = [gm.object_position + half * s for s in np.vstack([np.eye(3), -np.eye(3)])]
+    return np.array(joints + [c.point for c in gm.contacts] + box)
+
+
 def _has_visuals(gm: GraspModel) -> bool:
     import xml.etree.ElementTree as ET
 

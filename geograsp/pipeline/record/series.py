@@ -9,7 +9,7 @@ import numpy as np
 
 from geograsp.model import GraspModel
 from geograsp.pipeline.record.robot import _normal_rows
-from geograsp.pipeline.record.text import RUN_COLORS
+from geograsp.pipeline.record.text import RUN_COLORS, ascii_text
 from geograsp.pipeline.run import Run
 
 Array = np.ndarray
@@ -57,7 +57,61 @@ def _configurations(
     return s.time[idx], q, pos, quat
 
 
+def contact_names(gm: GraspModel) -> list[str]:
+    """``c<i> <link>`` of every contact (ASCII)."""
+    return [ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)]
+
+
+def joint_names(gm: GraspModel) -> list[str]:
+    """One name a velocity coordinate (the columns of τ): the joint's, ``name[k]`` for joints
+    with several."""
+    m = gm.robot._model
+    out: list[str] = []
+    for j in range(1, m.njoints):
+        nv = m.joints[j].nv
+        out += [m.names[j]] if nv == 1 else [f"{m.names[j]}[{k}]" for k in range(nv)]
+    return [ascii_text(n) for n in out]
+
+
+def run_series(gm: GraspModel, run: Run) -> dict[str, tuple[Array, list[str]]]:
+    """A run's per-run series: key -> (T × k values, column names). Normal forces [N] and
+    friction margins [N] for contacts with a normal, joint torques [N·m], contact states
+    (0 stick, 1 slip, 2 separated), object translation [m] and rotation [rad]."""
+    s = run.simulation
+    names = contact_names(gm)
+    normal = [i for i, c in enumerate(gm.contacts) if c.normal_defined]
+    out: dict[str, tuple[Array, list[str]]] = {
+        "normal_forces": (s.contact_forces[:, _normal_rows(gm)], [names[i] for i in normal]),
+        "tau": (s.tau, joint_names(gm)),
+    }
+    if s.friction_margin.shape[1:] == (len(names),):
+        out["friction_margin"] = (s.friction_margin[:, normal], [names[i] for i in normal])
+    if s.contact_state.shape[1:] == (len(names),):
+        out["contact_state"] = (s.contact_state.astype(float), names)
+    out["e_ti"] = (s.y, [f"y{k}" for k in range(s.y.shape[1])])
+    return {k: v for k, v in out.items() if v[0].ndim == 2 and v[0].shape[1]}
+
+
+SHARED = {
+    "e_ti_norm": "e_ti_norm",
+    "e_uc_norm": "e_uc_norm",
+    "object_translation": "object translation [m]",
+    "object_rotation": "object rotation [rad]",
+}
+"""The series with one column a run (``/series/<key>``)."""
+
+
+def _shared_values(s: Any, key: str) -> Array:
+    if key in ("e_ti_norm", "e_uc_norm"):
+        return np.asarray(getattr(s, key))
+    d = s.object_displacement
+    col = 0 if key == "object_translation" else 1
+    return d[:, col] if d.shape[0] == len(s.time) else np.zeros(len(s.time))
+
+
 def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
+    """``/series/<key>`` (one named column a run, see :data:`SHARED`) and
+    ``/series/<run>/<key>`` (see :func:`run_series`), timeline ``sim_time``."""
     import rerun as rr
 
     if not runs:
@@ -67,32 +121,24 @@ def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
     time = sims[0].time
     same = all(s.time.shape == time.shape and np.allclose(s.time, time) for s in sims)
     tl = [rr.TimeColumn("sim_time", duration=time)]
-    for key, attr in (("e_ti_norm", "e_ti_norm"), ("e_uc_norm", "e_uc_norm")):
+    colors = [RUN_COLORS.get(n, [80, 80, 200]) for n in names]
+    for key in SHARED:
         if same:
-            rec.log(
-                f"/series/{key}",
-                rr.SeriesLines(
-                    names=names, colors=[RUN_COLORS.get(n, [80, 80, 200]) for n in names]
-                ),
-                static=True,
-            )
-            vals = np.column_stack([getattr(s, attr) for s in sims])
+            rec.log(f"/series/{key}", rr.SeriesLines(names=names, colors=colors), static=True)
+            vals = np.column_stack([_shared_values(s, key) for s in sims])
             rec.send_columns(f"/series/{key}", indexes=tl, columns=rr.Scalars.columns(scalars=vals))
         else:
-            for n, s in zip(names, sims, strict=True):
+            for n, s, col in zip(names, sims, colors, strict=True):
+                rec.log(f"/series/{key}/{n}", rr.SeriesLines(names=n, colors=col), static=True)
                 rec.send_columns(
                     f"/series/{key}/{n}",
                     indexes=[rr.TimeColumn("sim_time", duration=s.time)],
-                    columns=rr.Scalars.columns(scalars=getattr(s, attr)),
+                    columns=rr.Scalars.columns(scalars=_shared_values(s, key)),
                 )
     for n, s in zip(names, sims, strict=True):
         t_n = [rr.TimeColumn("sim_time", duration=s.time)]
-        for key, vals in (
-            ("e_ti", s.y),
-            ("tau", s.tau),
-            ("normal_forces", s.contact_forces[:, _normal_rows(gm)]),
-        ):
-            if vals.shape[1]:
-                rec.send_columns(
-                    f"/series/{n}/{key}", indexes=t_n, columns=rr.Scalars.columns(scalars=vals)
-                )
+        for key, (vals, cols) in run_series(gm, runs[n]).items():
+            rec.log(f"/series/{n}/{key}", rr.SeriesLines(names=cols), static=True)
+            rec.send_columns(
+                f"/series/{n}/{key}", indexes=t_n, columns=rr.Scalars.columns(scalars=vals)
+            )

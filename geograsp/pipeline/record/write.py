@@ -4,6 +4,7 @@ stage)."""
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -12,16 +13,22 @@ import numpy as np
 from geograsp.analysis.analyze import GraspAnalysis, format_analysis
 from geograsp.model import GraspModel
 from geograsp.pipeline._paths import remove_stale_temporaries, temporary_path
-from geograsp.pipeline.record.blueprint import blueprint
+from geograsp.pipeline.record.blueprint import blueprint, camera
 from geograsp.pipeline.record.contacts import force_scale, log_contacts, reference_force
 from geograsp.pipeline.record.robot import (
+    _frame_points,
     _has_visuals,
     _log_robot,
     _object_shape,
     _robot_name,
     _scene_size,
 )
-from geograsp.pipeline.record.series import _configurations, _log_series, _sample_step
+from geograsp.pipeline.record.series import (
+    _configurations,
+    _log_series,
+    _sample_step,
+    run_series,
+)
 from geograsp.pipeline.record.text import APP_ID, _sigterm_exits, ascii_text
 from geograsp.pipeline.run import Run, format_run
 
@@ -94,10 +101,16 @@ def write_recording(
             robot_names = [_robot_name(gm) if _has_visuals(gm) else ""] * len(names)
             # written under a temporary name and renamed once complete (footer included): a
             # SIGKILL leaves no partial file under the final name ("Missing RRD footer")
-            rec.save(str(tmp), default_blueprint=blueprint(names, robot_names))
+            size = _scene_size(gm)
+            spacing = 3.0 * size + 0.3
+            offsets = [np.array([0.0, k * spacing, 0.0]) for k in range(len(names))]
+            pts = _frame_points(gm)
+            eye = camera(np.concatenate([pts + o for o in offsets]))
+            keys: dict[str, Sequence[str]] = {n: list(run_series(gm, r)) for n, r in runs.items()}
+            bp = blueprint(names, robot_names, runs, keys, eye)
+            rec.save(str(tmp), default_blueprint=bp)
             rec.send_recording_name(ascii_text(title))
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-            size = _scene_size(gm)
             rec.log(
                 "/world/axes",
                 rr.Arrows3D(
@@ -107,7 +120,6 @@ def write_recording(
                 ),
                 static=True,
             )
-            spacing = 3.0 * size + 0.3
             f_ref = reference_force(gm, [r.reference or 0.0 for r in runs.values()])
             rows = {n: r.simulation.contact_forces for n, r in runs.items()}
             scales = {n: force_scale(f_ref, rows.get(n, gm.t_o), size) for n in names}
@@ -119,7 +131,7 @@ def write_recording(
                     analysis,
                     name,
                     run,
-                    np.array([0.0, k * spacing, 0.0]),
+                    offsets[k],
                     robot,
                     size,
                     scales[name],
