@@ -436,3 +436,32 @@ def test_series_are_named_by_contact_and_joint(tmp_path: Path) -> None:
     path = write_recording(tmp_path / "a.rrd", gm, run.analysis, {"decoupled": run})
     _, v = scalar_series(path, "/series/object_translation")
     np.testing.assert_allclose(v[:, 0], run.simulation.object_displacement[:, 0])
+
+
+def _text(path: Path, entity: str) -> str:
+    chunks = rerun_chunk.RrdReader(str(path)).stream().filter(content=entity).to_chunks()
+    return str(chunks[0].to_record_batch().column("TextDocument:text").to_pylist()[0][0])
+
+
+def test_report_opens_with_a_verdict_table(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    path, runs = paper_recording
+    text = _text(path, "/report")
+    head = text.split("## Analysis")[0]
+    assert "## Verdict" in head and "max ||e_uc|| [m, rad]" in head
+    for name, r in runs.items():
+        row = next(ln for ln in head.splitlines() if ln.startswith(f"| {name} |"))
+        assert f"| {r.simulation.metrics.outcome} |" in row and r.controller.route in row
+        assert " m, " in row and " rad |" in row and "+1 N" in row
+    assert "green" in head and "orange" in head and "colour: the run's" in head
+
+
+def test_batch_grasp_files_carry_parameters_and_scene(tmp_path: Path) -> None:
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    spec = load_spec(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    run_batch(spec, tmp_path / "r.parquet", limit=1, record_dir=tmp_path / "rec", quiet=True)
+    grasp = tmp_path / "rec" / "grasp_000000.rrd"
+    scene = _text(grasp, "/scene")
+    assert scene.startswith("# generated scene") and "allegro_right_hand" in scene
+    report = _text(grasp, "/report")
+    assert "## Generated grasp" in report and "| radius |" in report

@@ -45,15 +45,18 @@ def evaluate(
     stage = "model"
     try:
         t0 = time.perf_counter()
+        data: dict[str, Any] | None = None
+        drawn: dict[str, Any] = {}
         if spec.scenes:
             scene = load_scene(spec.scenes[grasp_id])
             row["scene"] = str(spec.scenes[grasp_id])
         else:
             data, params = generate(spec, grasp_id)
-            row.update(params)
+            drawn.update(params)
             if spec.closing is not None:
                 for k, v in _close_joints(data, spec, spec.base).items():
-                    row[f"q_{k}"] = v
+                    drawn[f"q_{k}"] = v
+            row.update(drawn)
             scene = parse_scene(data, spec.base)
         gm = build_model(scene)
         plant = "linear" if simulate is True else simulate or None
@@ -129,7 +132,7 @@ def evaluate(
                 e_uc_final=m.e_uc_final,
                 tau_peak=m.tau_peak,
             )
-            run = Run(gm, a, ctrl, sim)
+            run = Run(gm, a, ctrl, sim, reference=1.0)
         if record_dir is not None:
             stage = "record"
             from geograsp.pipeline.record import write_recording
@@ -144,6 +147,8 @@ def evaluate(
                 recording_id=f"grasp-{grasp_id:06d}",
                 analysis_name="grasp",
                 title=f"grasp {grasp_id} of {spec.path.name if spec.path else 'batch'}",
+                parameters=drawn or None,
+                scene_data=data,
             )
             times["record"] = time.perf_counter() - t0
     except GeograspError as e:

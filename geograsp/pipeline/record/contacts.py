@@ -17,7 +17,7 @@ import numpy as np
 
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.model import GraspModel
-from geograsp.pipeline.record.text import RUN_COLORS, ascii_text
+from geograsp.pipeline.record.text import OTHER_COLOR, RUN_COLORS, ascii_text
 
 Array = np.ndarray
 
@@ -126,7 +126,7 @@ def log_contacts(
         rr.Points3D.from_fields(
             radii=size * 0.02,
             labels=[ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)],
-            colors=[RUN_COLORS.get(run_name, [80, 80, 200])],
+            colors=[RUN_COLORS.get(run_name, OTHER_COLOR)],
         ),
         static=True,
     )

@@ -9,7 +9,7 @@ import numpy as np
 
 from geograsp.model import GraspModel
 from geograsp.pipeline.record.robot import _normal_rows
-from geograsp.pipeline.record.text import RUN_COLORS, ascii_text
+from geograsp.pipeline.record.text import OTHER_COLOR, RUN_COLORS, ascii_text
 from geograsp.pipeline.run import Run
 
 Array = np.ndarray
@@ -121,7 +121,7 @@ def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
     time = sims[0].time
     same = all(s.time.shape == time.shape and np.allclose(s.time, time) for s in sims)
     tl = [rr.TimeColumn("sim_time", duration=time)]
-    colors = [RUN_COLORS.get(n, [80, 80, 200]) for n in names]
+    colors = [RUN_COLORS.get(n, OTHER_COLOR) for n in names]
     for key in SHARED:
         if same:
             rec.log(f"/series/{key}", rr.SeriesLines(names=names, colors=colors), static=True)

@@ -16,7 +16,17 @@ Array = np.ndarray
 APP_ID = "geograsp"
 
 
-RUN_COLORS = {"analysis": [120, 120, 120], "decoupled": [40, 160, 80], "baseline": [220, 80, 40]}
+RUN_COLORS = {
+    "analysis": [120, 120, 120],
+    "grasp": [120, 120, 120],
+    "decoupled": [40, 160, 80],
+    "baseline": [220, 80, 40],
+    "decoupled_nonlinear": [20, 100, 200],
+    "baseline_nonlinear": [200, 60, 200],
+}
+"""Colour of a run's contact points and series lines (RGB); other names: ``OTHER_COLOR``."""
+
+OTHER_COLOR = [80, 80, 200]
 
 
 _ASCII = {

@@ -10,11 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.analysis.analyze import GraspAnalysis, format_analysis
+from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.model import GraspModel
 from geograsp.pipeline._paths import remove_stale_temporaries, temporary_path
 from geograsp.pipeline.record.blueprint import blueprint, camera
 from geograsp.pipeline.record.contacts import force_scale, log_contacts, reference_force
+from geograsp.pipeline.record.report import report, scene_text
 from geograsp.pipeline.record.robot import (
     _frame_points,
     _has_visuals,
@@ -30,39 +31,9 @@ from geograsp.pipeline.record.series import (
     run_series,
 )
 from geograsp.pipeline.record.text import APP_ID, _sigterm_exits, ascii_text
-from geograsp.pipeline.run import Run, format_run
+from geograsp.pipeline.run import Run
 
 Array = np.ndarray
-
-
-def _report(
-    title: str,
-    gm: GraspModel,
-    analysis: GraspAnalysis,
-    runs: dict[str, Run],
-    scales: dict[str, float],
-) -> str:
-    lines = [
-        f"# geograsp: {title}",
-        "",
-        "## Analysis",
-        "",
-        "```",
-        format_analysis(analysis),
-        "```",
-        "",
-    ]
-    for name, r in runs.items():
-        lines += [f"## {name}", "", "```", format_run(r), "```", ""]
-    lines += [
-        "## Drawing",
-        "",
-        "- force arrows (contact force blue, internal part magenta), one scale a run: "
-        + ", ".join(f"{n} {s:.3g} m per N" for n, s in scales.items()),
-        "- Γ_uc: the coordinated rigid-body object motion, translational part (yellow)",
-        "- reachable internal-force directions: up to three basis vectors (cyan)",
-    ]
-    return "\n".join(lines)
 
 
 def write_recording(
@@ -75,6 +46,8 @@ def write_recording(
     max_rate: float = 100.0,
     analysis_name: str = "analysis",
     title: str | None = None,
+    parameters: dict[str, Any] | None = None,
+    scene_data: dict[str, Any] | None = None,
 ) -> Path:
     """Write one .rrd with the grasp, its analysis and the given runs (see module docstring).
 
@@ -82,7 +55,9 @@ def write_recording(
     once to ``robot.rrd``, for ``rerun --asset robot.rrd grasp_*.rrd``); its joints are still
     animated. Arrows are logged at most ``max_rate`` [Hz]; series at every simulation step.
     ``analysis_name``: the subtree of a recording without runs. ``title``: the recording's name
-    in the viewer and the report's heading (default: the scene file's name).
+    in the viewer and the report's heading (default: the scene file's name). ``parameters``:
+    a generated grasp's drawn parameters (a report table and a recording property);
+    ``scene_data``: its generated scene, shown as the scene text when the scene has no file.
     """
     import rerun as rr
 
@@ -110,6 +85,10 @@ def write_recording(
             bp = blueprint(names, robot_names, runs, keys, eye)
             rec.save(str(tmp), default_blueprint=bp)
             rec.send_recording_name(ascii_text(title))
+            if parameters:
+                rec.send_property(
+                    "grasp", rr.AnyValues(**{k: _plain(v) for k, v in parameters.items()})
+                )
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log(
                 "/world/axes",
@@ -141,14 +120,14 @@ def write_recording(
             rec.log(
                 "/report",
                 rr.TextDocument(
-                    ascii_text(_report(title, gm, analysis, runs, scales)),
+                    ascii_text(report(title, analysis, runs, scales, parameters)),
                     media_type=rr.MediaType.MARKDOWN,
                 ),
                 static=True,
             )
             rec.log(
                 "/scene",
-                rr.TextDocument(ascii_text(gm.scene.text or "(no scene text)")),
+                rr.TextDocument(ascii_text(scene_text(gm, scene_data))),
                 static=True,
             )
             rec.log("/matrices/J", rr.Tensor(gm.J, dim_names=["force_row", "joint"]), static=True)
@@ -210,3 +189,10 @@ def _log_run(
     # ``time`` is already sampled at max_rate: take the force rows at the same instants
     idx = np.arange(0, len(t_rows), _sample_step(run.simulation.time, max_rate)) if run else [0]
     log_contacts(rec, gm, analysis, base, name, time, q, t_rows[idx], scale, size)
+
+
+def _plain(v: Any) -> Any:
+    """A parameter value as a plain Python number or string (for ``rr.AnyValues``)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    return v if isinstance(v, int | float | str | bool) else str(v)

@@ -1,0 +1,136 @@
+"""The markdown report of a recording (``/report``): a verdict table a run first, then the
+analysis, each run's summary, the generated grasp's parameters and how things are drawn."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from geograsp.analysis.analyze import GraspAnalysis, format_analysis
+from geograsp.model import GraspModel
+from geograsp.pipeline.record.text import OTHER_COLOR, RUN_COLORS
+from geograsp.pipeline.run import E_UC_ZERO, Run, format_run
+
+SETTLED = 0.02
+"""The squeeze counts as reached when ``‖y(T) − y_ref‖ / ‖y_ref‖`` is within this band (the
+settling band of :mod:`geograsp.pipeline.metrics`)."""
+
+
+def _colour_name(rgb: list[int]) -> str:
+    names: dict[tuple[int, ...], str] = {
+        (120, 120, 120): "grey",
+        (40, 160, 80): "green",
+        (220, 80, 40): "orange",
+        (20, 100, 200): "blue",
+        (200, 60, 200): "purple",
+        (80, 80, 200): "indigo",
+    }
+    return names.get(tuple(rgb), "rgb({}, {}, {})".format(*rgb))
+
+
+def verdict_row(name: str, run: Run) -> list[str]:
+    """Run, plant, outcome, squeeze reached, max ‖e_uc‖, object displacement, route, reference,
+    colour: the cells of one run's verdict."""
+    s, m = run.simulation, run.simulation.metrics
+    if m.diverged_at is not None:
+        reached = f"no (diverged at {m.diverged_at:.3g} s)"
+    else:
+        ok = math.isfinite(m.tracking_error) and m.tracking_error <= SETTLED
+        reached = f"{'yes' if ok else 'no'} (error {m.tracking_error:.1e})"
+    euc = (
+        f"{m.e_uc_max:.1e} (numerically zero, < {E_UC_ZERO:g})"
+        if m.e_uc_max < E_UC_ZERO
+        else f"{m.e_uc_max:.3g}"
+    )
+    ref = "-" if run.reference is None else f"{run.reference:+.3g} N"
+    if run.squeeze is not None:
+        ref += " (auto)"
+    return [
+        name,
+        s.plant,
+        m.outcome,
+        reached,
+        euc,
+        f"{m.object_translation_max:.3g} m, {m.object_rotation_max:.3g} rad",
+        run.controller.route,
+        ref,
+        _colour_name(RUN_COLORS.get(name, OTHER_COLOR)),
+    ]
+
+
+def verdict_table(runs: dict[str, Run]) -> list[str]:
+    """The verdict table's markdown lines (none without runs)."""
+    if not runs:
+        return []
+    head = [
+        "run",
+        "plant",
+        "outcome",
+        "squeeze reached",
+        "max ||e_uc|| [m, rad]",
+        "object displacement (max)",
+        "route",
+        "reference",
+        "colour",
+    ]
+    rows = [head, ["---"] * len(head)] + [verdict_row(n, r) for n, r in runs.items()]
+    return ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def report(
+    title: str,
+    analysis: GraspAnalysis,
+    runs: dict[str, Run],
+    scales: dict[str, float],
+    parameters: dict[str, Any] | None = None,
+) -> str:
+    """The report (markdown; the caller transliterates it to ASCII)."""
+    lines = [f"# geograsp: {title}", ""]
+    if runs:
+        lines += ["## Verdict", "", *verdict_table(runs), ""]
+        lines += [
+            "outcome: held (every contact stuck), slipped, separated (the first contact that "
+            "did), diverged (the run left the grasp and stopped). squeeze reached: the final "
+            f"internal force within {SETTLED:.0%} of the reference. colour: the run's contact "
+            "points and plot lines.",
+            "",
+        ]
+    if parameters:
+        lines += ["## Generated grasp", "", "| parameter | value |", "| --- | --- |"]
+        lines += [f"| {k} | {_value(v)} |" for k, v in parameters.items()]
+        lines += [""]
+    lines += ["## Analysis", "", "```", format_analysis(analysis), "```", ""]
+    for name, r in runs.items():
+        lines += [f"## {name}", "", "```", format_run(r), "```", ""]
+    lines += [
+        "## Drawing",
+        "",
+        "- contact points (run colour), contact frames (x red, y green, z = normal blue), all "
+        "moving with their links",
+        "- force arrows (contact force blue, internal part magenta), one scale a run: "
+        + ", ".join(f"{n} {s:.3g} m per N" for n, s in scales.items()),
+        "- Gamma_uc: the coordinated rigid-body object motion, translational part (yellow)",
+        "- reachable internal-force directions: up to three basis vectors (cyan)",
+    ]
+    return "\n".join(lines)
+
+
+def _value(v: Any) -> str:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return f"{f:.6g}"
+
+
+def scene_text(gm: GraspModel, data: dict[str, Any] | None) -> str:
+    """The scene as text: the file's, else the generated scene's (YAML), else a note."""
+    if gm.scene.text:
+        return gm.scene.text
+    if data is not None:
+        import yaml
+
+        plain = json.loads(json.dumps(data, default=lambda o: getattr(o, "tolist", str)(o)))
+        return "# generated scene\n" + yaml.safe_dump(plain, sort_keys=False)
+    return "(no scene text)"
