@@ -253,6 +253,29 @@ def test_view_without_a_display_says_so(
     assert main(["view", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("geograsp: error: view: got 'no display") and "--web-viewer" in err
+    assert "--screenshot OUT.png" in err and "--asset DIR/robot.rrd" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_view_screenshot_user_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--screenshot wants a .png; without a Vulkan driver it is one line and exit 2; --time
+    only goes with it."""
+    import geograsp.pipeline.record.screenshot as shot
+
+    out = tmp_path / "a.rrd"
+    scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
+    assert main(["analyze", scene, "--record", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["view", str(out), "--screenshot", str(tmp_path / "a.jpg")]) == 2
+    assert "expected a .png file" in capsys.readouterr().err
+    assert main(["view", str(out), "--time", "1"]) == 2
+    assert "--time only with --screenshot" in capsys.readouterr().err
+    monkeypatch.setattr(shot, "renderer_available", lambda: False)
+    assert main(["view", str(out), "--screenshot", str(tmp_path / "a.png")]) == 2
+    err = capsys.readouterr().err
+    assert "mesa-vulkan-drivers" in err and len(err.strip().splitlines()) == 1
 
 
 def test_recording_text_is_ascii() -> None:
@@ -447,7 +470,7 @@ def test_report_opens_with_a_verdict_table(paper_recording) -> None:  # type: ig
     path, runs = paper_recording
     text = _text(path, "/report")
     head = text.split("## Analysis")[0]
-    assert "## Verdict" in head and "max ||e_uc|| [m, rad]" in head
+    assert "## Verdict" in head and "max e_uc norm [m, rad]" in head
     for name, r in runs.items():
         row = next(ln for ln in head.splitlines() if ln.startswith(f"| {name} |"))
         assert f"| {r.simulation.metrics.outcome} |" in row and r.controller.route in row

@@ -88,3 +88,16 @@ def test_headless_render_imports_every_mesh(scene: str, tmp_path: Path) -> None:
 
     img = np.asarray(Image.open(shot.path).convert("L"), dtype=float)
     assert img.shape[0] >= 800 and img.std() > 10  # a real picture, not a blank frame
+
+
+@pytest.mark.slow
+@needs_renderer
+def test_view_screenshot_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from geograsp.pipeline.cli import main
+
+    rec = tmp_path / "s.rrd"
+    scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
+    assert main(["simulate", scene, "--duration", "1", "--record", str(rec)]) == 0
+    png = tmp_path / "s.png"
+    assert main(["view", str(rec), "--screenshot", str(png), "--time", "0.5"]) == 0
+    assert png.is_file() and "at sim_time 0.5 s" in capsys.readouterr().out

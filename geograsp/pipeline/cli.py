@@ -185,16 +185,39 @@ def _cmd_view(args: argparse.Namespace) -> int:
     for p in args.paths:
         if not Path(p).is_file() or Path(p).suffix != ".rrd":
             raise InputError("view", p, "an existing .rrd file")
+    if args.screenshot is not None:
+        return _screenshot(args)
+    if args.time is not None:
+        raise InputError("--time", args.time, "--time only with --screenshot OUT.png")
     if sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
         raise InputError(
             "view",
             "no display (DISPLAY and WAYLAND_DISPLAY unset)",
-            "a graphical session; on a headless machine copy the .rrd files to one with a "
-            "screen, or serve one with `rerun --web-viewer FILE.rrd`",
+            "a graphical session; on a headless machine render a PNG with `geograsp view "
+            "FILE.rrd --screenshot OUT.png`, copy the .rrd files to a machine with a screen, "
+            "or serve them with `rerun --web-viewer FILE.rrd` (batch grasp files: add "
+            "`--asset DIR/robot.rrd`)",
         )
     return view(args.paths)
+
+
+def _screenshot(args: argparse.Namespace) -> int:
+    from geograsp.errors import InputError
+    from geograsp.pipeline.record.screenshot import renderer_available, screenshot
+
+    out = Path(args.screenshot)
+    if out.suffix.lower() != ".png":
+        raise InputError("--screenshot", args.screenshot, "a .png file to write")
+    if not renderer_available():
+        from geograsp.pipeline.record.screenshot import NO_RENDERER
+
+        raise InputError("view --screenshot", "no Vulkan driver found", NO_RENDERER)
+    shot = screenshot(args.paths, out, time=args.time)
+    at = "" if shot.time is None else f" at sim_time {shot.time:.3g} s"
+    print(f"screenshot: {shot.path}{at}")
+    return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:

@@ -190,6 +190,20 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--limit", type=int, default=None, help="only the first N grasps")
     sv = sub.add_parser("view", help="open the Rerun viewer on recordings")
     sv.add_argument("paths", nargs="+", help=".rrd files")
+    sv.add_argument(
+        "--screenshot",
+        metavar="OUT.png",
+        default=None,
+        help="render headless to a PNG instead of opening a window (needs a Vulkan driver: "
+        "apt-get install mesa-vulkan-drivers)",
+    )
+    sv.add_argument(
+        "--time",
+        type=float,
+        default=None,
+        metavar="T",
+        help="with --screenshot: the sim_time to show [s] (default: the end)",
+    )
     sc = sub.add_parser(
         "schema", help="print the JSON Schema of the scene or batch-spec format (for editors)"
     )

@@ -68,7 +68,7 @@ def verdict_table(runs: dict[str, Run]) -> list[str]:
         "plant",
         "outcome",
         "squeeze reached",
-        "max ||e_uc|| [m, rad]",
+        "max e_uc norm [m, rad]",
         "object displacement (max)",
         "route",
         "reference",

@@ -41,6 +41,18 @@ class Screenshot:
     views: tuple[tuple[str, str, tuple[str, ...]], ...]
 
 
+def renderer_available() -> bool:
+    """A Vulkan driver the headless viewer can use is installed (an ICD manifest in the
+    standard places; Mesa's lavapipe is ``lvp_icd``)."""
+    import os
+
+    dirs = ["/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d"]
+    extra = os.environ.get("VK_ICD_FILENAMES") or os.environ.get("VK_DRIVER_FILES")
+    if extra:
+        return any(Path(p).is_file() for p in extra.split(os.pathsep))
+    return any(Path(d).is_dir() and any(Path(d).glob("*.json")) for d in dirs)
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
