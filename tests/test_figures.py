@@ -37,3 +37,58 @@ def test_comparison_figure_names_lines_and_shares_the_e_uc_scale(
     texts = [t.get_text() for t in bottom[0].texts]
     assert any(t.startswith("numerically zero") for t in texts)  # the decoupled run
     assert not bottom[1].texts  # the baseline drifts
+
+
+def test_every_top_line_is_named(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from geograsp.model import build_model, load_scene
+    from geograsp.pipeline.run import comparison_figure, run_scene
+
+    gm = build_model(load_scene(ROOT / "urdf" / "scenes" / "planar_squeeze.yaml"))
+    runs = [run_scene(gm, "decoupled", "linear", duration=1.0)]
+    seen: list[Any] = []
+    real_close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig=None: seen.append(fig) or real_close(fig))
+    comparison_figure(runs, tmp_path / "f.png", "test")
+    for ax in seen[0].axes:
+        names = [line.get_label() for line in ax.get_lines()]
+        assert names and not [n for n in names if n.startswith("_")], names
+        legend = ax.get_legend()
+        assert legend is not None and len(legend.get_texts()) == len(names)
+
+
+def test_batch_histograms_label_both_axes(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from geograsp.pipeline.batch import summary
+
+    rows = [
+        {
+            "status": "ok",
+            "dim_ker_JT": k % 3,
+            "dim_internal_forces": 4,
+            "dim_coordinated": 0,
+            "n_contacts": 5 + k % 2,
+            "H2_residual": 1e-9 * k,
+            "spectral_abscissa": -3.0 - k,
+            "e_uc_max": 1e-4 * k,
+            "grasp_margin_relative": 0.1 * k,
+            "outcome": "held" if k % 2 else "slipped",
+        }
+        for k in range(6)
+    ]
+    saved: list[Figure] = []
+    real = Figure.savefig
+    Figure.savefig = lambda self, *a, **k: saved.append(self) or real(self, *a, **k)  # type: ignore[method-assign]
+    try:
+        summary.histograms(rows, tmp_path / "h.png")
+    finally:
+        Figure.savefig = real  # type: ignore[method-assign]
+    drawn = [ax for ax in saved[0].axes if ax.get_yticks().size]
+    assert len(drawn) >= 9
+    for ax in drawn:
+        assert ax.get_xlabel() and ax.get_ylabel() == "grasps", ax.get_title()

@@ -254,7 +254,7 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
             lw=1.2,
             label="orthogonal to it",
         )
-        ax.axhline(ref, color="k", ls=":", lw=1)
+        ax.axhline(ref, color="k", ls=":", lw=1, label=f"reference {ref:.3g} N")
         ax.set_title(f"{run.controller.kind} ({s.plant} plant): reachable internal force")
         ax.set_ylabel("e_ti [N]")
         ax.legend(loc="best")

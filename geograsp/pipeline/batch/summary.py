@@ -133,6 +133,20 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ("friction_margin_min_relative", "simulated: smallest margin / μ f_n"),
         ("outcome", "simulated outcome"),
     ]
+    xlabels = {
+        "dim_ker_JT": "dimension",
+        "dim_internal_forces": "dimension",
+        "dim_coordinated": "dimension",
+        "n_contacts": "contacts in the grasp",
+        "H2_residual": "residual (0: H2 holds)",
+        "stiffness_repair_change": "relative change of K",
+        "spectral_abscissa": "max Re λ [1/s]",
+        "e_uc_max": "max ‖e_uc‖ [m, rad]",
+        "grasp_margin_relative": "margin / μ f_n",
+        "squeeze_margin_relative": "margin / μ f_n",
+        "friction_margin_min_relative": "margin / μ f_n",
+        "outcome": "outcome",
+    }
     whole_keys = {"dim_ker_JT", "dim_internal_forces", "dim_coordinated", "n_contacts"}
     margin_keys = {
         "grasp_margin_relative",
@@ -177,6 +191,8 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
             ax.set_xticks([])
             ax.set_yticks([])
         ax.set_title(title)
+        if vals:
+            ax.set_xlabel(xlabels[k])
         ax.grid(alpha=0.3)
     n_ok = sum(1 for r in rows if r.get("status") == "ok")
     fig.suptitle(f"{len(rows)} grasps ({n_ok} ok)")
