@@ -1,5 +1,7 @@
 """Recording overhead: writing the .rrd of a 10 s, 1 kHz simulation of the Allegro grasp
-(16 DoF) next to the time of simulating it.
+(16 DoF) next to the time of simulating it. Warm: rerun is imported and one short recording
+written (meshes converted, caches filled) before anything is timed; the budget is 0.3 s
+without the robot's meshes.
 
     python bench/bench_record.py
 """
@@ -19,7 +21,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> None:
     gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
-    run_scene(gm, "decoupled", "linear", duration=0.1)  # warm caches
+    warm = run_scene(gm, "decoupled", "linear", duration=0.1)  # warm caches
+    import rerun  # noqa: F401  (0.7 s of import, not recording cost)
+
+    with tempfile.TemporaryDirectory() as d:
+        write_recording(Path(d) / "warm.rrd", gm, warm.analysis, {"decoupled": warm})
     for plant, ref in (("linear", 1.0), ("nonlinear", 1e-3)):
         t0 = time.perf_counter()
         run = run_scene(gm, "decoupled", plant, reference=ref, duration=10.0)

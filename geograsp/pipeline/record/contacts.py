@@ -49,18 +49,21 @@ def contact_poses(gm: GraspModel, q: Array) -> ContactPoses:
 
     model = gm.robot._model
     data = model.createData()
-    pin.forwardKinematics(model, data, gm.q0)
-    R0 = [data.oMi[c.joint].rotation.copy() for c in gm.contacts]
-    nc, T = len(gm.contacts), len(q)
-    pts = np.empty((T, nc, 3))
-    turn = np.empty((T, nc, 3, 3))
-    for k in range(T):
-        pin.forwardKinematics(model, data, q[k])
-        for i, c in enumerate(gm.contacts):
-            M = data.oMi[c.joint]
-            pts[k, i] = M.rotation @ c.point_in_joint + M.translation
-            turn[k, i] = M.rotation @ R0[i].T if c.normal_defined else np.eye(3)
-    rot = np.einsum("tiab,ibc->tiac", turn, np.array([c.rotation for c in gm.contacts]))
+    joints = sorted({c.joint for c in gm.contacts})
+    col = np.array([joints.index(c.joint) for c in gm.contacts], dtype=int)
+    H = np.empty((len(q) + 1, len(joints), 4, 4))  # row 0: q0; one placement a joint a step
+    for k, qk in enumerate([gm.q0, *q]):
+        pin.forwardKinematics(model, data, qk)
+        for a, j in enumerate(joints):
+            H[k, a] = data.oMi[j].homogeneous
+    Hc = H[:, col]  # (T + 1, nc, 4, 4)
+    R, o = Hc[1:, :, :3, :3], Hc[1:, :, :3, 3]
+    local = np.array([c.point_in_joint for c in gm.contacts])
+    pts = (R @ local[None, :, :, None])[..., 0] + o
+    turn = R @ np.swapaxes(Hc[0, :, :3, :3], -1, -2)[None]  # R(q) R(q0)ᵀ
+    world = np.array([not c.normal_defined for c in gm.contacts])
+    turn[:, world] = np.eye(3)
+    rot = turn @ np.array([c.rotation for c in gm.contacts])[None]
     return ContactPoses(pts, rot, turn)
 
 
@@ -156,7 +159,7 @@ def log_contacts(
         d = np.repeat(world_forces(gm, W[:, k][None, :]), T, axis=0)
         turned.append((f"internal_forces/dir_{k}", d, size * 0.3, [0, 200, 220]))
     for ent, vec, s, col in turned:
-        v = np.einsum("tiab,tib->tia", poses.turn, vec) * s
+        v = (poses.turn @ vec[..., None])[..., 0] * s
         rec.log(f"{base}/{ent}", rr.Arrows3D.from_fields(colors=[col]), static=True)
         _columns(
             rec, f"{base}/{ent}", time, rr.Arrows3D, every, origins=flat, vectors=v.reshape(-1, 3)
