@@ -176,3 +176,53 @@ def test_cli_bad_actuation_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["analyze", str(p)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "robot.actuation.synergies" in err
+
+
+GRIPPER = ROOT / "urdf/scenes/adaptive_gripper_cylinder.yaml"
+
+
+def test_coupled_jacobian_by_finite_differences_on_the_coupled_configuration() -> None:
+    """The adaptive gripper (right proximal joint a URDF mimic of the left one, contacts on
+    the follower's link): moving each model coordinate by ±ε with the joints on the coupling
+    (q = q0 + T δξ), the contact points fixed in their links move by J T δξ (central
+    differences, Pinocchio forward kinematics, 1e-7 relative)."""
+    import pinocchio as pin
+
+    gm = build_model(load_scene(GRIPPER))
+    a = gm.actuation
+    assert a is not None and a.actuators == 1 and len(a.passive) == 2
+    assert ("left_proximal", "right_proximal") in a.coupled
+    model = gm.robot.model
+    data = model.createData()
+    JT = gm.linearize().J
+    eps = 1e-6
+
+    def points(q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(model, data, q)
+        return np.array([data.oMi[c.joint].act(c.point_in_joint) for c in gm.contacts])
+
+    for k in range(a.T.shape[1]):
+        dp = (points(gm.q0 + eps * a.T[:, k]) - points(gm.q0 - eps * a.T[:, k])) / (2 * eps)
+        rows = np.concatenate([c.directions[:, :3] @ dp[i] for i, c in enumerate(gm.contacts)])
+        assert np.abs(rows - JT[:, k]).max() <= 1e-7 * np.abs(JT).max(), k
+
+
+def test_a_batch_over_a_coupled_base_scene(tmp_path: Path) -> None:
+    """A generator whose base scene has an actuation keeps it: every grasp is evaluated with one
+    actuator."""
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(
+        f"base: {GRIPPER}\ncount: 2\nseed: 1\n"
+        "object: {shape: cylinder, radius: 0.025, length: [0.03, 0.05], mass: [0.05, 0.15]}\n"
+    )
+    from geograsp.model import parse_scene
+    from geograsp.pipeline.batch.generate import generate
+
+    sp = load_spec(spec)
+    data, _ = generate(sp, 0)
+    gm = build_model(parse_scene(data, GRIPPER))
+    assert gm.actuation is not None and gm.actuation.actuators == 1
+    _, summary = run_batch(sp, tmp_path / "out.parquet", workers=1, quiet=True)
+    assert summary.ok == 2

@@ -104,6 +104,52 @@ def test_series_equal_the_simulation(paper_recording) -> None:  # type: ignore[n
             np.testing.assert_allclose(v[:, col], getattr(sim, attr), rtol=1e-12, atol=1e-300)
 
 
+def _positions(path: Path, entity: str, column: str) -> tuple[np.ndarray, list[np.ndarray]]:
+    """(times [s], per time the positions) of a temporal 3-D component read back."""
+    chunks = rerun_chunk.RrdReader(str(path)).stream().filter(content=entity, is_static=False)
+    ts: list[float] = []
+    vs: list[np.ndarray] = []
+    for c in chunks.to_chunks():
+        rb = c.to_record_batch()
+        if column not in rb.schema.names:
+            continue
+        ts += list(rb.column("sim_time").cast(pa.int64()).to_numpy() / 1e9)
+        vs += [np.array(v, dtype=float) for v in rb.column(column).to_pylist()]
+    o = np.argsort(ts, kind="stable")
+    return np.array(ts)[o], [vs[k] for k in o]
+
+
+def test_contact_markers_move_with_the_bodies(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    """Contact points, frames and force-arrow origins are logged at every animation step:
+    where the run moves the grasp, their positions at the start and the end differ."""
+    path, runs = paper_recording
+    assert runs["baseline"].simulation.metrics.object_translation_max > 1e-3
+    for entity, column in (
+        ("/world/baseline/contacts/points", "Points3D:positions"),
+        ("/world/baseline/contacts/force", "Arrows3D:origins"),
+        ("/world/baseline/contacts/frames", "Arrows3D:origins"),
+        ("/world/baseline/internal_forces/dir_0", "Arrows3D:origins"),
+    ):
+        t, p = _positions(path, entity, column)
+        assert len(t) > 100 and t[0] == 0.0 and t[-1] == pytest.approx(2.0), entity
+        assert p[0].shape == p[-1].shape
+        assert np.max(np.abs(p[-1] - p[0])) > 1e-3, entity
+
+
+def test_force_scale_per_run_is_clamped() -> None:
+    """A run whose forces blew up gets shorter arrows of its own, within a factor 10 of the
+    reference scale, and does not shrink the other runs' arrows."""
+    from geograsp.pipeline.record.contacts import FORCE_SCALE_RANGE, force_scale
+
+    calm = np.full((50, 4), 2.0)
+    wild = calm.copy()
+    wild[-5:] = 1e9
+    wild[-1] = np.nan
+    s_calm, s_wild = force_scale(2.0, calm, 1.0), force_scale(2.0, wild, 1.0)
+    assert s_calm == pytest.approx(0.25 / 2.0)
+    assert s_calm / FORCE_SCALE_RANGE == pytest.approx(s_wild)
+
+
 def test_robot_meshes_are_resolved(tmp_path: Path) -> None:
     """The Allegro's visual meshes (package://example-robot-data/...) must be in the file:
     without ROS_PACKAGE_PATH Rerun's importer silently drops them."""
@@ -207,6 +253,29 @@ def test_view_without_a_display_says_so(
     assert main(["view", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("geograsp: error: view: got 'no display") and "--web-viewer" in err
+    assert "--screenshot OUT.png" in err and "--asset DIR/robot.rrd" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_view_screenshot_user_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--screenshot wants a .png; without a Vulkan driver it is one line and exit 2; --time
+    only goes with it."""
+    import geograsp.pipeline.record.screenshot as shot
+
+    out = tmp_path / "a.rrd"
+    scene = str(ROOT / "urdf/scenes/planar_squeeze.yaml")
+    assert main(["analyze", scene, "--record", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["view", str(out), "--screenshot", str(tmp_path / "a.jpg")]) == 2
+    assert "expected a .png file" in capsys.readouterr().err
+    assert main(["view", str(out), "--time", "1"]) == 2
+    assert "--time only with --screenshot" in capsys.readouterr().err
+    monkeypatch.setattr(shot, "renderer_available", lambda: False)
+    assert main(["view", str(out), "--screenshot", str(tmp_path / "a.png")]) == 2
+    err = capsys.readouterr().err
+    assert "mesa-vulkan-drivers" in err and len(err.strip().splitlines()) == 1
 
 
 def test_recording_text_is_ascii() -> None:
@@ -265,7 +334,8 @@ def test_scene_list_batch_recordings_carry_their_own_robot(tmp_path: Path) -> No
 
 
 def test_demo_writes_a_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """The demo records all four runs (the nonlinear ones too) and ends with a verdict a run."""
+    """The demo records all five runs (the nonlinear ones and the observer's too) and ends with
+    a verdict a run."""
     out = tmp_path / "demo.rrd"
     assert main(["demo", "--out", str(tmp_path), "--record", str(out)]) == 0
     assert verify(out)
@@ -275,10 +345,13 @@ def test_demo_writes_a_recording(tmp_path: Path, capsys: pytest.CaptureFixture[s
         "/world/baseline/object",
         "/world/decoupled_nonlinear/object",
         "/world/baseline_nonlinear/object",
+        "/world/decoupled_observer/object",
+        "/series/decoupled_observer/object_estimate",
     } <= paths
     text = capsys.readouterr().out
     verdict = text.split("verdict:\n")[1].split("\n\n")[0].splitlines()
-    assert len(verdict) == 4
+    assert len(verdict) == 5
+    assert "joints+forces" in verdict[4] and "the object moves" in verdict[4]
     assert "decoupled on the linear plant: squeeze of 1 N reached" in verdict[0]
     assert "no rigid-body motion along Γ_uc" in verdict[0]
     assert "baseline on the linear plant" in verdict[1] and "the object moves" in verdict[1]
@@ -337,3 +410,85 @@ def test_headless_screenshot(paper_recording, tmp_path: Path) -> None:  # type: 
         p.terminate()
         _, err = p.communicate(timeout=30)
     assert "panicked" not in err
+
+
+def _views(node):  # type: ignore[no-untyped-def]
+    """Every view of a blueprint (containers walked)."""
+    import rerun.blueprint as rrb
+
+    if isinstance(node, rrb.Blueprint):
+        node = node.root_container
+    if hasattr(node, "contents") and not isinstance(node, rrb.View):
+        return [v for c in node.contents for v in _views(c)]
+    return [node]
+
+
+def test_blueprint_fits_the_content(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    """An analysis file gets no plots; a simulation file gets the norms (with units), the
+    object's displacement and one tab a run of its per-contact and per-joint series, every
+    view on an entity the file holds."""
+    import rerun.blueprint as rrb
+
+    from geograsp.pipeline.record.blueprint import blueprint
+
+    path, runs = paper_recording
+    analysis = _views(blueprint(["analysis"], [""]))
+    assert analysis and not [v for v in analysis if isinstance(v, rrb.TimeSeriesView)]
+    from geograsp.pipeline.record.series import run_series
+
+    gm = runs["decoupled"].model
+    keys = {n: list(run_series(gm, r)) for n, r in runs.items()}
+    views = _views(blueprint(list(runs), [""] * 2, runs, keys))
+    plots = {str(v.name): str(v.origin) for v in views if isinstance(v, rrb.TimeSeriesView)}
+    assert "‖e_uc‖ object rigid-body displacement [m, rad]" in plots
+    assert "‖e_ti‖ internal force [N]" in plots
+    assert {"/series/object_translation", "/series/object_rotation"} <= set(plots.values())
+    assert "/series/baseline/tau" in plots.values()
+    stored = set(rerun_chunk.RrdReader(str(path)).store().schema().entity_paths())
+    for v in views:
+        origin = str(v.origin)
+        assert origin == "/" or origin in stored, origin
+
+
+def test_series_are_named_by_contact_and_joint(tmp_path: Path) -> None:
+    from geograsp.pipeline.record.series import joint_names, run_series
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
+    run = run_scene(gm, "decoupled", "linear", duration=0.2)
+    series = run_series(gm, run)
+    vals, names = series["normal_forces"]
+    assert vals.shape[1] == len(names) and names[0] == f"c0 {gm.contacts[0].link}"
+    assert series["tau"][1] == joint_names(gm) and "joint_0.0" in joint_names(gm)
+    assert series["friction_margin"][1] == names
+    path = write_recording(tmp_path / "a.rrd", gm, run.analysis, {"decoupled": run})
+    _, v = scalar_series(path, "/series/object_translation")
+    np.testing.assert_allclose(v[:, 0], run.simulation.object_displacement[:, 0])
+
+
+def _text(path: Path, entity: str) -> str:
+    chunks = rerun_chunk.RrdReader(str(path)).stream().filter(content=entity).to_chunks()
+    return str(chunks[0].to_record_batch().column("TextDocument:text").to_pylist()[0][0])
+
+
+def test_report_opens_with_a_verdict_table(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    path, runs = paper_recording
+    text = _text(path, "/report")
+    head = text.split("## Analysis")[0]
+    assert "## Verdict" in head and "max e_uc norm [m, rad]" in head
+    for name, r in runs.items():
+        row = next(ln for ln in head.splitlines() if ln.startswith(f"| {name} |"))
+        assert f"| {r.simulation.metrics.outcome} |" in row and r.controller.route in row
+        assert " m, " in row and " rad |" in row and "+1 N" in row
+    assert "green" in head and "orange" in head and "colour: the run's" in head
+
+
+def test_batch_grasp_files_carry_parameters_and_scene(tmp_path: Path) -> None:
+    from geograsp.pipeline.batch import load_spec, run_batch
+
+    spec = load_spec(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    run_batch(spec, tmp_path / "r.parquet", limit=1, record_dir=tmp_path / "rec", quiet=True)
+    grasp = tmp_path / "rec" / "grasp_000000.rrd"
+    scene = _text(grasp, "/scene")
+    assert scene.startswith("# generated scene") and "allegro_right_hand" in scene
+    report = _text(grasp, "/report")
+    assert "## Generated grasp" in report and "| radius |" in report

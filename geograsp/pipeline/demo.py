@@ -7,7 +7,8 @@ from pathlib import Path
 from geograsp.analysis.analyze import format_analysis
 from geograsp.model import build_model, load_scene
 from geograsp.pipeline.casestudy import format_case_study, run_case_study
-from geograsp.pipeline.run import comparison_figure, format_run, run_scene
+from geograsp.pipeline.figures import comparison_figure
+from geograsp.pipeline.run import format_run, run_scene
 
 
 def paper_scene() -> Path:
@@ -27,8 +28,9 @@ def paper_scene() -> Path:
 
 
 def run_demo(out: Path, record: Path | None = None) -> str:
-    """Analysis, both controllers on the linear and nonlinear plants, figures and a Rerun
-    recording (decoupled and baseline side by side) under ``out``."""
+    """Analysis, both controllers on the linear and nonlinear plants, the decoupled one on a
+    Kalman filter's estimate, figures and a Rerun recording (the runs side by side) under
+    ``out``."""
     gm = build_model(load_scene(paper_scene()))
     lines = [format_case_study(run_case_study()), ""]
     runs = {}
@@ -38,6 +40,12 @@ def run_demo(out: Path, record: Path | None = None) -> str:
     lines.append(format_analysis(runs["decoupled", "linear"].analysis))
     for r in runs.values():
         lines += ["", format_run(r)]
+    # without measuring the object (Remark 3): joint and contact-force sensors, a Kalman filter,
+    # the object's position estimate 0.1 off at the start
+    observed = run_scene(
+        gm, "decoupled", "linear", duration=15.0, sensors="joints+forces", estimate_error=0.1
+    )
+    lines += ["", format_run(observed)]
     figs = [
         comparison_figure(
             [runs["decoupled", "linear"], runs["baseline", "linear"]],
@@ -48,6 +56,12 @@ def run_demo(out: Path, record: Path | None = None) -> str:
             [runs["decoupled", "nonlinear"], runs["baseline", "nonlinear"]],
             out / "paper_nonlinear.png",
             "Paper case, 0.05 N squeeze, nonlinear plant: decoupled vs baseline",
+        ),
+        comparison_figure(
+            [runs["decoupled", "linear"], observed],
+            out / "paper_observer.png",
+            "Paper case, linear: full state (left) vs a Kalman estimate (joints + forces, "
+            "object 0.1 off)",
         ),
     ]
     from geograsp.pipeline.record import write_recording
@@ -61,10 +75,12 @@ def run_demo(out: Path, record: Path | None = None) -> str:
             "baseline": runs["baseline", "linear"],
             "decoupled_nonlinear": runs["decoupled", "nonlinear"],
             "baseline_nonlinear": runs["baseline", "nonlinear"],
+            "decoupled_observer": observed,
         },
     )
     lines += ["", "verdict:"]
     lines += [f"  {_verdict(kind, plant, r)}" for (kind, plant), r in runs.items()]
+    lines += [f"  {_verdict('decoupled on joints+forces', 'linear', observed)}"]
     lines += [
         "",
         "figures: " + ", ".join(str(f) for f in figs),

@@ -69,6 +69,10 @@ class Simulation:
     """Per sample, the observer's estimate ``x̂`` of eq. (1)'s state (empty without one)."""
     estimation_error: Array = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
     """Per sample, ``x − x̂`` (empty without an observer)."""
+    object_displacement: Array = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
+    """Per sample, the object's whole displacement from its reference pose: translation [m]
+    and rotation angle [rad] (the series of ``metrics.object_translation_max`` and
+    ``object_rotation_max``)."""
 
     @property
     def e_ti_norm(self) -> Array:
@@ -186,6 +190,7 @@ def simulate_linear(
         friction_margin_relative=hold.relative,
         estimate=est,
         estimation_error=err,
+        object_displacement=disp,
     )
 
 
@@ -357,6 +362,7 @@ def simulate_nonlinear(
         friction_margin_relative=hold.relative,
         estimate=est,
         estimation_error=err,
+        object_displacement=disp,
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -13,21 +14,27 @@ import numpy as np
 
 from geograsp.model import GraspModel
 from geograsp.model.erd import erd_share_dir
-from geograsp.pipeline.run import Run
+from geograsp.pipeline.record.meshes import viewer_urdf
 
 Array = np.ndarray
 
 
-@contextlib.contextmanager
-def _package_path(urdf: Path, package_dirs: Sequence[Path]) -> Iterator[None]:
-    """ROS_PACKAGE_PATH for Rerun's URDF importer (it resolves ``package://`` with it; without
-    it the meshes are silently dropped). Restored afterwards."""
+def _package_dirs(urdf: Path, package_dirs: Sequence[Path]) -> list[str]:
+    """Where ``package://`` URIs of ``urdf`` resolve: the scene's package dirs,
+    example-robot-data's share folder, the URDF's grandparent."""
     dirs = [str(p) for p in package_dirs]
     with contextlib.suppress(ImportError, OSError):
         dirs.append(str(erd_share_dir()))
     dirs.append(str(urdf.parent.parent))
+    return list(dict.fromkeys(dirs))
+
+
+@contextlib.contextmanager
+def _package_path(dirs: Sequence[str]) -> Iterator[None]:
+    """ROS_PACKAGE_PATH for Rerun's URDF importer (it resolves ``package://`` with it; without
+    it the meshes are silently dropped). Restored afterwards."""
     old = os.environ.get("ROS_PACKAGE_PATH")
-    os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(dict.fromkeys(dirs))
+    os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(dirs)
     try:
         yield
     finally:
@@ -55,30 +62,24 @@ def _object_shape(gm: GraspModel) -> Any:
     return rr.Points3D([[0.0, 0.0, 0.0]], radii=0.01, colors=color)
 
 
-def _world_forces(gm: GraspModel, t_rows: Array) -> Array:
-    """(T, nc, 3) world force vectors ``D_iᵀ t_i`` (linear part) from (T, t) rows."""
-    out = np.zeros((t_rows.shape[0], len(gm.contacts), 3))
-    k = 0
-    for i, c in enumerate(gm.contacts):
-        out[:, i] = t_rows[:, k : k + c.rows] @ c.directions[:, :3]
-        k += c.rows
-    return out
-
-
 def _scene_size(gm: GraspModel) -> float:
     pts = np.array([c.point for c in gm.contacts] + [gm.object_position])
     span = float(np.max(np.ptp(pts, axis=0)))
     return max(span, 0.05)
 
 
-def _force_scale(gm: GraspModel, runs: dict[str, Run], size: float) -> float:
-    """Arrow length per newton [m/N], one for the whole file: the largest force (preload or
-    simulated) is drawn a quarter of the scene size long."""
-    fmax = max(
-        [float(np.max(np.abs(gm.t_o), initial=0.0))]
-        + [float(np.max(np.abs(r.simulation.contact_forces))) for r in runs.values()]
-    )
-    return 0.25 * size / max(fmax, 1e-9)
+def _frame_points(gm: GraspModel) -> Array:
+    """Points the camera frames [m, world]: the robot's joints at q0, the contacts and the
+    object's box (its position ± half its largest size)."""
+    import pinocchio as pin
+
+    model = gm.robot._model
+    data = model.createData()
+    pin.forwardKinematics(model, data, gm.q0)
+    joints = [np.array(data.oMi[j].translation) for j in range(model.njoints)]
+    half = 0.5 * float(max(gm.scene.object.size, default=0.05))
+    box = [gm.object_position + half * s for s in np.vstack([np.eye(3), -np.eye(3)])]
+    return np.array(joints + [c.point for c in gm.contacts] + box)
 
 
 def _has_visuals(gm: GraspModel) -> bool:
@@ -114,9 +115,12 @@ def _log_robot(
     import rerun as rr
 
     urdf = Path(gm.robot.urdf)
-    with _package_path(urdf, gm.robot.package_dirs):
+    dirs = _package_dirs(urdf, gm.robot.package_dirs)
+    with _package_path(dirs), tempfile.TemporaryDirectory(prefix="geograsp-meshes-") as tmp:
+        # meshes the viewer cannot import (polygon COLLADA) handed over as GLB conversions
+        src = viewer_urdf(urdf, dirs, Path(tmp))[0] if meshes else urdf
         tree = rr.urdf.UrdfTree.from_file_path(
-            str(urdf), entity_path_prefix=f"robot_{name}", frame_prefix=f"{name}/"
+            str(src), entity_path_prefix=f"robot_{name}", frame_prefix=f"{name}/"
         )
         if meshes:
             tree.log_urdf_to_recording(rec)

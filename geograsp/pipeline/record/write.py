@@ -4,54 +4,36 @@ stage)."""
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from geograsp.analysis.analyze import GraspAnalysis, format_analysis
+from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.model import GraspModel
 from geograsp.pipeline._paths import remove_stale_temporaries, temporary_path
-from geograsp.pipeline.record.blueprint import blueprint
+from geograsp.pipeline.record.blueprint import blueprint, camera
+from geograsp.pipeline.record.contacts import force_scale, log_contacts, reference_force
+from geograsp.pipeline.record.report import report, scene_text
 from geograsp.pipeline.record.robot import (
-    _force_scale,
+    _frame_points,
     _has_visuals,
     _log_robot,
     _object_shape,
     _robot_name,
     _scene_size,
-    _world_forces,
 )
-from geograsp.pipeline.record.series import _configurations, _log_series, _sample_step
-from geograsp.pipeline.record.text import APP_ID, RUN_COLORS, _sigterm_exits, ascii_text
-from geograsp.pipeline.run import Run, format_run
+from geograsp.pipeline.record.series import (
+    _configurations,
+    _log_series,
+    _sample_step,
+    run_series,
+)
+from geograsp.pipeline.record.text import APP_ID, _sigterm_exits, ascii_text
+from geograsp.pipeline.run import Run
 
 Array = np.ndarray
-
-
-def _report(
-    title: str, gm: GraspModel, analysis: GraspAnalysis, runs: dict[str, Run], scale: float
-) -> str:
-    lines = [
-        f"# geograsp: {title}",
-        "",
-        "## Analysis",
-        "",
-        "```",
-        format_analysis(analysis),
-        "```",
-        "",
-    ]
-    for name, r in runs.items():
-        lines += [f"## {name}", "", "```", format_run(r), "```", ""]
-    lines += [
-        "## Drawing",
-        "",
-        f"- force arrows: {scale:.3g} m per N (contact force blue, internal part magenta)",
-        "- Γ_uc: the coordinated rigid-body object motion, translational part (yellow)",
-        "- reachable internal-force directions: up to three basis vectors (cyan)",
-    ]
-    return "\n".join(lines)
 
 
 def write_recording(
@@ -64,6 +46,8 @@ def write_recording(
     max_rate: float = 100.0,
     analysis_name: str = "analysis",
     title: str | None = None,
+    parameters: dict[str, Any] | None = None,
+    scene_data: dict[str, Any] | None = None,
 ) -> Path:
     """Write one .rrd with the grasp, its analysis and the given runs (see module docstring).
 
@@ -71,7 +55,9 @@ def write_recording(
     once to ``robot.rrd``, for ``rerun --asset robot.rrd grasp_*.rrd``); its joints are still
     animated. Arrows are logged at most ``max_rate`` [Hz]; series at every simulation step.
     ``analysis_name``: the subtree of a recording without runs. ``title``: the recording's name
-    in the viewer and the report's heading (default: the scene file's name).
+    in the viewer and the report's heading (default: the scene file's name). ``parameters``:
+    a generated grasp's drawn parameters (a report table and a recording property);
+    ``scene_data``: its generated scene, shown as the scene text when the scene has no file.
     """
     import rerun as rr
 
@@ -90,10 +76,20 @@ def write_recording(
             robot_names = [_robot_name(gm) if _has_visuals(gm) else ""] * len(names)
             # written under a temporary name and renamed once complete (footer included): a
             # SIGKILL leaves no partial file under the final name ("Missing RRD footer")
-            rec.save(str(tmp), default_blueprint=blueprint(names, robot_names))
-            rec.send_recording_name(ascii_text(title))
-            rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             size = _scene_size(gm)
+            spacing = 3.0 * size + 0.3
+            offsets = [np.array([0.0, k * spacing, 0.0]) for k in range(len(names))]
+            pts = _frame_points(gm)
+            eye = camera(np.concatenate([pts + o for o in offsets]))
+            keys: dict[str, Sequence[str]] = {n: list(run_series(gm, r)) for n, r in runs.items()}
+            bp = blueprint(names, robot_names, runs, keys, eye)
+            rec.save(str(tmp), default_blueprint=bp)
+            rec.send_recording_name(ascii_text(title))
+            if parameters:
+                rec.send_property(
+                    "grasp", rr.AnyValues(**{k: _plain(v) for k, v in parameters.items()})
+                )
+            rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log(
                 "/world/axes",
                 rr.Arrows3D(
@@ -103,8 +99,9 @@ def write_recording(
                 ),
                 static=True,
             )
-            spacing = 3.0 * size + 0.3
-            scale = _force_scale(gm, runs, size)
+            f_ref = reference_force(gm, [r.reference or 0.0 for r in runs.values()])
+            rows = {n: r.simulation.contact_forces for n, r in runs.items()}
+            scales = {n: force_scale(f_ref, rows.get(n, gm.t_o), size) for n in names}
             for k, name in enumerate(names):
                 run = runs.get(name)
                 _log_run(
@@ -113,24 +110,24 @@ def write_recording(
                     analysis,
                     name,
                     run,
-                    np.array([0.0, k * spacing, 0.0]),
+                    offsets[k],
                     robot,
                     size,
-                    scale,
+                    scales[name],
                     max_rate,
                 )
             _log_series(rec, gm, runs)
             rec.log(
                 "/report",
                 rr.TextDocument(
-                    ascii_text(_report(title, gm, analysis, runs, scale)),
+                    ascii_text(report(title, analysis, runs, scales, parameters)),
                     media_type=rr.MediaType.MARKDOWN,
                 ),
                 static=True,
             )
             rec.log(
                 "/scene",
-                rr.TextDocument(ascii_text(gm.scene.text or "(no scene text)")),
+                rr.TextDocument(ascii_text(scene_text(gm, scene_data))),
                 static=True,
             )
             rec.log("/matrices/J", rr.Tensor(gm.J, dim_names=["force_row", "joint"]), static=True)
@@ -188,54 +185,14 @@ def _log_run(
             ),
             static=True,
         )
-    pts = np.array([c.point for c in gm.contacts])
-    rec.log(
-        f"{base}/contacts/points",
-        rr.Points3D(
-            pts,
-            radii=size * 0.02,
-            labels=[ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)],
-            colors=[RUN_COLORS.get(name, [80, 80, 200])],
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{base}/contacts/frames",
-        rr.Arrows3D(
-            origins=np.repeat(pts, 3, axis=0),
-            vectors=np.concatenate([c.rotation.T * size * 0.08 for c in gm.contacts]),
-            colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]] * len(gm.contacts),
-        ),
-        static=True,
-    )
-    P = analysis.internal.P_NG
-    W = analysis.internal.basis
-    for k in range(min(3, W.shape[1])):
-        dirs = _world_forces(gm, W[:, k][None, :])[0]
-        rec.log(
-            f"{base}/internal_forces/dir_{k}",
-            rr.Arrows3D(origins=pts, vectors=dirs * size * 0.3, colors=[[0, 200, 220]]),
-            static=True,
-        )
     t_rows = gm.t_o[None, :] if run is None else run.simulation.contact_forces
     # ``time`` is already sampled at max_rate: take the force rows at the same instants
     idx = np.arange(0, len(t_rows), _sample_step(run.simulation.time, max_rate)) if run else [0]
-    fw = _world_forces(gm, t_rows[idx])
-    fi = _world_forces(gm, t_rows[idx] @ P.T)
-    nc = len(gm.contacts)
-    lengths = [nc] * len(idx)
-    for ent, vec, col in (("force", fw, [40, 120, 255]), ("internal", fi, [220, 0, 220])):
-        origins = np.tile(pts, (len(idx), 1))
-        cols = rr.Arrows3D.columns(origins=origins, vectors=vec.reshape(-1, 3) * scale).partition(
-            lengths
-        )
-        rec.log(
-            f"{base}/contacts/{ent}",
-            rr.Arrows3D.from_fields(colors=[col]),
-            static=True,
-        )
-        rec.send_columns(
-            f"{base}/contacts/{ent}",
-            indexes=[rr.TimeColumn("sim_time", duration=time)],
-            columns=cols,
-        )
+    log_contacts(rec, gm, analysis, base, name, time, q, t_rows[idx], scale, size)
+
+
+def _plain(v: Any) -> Any:
+    """A parameter value as a plain Python number or string (for ``rr.AnyValues``)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    return v if isinstance(v, int | float | str | bool) else str(v)
