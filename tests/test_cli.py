@@ -76,3 +76,18 @@ def test_a_signed_reference_is_reported_with_its_sign(capsys: pytest.CaptureFixt
     import json
 
     assert json.loads(capsys.readouterr().out)["squeeze"] == 0.5
+
+
+def test_python_dash_m_runs_the_cli() -> None:
+    """``python -m geograsp`` is the same command line (exit codes included)."""
+    import subprocess
+    import sys
+
+    ok = subprocess.run(
+        [sys.executable, "-m", "geograsp", "--version"], capture_output=True, text=True
+    )
+    assert ok.returncode == 0 and ok.stdout.startswith("geograsp ")
+    bad = subprocess.run(
+        [sys.executable, "-m", "geograsp", "analyse"], capture_output=True, text=True
+    )
+    assert bad.returncode == 2 and "did you mean 'analyze'" in bad.stderr
