@@ -23,30 +23,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from urdf_parts import link
+
 A = 0.035  # finger roots at x = ∓A [m]
 R = 0.025  # cylinder radius [m]
 W = 0.010  # phalanx thickness [m]
 L1, L2 = 0.040, 0.030  # phalanx lengths [m]
 DEPTH = 0.001  # interpenetration [m]
 ZC = R - DEPTH  # cylinder centre height
-
-
-def box_inertia(m: float, sx: float, sy: float, sz: float) -> str:
-    ixx, iyy, izz = (m / 12 * (b * b + c * c) for b, c in ((sy, sz), (sx, sz), (sx, sy)))
-    return f'<inertia ixx="{ixx:.4e}" iyy="{iyy:.4e}" izz="{izz:.4e}" ixy="0" ixz="0" iyz="0"/>'
-
-
-def link(name: str, size: tuple[float, float, float], center: tuple[float, float, float],
-         mass: float) -> str:
-    s = " ".join(f"{v:g}" for v in size)
-    c = " ".join(f"{v:g}" for v in center)
-    return (
-        f'  <link name="{name}">\n'
-        f'    <inertial><origin xyz="{c}"/><mass value="{mass:g}"/>{box_inertia(mass, *size)}'
-        f"</inertial>\n"
-        f'    <collision><origin xyz="{c}"/><geometry><box size="{s}"/></geometry></collision>\n'
-        f"  </link>\n"
-    )
 
 
 def joint(name: str, parent: str, child: str, xyz: tuple[float, float, float],

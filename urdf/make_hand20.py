@@ -16,26 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
-def box_inertia(m: float, sx: float, sy: float, sz: float) -> str:
-    ixx, iyy, izz = (m / 12 * (b * b + c * c) for b, c in ((sy, sz), (sx, sz), (sx, sy)))
-    return f'<inertia ixx="{ixx:.4e}" iyy="{iyy:.4e}" izz="{izz:.4e}" ixy="0" ixz="0" iyz="0"/>'
-
-
-def link(name: str, size: tuple[float, float, float], center: tuple[float, float, float],
-         mass: float, collision: bool = True) -> str:
-    s = " ".join(f"{v:g}" for v in size)
-    c = " ".join(f"{v:g}" for v in center)
-    col = (
-        f'<collision><origin xyz="{c}"/><geometry><box size="{s}"/></geometry></collision>'
-        if collision
-        else ""
-    )
-    return (
-        f'  <link name="{name}">\n'
-        f'    <inertial><origin xyz="{c}"/><mass value="{mass:g}"/>{box_inertia(mass, *size)}'
-        f"</inertial>\n    {col}\n  </link>\n"
-    )
+from urdf_parts import link
 
 
 def joint(name: str, parent: str, child: str, xyz: tuple[float, float, float],

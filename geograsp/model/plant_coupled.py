@@ -109,20 +109,9 @@ class CoupledPlant:
     def linearize_fd(self, eps: float = 1e-6) -> Array:
         """Central finite-difference Jacobian of ``(ξ, ξ̇) ↦ (ξ̇, ξ̈)`` at the reference state
         with ``u = u_o``."""
-        n = self.nv
-        A = np.zeros((2 * n, 2 * n))
-        A[:n, n:] = np.eye(n)
-        z = np.zeros(n)
-        for k in range(n):
-            e = np.zeros(n)
-            e[k] = eps
-            ap = self.acceleration(self.integrate(self.x0, e), z, self.tau_o)
-            am = self.acceleration(self.integrate(self.x0, -e), z, self.tau_o)
-            A[n:, k] = (ap - am) / (2 * eps)
-            ap = self.acceleration(self.x0, e, self.tau_o)
-            am = self.acceleration(self.x0, -e, self.tau_o)
-            A[n:, n + k] = (ap - am) / (2 * eps)
-        return A
+        from geograsp.model.plant import fd_state_matrix
+
+        return fd_state_matrix(self, eps)
 
 
 def coupled_plant(base: Any, actuation: Actuation) -> CoupledPlant:

@@ -158,4 +158,11 @@ def contact_kinematics(
     )
 
 
+def _fix_hessian(H: Any) -> Array:
+    """Pinocchio 4.1 returns the (6, nv, nv) kinematic Hessian with a column-major buffer read
+    as C order; reshape it to ``H[a, i, k] = ∂J[a, i]/∂x_k`` (see docs, Pinocchio notes)."""
+    H = np.asarray(H)
+    return H.ravel(order="C").reshape(H.shape, order="F")
+
+
 __all__ = ["ContactKinematics", "PointState", "contact_kinematics"]
