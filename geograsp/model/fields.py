@@ -276,6 +276,14 @@ def read_yaml_file(
                     )
         data = yaml.load(text, Loader=_LOADER)  # a safe loader: no Python objects
     except yaml.YAMLError as e:
+        if "nesting depth" in str(getattr(e, "problem", "")):
+            # libyaml's scanner looks ahead over a run of openers and stops at its own limit
+            # (1000) before this loop sees the first token
+            raise error(
+                fld,
+                f"{path.name}: nested deeper than {MAX_YAML_DEPTH}",
+                f"at most {MAX_YAML_DEPTH} levels",
+            ) from None
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise error(fld, f"{path.name}: invalid YAML{where}", "a YAML mapping") from None
