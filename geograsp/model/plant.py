@@ -44,7 +44,12 @@ import numpy as np
 
 from geograsp.model.contact_law import ContactForces, ContactLaw
 from geograsp.model.geometry import GRAVITY, PLANAR_DOFS, skew
-from geograsp.model.plant_kinematics import ContactKinematics, _fix_hessian, contact_kinematics
+from geograsp.model.plant_kinematics import (
+    ContactKinematics,
+    _fix_hessian,
+    contact_kinematics,
+    fd_state_matrix,
+)
 from geograsp.threads import single_threaded
 
 if TYPE_CHECKING:  # a type only: grasp.py builds the plant for GraspModel.linearize
@@ -294,24 +299,6 @@ class GraspPlant:
         """Central finite-difference Jacobian of ``(x, v) ↦ (v, v̇)`` at the reference state
         with ``τ = τ_o``: the 2(nv) × 2(nv) state matrix in tangent coordinates."""
         return fd_state_matrix(self, eps)
-
-
-def fd_state_matrix(plant: Any, eps: float = 1e-6) -> Array:
-    """Central differences of ``(x, v) ↦ (v, v̇)`` at ``plant.x0`` with ``plant.tau_o`` for any
-    plant with ``nv``, ``integrate`` and ``acceleration`` (this module's, or a coupled one)."""
-    n = plant.nv
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    z = np.zeros(n)
-    x0, u = plant.x0, plant.tau_o
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = eps
-        ap = plant.acceleration(plant.integrate(x0, e), z, u)
-        am = plant.acceleration(plant.integrate(x0, -e), z, u)
-        A[n:, k] = (ap - am) / (2 * eps)
-        A[n:, n + k] = (plant.acceleration(x0, e, u) - plant.acceleration(x0, -e, u)) / (2 * eps)
-    return A
 
 
 @single_threaded

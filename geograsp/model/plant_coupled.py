@@ -26,6 +26,7 @@ import numpy as np
 
 from geograsp.model.actuation import Actuation
 from geograsp.model.contact_law import ContactForces
+from geograsp.model.plant_kinematics import fd_state_matrix
 
 Array = np.ndarray
 
@@ -109,8 +110,6 @@ class CoupledPlant:
     def linearize_fd(self, eps: float = 1e-6) -> Array:
         """Central finite-difference Jacobian of ``(ξ, ξ̇) ↦ (ξ̇, ξ̈)`` at the reference state
         with ``u = u_o``."""
-        from geograsp.model.plant import fd_state_matrix
-
         return fd_state_matrix(self, eps)
 
 

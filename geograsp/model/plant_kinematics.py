@@ -165,4 +165,22 @@ def _fix_hessian(H: Any) -> Array:
     return H.ravel(order="C").reshape(H.shape, order="F")
 
 
-__all__ = ["ContactKinematics", "PointState", "contact_kinematics"]
+__all__ = ["ContactKinematics", "PointState", "contact_kinematics", "fd_state_matrix"]
+
+
+def fd_state_matrix(plant: Any, eps: float = 1e-6) -> Array:
+    """Central differences of ``(x, v) ↦ (v, v̇)`` at ``plant.x0`` with ``plant.tau_o`` for any
+    plant with ``nv``, ``integrate`` and ``acceleration`` (this module's, or a coupled one)."""
+    n = plant.nv
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    z = np.zeros(n)
+    x0, u = plant.x0, plant.tau_o
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = eps
+        ap = plant.acceleration(plant.integrate(x0, e), z, u)
+        am = plant.acceleration(plant.integrate(x0, -e), z, u)
+        A[n:, k] = (ap - am) / (2 * eps)
+        A[n:, n + k] = (plant.acceleration(x0, e, u) - plant.acceleration(x0, -e, u)) / (2 * eps)
+    return A
