@@ -26,6 +26,7 @@ def main() -> None:
         ("panda_embrace", 1.0),
         ("baxter_hug", 1.0),
         ("planar_squeeze", 1.0),
+        ("adaptive_gripper_cylinder", 1.0),
     ):
         gm = build_model(load_scene(ROOT / "urdf" / "scenes" / f"{name}.yaml"))
         run_scene(gm, "decoupled", "linear", duration=0.1)  # warm caches
