@@ -89,10 +89,14 @@ def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL
 
 
 def _vstar(a: Array, b: Array, k: Array, rtol: float) -> Array:
+    # V_{i+1} = V_i ∩ A⁻¹(V_i + im B): the same sequence as K ∩ A⁻¹(V_i + im B) (it decreases,
+    # so V_{i+1} ⊆ V_i ⊆ K), written so that its dimension cannot grow under rounding: with K
+    # in place of V_i two rank decisions near their thresholds alternated on a random Panda
+    # grasp (fuzz seed 329) and the loop never ended
     v = k
     while True:
         pre = _inverse_image(a, _orth_abs(np.hstack([v, b]), rtol), rtol, 1.0)
-        v_new = _intersect(k, pre, rtol)
+        v_new = _intersect(v, pre, rtol)
         if v_new.shape[1] == v.shape[1]:
             return v_new
         v = v_new
@@ -116,11 +120,13 @@ def min_conditioned_invariant(A: object, C: object, D: object, rtol: float = RTO
 
 
 def _sstar(a: Array, c: Array, d: Array, rtol: float) -> Array:
-    s = d
+    # S_{i+1} = S_i + A(S_i ∩ C) (with S_0 = im D): the same increasing sequence as
+    # im D + A(S_i ∩ C), written so that its dimension cannot shrink under rounding
+    s = _orth_abs(d, rtol) if d.shape[1] else d
     while True:
-        s_new = _orth_abs(np.hstack([d, a @ _intersect(s, c, rtol)]), rtol)
-        if s_new.shape[1] == s.shape[1]:
-            return s_new
+        s_new = _orth_abs(np.hstack([s, a @ _intersect(s, c, rtol)]), rtol)
+        if s_new.shape[1] <= s.shape[1]:
+            return s
         s = s_new
 
 
