@@ -226,3 +226,15 @@ def test_a_batch_over_a_coupled_base_scene(tmp_path: Path) -> None:
     assert gm.actuation is not None and gm.actuation.actuators == 1
     _, summary = run_batch(sp, tmp_path / "out.parquet", workers=1, quiet=True)
     assert summary.ok == 2
+
+
+def test_a_synergy_csv_is_the_inline_matrix(tmp_path: Path) -> None:
+    """The same S from a CSV file (commas, spaces, a comment) and inline: the same T."""
+    rows = [[1.0, 0.0], [0.5, 1.0], [0.0, 1.0]]
+    joints = ["joint_1.0", "joint_2.0", "joint_3.0"]
+    (tmp_path / "s.csv").write_text("# S, joints x actuators\n1, 0\n0.5 1\n0,1\n")
+    inline = _scene(tmp_path, ALLEGRO, {"synergies": {"joints": joints, "matrix": rows}})
+    a = build_model(load_scene(inline)).actuation
+    csv = _scene(tmp_path, ALLEGRO, {"synergies": {"joints": joints, "csv": "s.csv"}})
+    b = build_model(load_scene(csv)).actuation
+    assert a is not None and b is not None and np.array_equal(a.T, b.T)

@@ -216,15 +216,13 @@ def resolved_path(path: Path, fld: str, what: str, error: type[InputError] = Sce
         ) from None
 
 
-def read_yaml_file(
+def read_text_file(
     path: Path, fld: str, what: str, max_bytes: int, error: type[InputError] = SceneError
-) -> tuple[str, Any]:
-    """The text and the parsed YAML of a user's file, or one clear ``error`` naming ``fld``:
-    a path with a NUL byte, not a regular file (a FIFO or a device is never read), missing,
-    larger than ``max_bytes`` (checked, then read at most that much), not UTF-8, nested deeper
-    than :data:`MAX_YAML_DEPTH`, with more than :data:`MAX_YAML_ALIASES` aliases, or invalid
-    YAML (with its line). Safe loading only (no Python objects). No message quotes the file's
-    content."""
+) -> str:
+    """The text of a user's file, or one clear ``error`` naming ``fld``: a path with a NUL byte
+    or a symlink loop, not a regular file (a FIFO or a device is never read), missing, larger
+    than ``max_bytes`` (checked, then read at most that much), or not UTF-8. No message quotes
+    the file's content."""
     resolved_path(path, fld, what, error)
     try:
         regular = path.is_file()
@@ -240,9 +238,19 @@ def read_yaml_file(
             raw = fh.read(max_bytes + 1)
         if len(raw) > max_bytes:
             raise error(fld, f"{path} (grew past {max_bytes} bytes)", f"at most {max_bytes} bytes")
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise error(fld, str(path), f"a readable UTF-8 file ({type(e).__name__})") from None
+
+
+def read_yaml_file(
+    path: Path, fld: str, what: str, max_bytes: int, error: type[InputError] = SceneError
+) -> tuple[str, Any]:
+    """The text and the parsed YAML of a user's file (:func:`read_text_file`'s checks), or one
+    clear ``error`` naming ``fld``: nested deeper than :data:`MAX_YAML_DEPTH`, with more than
+    :data:`MAX_YAML_ALIASES` aliases, or invalid YAML (with its line). Safe loading only (no
+    Python objects). No message quotes the file's content."""
+    text = read_text_file(path, fld, what, max_bytes, error)
     try:
         depth = aliases = 0
         for token in yaml.scan(text, Loader=_LOADER):

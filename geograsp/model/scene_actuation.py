@@ -9,7 +9,7 @@ import numpy as np
 
 from geograsp.errors import SceneError
 from geograsp.model.actuation import ActuationSpec
-from geograsp.model.fields import _Node, _number, _short, check_keys
+from geograsp.model.fields import _Node, _number, _short, check_keys, read_text_file
 from geograsp.model.keys import SCENE_KEYS
 
 MAX_CSV_BYTES = 1 << 20
@@ -83,23 +83,10 @@ def _synergy_matrix(v: Any, fld: str, rows: int) -> np.ndarray:
 
 def _read_csv(path: Path, rows: int) -> np.ndarray:
     """A synergy matrix from a CSV file (numbers separated by commas or spaces, one row a line,
-    ``#`` comments): a regular file of at most :data:`MAX_CSV_BYTES`; no message quotes it."""
+    ``#`` comments), read by :func:`~geograsp.model.fields.read_text_file` (at most
+    :data:`MAX_CSV_BYTES`); no message quotes it."""
     fld = "robot.actuation.synergies.csv"
-    if "\x00" in str(path):
-        raise SceneError(fld, repr(str(path).replace("\x00", "\\0"))[:80], "a path without NUL")
-    try:
-        regular = path.is_file()
-        size = path.stat().st_size if regular else 0
-    except (OSError, ValueError):
-        regular, size = False, 0
-    if not regular:
-        raise SceneError(fld, str(path), "an existing CSV file (a regular file)")
-    if size > MAX_CSV_BYTES:
-        raise SceneError(fld, f"{path} ({size} bytes)", f"at most {MAX_CSV_BYTES} bytes")
-    try:
-        text = path.read_bytes()[: MAX_CSV_BYTES + 1].decode("utf-8")
-    except (OSError, UnicodeDecodeError):
-        raise SceneError(fld, str(path), "a readable UTF-8 text file") from None
+    text = read_text_file(path, fld, "CSV file", MAX_CSV_BYTES)
     table: list[list[float]] = []
     for n, line in enumerate(text.splitlines(), 1):
         line = line.split("#", 1)[0].strip()
