@@ -75,6 +75,48 @@ def test_paper_case_joints_and_forces_is_observable_remark_3() -> None:
     assert dj.detectable == bool(np.all(dj.eigenvalues.real < 0))
 
 
+def _hidden_pair(rng: np.random.Generator, n: int, k: int, unit: int, scale: float) -> tuple:
+    """(A, C) with a known k-dimensional unobservable subspace: in coordinates z = Tx the
+    system is [A_oo 0; A_uo A_uu], C = [C_o 0] (Kalman's decomposition), and ``unit`` of C's rows
+    measure one state coordinate alone (encoders), where the basis allows it."""
+    m = n - k
+    Az = rng.standard_normal((n, n))
+    Az[:m, m:] = 0.0
+    Cz = np.zeros((2, n))  # few outputs: ker C is larger than the hidden part, several steps
+    Cz[:, :m] = rng.standard_normal((2, m))
+    T = np.eye(n)
+    T[m:, :m] = rng.standard_normal((k, m))  # x = T⁻¹ z keeps the first unit coordinates
+    T[:, m:] = rng.standard_normal((n, k))
+    T[:unit] = np.eye(n)[:unit]
+    Ti = np.linalg.inv(T)
+    A, C = Ti @ Az @ T, Cz @ T
+    C = np.vstack([np.eye(n)[:unit] * scale, C])  # encoders first, in other units
+    hidden = Ti[:, m:]  # x with z's observable part zero
+    return A * scale, C, hidden
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_unobservable_subspace_against_the_observability_matrix_and_duality(seed: int) -> None:
+    """The decreasing-kernel iteration (with encoder rows taken out exactly) against two
+    independent derivations: the kernel of [C; CA; …] and the complement of the dual pair's
+    reachable subspace; the known hidden subspace of a Kalman decomposition is contained."""
+    rng = np.random.default_rng(seed)
+    n, k = 10, int(rng.integers(0, 5))
+    A, C, hidden = _hidden_pair(rng, n, k, unit=int(rng.integers(0, 4)), scale=10.0 ** (seed - 6))
+    obs = ss.observability(A, C)
+    ref = _unobservable_by_matrix(A / np.linalg.norm(A, 2), C)
+    R = ss.reachable_subspace(A.T, C.T)
+    dual = ss.complement(R) if R.shape[1] < n else np.zeros((n, 0))
+    assert obs.dim == ref.shape[1] == dual.shape[1] >= k
+    if obs.dim:
+        assert np.linalg.norm(_projector(obs.N) - _projector(ref)) < 1e-7
+        assert np.linalg.norm(_projector(obs.N) - _projector(dual)) < 1e-7
+        assert np.linalg.norm(_projector(obs.N) @ hidden - hidden) < 1e-7 * np.linalg.norm(hidden)
+        assert obs.invariance_residual(A) < 1e-10
+        lam = np.sort_complex(np.linalg.eigvals(obs.N.T @ A @ obs.N))
+        assert np.allclose(np.sort_complex(obs.eigenvalues), lam, rtol=1e-8, atol=1e-10)
+
+
 def _free_sliding_grasp() -> LinearModel:
     """Two frictionless pushers along x on a planar object: its y translation deforms no
     contact (Gᵀ e_y = 0), a rigid-body motion that moves no joint."""

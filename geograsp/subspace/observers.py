@@ -24,10 +24,17 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp.errors import InputError, SolverError
-from geograsp.subspace.algebra import complement
-from geograsp.subspace.invariants import reachable_subspace
+from geograsp.subspace.algebra import _balance
 from geograsp.subspace.placement import place
-from geograsp.subspace.rank import RTOL, STAB_RTOL, _as_matrix, _norm2, _sorted, _square
+from geograsp.subspace.rank import (
+    RTOL,
+    STAB_RTOL,
+    _as_matrix,
+    _kernel_abs,
+    _norm2,
+    _sorted,
+    _square,
+)
 from geograsp.subspace.riccati import _care, _care_sda
 from geograsp.subspace.zeros import is_stable
 from geograsp.threads import single_threaded
@@ -67,24 +74,84 @@ class Observability:
 def observability(
     A: object, C: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
 ) -> Observability:
-    """Unobservable subspace ``max I(A, ker C)`` of (A, C), its eigenvalues and detectability.
+    r"""Unobservable subspace ``max I(A, ker C)`` of (A, C), its eigenvalues and detectability.
 
-    Computed as the orthogonal complement of the reachable subspace of the dual pair
-    ``(Aᵀ, Cᵀ)`` (:func:`reachable_subspace`, the same subspace as :func:`max_invariant` of
-    ``ker C`` and several times cheaper), on ``C``'s normalized rows (an output's units do not
-    matter; thresholds relative to ``‖A‖₂``)."""
+    The decreasing sequence :math:`\mathcal{N}_0 = \ker C`,
+    :math:`\mathcal{N}_{i+1} = \mathcal{N}_i \cap A^{-1}\mathcal{N}_i` (Basile–Marro 3.2-1),
+    which ends at the unobservable subspace in at most n steps and cannot cycle (each step keeps a
+    subspace of the last). With :math:`\mathcal{N}_i = \operatorname{im} K` (orthonormal) a
+    step is one kernel: :math:`\mathcal{N}_{i+1} = K \ker\big((I - KK^T) A K\big)`, an
+    ``n × dim N_i`` SVD. On the balanced matrix (state units do not matter), with ``C``'s rows
+    normalized (nor do output units): ``ker C`` first takes out every coordinate a row measures
+    alone (a joint encoder), exactly, and decides the rest with one SVD of the remaining rows on
+    the remaining coordinates; the steps' thresholds are ``rtol ‖A‖₂`` (a lower bound of it
+    within a few per cent, :func:`_norm2_lower`). Where the sensors
+    measure most coordinates (a robot's joints) this works on the few unmeasured ones only,
+    several times cheaper than the dual reachable subspace ``⟨Aᵀ | im Cᵀ⟩^⊥`` (the same
+    subspace; the tests compare both with the observability matrix's kernel)."""
     a = _square(A)
     n = a.shape[0]
     c = _as_matrix(C, "C", cols=n)
+    D = _balance(a)
+    ab = a * (1.0 / D)[:, None] * D[None, :]
+    K = _kernel_of_outputs(c * D[None, :], rtol)
+    if K.shape[1]:
+        atol = rtol * (_norm2_lower(ab) or 1.0)
+        while K.shape[1]:
+            AK = ab @ K
+            R = AK - K @ (K.T @ AK)
+            R -= K @ (K.T @ R)  # projected twice: orthogonal to rounding
+            Z = _kernel_abs(R, atol)
+            if Z.shape[1] == K.shape[1]:
+                break
+            K = K @ Z
+    if K.shape[1] == 0:
+        return Observability(np.zeros((n, 0)), np.zeros(0, dtype=complex), True)
+    # A restricted to it, from the balanced basis (the same linear map in any basis)
+    ev = _sorted(np.linalg.eigvals(K.T @ ab @ K))
+    N = K if np.all(D == 1.0) else np.linalg.qr(K * D[:, None])[0]  # back: decides no rank
+    return Observability(N, ev, is_stable(ev, _norm2(a), stab_rtol))
+
+
+def _norm2_lower(a: Array, steps: int = 6) -> float:
+    """A lower bound of ``‖a‖₂``, in practice within a few per cent, for rank thresholds: the
+    largest ``‖a v‖`` over power-iteration steps on ``aᵀa`` from the column of largest norm (each
+    ``‖a v‖``, ``‖v‖ = 1``, is at most ``‖a‖₂``). Six matrix-vector products, against an SVD
+    (40 against 180 µs at n = 44)."""
+    col = np.einsum("ij,ij->j", a, a)
+    j = int(np.argmax(col)) if col.size else 0
+    if not col.size or col[j] == 0:
+        return 0.0
+    best = float(np.sqrt(col[j]))
+    v = a.T @ a[:, j]
+    for _ in range(steps):
+        nv = float(np.linalg.norm(v))
+        if nv == 0:
+            break
+        w = a @ (v / nv)
+        best = max(best, float(np.linalg.norm(w)))
+        v = a.T @ w
+    return best
+
+
+def _kernel_of_outputs(c: Array, rtol: float) -> Array:
+    """Orthonormal basis of ``ker c`` (rows normalized to 1): the coordinates no row measures
+    alone, then the kernel of the other rows restricted to them (one SVD; singular values
+    ``≤ rtol``, the unit rows' scale, count as zero)."""
+    n = c.shape[1]
     norms = np.linalg.norm(c, axis=1)
     c = c[norms > 0] / norms[norms > 0, None]
-    if c.shape[0] == 0:
-        N = np.eye(n)
-    else:  # by duality: (⟨Aᵀ | im Cᵀ⟩)^⊥, a block Krylov iteration instead of the V* one
-        R = reachable_subspace(a.T, c.T, rtol)
-        N = complement(R) if R.shape[1] < n else np.zeros((n, 0))
-    ev = _sorted(np.linalg.eigvals(N.T @ a @ N)) if N.shape[1] else np.zeros(0, dtype=complex)
-    return Observability(N, ev, is_stable(ev, _norm2(a), stab_rtol))
+    nz = c != 0
+    alone = nz.sum(axis=1) == 1
+    free = np.ones(n, dtype=bool)
+    free[np.nonzero(nz[alone])[1]] = False
+    idx = np.nonzero(free)[0]
+    # not renormalized: a row almost all on measured coordinates says almost nothing more
+    rest = c[~alone][:, idx]
+    Kr = _kernel_abs(rest, rtol) if rest.shape[0] else np.eye(idx.size)
+    K = np.zeros((n, Kr.shape[1]))
+    K[idx] = Kr
+    return K
 
 
 @dataclass(frozen=True)
@@ -121,7 +188,7 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     .. math:: A P + P A^T - P C^T R^{-1} C P + Q = 0,
 
     the control equation of the dual pair :math:`(A^T, C^T)`: solved by the doubling algorithm
-    (Cayley shift 0.3 ``‖A‖_F / √n``, an upper bound of the RMS eigenvalue modulus that costs
+    (Cayley shift 0.5 ``‖A‖_F / √n``, an upper bound of the RMS eigenvalue modulus that costs
     no eigenvalue decomposition), else the Schur method, else scipy.
 
     Raises:
@@ -133,11 +200,16 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     c = _as_matrix(C, "C", cols=n)
     q = _as_matrix(Q, "Q", rows=n, cols=n)
     r = _as_matrix(R, "R", rows=c.shape[0], cols=c.shape[0])
-    Ri = np.linalg.inv(r)
-    Gm = c.T @ Ri @ c
+    diag = np.diag(r).copy()
+    independent = bool(np.all(diag > 0)) and np.count_nonzero(r) == np.count_nonzero(diag)
+    if independent:  # channels with independent noise: R⁻¹ is a scaling
+        CtRi = c.T / diag[None, :]
+    else:
+        CtRi = c.T @ np.linalg.inv(r)
+    Gm = CtRi @ c
     Gm = (Gm + Gm.T) / 2
     q = (q + q.T) / 2
-    sol = _care_sda(a.T, Gm, q, 0.3 * (float(np.linalg.norm(a)) / np.sqrt(n) or 1.0))
+    sol = _care_sda(a.T, Gm, q, 0.5 * (float(np.linalg.norm(a)) / np.sqrt(n) or 1.0))
     if sol is None:
         sol = _care(a.T, c.T, q, r)
     if sol is None:
@@ -150,7 +222,7 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
             raise SolverError("kalman: the filter Riccati solution is not stabilizing")
         sol = ((P + P.T) / 2, ev)
     P, ev = sol
-    L = P @ c.T @ Ri
+    L = P @ CtRi
     return Estimator(L, _sorted(np.asarray(ev)), "kalman", P)
 
 

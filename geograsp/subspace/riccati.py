@@ -289,9 +289,11 @@ def _care_sda(
         step = np.linalg.norm(dH, 1)
         if not np.isfinite(step):
             return None
-        # quadratic convergence: what the later steps would add is ~ step² (relative), so a
-        # step of 1e-10 leaves X converged (1e-17 from iterating on to 1e-14: one step less)
-        if step <= 1e-10 * np.linalg.norm(Hk, 1):
+        # quadratic convergence: what the later steps would add is ~ step² (relative; measured
+        # 4e-8 → 3e-15 on the Allegro filter), so after a step of 1e-7 X is converged to
+        # ~1e-14, well inside the residual check below (one doubling step less than stopping
+        # at 1e-10; a slower tail only fails that check and falls back to the Schur method)
+        if step <= 1e-7 * np.linalg.norm(Hk, 1):
             break
         Gk = Gk + E @ (Mi @ Gk) @ E.T
         E = E @ ME
