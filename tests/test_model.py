@@ -250,7 +250,6 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
     frame_from_normal(s) are rotations with z along the normal (y world z in a plane)."""
     import scipy.linalg as sla
 
-    from geograsp.model.cones import _csc
     from geograsp.model.geometry import (
         DistanceQuery,
         _distance,
@@ -260,6 +259,7 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
         frames_from_normals,
         object_geometry,
     )
+    from geograsp.model.margin_program import _csc
 
     sc = load_scene(ROOT / "urdf" / "scenes" / "allegro_cylinder.yaml")
     gm = build_model(sc)

@@ -6,7 +6,7 @@ object (``G e = 0``), and changes each contact's friction margin. Two answers:
 * **the optimal squeeze** ``e*``: within ``R_ti = im W``, a magnitude bound
   :math:`\|e\| \le s` [N] and a deflection bound, the internal force that maximizes the
   smallest relative friction margin of :math:`t_o + e`
-  (:func:`geograsp.model.cones.maximize_margin`: a second-order cone program over the
+  (:func:`geograsp.model.margin_program.maximize_margin`: a second-order cone program over the
   coordinates ``y`` of ``e = W y``, solved by Dinkelbach's iteration). The deflection bound,
   :math:`y^T C^{-1} y \le s^2\, y_d^T C^{-1} y_d` with ``C`` the joints' reach
   (:func:`geograsp.analysis.controller.squeeze_reach`) and ``y_d`` the default direction,
@@ -34,8 +34,9 @@ from geograsp._text import finite_or_none
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.controller import reference_direction, squeeze_reach
 from geograsp.analysis.linear import LinearModel
-from geograsp.model.cones import Cones, maximize_margin
+from geograsp.model.cones import Cones
 from geograsp.model.grasp import GraspModel
+from geograsp.model.margin_program import maximize_margin
 
 Array = np.ndarray
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -150,10 +151,11 @@ class Contact:
         stay the paper's bonded bilateral springs)."""
         return self.normal_defined
 
-    @property
+    @cached_property
     def roles(self) -> ContactRoles:
         """Which of the contact's rows is the normal force, the tangential forces and the
-        torsion about the normal (indices into its ``rows``)."""
+        torsion about the normal (indices into its ``rows``; computed once: the friction
+        limits, the contact law and the reports all ask)."""
         return contact_roles(self.directions, self.rotation[:, 2], self.normal_defined)
 
 

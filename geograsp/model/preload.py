@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp.model.cones import Cones, _csc, maximize_margin
+from geograsp.model.cones import Cones
 from geograsp.model.geometry import Contact
+from geograsp.model.margin_program import _csc, maximize_margin
 
 Array = np.ndarray
 

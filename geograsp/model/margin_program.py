@@ -1,0 +1,322 @@
+r"""The convex program of the friction margins: forces of an affine family with the largest
+smallest relative friction margin (:mod:`geograsp.model.cones` defines the margins).
+
+The best smallest relative margin over forces ``t = c + E y`` (an affine family: the preload's
+balancing forces, or the preload plus a reachable internal force) is a generalized fractional
+program. It is solved by Dinkelbach's iteration: with :math:`N_i = \mu f_n - \|\cdot\|` and
+:math:`D_i = \mu f_n`, each step solves the second-order cone program
+:math:`\max_{y, s}\ s` s.t. :math:`N_i - \rho_k D_i \ge s` (one Lorentz cone per contact, two
+half-planes in a plane), then sets :math:`\rho_{k+1} = \min_i N_i / D_i`; ``ρ`` rises
+monotonically to the optimum, superlinearly (gains of 5e-2, 3e-3, 8e-6, 1e-9 on the Allegro
+squeeze), in 1–9 steps on the shipped grasps; it stops after a step that gains less than 1e-4
+of the margin (the next would add ~1e-8), and one last solve picks the smallest forces that
+keep it. The steps share one Clarabel solver whose data are updated in place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from geograsp.model.cones import Cones
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class MarginProgram:
+    """The result of :func:`maximize_margin`: ``y``, the forces ``t = c + E y``, the best
+    smallest relative margin ``rho`` and the Dinkelbach steps taken; ``status`` is ``solved``,
+    ``infeasible`` (no such forces inside the cones: ``y``, when the other constraints can be
+    met, are then the forces of least relative violation, ``rho < 0``; else NaN) or
+    ``unbounded`` (no limited contact with friction)."""
+
+    y: Array
+    t: Array
+    rho: float
+    steps: int
+    status: str
+
+
+def maximize_margin(
+    cones: Cones,
+    c: Array,
+    E: Array,
+    A_eq: Array | None = None,
+    b_eq: Array | None = None,
+    f_min: float = 0.0,
+    f_max: float = np.inf,
+    y_max: float | None = None,
+    weights: Array | None = None,
+    max_steps: int = 12,
+    balls: list[tuple[Array, float]] | None = None,
+    rho0: float = 0.0,
+) -> MarginProgram:
+    r"""Forces ``t = c + E y`` with the largest smallest relative friction margin (module
+    docstring), subject to ``A_eq y = b_eq``, every normal force in ``[f_min, f_max]`` [N],
+    ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``; ``rho0``: a smallest
+    relative margin some admissible ``y`` is known to reach (the first step's level; 0 when
+    none is known). Steps stop when the margin gains less than 1e-4 of itself. Among the maximizers
+    it takes the one of smallest :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows,
+    one over a stated length on moment rows): a last solve minimizes it with the margin held to
+    within 1e-7 of the best.
+
+    The steps share one Clarabel solver: they differ only in the values of ``A`` and ``b``
+    (:class:`_Layout`), so each later step updates them in place instead of setting the
+    solver up again (equilibration, symbolic factorization).
+    """
+    import clarabel
+
+    T, ny = E.shape
+    ball = [(np.eye(ny), y_max)] if y_max is not None else []
+    ball += balls or []
+    fr = np.nonzero(cones.frictional)[0]
+    if fr.size == 0:
+        return MarginProgram(np.zeros(ny), c.copy(), np.nan, 0, "unbounded")
+    w = np.ones(T) if weights is None else weights
+    scale = max(f_max if np.isfinite(f_max) else 0.0, f_min, float(np.abs(c).max()), 1e-300)
+    nx = ny + 1  # y, then s
+    Ew = w[:, None] * E
+    EwE = Ew.T @ Ew
+    Ewc = Ew.T @ (w * c)
+    # a small pull towards small forces keeps a step bounded when f_max is infinite
+    P = np.zeros((nx, nx))
+    P[:ny, :ny] = 2e-6 / scale * EwE
+    q = np.zeros(nx)
+    q[:ny] = 2e-6 / scale * Ewc
+    q[ny] = -1.0
+    Ee = np.vstack([E, np.zeros((1, ny))])
+    ce = np.concatenate([c, [0.0]])
+    rho, steps, y = max(rho0, 0.0), 0, np.zeros(ny)
+    # D_i(t_k): each contact's margin measured relative to it; the first step's from the
+    # normal forces of c (the preload, when squeezing) or the upper bound
+    fn0 = cones.parts(c)[0] if np.any(c) else np.full(len(cones.mu), scale)
+    dk = np.maximum(cones.mu * np.maximum(fn0, f_min), 1e-12 * scale)
+    settings = _settings()
+    lay = _Layout.of(cones, fr, Ee, ce, ny, A_eq, b_eq, f_min, f_max, ball)
+    solver: Any = None
+    while steps < max_steps:
+        data, b = lay.at(rho, dk)
+        if solver is None:
+            solver = clarabel.DefaultSolver(
+                _csc(np.triu(P)), q, lay.matrix(data), b, lay.cones, settings
+            )
+        else:
+            solver.update(A=data, b=b)
+        sol = solver.solve()
+        steps += 1
+        if str(sol.status) not in ("Solved", "AlmostSolved"):
+            if steps == 1:
+                return MarginProgram(
+                    np.full(ny, np.nan), np.full(T, np.nan), np.nan, steps, "infeasible"
+                )
+            break  # keep the last solved step
+        y = np.asarray(sol.x[:ny], dtype=float)
+        s = float(sol.x[ny])
+        t = c + E @ y
+        new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
+        if steps == 1 and s < -1e-9:  # no forces inside the cones: the least violating ones
+            return MarginProgram(y, t, new, steps, "infeasible")
+        if s <= 1e-9 or new - rho <= 1e-4 * max(abs(rho), 1e-3):
+            rho = max(rho, new)
+            break
+        rho = new
+        dk = np.maximum(cones.mu * cones.parts(t)[0], 1e-12 * scale)
+    # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
+    target = rho - 1e-7 * max(abs(rho), 1e-3)
+    data, b = lay.at(target, dk)
+    A = np.vstack([lay.dense(data), -np.eye(1, nx, ny)])  # s ≥ 0
+    b = np.append(b, 0.0)
+    cone = [*lay.cones, clarabel.NonnegativeConeT(1)]
+    Pp = np.zeros((nx, nx))
+    Pp[:ny, :ny] = 2.0 * EwE
+    qp = np.zeros(nx)
+    qp[:ny] = 2.0 * Ewc
+    sol = clarabel.DefaultSolver(_csc(np.triu(Pp)), qp, _csc(A), b, cone, settings).solve()
+    steps += 1
+    if str(sol.status) in ("Solved", "AlmostSolved"):
+        y = np.asarray(sol.x[:ny], dtype=float)
+        rho = float(np.min(cones.margins(c + E @ y)[1][cones.contact[fr]]))
+    return MarginProgram(y, c + E @ y, rho, steps, "solved")
+
+
+def _settings() -> Any:
+    """Clarabel's settings for the margin programs: quiet, without presolve (which would
+    forbid the in-place updates between steps)."""
+    import clarabel
+
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.presolve_enable = False
+    return settings
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """The step programs of one :func:`maximize_margin` call in Clarabel's form
+    ``A x + s = b``, ``s`` in ``cones`` (``x = [y, s]``; rows of ``t`` are ``ce + Ee y``, with a
+    zero row appended for missing rows): contact ``j``'s margin ``N_j − ρ D_j`` is at least
+    ``s · dk[j]`` (the generalized Dinkelbach step of Crouzeix, Ferland and Schaible,
+    superlinear where the plain one is linear).
+
+    ``A`` is affine in ``ρ`` and in the per-contact scales ``dk`` (column ``ny`` of the rows
+    ``dk_rows``, contact ``dk_owner``), ``b`` affine in ``ρ``; both are kept as the values of
+    one fixed sparsity pattern (CSC order), so a step is two vector operations.
+    """
+
+    data0: Array
+    ddata: Array
+    b0: Array
+    db: Array
+    dk_slots: Array
+    dk_owner: Array
+    shape: tuple[int, int]
+    indices: Array
+    indptr: Array
+    mask: Array
+    cones: list[Any]
+
+    @staticmethod
+    def of(
+        cones: Cones,
+        fr: Array,
+        Ee: Array,
+        ce: Array,
+        ny: int,
+        A_eq: Array | None,
+        b_eq: Array | None,
+        f_min: float,
+        f_max: float,
+        balls: list[tuple[Array, float]],
+    ) -> _Layout:
+        import clarabel
+
+        blocks: list[tuple[Array, Array, Array, Array]] = []  # (A0 on y, dA on y, b0, db)
+        out: list[Any] = []
+        dk_rows: list[Array] = []
+        dk_owner: list[Array] = []
+        m = 0
+
+        def add(A0: Array, b0: Array, dA: Array | None = None, db: Array | None = None) -> None:
+            nonlocal m
+            blocks.append(
+                (
+                    A0,
+                    np.zeros_like(A0) if dA is None else dA,
+                    b0,
+                    np.zeros_like(b0) if db is None else db,
+                )
+            )
+            m += A0.shape[0]
+
+        if A_eq is not None and A_eq.shape[0]:
+            assert b_eq is not None
+            add(A_eq, np.asarray(b_eq, dtype=float))
+            out.append(clarabel.ZeroConeT(A_eq.shape[0]))
+        # normal bounds: f_n ≥ f_min → −f_n + s = −f_min (s ≥ 0); f_n ≤ f_max
+        En, cn = Ee[cones.normal], ce[cones.normal]
+        if np.isfinite(f_max):
+            add(np.vstack([-En, En]), np.concatenate([cn - f_min, f_max - cn]))
+        else:
+            add(-En, cn - f_min)
+        out.append(clarabel.NonnegativeConeT(blocks[-1][0].shape[0]))
+        mu = cones.mu[fr]
+        En, cn = Ee[cones.normal[fr]], ce[cones.normal[fr]]
+        if cones.planar:  # (1 − ρ) μ f_n ∓ f_t ≥ s dk: two half-planes a contact
+            Et, ct = Ee[cones.tangent[fr, 0]], ce[cones.tangent[fr, 0]]
+            A0 = np.vstack([-(mu[:, None] * En - Et), -(mu[:, None] * En + Et)])
+            dA = np.vstack([mu[:, None] * En] * 2)
+            b0 = np.concatenate([mu * cn - ct, mu * cn + ct])
+            db = np.concatenate([-mu * cn] * 2)
+            dk_rows.append(m + np.arange(2 * fr.size))
+            dk_owner.append(np.concatenate([fr, fr]))
+            add(A0, b0, dA, db)
+            out.append(clarabel.NonnegativeConeT(2 * fr.size))
+        else:  # ((1 − ρ) μ f_n − s dk, f_t, μ m / μ_t) in a Lorentz cone a contact
+            src: list[int] = []
+            coef: list[float] = []
+            first: list[int] = []
+            for j in fr:
+                first.append(len(src))
+                src += [int(cones.normal[j]), *cones.tangent[j].tolist()]
+                coef += [float(cones.mu[j]), 1.0, 1.0]
+                dim = 3
+                if cones.torsion_scale[j] > 0:
+                    src.append(int(cones.torsion[j]))
+                    coef.append(float(cones.torsion_scale[j]))
+                    dim = 4
+                out.append(clarabel.SecondOrderConeT(dim))
+            k = np.asarray(coef)
+            heads = np.asarray(first)
+            A0 = -k[:, None] * Ee[src]
+            b0 = k * ce[src]
+            dA = np.zeros_like(A0)
+            db = np.zeros_like(b0)
+            dA[heads] = mu[:, None] * En
+            db[heads] = -mu * cn
+            dk_rows.append(m + heads)
+            dk_owner.append(fr)
+            add(A0, b0, dA, db)
+        for R, r in balls:  # (r, R y) in the Lorentz cone
+            add(np.vstack([np.zeros((1, ny)), -R]), np.concatenate([[r], np.zeros(R.shape[0])]))
+            out.append(clarabel.SecondOrderConeT(R.shape[0] + 1))
+        A0 = np.zeros((m, ny + 1))
+        dA = np.zeros((m, ny + 1))
+        A0[:, :ny] = np.vstack([blk[0] for blk in blocks])
+        dA[:, :ny] = np.vstack([blk[1] for blk in blocks])
+        rows = np.concatenate(dk_rows)
+        A0[rows, ny] = 1.0  # a placeholder: the pattern holds every dk entry
+        mask = (A0 != 0) | (dA != 0)
+        mt = mask.T
+        indices = np.nonzero(mt)[1]
+        indptr = np.concatenate([[0], np.cumsum(mt.sum(axis=1))])
+        slot = np.full(mask.shape, -1)
+        slot.T[mt] = np.arange(int(mt.sum()))
+        A0[rows, ny] = 0.0
+        return _Layout(
+            data0=A0.T[mt],
+            ddata=dA.T[mt],
+            b0=np.concatenate([blk[2] for blk in blocks]),
+            db=np.concatenate([blk[3] for blk in blocks]),
+            dk_slots=slot[rows, ny],
+            dk_owner=np.concatenate(dk_owner),
+            shape=(m, ny + 1),
+            indices=indices,
+            indptr=indptr,
+            mask=mask,
+            cones=out,
+        )
+
+    def at(self, rho: float, dk: Array) -> tuple[Array, Array]:
+        """``(values of A, b)`` of the step at ``rho`` with scales ``dk``."""
+        data = self.data0 + rho * self.ddata
+        data[self.dk_slots] = dk[self.dk_owner]
+        return data, self.b0 + rho * self.db
+
+    def matrix(self, data: Array) -> Any:
+        """``A`` with values ``data`` as a scipy CSC matrix (explicit zeros kept: the pattern
+        is the same for every step)."""
+        import scipy.sparse as sp
+
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+    def dense(self, data: Array) -> Array:
+        """``A`` with values ``data`` as a dense array."""
+        A = np.zeros(self.shape)
+        A.T[self.mask.T] = data
+        return A
+
+
+def _csc(M: Array) -> Any:
+    """``M`` as a scipy CSC matrix, built from its nonzeros column by column."""
+    import scipy.sparse as sp
+
+    nz = M.T != 0
+    rows = np.nonzero(nz)[1]
+    indptr = np.concatenate([[0], np.cumsum(nz.sum(axis=1))])
+    return sp.csc_matrix((M.T[nz], rows, indptr), shape=M.shape)
+
+
+__all__ = ["MarginProgram", "maximize_margin"]
