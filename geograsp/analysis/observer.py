@@ -37,6 +37,7 @@ from geograsp.analysis.forces import internal_force_projector
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.sensors import Detectability, Sensors, detectability
 from geograsp.errors import SolverError
+from geograsp.threads import single_threaded
 
 Array = np.ndarray
 
@@ -84,6 +85,7 @@ class Observer:
         }
 
 
+@single_threaded
 def design_observer(
     lin: LinearModel,
     sensors: Sensors,

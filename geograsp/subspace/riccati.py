@@ -277,23 +277,28 @@ def _care_sda(
     E = eye + 2 * gamma * Wi.T
     Gk = 2 * gamma * Wi.T @ AmiG.T
     Hk = 2 * gamma * Wi @ Q @ Ami
+    getrf, getri = sla.lapack.get_lapack_funcs(("getrf", "getri"), (Hk,))
     for _ in range(maxit):
         # explicit (I + GH)⁻¹ from getrf/getri and two products: half the cost of an LU solve
-        # with 2n right-hand sides at these sizes (the residual check below guards accuracy)
-        Mi = _inverse(eye + Gk @ Hk, 0.0)
-        if Mi is None:
+        # with 2n right-hand sides at these sizes (the residual check below guards accuracy;
+        # a singular or non-finite step shows in the step size)
+        lu, piv, info = getrf(eye + Gk @ Hk)
+        if info != 0:
+            return None
+        Mi, info = getri(lu, piv)
+        if info != 0:
             return None
         ME = Mi @ E
         dH = E.T @ (Hk @ ME)
         Hk = Hk + dH
-        step = np.linalg.norm(dH, 1)
+        step = np.abs(dH).sum(axis=0).max()  # ‖dH‖₁
         if not np.isfinite(step):
             return None
         # quadratic convergence: what the later steps would add is ~ step² (relative; measured
         # 4e-8 → 3e-15 on the Allegro filter), so after a step of 1e-7 X is converged to
         # ~1e-14, well inside the residual check below (one doubling step less than stopping
         # at 1e-10; a slower tail only fails that check and falls back to the Schur method)
-        if step <= 1e-7 * np.linalg.norm(Hk, 1):
+        if step <= 1e-7 * np.abs(Hk).sum(axis=0).max():
             break
         Gk = Gk + E @ (Mi @ Gk) @ E.T
         E = E @ ME
