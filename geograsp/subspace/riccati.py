@@ -256,7 +256,7 @@ def _care_sda(
 
     then :math:`E_{k+1} = E_k (I + G_k H_k)^{-1} E_k`, :math:`G_{k+1} = G_k + E_k (I + G_k
     H_k)^{-1} G_k E_k^T`, :math:`H_{k+1} = H_k + E_k^T H_k (I + G_k H_k)^{-1} E_k \to X`,
-    quadratically (``E_k ~ S^{2^k}`` with ``S`` the Cayley image of the closed loop): 6–10
+    quadratically (``E_k ~ S^{2^k}`` with ``S`` the Cayley image of the closed loop): 5–10
     steps on the shipped grasps, about 3 times faster than the ordered Schur form of the
     2n × 2n Hamiltonian. ``gamma`` [1/s]: the Cayley shift (:func:`lqr` uses 0.3 ω).
 
