@@ -35,8 +35,8 @@ def main() -> None:
         print(f"{name}: n = {lin.n}, synthesis {t_syn * 1e3:.2f} ms")
         for s in ("joints", "joints+forces", "joints+object_pose"):
             se = scene_sensors(gm, lin, s)
-            t_det = best(lambda: detectability(lin, se), 10)  # noqa: B023
-            t_obs = best(lambda: design_observer(lin, se), 10)  # noqa: B023
+            t_det = best(lambda: detectability(lin, se), 50)  # noqa: B023
+            t_obs = best(lambda: design_observer(lin, se), 50)  # noqa: B023
             print(
                 f"  {s:<19} p = {se.outputs:>3}: detectability {t_det * 1e3:5.2f} ms, "
                 f"observer design (with it) {t_obs * 1e3:5.2f} ms"
