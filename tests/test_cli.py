@@ -91,3 +91,26 @@ def test_python_dash_m_runs_the_cli() -> None:
         [sys.executable, "-m", "geograsp", "analyse"], capture_output=True, text=True
     )
     assert bad.returncode == 2 and "did you mean 'analyze'" in bad.stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["--reference", "1e300"], "--reference"),  # NaN metrics and overflow warnings before
+        (["--reference", "1e-320"], "--reference"),  # a subnormal
+        (["--wrench", "1e300,0,0"], "--wrench"),
+        (["--estimate-error", "1e300", "--sensors", "joints+forces"], "--estimate-error"),
+        (["--poles", "-1e300," + ",".join(["-1"] * 8)], "--poles"),
+        (["--poles", "nan,-1"], "--poles"),
+        (["--observer-poles", "-1e300", "--sensors", "joints+forces"], "--observer-poles"),
+    ],
+)
+def test_numbers_on_the_command_line_have_the_scene_bounds(
+    argv: list[str], flag: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Values a scene could not hold (0 or magnitudes 1e-30..1e30) are one line naming the flag
+    and the bound, exit 2, with nothing on stderr but that line."""
+    assert main(["simulate", PLANAR, *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"geograsp: error: {flag}: got ")
+    assert "1e-30" in err[0] and "1e+30" in err[0]

@@ -27,6 +27,16 @@ SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "capsule")
 MAX_SCENE_BYTES = 1 << 20
 
 MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e30
+
+
+def in_magnitude(x: complex) -> bool:
+    """``x`` is 0 or finite with ``|x|`` in ``[MIN_MAGNITUDE, MAX_MAGNITUDE]``: the numbers a
+    scene, a spec or a command-line value may hold (no product of a few of them leaves the
+    floats)."""
+    m = abs(x)
+    return m == 0.0 or MIN_MAGNITUDE <= m <= MAX_MAGNITUDE
+
+
 """Every number a scene or spec gives is 0 or of a magnitude in this range (SI units: no mass,
 length, stiffness or force of a grasp is near either end)."""
 

@@ -8,6 +8,7 @@ not hold (a contact slipped or separated, or the plant diverged).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -102,12 +103,21 @@ def _poles(text: str | None, flag: str = "--poles") -> np.ndarray | None:
 
     if text is None:
         return None
+    from geograsp.model.fields import MAX_MAGNITUDE, MIN_MAGNITUDE, in_magnitude
+
     out = []
     for item in text.replace(",", " ").split():
         try:
-            out.append(complex(item.replace("i", "j")))
+            z = complex(item.replace("i", "j"))
         except ValueError:
             raise InputError(flag, item, "numbers like -1, -2.5, -1+2j") from None
+        if not (math.isfinite(z.real) and math.isfinite(z.imag) and in_magnitude(z)):
+            raise InputError(
+                flag,
+                item,
+                f"eigenvalues [1/s], 0 or of magnitude {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}",
+            )
+        out.append(z)
     return np.array(out)
 
 
