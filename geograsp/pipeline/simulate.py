@@ -204,7 +204,7 @@ def _wrench(wrench: Array | None, d: int) -> Array:
         raise InputError(
             "--wrench",
             w.tolist(),
-            f"{d} numbers (object axes, [N, N·m]), each 0 or of magnitude "
+            f"{d} finite numbers (object axes, [N, N·m]), each 0 or of magnitude "
             f"{MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}",
         )
     return w
