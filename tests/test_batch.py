@@ -503,3 +503,67 @@ def test_spec_mistakes_every_grasp_shares_fail_before_the_batch(tmp_path: Path) 
     both = _allegro_spec(tmp_path, contacts=power)
     with pytest.raises(InputError, match=r"^contact_sets: .*expected one of them"):
         load_spec(both)
+
+
+def test_closing_a_mimic_leader_moves_its_followers(tmp_path: Path) -> None:
+    """On the adaptive gripper (right_proximal mimics left_proximal, k = 1, c = 0) closing the
+    leader sets the follower to the same angle, the generated scene parses and builds (its q0
+    is consistent with the mimic), and the closed angle is where the first of *both* fingers'
+    proximal links touches; closing the follower is one line naming its leader."""
+    import pinocchio as pin
+
+    from geograsp.model import build_model, parse_scene
+    from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.robot import load_robot
+    from geograsp.pipeline.batch import generate
+    from geograsp.pipeline.batch.generate import _close_joints
+
+    spec_text = textwrap.dedent(
+        f"""
+        base: {ROOT / "urdf/scenes/adaptive_gripper_cylinder.yaml"}
+        count: 3
+        seed: 2
+        object:
+          shape: cylinder
+          radius: [0.025, 0.028]
+          length: [0.04, 0.04]
+          mass: [0.1, 0.1]
+        closing:
+          joints: {{left_proximal: -0.3}}
+          penetration: 0.001
+        """
+    )
+    f = tmp_path / "g.yaml"
+    f.write_text(spec_text)
+    spec = load_spec(f)
+    touched = 0
+    for gid in range(3):
+        data, _ = generate(spec, gid)
+        angles = _close_joints(data, spec, spec.base)
+        assert set(angles) == {"left_proximal", "right_proximal"}
+        assert angles["right_proximal"] == angles["left_proximal"]
+        if min(abs(angles["left_proximal"] - e) for e in (-0.3, -0.5, 1.8)) < 1e-9:
+            continue  # at its open value or a limit (URDF: -0.5..1.8): no touch to check
+        scene = parse_scene(data, spec.base)
+        gm = build_model(scene)  # q0 agrees with the mimic
+        assert len(gm.contacts) == 5
+        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+        m, cm = robot._model, robot._collision
+        d = m.createData()
+        pin.forwardKinematics(m, d, _set_q0(robot, scene))
+        og = object_geometry(scene)
+        oMo = pin.SE3(scene.object.rotation, scene.object.position)
+        joints = {m.getJointId(n) for n in angles}
+        dist = min(
+            _distance(g.geometry, _geom_placement(robot, d, i), og, oMo)[0]
+            for i, g in enumerate(cm.geometryObjects)
+            if g.parentJoint in joints
+        )  # the first of both fingers to touch, by coal's full query
+        assert abs(dist + 0.001) < 2e-6, (gid, dist)
+        touched += 1
+    assert touched >= 2
+    f.write_text(spec_text.replace("left_proximal: -0.3", "right_proximal: -0.3"))
+    with pytest.raises(
+        InputError, match=r"closing.joints: got 'right_proximal'.*follows left_proximal"
+    ):
+        run_batch(load_spec(f), tmp_path / "o.parquet", quiet=True)

@@ -87,8 +87,9 @@ def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, 
 def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> dict[str, float]:
     """Close the ``closing.joints`` in order until their link touches the object: each starts at
     its open value and moves towards the base q0 value (and on, to the joint limit); Brent's
-    method on ``distance + penetration = 0`` for the geometry carried by the joint. Returns the
-    angles."""
+    method on ``distance + penetration = 0`` for the geometry carried by the joint. A mimic
+    leader (when the scene honours mimic joints) carries its followers, ``q_f = k q + c``,
+    and their geometries count. Returns the angles, the followers' included."""
     import pinocchio as pin
     from scipy.optimize import brentq
 
@@ -111,11 +112,16 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     carried: dict[int, list[tuple[Any, Any, int]]] = {}  # joint → (geometry, placement, joint)
     for go in robot.geometries:
         carried.setdefault(go.joint, []).append((go.geometry, go.placement, go.joint))
-    _check_closing_joints(spec.closing["joints"], robot.joint_names)
+    followers = _mimic_followers(robot, scene)
+    _check_closing_joints(spec.closing["joints"], robot.joint_names, followers)
     for jname, open_value in spec.closing["joints"].items():
         jid = m.getJointId(jname)
         j = m.joints[jid]
-        geoms = carried.get(jid, [])  # the geometries carried by this joint's body
+        mine = [(fn, k, c) for fn, (lead, k, c) in followers.items() if lead == jname]
+        moved = [(m.joints[m.getJointId(fn)].idx_q, k, c, fn) for fn, k, c in mine]
+        geoms = list(carried.get(jid, []))  # the geometries carried by this joint's body
+        for fn, _, _ in mine:  # and by the followers it moves
+            geoms += carried.get(m.getJointId(fn), [])
         if not geoms or j.nq != 1:
             continue
         lo, hi = float(m.lowerPositionLimit[j.idx_q]), float(m.upperPositionLimit[j.idx_q])
@@ -126,8 +132,15 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
         far = hi if target >= start else lo
         iq = j.idx_q
 
-        def f(a: float, iq: int = iq, geoms: list[tuple[Any, Any, int]] = geoms) -> float:
+        def f(
+            a: float,
+            iq: int = iq,
+            geoms: list[tuple[Any, Any, int]] = geoms,
+            moved: list[tuple[int, float, float, str]] = moved,
+        ) -> float:
             q[iq] = a
+            for fq, k, c, _ in moved:
+                q[fq] = k * a + c
             fk(m, d, q)
             if len(geoms) == 1:  # the common case, without a generator (~100 calls a grasp)
                 g, M, jj = geoms[0]
@@ -145,8 +158,22 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
             root = float(brentq(f, start, far, xtol=1e-5, maxiter=60))
         angles[jname] = root
         q[iq] = root
+        for fq, k, c, fn in moved:
+            angles[fn] = q[fq] = k * root + c
     data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
     return angles
+
+
+def _mimic_followers(robot: Any, scene: Any) -> dict[str, tuple[str, float, float]]:
+    """``follower → (leader, k, c)`` of the robot's one-dof mimic joints (empty when the scene
+    sets ``robot.actuation.mimic: false``)."""
+    from geograsp.model.actuation import urdf_mimic
+
+    if not scene.robot.actuation.mimic:
+        return {}
+    m = robot._model
+    one = {m.names[j] for j in range(1, m.njoints) if m.joints[j].nq == 1}
+    return {f: (lead, k, c) for f, lead, k, c in urdf_mimic(robot.urdf) if {f, lead} <= one}
 
 
 def _check_generator(spec: BatchSpec) -> None:
@@ -173,4 +200,6 @@ def _check_generator(spec: BatchSpec) -> None:
             fld = e.field.removeprefix("contacts")
             raise InputError(f"contact_sets[{i}]{fld}", e.value, e.expected) from None
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-    _check_closing_joints((spec.closing or {}).get("joints", {}), robot.joint_names)
+    _check_closing_joints(
+        (spec.closing or {}).get("joints", {}), robot.joint_names, _mimic_followers(robot, scene)
+    )

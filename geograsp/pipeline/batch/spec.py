@@ -264,12 +264,24 @@ def load_spec(path: str | Path) -> BatchSpec:
     )
 
 
-def _check_closing_joints(joints: Iterable[str], names: list[str]) -> None:
-    """Every closing joint is one of the robot's ``names``.
+def _check_closing_joints(
+    joints: Iterable[str],
+    names: list[str],
+    followers: dict[str, tuple[str, float, float]] | None = None,
+) -> None:
+    """Every closing joint is one of the robot's ``names`` and no mimic follower (its leader
+    closes it).
 
     Raises:
-        InputError: naming ``closing.joints``, the joint and the robot's joints.
+        InputError: naming ``closing.joints``, the joint and the robot's joints (or the leader).
     """
     for joint in joints:
         if joint not in names:
             raise InputError("closing.joints", joint, f"a joint of the robot: {', '.join(names)}")
+        if followers and joint in followers:
+            lead = followers[joint][0]
+            raise InputError(
+                "closing.joints",
+                joint,
+                f"a joint that is not a mimic follower (it follows {lead}: close {lead})",
+            )
