@@ -362,13 +362,35 @@ def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         load_spec(f)
 
 
+def _closed_distance(data: dict, base: Path, joints: set[str]) -> float:
+    """Smallest signed distance [m] from the geometries the named joints carry to the object,
+    at the scene's q0, by coal's full query (witness points): a path independent of the
+    closing rule's distance-only queries."""
+    import pinocchio as pin
+
+    from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.robot import load_robot
+    from geograsp.model.scene import parse_scene
+
+    scene = parse_scene(data, base)
+    robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+    m, cm = robot._model, robot._collision
+    d = m.createData()
+    pin.forwardKinematics(m, d, _set_q0(robot, scene))
+    og = object_geometry(scene)
+    oMo = pin.SE3(scene.object.rotation, scene.object.position)
+    ids = {m.getJointId(n) for n in joints}
+    return min(
+        _distance(g.geometry, _geom_placement(robot, d, i), og, oMo)[0]
+        for i, g in enumerate(cm.geometryObjects)
+        if g.parentJoint in ids
+    )
+
+
 def test_closing_rule_finds_the_touching_angle() -> None:
     """Every closed joint ends at its open value, at its limit, or where its link is exactly
     `penetration` inside the object, measured with coal's full query (witness points), an
     independent path from the closing's own distance-only queries."""
-    import pinocchio as pin
-
-    from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
     from geograsp.pipeline.batch import generate
@@ -382,15 +404,9 @@ def test_closing_rule_finds_the_touching_angle() -> None:
         data, _ = generate(spec, gid)
         angles = _close_joints(data, spec, spec.base)
         scene = parse_scene(data, spec.base)
-        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-        m, cm = robot._model, robot._collision
-        d = m.createData()
-        pin.forwardKinematics(m, d, _set_q0(robot, scene))
-        og = object_geometry(scene)
-        oMo = pin.SE3(scene.object.rotation, scene.object.position)
+        m = load_robot(scene.robot.urdf, scene.robot.name, collision=True)._model
         for name, theta in angles.items():
-            jid = m.getJointId(name)
-            j = m.joints[jid]
+            j = m.joints[m.getJointId(name)]
             ends = (
                 spec.closing["joints"][name],
                 m.lowerPositionLimit[j.idx_q],
@@ -398,11 +414,7 @@ def test_closing_rule_finds_the_touching_angle() -> None:
             )
             if min(abs(theta - e) for e in ends) < 1e-9:
                 continue
-            dist = min(
-                _distance(g.geometry, _geom_placement(robot, d, i), og, oMo)[0]
-                for i, g in enumerate(cm.geometryObjects)
-                if g.parentJoint == jid
-            )
+            dist = _closed_distance(data, spec.base, {name})
             # Brent's xtol 1e-5 rad moves a phalanx point by at most ~1 µm
             assert abs(dist + pen) < 2e-6, (gid, name, dist)
             inside += 1
@@ -510,11 +522,7 @@ def test_closing_a_mimic_leader_moves_its_followers(tmp_path: Path) -> None:
     leader sets the follower to the same angle, the generated scene parses and builds (its q0
     is consistent with the mimic), and the closed angle is where the first of *both* fingers'
     proximal links touches; closing the follower is one line naming its leader."""
-    import pinocchio as pin
-
     from geograsp.model import build_model, parse_scene
-    from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
-    from geograsp.model.robot import load_robot
     from geograsp.pipeline.batch import generate
     from geograsp.pipeline.batch.generate import _close_joints
 
@@ -544,21 +552,10 @@ def test_closing_a_mimic_leader_moves_its_followers(tmp_path: Path) -> None:
         assert angles["right_proximal"] == angles["left_proximal"]
         if min(abs(angles["left_proximal"] - e) for e in (-0.3, -0.5, 1.8)) < 1e-9:
             continue  # at its open value or a limit (URDF: -0.5..1.8): no touch to check
-        scene = parse_scene(data, spec.base)
-        gm = build_model(scene)  # q0 agrees with the mimic
+        gm = build_model(parse_scene(data, spec.base))  # q0 agrees with the mimic
         assert len(gm.contacts) == 5
-        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
-        m, cm = robot._model, robot._collision
-        d = m.createData()
-        pin.forwardKinematics(m, d, _set_q0(robot, scene))
-        og = object_geometry(scene)
-        oMo = pin.SE3(scene.object.rotation, scene.object.position)
-        joints = {m.getJointId(n) for n in angles}
-        dist = min(
-            _distance(g.geometry, _geom_placement(robot, d, i), og, oMo)[0]
-            for i, g in enumerate(cm.geometryObjects)
-            if g.parentJoint in joints
-        )  # the first of both fingers to touch, by coal's full query
+        # the first of both fingers to touch stops the leader
+        dist = _closed_distance(data, spec.base, set(angles))
         assert abs(dist + 0.001) < 2e-6, (gid, dist)
         touched += 1
     assert touched >= 2
