@@ -1,5 +1,7 @@
-"""The shipped scenes on the nonlinear plant: each holds its default squeeze, and where the object
-keeps coordinated rigid-body motions (Γ_uc ≠ 0) the decoupled controller keeps that component far
+"""The shipped scenes on the nonlinear plant: each holds its default squeeze with the decoupled
+controller, and with the baseline too except on the arm scene built to show what the baseline
+does (`panda_soft_roll`, where it rolls the object out of the arm); where the object keeps
+coordinated rigid-body motions (Γ_uc ≠ 0) the decoupled controller keeps that component far
 below the baseline's (the README's table states the figures)."""
 
 from __future__ import annotations
@@ -7,12 +9,15 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from geograsp.pipeline.run import run_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
+BASELINE_LOSES = {"panda_soft_roll"}
+"""Scenes whose default baseline run is meant to lose the object (issue #16's demonstration)."""
 
 
 @pytest.mark.slow
@@ -20,10 +25,14 @@ SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
 def test_every_shipped_scene_holds_its_default_run(scene: str) -> None:
     """``simulate SCENE --plant nonlinear`` (1 N, 10 s), both controllers: held, every contact's
     friction margin at least 10 % of μ f_n over the whole run (contacts without a cone, the
-    paper's bonded springs, have none)."""
+    paper's bonded springs, have none); on the scenes of :data:`BASELINE_LOSES` the baseline
+    run must not hold."""
     for controller in ("decoupled", "baseline"):
         run = run_scene(ROOT / "urdf/scenes" / f"{scene}.yaml", controller, "nonlinear")
         m = run.simulation.metrics
+        if controller == "baseline" and scene in BASELINE_LOSES:
+            assert m.outcome != "held", "the baseline held the object it should lose"
+            continue
         assert m.outcome == "held", (controller, m.first_loss)
         if math.isfinite(m.friction_margin_min_relative):
             assert m.friction_margin_min_relative >= 0.10, controller
@@ -41,3 +50,24 @@ def test_fingertip_grasp_baseline_moves_the_object_the_decoupling_does_not() -> 
     assert md.outcome == mb.outcome == "held"
     assert mb.e_uc_max > 30 * md.e_uc_max
     assert mb.object_rotation_max > 1.5 * md.object_rotation_max
+
+
+def test_arm_grasp_baseline_rolls_the_object_out_the_decoupling_holds_it() -> None:
+    """The Panda's soft roll (three arm contacts, Γ_uc ≠ 0, route vstar), 1.5 s of the default
+    squeeze on the nonlinear plant. The decoupled run holds with every friction margin above
+    10 % (measured 36 %) and turns the roll less than 3° (measured 1.0°, the contacts deforming
+    under the squeeze). The baseline rolls it along Γ_uc until a contact slips (measured at
+    0.48 s): before that it has turned it over 5× the decoupled run's largest turn (measured
+    25°, 24×) with an e_uc over 10× the decoupled run's largest (measured 0.42 against 0.014)."""
+    scene = ROOT / "urdf/scenes/panda_soft_roll.yaml"
+    dec = run_scene(scene, "decoupled", "nonlinear", duration=1.5)
+    base = run_scene(dec.model, "baseline", "nonlinear", duration=1.5)
+    assert dec.analysis.rigid.dim_coordinated > 0 and dec.controller.route == "vstar"
+    md, mb = dec.simulation.metrics, base.simulation.metrics
+    assert md.outcome == "held" and md.friction_margin_min_relative >= 0.10
+    assert md.object_rotation_max < math.radians(3.0)
+    assert mb.outcome != "held" and mb.first_loss is not None
+    s = base.simulation
+    k = int(np.searchsorted(s.time, mb.first_loss.time)) + 1  # up to the first slip
+    assert s.object_displacement[:k, 1].max() > 5 * md.object_rotation_max
+    assert np.linalg.norm(s.e_uc[:k], axis=1).max() > 10 * md.e_uc_max
