@@ -79,6 +79,7 @@ WHOLE_ARM = [
     ("panda_embrace", 0.5),
     ("panda_embrace_auto", 0.5),
     ("baxter_hug", 0.5),
+    ("panda_soft_roll", 0.5),
 ]
 
 
