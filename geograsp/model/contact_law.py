@@ -56,11 +56,11 @@ class ContactForces:
 _ZERO = np.zeros(1)
 
 STICK, SLIP, SEPARATED = 0, 1, 2
+"""Contact states along a run."""
 
 _ON_LIMIT = 1.0 + 8.0 * float(np.finfo(float).eps)
 """A force on the limit surface to rounding sticks (``λ ≤ 1 + 8ε``): after a slip's return
 mapping the same pose must stick, whichever way the last bits of the force were rounded."""
-"""Contact states along a run."""
 
 
 @dataclass(frozen=True)

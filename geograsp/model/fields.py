@@ -27,18 +27,19 @@ SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere", "capsule")
 MAX_SCENE_BYTES = 1 << 20
 
 MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e30
+"""Every number a scene or spec gives is 0 or of a magnitude in this range (SI units: no mass,
+length, stiffness or force of a grasp is near either end)."""
+
+MAGNITUDES = f"0 or of magnitude {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}"
+"""The range in words, for messages."""
 
 
 def in_magnitude(x: complex) -> bool:
-    """``x`` is 0 or finite with ``|x|`` in ``[MIN_MAGNITUDE, MAX_MAGNITUDE]``: the numbers a
-    scene, a spec or a command-line value may hold (no product of a few of them leaves the
-    floats)."""
+    """``x`` is 0 or has ``|x|`` in ``[MIN_MAGNITUDE, MAX_MAGNITUDE]`` (so NaN and infinities
+    are not): the numbers a scene, a spec or a command-line value may hold (no product of a few
+    of them leaves the floats)."""
     m = abs(x)
     return m == 0.0 or MIN_MAGNITUDE <= m <= MAX_MAGNITUDE
-
-
-"""Every number a scene or spec gives is 0 or of a magnitude in this range (SI units: no mass,
-length, stiffness or force of a grasp is near either end)."""
 
 
 def check_keys(
@@ -159,7 +160,7 @@ def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> f
         raise SceneError(fld, f"a number of {len(str(abs(v)))} digits", "a finite number") from None
     if not math.isfinite(x):
         raise SceneError(fld, v, "a finite number")
-    if x != 0.0 and not MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE:
+    if not in_magnitude(x):
         # a subnormal (5e-324 N/m) built a model whose analysis was meaningless, and 1e-300
         # next to 1 underflowed a norm to 0 (ZeroDivisionError) or overflowed one (numpy's
         # RuntimeWarning on stderr): no product of a few such numbers leaves the floats

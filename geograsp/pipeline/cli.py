@@ -8,7 +8,6 @@ not hold (a contact slipped or separated, or the plant diverged).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -103,7 +102,7 @@ def _poles(text: str | None, flag: str = "--poles") -> np.ndarray | None:
 
     if text is None:
         return None
-    from geograsp.model.fields import MAX_MAGNITUDE, MIN_MAGNITUDE, in_magnitude
+    from geograsp.model.fields import MAGNITUDES, in_magnitude
 
     out = []
     for item in text.replace(",", " ").split():
@@ -111,12 +110,8 @@ def _poles(text: str | None, flag: str = "--poles") -> np.ndarray | None:
             z = complex(item.replace("i", "j"))
         except ValueError:
             raise InputError(flag, item, "numbers like -1, -2.5, -1+2j") from None
-        if not (math.isfinite(z.real) and math.isfinite(z.imag) and in_magnitude(z)):
-            raise InputError(
-                flag,
-                item,
-                f"eigenvalues [1/s], 0 or of magnitude {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}",
-            )
+        if not in_magnitude(z):
+            raise InputError(flag, item, f"eigenvalues [1/s], {MAGNITUDES}")
         out.append(z)
     return np.array(out)
 

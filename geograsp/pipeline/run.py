@@ -18,7 +18,7 @@ from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError
 from geograsp.model import GraspModel, build_model, load_scene
-from geograsp.model.fields import MAX_MAGNITUDE, MIN_MAGNITUDE, in_magnitude
+from geograsp.model.fields import MAGNITUDES, in_magnitude
 from geograsp.pipeline.estimation import Estimation
 from geograsp.pipeline.simulate import DIVERGED, Simulation, simulate_linear, simulate_nonlinear
 from geograsp.threads import single_threaded
@@ -41,9 +41,6 @@ class Run:
     """The optimal squeeze the run tracked (``reference="auto"``), else None."""
     observer: Observer | None = None
     """The observer the controller acted through (sensors other than ``full``), else None."""
-
-
-_RANGE = f"0 or of magnitude {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}"
 
 
 @single_threaded
@@ -86,8 +83,10 @@ def run_scene(
     if isinstance(reference, str):
         if reference != "auto":
             raise InputError("--reference", reference, "a finite internal force [N] or 'auto'")
-    elif not (math.isfinite(reference) and in_magnitude(reference)):
-        raise InputError("--reference", reference, f"an internal force [N] ({_RANGE}) or 'auto'")
+    elif not in_magnitude(reference):
+        raise InputError(
+            "--reference", reference, f"an internal force [N] ({MAGNITUDES}) or 'auto'"
+        )
     gm = scene if isinstance(scene, GraspModel) else build_model(load_scene(scene))
     geo = (plant == "nonlinear") if geometric is None else geometric
     lin = gm.linearize(geometric=geo)
@@ -134,8 +133,8 @@ def _estimation(
     from geograsp.analysis.observer import design_observer, with_controller
     from geograsp.pipeline.estimation import Estimation, object_position_error
 
-    if not (math.isfinite(error) and error >= 0 and in_magnitude(error)):
-        raise InputError("--estimate-error", error, f"a non-negative distance [m] ({_RANGE})")
+    if not (error >= 0 and in_magnitude(error)):
+        raise InputError("--estimate-error", error, f"a non-negative distance [m] ({MAGNITUDES})")
     se = scene_sensors(gm, ctrl.linear, sensors)
     if se.name == "full":
         for flag, given in (

@@ -17,7 +17,6 @@ forces ``t`` [N].
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,7 +26,7 @@ import scipy.linalg as sla
 from geograsp.analysis.observer import observer_loop
 from geograsp.analysis.synthesis import Controller, augmented_loop
 from geograsp.errors import InputError
-from geograsp.model.fields import MAX_MAGNITUDE, MIN_MAGNITUDE, in_magnitude
+from geograsp.model.fields import MAGNITUDES, in_magnitude
 from geograsp.model.grasp import GraspModel
 from geograsp.pipeline.estimation import Estimation, object_position_error, with_estimation
 from geograsp.pipeline.metrics import (
@@ -200,12 +199,9 @@ def _wrench(wrench: Array | None, d: int) -> Array:
     if wrench is None:
         return np.zeros(d)
     w = np.asarray(wrench, dtype=float).ravel()
-    if w.size != d or not all(math.isfinite(x) and in_magnitude(x) for x in w):
+    if w.size != d or not all(in_magnitude(x) for x in w):
         raise InputError(
-            "--wrench",
-            w.tolist(),
-            f"{d} finite numbers (object axes, [N, N·m]), each 0 or of magnitude "
-            f"{MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}",
+            "--wrench", w.tolist(), f"{d} finite numbers (object axes, [N, N·m]), each {MAGNITUDES}"
         )
     return w
 
