@@ -251,10 +251,21 @@ def test_part_bytes_hold_the_chunks_rows() -> None:
 
 def test_dask_path_equals_local(tmp_path: Path) -> None:
     """The same chunks on a LocalCluster of two worker processes (the spec and the parts cross
-    process boundaries, as on a real cluster) give the local table."""
+    process boundaries, as on a real cluster) give the local table, to the last bit.
+
+    The local table comes from a fresh process, as the cluster's workers are: coal's EPA
+    depends in its last digits on the queries run before it in a process (after one
+    cylinder-box query of the Baxter scene the next box-cylinder distance moves by 4e-13), so
+    a table made in this test process would match only when no earlier test asked coal
+    anything (docs/batch.md states the condition)."""
     distributed = pytest.importorskip("distributed")
     spec = load_spec(ALLEGRO)
-    run_batch(spec, tmp_path / "local.parquet", limit=6, quiet=True)
+    subprocess.run(
+        [sys.executable, "-m", "geograsp", "batch", str(ALLEGRO), "--out"]
+        + [str(tmp_path / "local.parquet"), "--limit", "6", "--workers", "1"],
+        check=True,
+        capture_output=True,
+    )
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
