@@ -11,6 +11,12 @@ def finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+def percent(x: float, digits: int = 1) -> str:
+    """``x`` as a percentage to ``digits`` decimals, with no sign on a value that rounds to zero
+    (a margin of -1e-16 on the friction-cone boundary prints ``0.0%``, not ``-0.0%``)."""
+    return f"{round(100.0 * float(x), digits) + 0.0:.{digits}f}%"
+
+
 def format_spectrum(eigenvalues: ArrayLike, digits: int = 4) -> str:
     """A spectrum as people write it: ``-4 (×2), -1 ± 1j, -0.5``.
 
@@ -51,4 +57,4 @@ def _times(text: str, k: int) -> str:
     return text if k == 1 else f"{text} (×{k})"
 
 
-__all__ = ["format_spectrum"]
+__all__ = ["finite_or_none", "format_spectrum", "percent"]

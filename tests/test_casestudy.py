@@ -82,3 +82,14 @@ def test_format_spectrum_hand_cases() -> None:
     # a repeated pole split by round-off is one value; a small but visible pair is kept
     assert format_spectrum([-4 + 2e-7j, -4 - 2e-7j]) == "-4 (×2)"
     assert format_spectrum([-1 + 1e-4j, -1 - 1e-4j]) == "-1 ± 0.0001j"
+
+
+def test_percent_has_no_negative_zero() -> None:
+    """A margin on the friction-cone boundary to rounding (-1e-16) prints as 0.0%, not -0.0%;
+    values that do not round to zero keep their sign and digits as ``:.1%`` gives them."""
+    from geograsp._text import percent
+
+    assert percent(-1e-16) == "0.0%"
+    assert percent(-4e-4) == "0.0%"
+    for x in (0.3617, -0.0006, -0.25, 1.0, 0.1234):
+        assert percent(x) == f"{x:.1%}"

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp._text import format_spectrum
+from geograsp._text import format_spectrum, percent
 from geograsp.analysis.decoupling import FRAGILE_DECADES
 from geograsp.analysis.result import GraspAnalysis
 
@@ -154,7 +154,7 @@ def format_analysis(a: GraspAnalysis) -> str:
         else:
             lines.append(
                 f"stiffness repair ({'diagonal' if r.diagonal else 'SPD'} blocks): "
-                f"{r.relative_change:.1%} relative change; H2 after: "
+                f"{percent(r.relative_change)} relative change; H2 after: "
                 f"{'holds' if r.h2_after and r.h2_after.holds else 'fails'}"
             )
     lines.append(f"analysis time {a.timings['total'] * 1e3:.2f} ms")

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp._text import finite_or_none
+from geograsp._text import finite_or_none, percent
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.controller import reference_direction, squeeze_reach
 from geograsp.analysis.linear import LinearModel
@@ -103,7 +103,8 @@ class Squeeze:
             return f"squeeze: no friction-limited contacts; {lim}"
         return (
             f"squeeze: best within {self.magnitude:.4g} N raises the smallest friction margin "
-            f"from {self.preload_margin_relative:.1%} to {self.margin_relative:.1%}; {lim}"
+            f"from {percent(self.preload_margin_relative)} to "
+            f"{percent(self.margin_relative)}; {lim}"
         )
 
     def residual(self, G: Array) -> float:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp._text import finite_or_none
+from geograsp._text import finite_or_none, percent
 from geograsp.analysis.linear import LinearModel
 from geograsp.model.grasp import GraspModel
 
@@ -134,8 +134,9 @@ def format_grasp_forces(gm: GraspModel) -> str:
     if not np.isfinite(f.margin_relative_min):
         return "grasp forces: balanced (no friction-limited contacts)"
     return (
-        f"grasp forces: force closure, smallest friction margin {f.margin_relative_min:.1%} of "
-        f"μ f_n (normal forces in [{f.f_min:.4g}, {f.f_max:.4g}] N)"
+        f"grasp forces: force closure, smallest friction margin "
+        f"{percent(f.margin_relative_min)} of μ f_n "
+        f"(normal forces in [{f.f_min:.4g}, {f.f_max:.4g}] N)"
     )
 
 

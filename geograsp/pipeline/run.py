@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp._text import finite_or_none
+from geograsp._text import finite_or_none, percent
 from geograsp.analysis.analyze import GraspAnalysis, analyze
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.observer import Observer
@@ -235,7 +235,7 @@ def format_run(run: Run) -> str:
                 f"  squeeze reference {run.reference:+.4g} N"
                 + (
                     f" (auto: the optimal squeeze, smallest friction margin at rest "
-                    f"{run.squeeze.margin_relative:.1%})"
+                    f"{percent(run.squeeze.margin_relative)})"
                     if run.squeeze is not None and math.isfinite(run.squeeze.margin_relative)
                     else " (auto: the optimal squeeze)"
                     if run.squeeze is not None
@@ -304,7 +304,7 @@ def _outcome_line(run: Run) -> str:
     margin = (
         ""
         if not math.isfinite(m.friction_margin_min_relative)
-        else f"; smallest friction margin {m.friction_margin_min_relative:.1%} of μ f_n "
+        else f"; smallest friction margin {percent(m.friction_margin_min_relative)} of μ f_n "
         f"({m.friction_margin_min:.3g} N)"
     )
     linear = (
