@@ -291,14 +291,15 @@ def _care_sda(
         ME = Mi @ E
         dH = E.T @ (Hk @ ME)
         Hk = Hk + dH
-        step = np.abs(dH).sum(axis=0).max()  # ‖dH‖₁
-        if not np.isfinite(step):
+        # ‖dH‖_F² and ‖H‖_F² as dot products (one BLAS call each, a fifth of an absolute sum)
+        step2 = float(np.vdot(dH, dH))
+        if not np.isfinite(step2):
             return None
         # quadratic convergence: what the later steps would add is ~ step² (relative; measured
-        # 4e-8 → 3e-15 on the Allegro filter), so after a step of 1e-7 X is converged to
+        # 9e-9 → 7e-16 on the Allegro filter), so after a step of 1e-7 X is converged to
         # ~1e-14, well inside the residual check below (one doubling step less than stopping
         # at 1e-10; a slower tail only fails that check and falls back to the Schur method)
-        if step <= 1e-7 * np.abs(Hk).sum(axis=0).max():
+        if step2 <= 1e-14 * float(np.vdot(Hk, Hk)):
             break
         Gk = Gk + E @ (Mi @ Gk) @ E.T
         E = E @ ME
@@ -306,7 +307,7 @@ def _care_sda(
         return None
     X = (Hk + Hk.T) / 2
     # the accuracy the problem allows, as for the Schur method: ~ eps · cond([I; X]) ≈ eps ‖X‖
-    kappa = max(1.0, float(np.linalg.norm(X, 1))) if np.all(np.isfinite(X)) else 1.0
+    kappa = max(1.0, float(np.abs(X).sum(axis=0).max()))  # ‖X‖₁ (NaN fails the check below)
     return _riccati_accept(A, G, Q, X, kappa)
 
 
@@ -359,11 +360,13 @@ def _riccati_accept(
     closed loop is stable; else None."""
     if not np.all(np.isfinite(X)):
         return None
-    res = A.T @ X + X @ A - X @ G @ X + Q
-    scale = np.linalg.norm(A.T @ X, 1) + np.linalg.norm(Q, 1) + 1e-300
+    AtX = A.T @ X
+    GX = G @ X
+    res = AtX + AtX.T - X @ GX + Q  # X A = (Aᵀ X)ᵀ: X is symmetric
+    scale = np.linalg.norm(AtX, 1) + np.linalg.norm(Q, 1) + 1e-300
     if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps * kappa) * scale:
         return None
-    ev = np.linalg.eigvals(A - G @ X)
+    ev = np.linalg.eigvals(A - GX)
     if not np.all(ev.real < 0):
         return None
     return np.asarray(X), ev
