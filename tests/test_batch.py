@@ -260,9 +260,10 @@ def test_dask_path_equals_local(tmp_path: Path) -> None:
     anything (docs/batch.md states the condition)."""
     distributed = pytest.importorskip("distributed")
     spec = load_spec(ALLEGRO)
+    local = tmp_path / "local.parquet"
+    cli = [sys.executable, "-m", "geograsp", "batch", str(ALLEGRO), "--out", str(local)]
     subprocess.run(
-        [sys.executable, "-m", "geograsp", "batch", str(ALLEGRO), "--out"]
-        + [str(tmp_path / "local.parquet"), "--limit", "6", "--workers", "1"],
+        [*cli, "--limit", "6", "--workers", "1"],
         check=True,
         capture_output=True,
     )
@@ -277,7 +278,7 @@ def test_dask_path_equals_local(tmp_path: Path) -> None:
             chunk_size=2,
             quiet=True,
         )
-    assert _table(tmp_path / "local.parquet") == _table(tmp_path / "dask.parquet")
+    assert _table(local) == _table(tmp_path / "dask.parquet")
 
 
 def test_columns_and_simulation(tmp_path: Path) -> None:
