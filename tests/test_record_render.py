@@ -49,13 +49,26 @@ def test_baxter_meshes_reach_the_file_in_a_form_the_viewer_imports(tmp_path: Pat
     assert sum(b[:4] == b"glTF" for b in visual.values()) >= 14
 
 
-def test_only_polygon_collada_is_converted() -> None:
+def test_only_polygon_or_turned_collada_is_converted(tmp_path: Path) -> None:
+    """Polygon COLLADA (dropped by the viewer) and COLLADA tagged Y-up (turned by the viewer,
+    not by URDF tools: Baxter's torso lay on its back) are converted; Z-up triangle COLLADA is
+    left as it is. The converted torso keeps its vertices: upright, 0.94 m tall along z."""
+    import trimesh
+
     from geograsp.model.erd import erd_share_dir
+    from geograsp.pipeline.record.meshes import _glb
 
     robots = erd_share_dir() / "example-robot-data" / "robots"
+    torso = robots / "baxter_description/meshes/torso/base_link.DAE"
     assert needs_conversion(robots / "baxter_description/meshes/upper_shoulder/S0.DAE")
-    assert not needs_conversion(robots / "baxter_description/meshes/torso/base_link.DAE")
+    assert needs_conversion(torso)
     assert not needs_conversion(robots / "panda_description/meshes/visual/link1.dae")
+    out = tmp_path / "torso.glb"
+    out.write_bytes(_glb(str(torso), torso.stat().st_mtime_ns))
+    lo, hi = trimesh.load(str(out), force="scene").bounds
+    # glTF is Y-up by convention; trimesh reads the vertices back as written, z up as in the URDF
+    assert hi[2] - lo[2] == pytest.approx(0.937, abs=0.01)
+    assert hi[1] - lo[1] == pytest.approx(0.672, abs=0.01)
 
 
 def _lavapipe() -> bool:

@@ -4,14 +4,22 @@ The viewer's COLLADA importer reads ``<triangles>`` only: a ``.dae`` whose primi
 ``<polylist>`` or ``<polygons>`` (Blender's export: every Baxter arm link, its head and its
 pedestal) is dropped with "<instance_geometry> references unknown geometry …", and the robot is
 drawn without those links. Such meshes are converted to binary glTF with trimesh (pycollada
-reads the file) and the URDF handed to Rerun's importer is a copy naming the converted files;
-every other mesh (STL, OBJ, triangle COLLADA) is left to the importer as it is.
+reads the file) and the URDF handed to Rerun's importer is a copy naming the converted files.
+
+A COLLADA file that declares ``<up_axis>Y_UP</up_axis>`` (or ``X_UP``) is converted too: the
+viewer turns it to its Z-up world, while URDF tools take the vertices as they are (Baxter's
+torso, ``torso/base_link.DAE``, is authored Z-up and tagged Y-up: the viewer drew it lying on
+its back behind the arms, the head floating above the pedestal). trimesh ignores the tag, so
+the GLB keeps the vertices as written, which is how Pinocchio and coal load the file (checked
+on the torso: the same bounds from coal's loader and from trimesh). Every other mesh (STL, OBJ,
+Z-up triangle COLLADA) is left to the importer as it is.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from functools import lru_cache
@@ -19,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 _UNSUPPORTED = (b"<polylist", b"<polygons")
+_TURNED = re.compile(rb"<up_axis>\s*[XY]_UP\s*</up_axis>")
 
 
 def _resolve(filename: str, urdf_dir: Path, package_dirs: Sequence[str]) -> Path | None:
@@ -40,14 +49,14 @@ def _resolve(filename: str, urdf_dir: Path, package_dirs: Sequence[str]) -> Path
 
 def needs_conversion(path: Path) -> bool:
     """A COLLADA file with primitives the viewer's importer skips (``<polylist>``,
-    ``<polygons>``)."""
+    ``<polygons>``), or with an up axis other than Z, which it would turn (module docstring)."""
     if path.suffix.lower() != ".dae":
         return False
     try:
         data = path.read_bytes()
     except OSError:
         return False
-    return any(tag in data for tag in _UNSUPPORTED)
+    return any(tag in data for tag in _UNSUPPORTED) or _TURNED.search(data) is not None
 
 
 @lru_cache(maxsize=128)
