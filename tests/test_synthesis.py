@@ -245,3 +245,37 @@ def test_stiffer_whole_arm_contacts_keep_a_moderate_stable_design() -> None:
     # model's own (m, rad, N) the ratio is 513 here (48-171 when the design weighted the
     # model's coordinates), far below the 9e3 it backs off from
     assert rel <= GAIN_BUDGET and ctrl.spectral_abscissa() < 0
+
+
+def test_poles_a_stable_loop_cannot_have_are_refused(paper, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Poles with Re λ ≥ 0 (one +0.01 among stable ones, or a pair on the imaginary axis) are
+    a user mistake, one line and exit 2: placed, they gave a loop that ran away while the
+    report said HELD (‖e_ti‖ 3.6e29 N with poles 1 … 9)."""
+    _, lin, a = paper
+    with pytest.raises(InputError, match=r"poles: got '0.01', expected eigenvalues with negative"):
+        synthesize(lin, a, poles=np.r_[-np.arange(1.0, 9.0), 0.01])
+    with pytest.raises(InputError, match=r"poles: got '0\+1j, 0-1j'"):
+        synthesize(lin, a, poles=np.r_[-np.arange(1.0, 8.0), 1j, -1j])
+    assert main(["simulate", str(PAPER), "--poles", ",".join(map(str, range(1, 10)))]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "negative real parts" in err[0]
+
+
+def test_a_loop_that_runs_away_on_the_linear_plant_is_diverged(paper) -> None:  # type: ignore[no-untyped-def]
+    """The linear plant stops a run as the nonlinear one does, when a configuration deviation
+    passes π: the design with its state feedback reversed (unstable) is reported diverged
+    with finite series up to then and the unstable loop named as the cause; the design itself
+    is not."""
+    import dataclasses
+
+    gm, lin, a = paper
+    good = synthesize(lin, a)
+    flipped = dataclasses.replace(good, F=-good.F)
+    bad = dataclasses.replace(flipped, eigenvalues=np.linalg.eigvals(flipped.augmented()[0]))
+    assert bad.spectral_abscissa() > 0
+    sim = simulate_linear(bad, gm, 1.0, 20.0)
+    m = sim.metrics
+    assert m.outcome == "diverged" and m.diverged_at is not None
+    assert sim.time[-1] < m.diverged_at <= 20.0
+    assert np.all(np.isfinite(sim.e_ti)) and np.all(np.isfinite(sim.q))
+    assert simulate_linear(good, gm, 1.0, 20.0).metrics.diverged_at is None

@@ -126,6 +126,11 @@ def design_observer(
         qd = np.r_[np.zeros(m), acc / D[m:]]  # accelerations enter the velocity rows
         est = ss.kalman(dc.A, Ch, np.diag(qd**2), np.eye(Ch.shape[0]))
     else:
+        from geograsp.analysis.synthesis import _check_stable_poles
+
+        _check_stable_poles(
+            np.asarray(poles, dtype=complex).ravel(), "observer poles", "a converging estimate"
+        )
         est = ss.observer_place(dc.A, Ch, poles)
     L = (est.L * D[:, None]) / sig[None, :]
     return Observer(sensors, est.kind, L, est.eigenvalues, dt, np.zeros(0, complex))

@@ -97,7 +97,20 @@ def _split_poles(
             f"{n_inner + n_outer}: {n_inner} for the internal-force loop on R_S "
             f"(with its integrators) then {n_outer} for X/S",
         )
+    _check_stable_poles(p, "poles")
     return p[:n_inner], p[n_inner:]
+
+
+def _check_stable_poles(p: Array, fld: str, what: str = "a stable closed loop") -> None:
+    """Refuse eigenvalues a stable loop cannot have (``Re λ ≥ 0``): placing them would give a
+    loop that runs away (or an estimate that never converges), never what a user asks for."""
+    bad = p[~(p.real < 0)]
+    if bad.size:
+        raise InputError(
+            fld,
+            ss.format_eigs(bad[:3]) + (", …" if bad.size > 3 else ""),
+            f"eigenvalues with negative real parts [1/s] ({what})",
+        )
 
 
 MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)
@@ -266,6 +279,13 @@ def synthesize(
     resid = invariance_residual(lin, F, S)
     err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
     fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
+    if not ss.is_stable(ev, norm_A):  # placed and fixed parts were stable: never expected
+        raise SolverError(
+            f"synthesis: the closed loop is not stable (spectral abscissa "
+            f"{float(ev.real.max()):.4g} s⁻¹; eigenvalues "
+            f"{ss.format_eigs(ev[~(ev.real < -ss.STAB_RTOL * norm_A)])} not left of "
+            f"-{ss.STAB_RTOL:g} ‖A‖)"
+        )
     return Controller(
         "decoupled",
         route,

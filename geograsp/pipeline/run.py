@@ -262,10 +262,34 @@ def format_run(run: Run) -> str:
             3,
             f"  DIVERGED at t = {m.diverged_at:.3g} s: a configuration deviation passed "
             f"{DIVERGED:.3g} rad (or m), and the run stopped there (the figures below are up "
-            "to then); the squeeze is too large for the design at the equilibrium on this "
-            "plant: try a smaller --reference",
+            f"to then); {_divergence_cause(run, m.diverged_at)}",
         )
     return "\n".join(lines)
+
+
+def _newtons(f: float) -> str:
+    """A force [N] to 3 digits, rounding-level values (below 1e-9 N) as 0: a slip's margin is
+    -9e-16 N, on the cone to rounding."""
+    return f"{f if abs(f) >= 1e-9 else 0.0:.3g} N"
+
+
+def _divergence_cause(run: Run, at: float) -> str:
+    """What the report can say of a run that diverged at ``at`` [s]: an unstable loop, a grasp
+    lost before (the object then left it), or a squeeze too large for the design at the
+    equilibrium."""
+    c, m = run.controller, run.simulation.metrics
+    if c.spectral_abscissa() >= 0:
+        return f"the closed loop is unstable (spectral abscissa {c.spectral_abscissa():.4g} s⁻¹)"
+    loss = m.first_loss
+    if loss is not None and loss.time < at:
+        return (
+            f"the grasp was lost before (contact {loss.contact}, {loss.link}, {loss.state} at "
+            f"t = {loss.time:.4g} s) and the object then left it"
+        )
+    return (
+        "the squeeze is too large for the design at the equilibrium on this plant: try a "
+        "smaller --reference"
+    )
 
 
 def _observer_lines(run: Run) -> list[str]:
@@ -305,7 +329,7 @@ def _outcome_line(run: Run) -> str:
         ""
         if not math.isfinite(m.friction_margin_min_relative)
         else f"; smallest friction margin {percent(m.friction_margin_min_relative)} of μ f_n "
-        f"({m.friction_margin_min:.3g} N)"
+        f"({_newtons(m.friction_margin_min)})"
     )
     linear = (
         " (the linear model's contacts cannot let go: this says where its forces leave the "

@@ -149,6 +149,13 @@ def simulate_linear(
         if V is not None:
             xa += Gv @ V[k]
         X[k + 1] = xa
+    # as on the nonlinear plant: a configuration deviation beyond DIVERGED (or not finite) ends
+    # the run there (a stable loop never gets there; an unstable baseline does)
+    far = np.nonzero(~(np.abs(X[:, : lin.nv + lin.d]).max(axis=1) <= DIVERGED))[0]
+    diverged_at = None
+    if far.size:
+        diverged_at, steps = far[0] * dt, far[0] - 1
+        X = X[: steps + 1]
     x, z = X[:, :n], X[:, n : n + r]
     xh = X[:, n + r :] if estimation is not None else x
     from geograsp.analysis.structure import (
@@ -171,7 +178,7 @@ def simulate_linear(
     disp = np.stack([np.linalg.norm(lin_part, axis=1), np.linalg.norm(ang_part, axis=1)], 1)
     ts_all = gm.t_o[None, :] + t_rows
     hold = _holding(gm, ts_all, None, disp)
-    metrics = _metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, None, hold, _links(gm))
+    metrics = _metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, diverged_at, hold, _links(gm))
     est, err = (xh, x - xh) if estimation is not None else (np.zeros((0, 0)),) * 2
     return Simulation(
         plant="linear",

@@ -236,11 +236,9 @@ def _sorted_eigs(M: Array) -> Array:
 
 
 def format_eigs(ev: Array) -> str:
-    """Eigenvalues for a message (real ones without an imaginary part)."""
-    return ", ".join(
-        f"{x.real:.4g}" if x.imag == 0 else f"{x:.4g}"
-        for x in np.atleast_1d(np.asarray(ev, dtype=complex))
-    )
+    """Eigenvalues for a message (real ones without an imaginary part, no negative zeros)."""
+    zs = [complex(x.real + 0.0, x.imag + 0.0) for x in np.atleast_1d(np.asarray(ev, dtype=complex))]
+    return ", ".join(f"{z.real:.4g}" if z.imag == 0 else f"{z:.4g}" for z in zs)
 
 
 def _sorted(ev: Array) -> Array:
