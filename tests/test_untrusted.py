@@ -192,6 +192,14 @@ def test_enormous_files_fail_fast(tmp_path: Path) -> None:
         ("robot: {name: panda}\nobject: {mass: .nan}\ncontacts: []\n", "object.mass: got nan"),
         ("robt: {name: panda}\n", "robt: got 'an unknown key'.*did you mean 'robot'"),
         ("\x00\x01\x02", "invalid YAML|a mapping|readable UTF-8"),
+        # a key given twice: YAML would keep the last silently (the contact's second stiffness)
+        (
+            "robot: {name: panda}\ncontacts:\n  - {link: a, stiffness: 1, stiffness: 5}\n",
+            r"s.yaml: the key stiffness twice in one mapping \(lines 3 and 3\)', expected each key",
+        ),
+        ("robot: {name: panda}\nrobot: {name: baxter}\n", r"key robot twice.*\(lines 1 and 2\)"),
+        # aliases of one mapping are not duplicates (the same keys reached twice)
+        ("a: &x {b: 1}\nc: *x\nd: [*x, *x]\n", "a mapping without any scene key"),
     ],
 )
 def test_bad_scene_files(tmp_path: Path, text: str, field: str) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import reprlib
 from pathlib import Path
 from typing import Any
@@ -293,7 +294,14 @@ def read_yaml_file(
                         f"{path.name}: more than {MAX_YAML_ALIASES} YAML aliases",
                         f"at most {MAX_YAML_ALIASES} (anchors are not a way to repeat data)",
                     )
-        data = yaml.load(text, Loader=_LOADER)  # a safe loader: no Python objects
+        loader = _LOADER(text)  # a safe loader: no Python objects
+        try:
+            node = loader.get_single_node()
+            if node is not None:
+                _check_unique_keys(node, path, fld, error)
+            data = loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
     except yaml.YAMLError as e:
         if "nesting depth" in str(getattr(e, "problem", "")):
             # libyaml's scanner looks ahead over a run of openers and stops at its own limit
@@ -313,6 +321,36 @@ def read_yaml_file(
     if _has_cycle(data):
         raise error(fld, f"{path.name}: a self-referencing YAML alias", "data without alias cycles")
     return text, data
+
+
+def _check_unique_keys(root: Any, path: Path, fld: str, error: type[InputError]) -> None:
+    """Refuse a mapping that gives a key twice (YAML keeps the last one silently: a contact
+    with two ``stiffness`` entries took the second). Each node is visited once, aliases and
+    cycles included."""
+    seen: set[int] = set()
+    todo = [root]
+    while todo:
+        node = todo.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            lines: dict[Any, int] = {}
+            for k, v in node.value:
+                todo.append(v)
+                if not isinstance(k, yaml.ScalarNode):
+                    continue
+                if k.value in lines:
+                    key = k.value if re.fullmatch(r"[A-Za-z_][\w.\-]{0,39}", k.value) else "a key"
+                    raise error(
+                        fld,
+                        f"{path.name}: the key {key} twice in one mapping (lines "
+                        f"{lines[k.value]} and {k.start_mark.line + 1})",
+                        "each key once",
+                    )
+                lines[k.value] = k.start_mark.line + 1
+        elif isinstance(node, yaml.SequenceNode):
+            todo.extend(node.value)
 
 
 def _has_cycle(data: Any) -> bool:

@@ -1,8 +1,8 @@
 """Scene files: a validated description of robot, configuration, object and contacts.
 
-A scene is YAML (loaded with ``yaml.safe_load``: no object construction). Unknown keys are
-errors that name the key and suggest the nearest valid one; every value is checked for type,
-length and finiteness. See ``docs/scene.md`` for an annotated example.
+A scene is YAML (a safe loader: no object construction). Unknown keys are errors that name
+the key and suggest the nearest valid one, a key given twice is an error naming both lines;
+every value is checked for type, length and finiteness. See ``docs/scene.md`` for an annotated example.
 """
 
 from __future__ import annotations
