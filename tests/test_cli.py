@@ -54,6 +54,8 @@ def test_help_shows_defaults(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert "(default: 10.0)" in out and "(default: decoupled)" in out
     assert "(default: None)" not in out and "(default: False)" not in out
+    # zero defaults are defaults (0 == False had hidden --seed's and --estimate-error's)
+    assert "noise (default: 0)" in out and "(default: 0.0)" in out
 
 
 def test_recordings_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -2,7 +2,8 @@
 
 A scene is YAML (a safe loader: no object construction). Unknown keys are errors that name
 the key and suggest the nearest valid one, a key given twice is an error naming both lines;
-every value is checked for type, length and finiteness. See ``docs/scene.md`` for an annotated example.
+every value is checked for type, length and finiteness. See ``docs/scene.md`` for an
+annotated example.
 """
 
 from __future__ import annotations

@@ -20,7 +20,8 @@ class _Defaults(argparse.ArgumentDefaultsHelpFormatter):
     """Shows an option's default in ``--help`` when it has one worth saying (not None/False)."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
-        if action.default in (None, False, argparse.SUPPRESS):
+        # identity, not ==: 0 and 0.0 equal False and are defaults worth saying
+        if action.default is None or action.default is False or action.default == argparse.SUPPRESS:
             return action.help
         return super()._get_help_string(action)
 
