@@ -139,7 +139,8 @@ def format_analysis(a: GraspAnalysis) -> str:
             []
             if a.actuated.holds
             else [
-                f"{int(a.actuated.value)} actuators for {int(a.actuated.tol)} robot coordinates "
+                f"{int(a.actuated.value)} actuator{'s' * (int(a.actuated.value) != 1)} for "
+                f"{int(a.actuated.tol)} robot coordinates "
                 "(passive joints or joint springs): Theorem 1 does not apply, only the V* route "
                 "can decouple"
             ]

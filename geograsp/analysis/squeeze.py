@@ -101,10 +101,15 @@ class Squeeze:
         )
         if not math.isfinite(self.margin_relative):
             return f"squeeze: no friction-limited contacts; {lim}"
+        before, after = percent(self.preload_margin_relative), percent(self.margin_relative)
+        if before == after:  # the program's 1e-7 tolerance can read as a drop of 1e-7
+            return (
+                f"squeeze: none within {self.magnitude:.4g} N improves on the preload's smallest "
+                f"friction margin, {after}; {lim}"
+            )
         return (
             f"squeeze: best within {self.magnitude:.4g} N raises the smallest friction margin "
-            f"from {percent(self.preload_margin_relative)} to "
-            f"{percent(self.margin_relative)}; {lim}"
+            f"from {before} to {after}; {lim}"
         )
 
     def residual(self, G: Array) -> float:

@@ -100,7 +100,8 @@ class Actuation:
         """One line for the reports."""
         if self.identity:
             return f"actuation: {self.actuators} actuators, one a joint"
-        parts = [f"actuation: {self.actuators} actuators for {self.T.shape[0]} joints"]
+        a, j = self.actuators, self.T.shape[0]
+        parts = [f"actuation: {a} actuator{'s' * (a != 1)} for {j} joint{'s' * (j != 1)}"]
         if self.coupled:
             parts.append("coupled " + "; ".join("+".join(g) for g in self.coupled))
         if self.passive:

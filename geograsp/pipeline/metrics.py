@@ -163,7 +163,8 @@ def _metrics(
         e_uc_max=float(nuc.max()),
         e_uc_final=float(nuc[-1]),
         tau_peak=float(np.abs(dtau).max()),
-        diverged_at=diverged_at,
+        # k dt as the step count says it (3.312, not 3.3120000000000003)
+        diverged_at=None if diverged_at is None else round(diverged_at, 9),
         **extra,
     )
 

@@ -250,7 +250,12 @@ def format_run(run: Run) -> str:
             ]
         ),
         f"  internal force: final ‖e_ti‖ = {m.e_ti_final_norm:.4g} N, tracking error "
-        f"{m.tracking_error:.2e}, settling time {m.settling_time:.3g} s",
+        f"{m.tracking_error:.2e}, "
+        + (
+            f"settling time {m.settling_time:.3g} s"
+            if math.isfinite(m.settling_time)
+            else "not settled (within 2 %) by the end"
+        ),
         f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}; "
         f"whole object displacement: max {m.object_translation_max:.3e} m, "
         f"{m.object_rotation_max:.3e} rad",
@@ -309,7 +314,7 @@ def _observer_lines(run: Run) -> list[str]:
             f"  estimation error: object position max {m.estimation_error_max:.3e} m, final "
             f"{m.estimation_error_final:.3e} m; orientation max "
             f"{m.estimation_rotation_error_max:.3e} rad; joints max "
-            f"{m.estimation_joint_error_max:.3e}"
+            f"{m.estimation_joint_error_max:.3e} rad (or m)"
         )
     return lines
 
