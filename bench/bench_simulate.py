@@ -24,6 +24,8 @@ def main() -> None:
         ("allegro_fingertips", 1.0),
         ("hand20_cylinder", 1.0),
         ("panda_embrace", 1.0),
+        ("panda_embrace_auto", 1.0),
+        ("panda_soft_roll", 1.0),
         ("baxter_hug", 1.0),
         ("planar_squeeze", 1.0),
         ("adaptive_gripper_cylinder", 1.0),
