@@ -143,7 +143,12 @@ def _estimation(
             ("--estimate-error", error > 0),
         ):
             if given:
-                raise InputError(flag, "given", "a sensor set other than full (--sensors)")
+                raise InputError(
+                    flag,
+                    "given with --sensors full (the full state needs no estimate)",
+                    "a sensor set other than full: --sensors joints, joints+forces or "
+                    "joints+object_pose",
+                )
         return None
     obs = with_controller(ctrl, design_observer(ctrl.linear, se, poles))
     lin = ctrl.linear
