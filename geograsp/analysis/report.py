@@ -158,5 +158,14 @@ def format_analysis(a: GraspAnalysis) -> str:
                 f"{percent(r.relative_change)} relative change; H2 after: "
                 f"{'holds' if r.h2_after and r.h2_after.holds else 'fails'}"
             )
-    lines.append(f"analysis time {a.timings['total'] * 1e3:.2f} ms")
+    first = a.timings.get("repair_compile", 0.0)
+    lines.append(
+        f"analysis time {a.timings['total'] * 1e3:.2f} ms"
+        + (
+            f", {first * 1e3:.0f} ms of it the stiffness repair's first call in this process "
+            "(compiling its convex program, reused after)"
+            if first > 0
+            else ""
+        )
+    )
     return "\n".join(lines)
