@@ -13,7 +13,7 @@ from geograsp import subspace as ss
 from geograsp.analysis import theorem1_subspace
 from geograsp.analysis.analyze import analyze
 from geograsp.analysis.synthesis import baseline, invariance_residual, synthesize
-from geograsp.errors import InputError
+from geograsp.errors import InputError, SolverError
 from geograsp.model import build_model, load_scene
 from geograsp.pipeline.casestudy import PAPER_F
 from geograsp.pipeline.cli import main
@@ -279,3 +279,45 @@ def test_a_loop_that_runs_away_on_the_linear_plant_is_diverged(paper) -> None:  
     assert sim.time[-1] < m.diverged_at <= 20.0
     assert np.all(np.isfinite(sim.e_ti)) and np.all(np.isfinite(sim.q))
     assert simulate_linear(good, gm, 1.0, 20.0).metrics.diverged_at is None
+
+
+def _gripper(scale: float):  # type: ignore[no-untyped-def]
+    """The shipped adaptive gripper with every contact stiffness times ``scale``, its model with
+    geometric stiffness (as ``simulate --plant nonlinear`` designs on) and analysis."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/adaptive_gripper_cylinder.yaml"
+    data = yaml.safe_load(path.read_text())
+    for c in data["contacts"]:
+        c["stiffness"] = [s * scale for s in c["stiffness"]]
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize(geometric=True)
+    return gm, lin, analyze(lin, [c.rows for c in gm.contacts], repair=True)
+
+
+@pytest.mark.parametrize("scale", [100.0, 1600.0])
+def test_a_margin_bounded_by_practically_fixed_modes_is_still_met(scale: float) -> None:
+    """Stiffer gripper contacts leave modes near -50 s⁻¹ that the single actuator moves only
+    through gains of 1e7 and more (PBH distance ≤ 1e-7 of ‖[A B]‖); the Krylov rank decision
+    counts them reachable, so every margin of the default list (89 s⁻¹ and up) failed and the
+    synthesis said "not stabilizable". The PBH test bounds the margin, and a stable design
+    within it is found."""
+    from geograsp.subspace.invariants import _unmovable
+
+    gm, lin, a = _gripper(scale)
+    ctrl = synthesize(lin, a, sizes=[c.rows for c in gm.contacts])
+    assert ss.is_stable(ctrl.eigenvalues, lin.norm_A)
+    # the bound is real: modes at about -50 s⁻¹ that no feedback moves stay in the spectrum
+    fixed, _ = _unmovable(lin.A, lin.B_tau, -60.0)
+    assert fixed.size and np.all(fixed.real < 0)
+    assert ctrl.spectral_abscissa() >= float(fixed.real.max()) - 1e-6 * abs(fixed.real.max())
+
+
+def test_an_unstable_mode_no_input_moves_is_named() -> None:
+    """Softer gripper contacts (×0.04) under gravity with the geometric terms: modes at +40 to
+    +53 s⁻¹ the actuator cannot move. No design exists; the error names them."""
+    gm, lin, a = _gripper(0.04)
+    with pytest.raises(SolverError, match=r"eigenvalue\(s\) .*40\.5.*cannot be moved"):
+        synthesize(lin, a, sizes=[c.rows for c in gm.contacts])

@@ -14,7 +14,7 @@ import scipy.linalg as sla
 
 from geograsp.errors import SolverError
 from geograsp.subspace.algebra import _balance
-from geograsp.subspace.invariants import _controllable_split
+from geograsp.subspace.invariants import _controllable_split, _unmovable
 from geograsp.subspace.placement import butterworth
 from geograsp.subspace.rank import (
     RTOL,
@@ -113,12 +113,18 @@ def lqr(
     def ok(Gb: Array) -> bool:
         return accept(Gb / d[None, :]) if accept is not None else _in_budget(Gb, ab0, nb)
 
-    def limit() -> tuple[float, str]:
-        # computed only once a margin fails (a reachable subspace: ~1 ms at n = 60)
+    def limit(margin: float) -> tuple[float, str]:
+        # computed only once a margin fails (a reachable subspace: ~1 ms at n = 60); where the
+        # Krylov split sees none, the PBH test at the modes right of -margin finds them
         cap, blocking = _margin_limit(ab0, bn)
+        note = ""
         if not blocking.size:
-            return float("inf"), ""
-        what = f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs"
+            blocking, dist = _unmovable(ab0, bn, -max(margin, STAB_RTOL * _norm2(ab0)))
+            if not blocking.size:
+                return float("inf"), ""
+            cap = float(-blocking.real.max())
+            note = f" (PBH distance {float(dist.max()):.1g} of ‖[A B]‖ or less)"
+        what = f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs{note}"
         if not cap > STAB_RTOL * _norm2(ab0):
             # no margin by the rank decision; a nearly unreachable mode may still be moved
             return float("inf"), what
@@ -129,7 +135,7 @@ def lqr(
         try:
             Gb, ev = solve(alpha)
         except SolverError as e:
-            cap, reach = limit()
+            cap, reach = limit(alpha)
             if alpha >= cap:
                 raise SolverError(f"lqr: margin {alpha:.3g} is out of reach: {reach}") from None
             raise SolverError(f"{e}; {reach}" if reach else str(e)) from None
@@ -142,7 +148,7 @@ def lqr(
             # a margin the pair cannot meet: clip the list at half the bound (closer, the
             # shifted Hamiltonian approaches the imaginary axis), so the largest margin the
             # pair can meet is tried, and say which eigenvalue blocks when none works
-            cap, reach = limit()
+            cap, reach = limit(min(span))
             alphas = sorted({min(a, cap / 2) for a in span}, reverse=True)
             try:
                 alpha, Gb, ev = _first_in_budget(solve, ok, alphas)
