@@ -165,3 +165,24 @@ def test_cli_squeeze_contract(capsys: pytest.CaptureFixture[str]) -> None:
     assert ex.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'hard'" in err[0] and "auto" in err[0]
+
+
+def test_a_grasp_with_nothing_to_squeeze_refuses_a_squeeze(tmp_path: Path) -> None:
+    """The paper's case with one soft-finger contact left: no internal force is reachable
+    (dim R_ti = 0). Asking for 1 N is one line naming --reference and what it can be (it was an
+    IndexError, exit 1); 0 and auto run."""
+    import yaml
+
+    from geograsp.errors import InputError
+    from geograsp.model import parse_scene
+    from geograsp.pipeline.run import run_scene
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"] = [{**data["contacts"][0], "model": "soft_finger"}]
+    gm = build_model(parse_scene(data, path))
+    with pytest.raises(InputError, match=r"--reference: got '1 N', expected 0 or auto"):
+        run_scene(gm, "decoupled", "linear", reference=1.0, duration=0.1)
+    for ref in (0.0, "auto"):
+        run = run_scene(gm, "decoupled", "nonlinear", reference=ref, duration=0.1)
+        assert run.simulation.y_ref.size == 0

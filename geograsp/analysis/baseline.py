@@ -77,6 +77,11 @@ def baseline(
         grid = [make(kp * 2.0**j) for j in range(-40, 5)]
         best = min(grid, key=lambda c: c.spectral_abscissa())
         if not ss.is_stable(best.eigenvalues, lin.norm_A):
-            raise SolverError("baseline: no integral gain keeps the force loop stable")
+            raise SolverError(
+                f"baseline: no integral gain k_i = k_p 2^j (j = -40 … 4, k_p = {kp:.4g}) "
+                f"makes its loop stable (best spectral abscissa "
+                f"{best.spectral_abscissa():.4g} s⁻¹): the paper's baseline cannot hold "
+                "this grasp; the decoupled controller (--controller decoupled) may"
+            )
         return best
     return make(ki)

@@ -140,8 +140,8 @@ def reference_direction(
         if np.linalg.norm(reach) > 1e-12 * np.linalg.norm(C, 2) * float(np.linalg.norm(y)):
             y = reach
     nrm = float(np.linalg.norm(y))
-    if nrm < 1e-12:
+    if nrm < 1e-12:  # no inward part (or no internal force at all: the empty direction)
         y = np.zeros(W.shape[1])
-        y[0] = 1.0
+        y[: min(1, y.size)] = 1.0
         return y
     return y / nrm

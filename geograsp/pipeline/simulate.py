@@ -100,6 +100,12 @@ def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
 
     if np.ndim(value):
         return np.asarray(ctrl.W.T @ np.asarray(value, dtype=float))
+    if not ctrl.W.shape[1] and float(value) != 0:
+        raise InputError(
+            "--reference",
+            f"{float(value):g} N",
+            "0 or auto: this grasp has no reachable internal force to squeeze (dim R_ti = 0)",
+        )
     return float(value) * reference_direction(ctrl.linear, ctrl.W, gm.inward())
 
 
