@@ -196,7 +196,9 @@ class Scene(_Strict):
         None, description="largest normal preload [N] (default 4 max(squeeze, ‖f_ext‖))"
     )
     point_tolerance: Positive = Field(
-        0.005, description="how far a given point may be from its link [m]"
+        0.005,
+        description="how far a given point may be from its link, and a nearest link from the "
+        "object [m]",
     )
     sensors: SensorSet | Sensors = Field(
         "full", description="the default sensor set of simulate (a name or {set, noise})"

@@ -842,3 +842,23 @@ def test_record_naming_a_directory_and_bad_ports_fail_first(tmp_path: Path) -> N
         timeout=20,
     )
     assert r.returncode == 2 and "a port from 1 to 65535" in r.stderr, r.stderr
+
+
+def test_a_nearest_contact_whose_link_does_not_touch_is_refused() -> None:
+    """``point: nearest`` on a link 5 cm from the object (the object moved away): one line
+    naming the contact, the gap and the tolerance. It was taken as touching and preloaded (a
+    fuzz run found it held); automatic contacts report such gaps and carry nothing."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/panda_soft_roll.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["object"]["pose"]["position"][2] += 0.05
+    with pytest.raises(
+        SceneError,
+        match=r"contacts\[\d\]\.point: got .nearest, with link .* m "
+        r"from the object., expected a link within point_tolerance = 0.005 m",
+    ):
+        build_model(parse_scene(data, path))
+    data = yaml.safe_load(path.read_text())
+    data["object"]["pose"]["position"][2] += 0.003  # within the tolerance: still a contact
+    build_model(parse_scene(data, path))

@@ -202,6 +202,13 @@ def build_model(scene: Scene) -> GraspModel:
                 key=lambda r: r[0],
             )
             dist, p, _, n = best
+            if dist > scene.point_tolerance:  # a gap: the link does not touch the object
+                raise SceneError(
+                    f"{fld}.point",
+                    f"nearest, with link '{c.link}' {dist:.4f} m from the object",
+                    f"a link within point_tolerance = {scene.point_tolerance} m of the object "
+                    "(touching it or pressed in)",
+                )
             if c.normal is None and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
                 raise SceneError(
                     f"{fld}.point",
