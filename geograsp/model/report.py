@@ -104,11 +104,17 @@ def format_model(gm: GraspModel) -> str:
         f"nv = {gm.nv}, d = {gm.d}, t = {gm.t}, {len(gm.contacts)} contacts"
         + (f", plane {gm.scene.plane}" if gm.scene.plane else ""),
     ]
+
+    def vec(v: Array, digits: int) -> str:  # fixed point, rounding-level entries as 0
+        return (
+            "[" + " ".join(f"{x + 0.0:{digits + 4}.{digits}f}" for x in np.round(v, digits)) + "]"
+        )
+
+    w = len(f"c{len(gm.contacts) - 1}:")
     for i, c in enumerate(gm.contacts):
         lines.append(
-            f"  c{i}: {c.link:<24} {c.model:<13} rows {c.rows}  point "
-            f"{np.array2string(c.point, precision=4)}  "
-            f"normal {np.array2string(c.rotation[:, 2], precision=3)}"
+            f"  {f'c{i}:':<{w}} {c.link:<24} {c.model:<13} rows {c.rows}  point "
+            f"{vec(c.point, 4)} m  normal {vec(c.rotation[:, 2], 3)}"
         )
     lines.append(
         f"  ‖J‖ = {np.linalg.norm(J := gm.J, 2):.4g}, rank J = {np.linalg.matrix_rank(J)}, "
