@@ -480,7 +480,7 @@ def test_planar_nearest_point_contact_lies_in_the_plane() -> None:
     np.testing.assert_array_equal(c.rotation[2], [0.0, 1.0, 0.0])  # y = world z, x, z in plane
     np.testing.assert_allclose(c.rotation.T @ c.rotation, np.eye(3), atol=1e-15)
     np.testing.assert_allclose(c.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-5)  # link1 → object
-    data["object"]["pose"]["position"] = [1.0, 2.0, 0.3]  # above link1: the normal is along z
+    data["object"]["pose"]["position"] = [1.0, 2.0, 0.202]  # 2 mm over link1: the normal along z
     with pytest.raises(SceneError, match=r"contacts\[0\]\.point: got .nearest, with a normal"):
         build_model(parse_scene(data, path))
 
