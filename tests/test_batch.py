@@ -400,9 +400,10 @@ def _closed_distance(data: dict, base: Path, joints: set[str]) -> float:
 
 
 def test_closing_rule_finds_the_touching_angle() -> None:
-    """Every closed joint ends at its open value, at its limit, or where its link is exactly
-    `penetration` inside the object, measured with coal's full query (witness points), an
-    independent path from the closing's own distance-only queries."""
+    """Every closed joint ends at its open value, at its limit, or where its link (or, when
+    that never touches, what it moves) is exactly `penetration` inside the object, measured
+    with coal's full query (witness points), an independent path from the closing's own
+    distance-only queries."""
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
     from geograsp.pipeline.batch import generate
@@ -427,6 +428,9 @@ def test_closing_rule_finds_the_touching_angle() -> None:
             if min(abs(theta - e) for e in ends) < 1e-9:
                 continue
             dist = _closed_distance(data, spec.base, {name})
+            if dist > -pen + 2e-6:  # its own link never touches: what it moves stops it
+                sub = {m.names[k] for k in m.subtrees[m.getJointId(name)]}
+                dist = _closed_distance(data, spec.base, sub)
             # Brent's xtol 1e-5 rad moves a phalanx point by at most ~1 µm
             assert abs(dist + pen) < 2e-6, (gid, name, dist)
             inside += 1
@@ -527,6 +531,29 @@ def test_spec_mistakes_every_grasp_shares_fail_before_the_batch(tmp_path: Path) 
     both = _allegro_spec(tmp_path, contacts=power)
     with pytest.raises(InputError, match=r"^contact_sets: .*expected one of them"):
         load_spec(both)
+
+
+def test_a_joint_whose_own_links_never_touch_closes_until_what_it_moves_does() -> None:
+    """The arm family's elbow (panda_joint4): its own body never reaches the cylinder, so it
+    closes until anything it moves (forearm, wrist, hand) is `penetration` inside; it used to
+    close to its limit, -3.07 rad, with the wrist 40-180 mm inside the object."""
+    from geograsp.model.robot import load_robot
+    from geograsp.model.scene import parse_scene
+    from geograsp.pipeline.batch import generate
+    from geograsp.pipeline.batch.generate import _close_joints
+
+    spec = load_spec(ARM)
+    assert spec.closing is not None
+    pen = spec.closing["penetration"]
+    for gid in range(4):
+        data, _ = generate(spec, gid)
+        theta = _close_joints(data, spec, spec.base)["panda_joint4"]
+        scene = parse_scene(data, spec.base)
+        m = load_robot(scene.robot.urdf, scene.robot.name, collision=True)._model
+        j = m.joints[m.getJointId("panda_joint4")]
+        assert m.lowerPositionLimit[j.idx_q] + 0.1 < theta < spec.closing["joints"]["panda_joint4"]
+        subtree = {m.names[k] for k in m.subtrees[m.getJointId("panda_joint4")]}
+        assert abs(_closed_distance(data, spec.base, subtree) + pen) < 2e-6, gid
 
 
 def test_closing_a_mimic_leader_moves_its_followers(tmp_path: Path) -> None:

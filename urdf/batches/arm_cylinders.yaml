@@ -1,5 +1,6 @@
 # A Panda embracing cylinders at varied poses and sizes: the cylinder is placed around the
-# embrace of panda_embrace.yaml, the elbow starts open and closes until the forearm touches it;
+# embrace of panda_embrace.yaml, the elbow starts open and closes until the arm it moves (the
+# forearm, wrist or hand) touches it;
 # contacts are found automatically from the arm's capsules (5 mm). Poses far from the embrace
 # leave too few contacts or none: such grasps are rows with status 'failed'.
 description: Panda whole-arm embraces of cylinders

@@ -63,6 +63,11 @@ def evaluate(
         lin = gm.linearize(geometric=plant == "nonlinear")
         times["model"] = time.perf_counter() - t0
         row["n_contacts"] = len(gm.contacts)
+        # how deep the robot's geometry reaches into the object at the grasp's pose (coal's
+        # distances of the contacts found from geometry): the model takes the pose as its
+        # equilibrium whatever the overlap, so a user can filter on it
+        found = [c.distance for c in gm.contacts if c.distance is not None]
+        row["penetration_max"] = max(0.0, -min(found)) if found else None
         stage = "analysis"
         t0 = time.perf_counter()
         sizes = [c.rows for c in gm.contacts]

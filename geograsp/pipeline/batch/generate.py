@@ -3,6 +3,7 @@ base scene, and the closing rule that closes joints until their links touch the 
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -89,7 +90,10 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     its open value and moves towards the base q0 value (and on, to the joint limit); Brent's
     method on ``distance + penetration = 0`` for the geometry carried by the joint. A mimic
     leader (when the scene honours mimic joints) carries its followers, ``q_f = k q + c``,
-    and their geometries count. Returns the angles, the followers' included."""
+    and their geometries count. A joint whose own links never touch closes until anything it
+    moves touches (its subtree: the Panda's elbow, whose forearm body never reaches the
+    cylinder, stopped at its limit with the wrist 40–180 mm inside the object). Returns the
+    angles, the followers' included."""
     import pinocchio as pin
     from scipy.optimize import brentq
 
@@ -148,6 +152,11 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
             return min(dist(g, oMi[jj] * M) for g, M, jj in geoms) + pen
 
         f0, f1 = f(start), f(far)
+        if f1 > 0 < f0:  # its own links never touch: anything it moves stops it
+            tops = [jid, *(m.getJointId(fn) for fn, _, _ in mine)]
+            geoms = [g for t in tops for jj in m.subtrees[t] for g in carried.get(jj, [])]
+            f = functools.partial(f, geoms=geoms)
+            f0, f1 = f(start), f(far)
         if f0 <= 0:  # already touching
             root = start
         elif f1 > 0:  # never touches: leave it fully closed
