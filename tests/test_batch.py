@@ -170,6 +170,13 @@ def test_resume_refuses_another_spec_and_extends_by_count(tmp_path: Path) -> Non
     _atomic_write_bytes(part.data, parts_dir(parts_out) / "part-000000000.arrow")
     with pytest.raises(InputError, match="another spec"):
         run_batch(load_spec(other), parts_out, quiet=True)
+    # the same spec with --simulate is another batch too: nonlinear designs on the model with
+    # geometric stiffness, so even the analysis columns differ
+    with pytest.raises(InputError, match=r"another spec or --simulate, \w+, not \w+\+simulate"):
+        run_batch(
+            load_spec(_allegro_spec(tmp_path, count=3)), out, simulate="nonlinear", quiet=True
+        )
+    assert out.read_bytes() == before
     # the closing joints close in the order given: another order is another batch
     import yaml
 

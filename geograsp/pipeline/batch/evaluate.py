@@ -199,7 +199,7 @@ class Part:
 def run_part(spec: BatchSpec, ids: list[int], simulate: bool | str, record_dir: str | None) -> Part:
     """:func:`run_chunk`, encoded as a :class:`Part` (the task every execution path runs)."""
     rows = run_chunk(spec, ids, simulate, record_dir)
-    table = _table(rows, spec.fingerprint)
+    table = _table(rows, spec.run_fingerprint(simulate))
     return Part(first_id=int(rows[0]["grasp_id"]), n_rows=len(rows), data=_ipc_bytes(table))
 
 

@@ -108,7 +108,7 @@ def run_batch(
     remove_stale_temporaries(parts_dir(out))
     n = len(spec) if limit is None else min(limit, len(spec))
     _check_generator(spec)
-    done = finished_ids(out, spec)
+    done = finished_ids(out, spec, simulate)
     todo = [i for i in range(n) if i not in done]
     rec = None
     if record_dir is not None:
@@ -138,7 +138,7 @@ def run_batch(
     finally:
         bar.close()
     elapsed = time.perf_counter() - t_start
-    all_rows = _assemble(out, spec.fingerprint)
+    all_rows = _assemble(out, spec.run_fingerprint(simulate))
     rate = len(todo) / elapsed if elapsed > 0 and todo else 0.0
     summary = summarize(all_rows, rate, evaluated=len(todo))
     if all_rows:

@@ -52,6 +52,14 @@ class BatchSpec:
         shares its robot keep it once in ``robot.rrd``; the others carry their own."""
         return not self.scenes
 
+    def run_fingerprint(self, simulate: bool | str = False) -> str:
+        """:attr:`fingerprint` with what a run adds to the rows: ``--simulate`` adds the plant's
+        columns and, for ``nonlinear``, designs on the model with geometric stiffness, which
+        changes analysis columns too (spectral abscissa, at times the route). Without it the
+        fingerprint is the spec's, so tables of earlier versions still resume."""
+        plant = "linear" if simulate is True else simulate or None
+        return self.fingerprint if plant is None else f"{self.fingerprint}+simulate:{plant}"
+
     @cached_property
     def fingerprint(self) -> str:
         """A hash of everything that decides the rows (16 hex digits): the scene files' bytes,

@@ -136,10 +136,13 @@ def parts_dir(out: Path) -> Path:
     return out.with_name(out.name + ".parts")
 
 
-def finished_ids(out: Path, spec: BatchSpec | None = None) -> set[int]:
+def finished_ids(
+    out: Path, spec: BatchSpec | None = None, simulate: bool | str = False
+) -> set[int]:
     """Grasp ids already in the table or in a committed part.
 
-    With ``spec``, each file is also checked to have been written for it (one read a file).
+    With ``spec``, each file is also checked to have been written for it and for the same
+    ``simulate`` (one read a file).
 
     Raises:
         InputError: naming ``--out``, when a file's recorded spec fingerprint (schema metadata
@@ -151,13 +154,15 @@ def finished_ids(out: Path, spec: BatchSpec | None = None) -> set[int]:
         table = _read_table(path)
         if spec is not None:
             found = (table.schema.metadata or {}).get(SPEC_KEY)
-            if found is not None and found.decode() != spec.fingerprint:
+            want = spec.run_fingerprint(simulate)
+            if found is not None and found.decode() != want:
                 raise InputError(
                     "--out",
                     str(out),
-                    f"a table of this spec to resume (it holds grasps of another spec, "
-                    f"{found.decode()}, not {spec.fingerprint}: seed, object, pose, closing, "
-                    "contacts or scenes differ); choose a new --out, or delete it and its .parts",
+                    f"a table of this spec and --simulate to resume (it holds grasps of "
+                    f"another spec or --simulate, {found.decode()}, not {want}: seed, object, "
+                    "pose, closing, contacts, scenes or --simulate differ); choose a new --out, "
+                    "or delete it and its .parts",
                 )
         done |= {int(i) for i in table.column("grasp_id").to_pylist()}
     return done
