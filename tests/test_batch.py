@@ -40,19 +40,33 @@ def test_deterministic_and_ordered(tmp_path: Path) -> None:
 
 
 def test_failing_grasps_are_rows_and_summary_counts(tmp_path: Path) -> None:
+    """A scene of the list that fails for its own reasons (a link the robot does not have) is
+    a row with status failed; a scene file that does not exist is the spec's mistake, refused
+    before any grasp runs (one line naming scenes[i], exit 2)."""
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(
+        (ROOT / "urdf/scenes/planar_squeeze.yaml")
+        .read_text()
+        .replace("../planar_squeeze.urdf", str(ROOT / "urdf/planar_squeeze.urdf"))
+        .replace("link: link2", "link: link9")
+    )
     spec_file = tmp_path / "bad.yaml"
     spec_file.write_text(
         textwrap.dedent(f"""
         scenes:
           - {ROOT / "urdf/scenes/planar_squeeze.yaml"}
-          - {tmp_path / "missing.yaml"}
+          - {broken}
           - {ROOT / "urdf/scenes/panda_embrace.yaml"}
     """)
     )
     rows, summary = run_batch(load_spec(spec_file), tmp_path / "r.parquet", quiet=True)
     status = [r["status"] for r in rows]
     assert status == ["ok", "failed", "ok"]
-    assert "expected an existing scene file" in rows[1]["error"]
+    assert "contacts[1].link: got 'link9'" in rows[1]["error"]
+    missing = tmp_path / "missing.yaml"
+    spec_file.write_text(spec_file.read_text().replace(str(broken), str(missing)))
+    with pytest.raises(InputError, match=r"scenes\[1\]: got .*missing.yaml'?, expected an exist"):
+        load_spec(spec_file)
     assert summary.total == 3 and summary.ok == 2 and summary.failed == 1
     table = pq.read_table(tmp_path / "r.parquet").to_pylist()
     again = summarize(table, 0.0)
