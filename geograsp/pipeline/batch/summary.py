@@ -129,8 +129,8 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
         ("e_uc_max", "max ‖e_uc‖ (simulated)"),
         ("grasp_margin_relative", "preload: smallest margin / μ f_n (≤ −1 at −1)"),
-        ("squeeze_margin_relative", "optimal squeeze: smallest margin / μ f_n"),
-        ("friction_margin_min_relative", "simulated: smallest margin / μ f_n"),
+        ("squeeze_margin_relative", "optimal squeeze: smallest margin / μ f_n (≤ −1 at −1)"),
+        ("friction_margin_min_relative", "simulated: smallest margin / μ f_n (≤ −1 at −1)"),
         ("outcome", "simulated outcome"),
     ]
     xlabels = {
