@@ -5,7 +5,8 @@ Decoupled controller (sections 6–8). A decoupling subspace :math:`\mathcal{S} 
 
 * ``theorem1``: H1 and H2 hold, :math:`\mathcal{S}` is the section-7 subspace;
 * ``vstar``: H2 fails but the V* test passes, :math:`\mathcal{S} = \mathcal{V}^*(A, B_\tau,
-  \ker E_{uc})` (K untouched);
+  \ker E_{uc})` (K untouched); also where H1 and H2 hold but the geometric stiffness of a
+  large preload leaves the section-7 subspace not controlled invariant (V* contains it);
 * ``repaired``: neither, and the caller allows the nearest H2-admissible stiffness; the
   section-7 construction then runs on the repaired model.
 
