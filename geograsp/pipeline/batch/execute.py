@@ -177,12 +177,30 @@ def _execute(
     # inherits them
     _warm()
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(
+    ex = ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
-    ) as ex:
-        futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
+    )
+    futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
+    given: set[Any] = set()
+    try:
         for f in cf_completed(futs):
+            given.add(f)
             yield f.result()
+    except KeyboardInterrupt:
+        # Ctrl-C: the chunks not started never start (the pool's exit waited for every queued
+        # chunk, 30 s and more, and then dropped them all); those that finished meanwhile are
+        # still handed over to be written, then the interrupt goes on
+        for f in futs:
+            f.cancel()
+        for f in futs:
+            if f not in given and f.done() and not f.cancelled() and f.exception() is None:
+                yield f.result()
+        ex.shutdown(wait=False, cancel_futures=True)
+        raise
+    except BaseException:
+        ex.shutdown(wait=False, cancel_futures=True)
+        raise
+    ex.shutdown(wait=True)
 
 
 def _die_with_parent(parent: int) -> None:

@@ -171,8 +171,10 @@ def load_spec(path: str | Path) -> BatchSpec:
             for i, x in enumerate(sc)
         )
         for i, sp in enumerate(paths):  # a device or FIFO is never a scene (nor read)
-            if not sp.is_file():  # a typo in a path is a mistake of the spec, not a grasp's
-                raise InputError(f"scenes[{i}]", str(sp), "an existing scene file (a regular file)")
+            if sp.exists() and not sp.is_file():
+                raise InputError(f"scenes[{i}]", str(sp), "a scene file (a regular file)")
+            if not sp.exists():  # a typo in a path is a mistake of the spec, not a grasp's
+                raise InputError(f"scenes[{i}]", str(sp), "an existing scene file")
         return BatchSpec(
             p.resolve(),
             paths,
