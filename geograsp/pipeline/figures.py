@@ -38,12 +38,13 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
         ref = float(np.linalg.norm(s.y_ref)) or 1.0
         along = s.y @ (s.y_ref / ref)
         ax.plot(s.time, along, lw=1.6, label="along the squeeze reference")
-        ax.plot(
-            s.time,
-            np.linalg.norm(s.y - np.outer(along, s.y_ref / ref), axis=1),
-            lw=1.2,
-            label="orthogonal to it",
-        )
+        if s.y.shape[1] > 1:  # with one reachable internal force there is no other direction
+            ax.plot(
+                s.time,
+                np.linalg.norm(s.y - np.outer(along, s.y_ref / ref), axis=1),
+                lw=1.2,
+                label="orthogonal to it",
+            )
         ax.axhline(ref, color="k", ls=":", lw=1, label=f"reference {ref:.3g} N")
         ax.set_title(f"{run.controller.kind} ({s.plant} plant): reachable internal force")
         ax.set_ylabel("e_ti [N]")
@@ -51,23 +52,26 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
         ax.grid(alpha=0.3)
         ax = axes[1, j]
         names = _object_axes(run.model.d)
-        for i in range(s.e_uc.shape[1]):
-            ax.plot(s.time, s.e_uc[:, i], lw=1.4, label=f"e_uc {names[i]}")
+        for i in range(s.e_uc.shape[1]):  # styles apart: components can coincide (y and θ
+            # on the paper's case, Γ_uc ∝ (−2, 1, 1))
+            style = ("-", "-.", ":")[i % 3]
+            ax.plot(s.time, s.e_uc[:, i], style, lw=1.8 - 0.3 * i, label=f"e_uc {names[i]}")
         ax.plot(s.time, s.e_uc_norm, "k--", lw=1, label="‖e_uc‖")
         ax.set_title("coordinated rigid-body object displacement e_uc")
-        ax.set_xlabel("time [s]")
+        if not observed:
+            ax.set_xlabel("time [s]")
         ax.set_ylabel("e_uc [m, rad]")
         if float(np.max(s.e_uc_norm, initial=0.0)) < E_UC_ZERO:
-            ax.text(
-                0.5,
-                0.62,
+            ax.text(  # low left, clear of the legend in the upper right
+                0.03,
+                0.1,
                 f"numerically zero: max ‖e_uc‖ = {float(np.max(s.e_uc_norm, initial=0.0)):.1e}"
                 f" < {E_UC_ZERO:g}",
                 transform=ax.transAxes,
-                ha="center",
-                va="center",
+                ha="left",
+                va="bottom",
             )
-        ax.legend(loc="best")
+        ax.legend(loc="upper center", ncol=4, fontsize="small")  # in the band kept free below
         ax.grid(alpha=0.3)
         if observed:
             ax = axes[2, j]
@@ -81,8 +85,12 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
     # one scale for the e_uc panels, so round-off does not look like motion beside a drift
     lo = min(a.get_ylim()[0] for a in axes[1])
     hi = max(a.get_ylim()[1] for a in axes[1])
-    for a in axes[1]:
-        a.set_ylim(lo, hi)
+    for a, run in zip(axes[1], runs, strict=True):
+        a.set_ylim(lo, hi + 0.25 * (hi - lo))  # a free band at the top for the legend
+        peak = float(np.max(run.simulation.e_uc_norm, initial=0.0))
+        if E_UC_ZERO <= peak < 0.02 * (hi - lo):  # flat at this scale, but not round-off
+            a.text(0.03, 0.1, f"max ‖e_uc‖ = {peak:.1e} (flat at this shared scale)",
+                   transform=a.transAxes, ha="left", va="bottom")  # fmt: skip
     fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
