@@ -39,8 +39,9 @@ def camera(points: Array) -> Camera:
 
 
 def time_window(runs: Sequence[Run]) -> float | None:
-    """The end [s] of the plots' default window: 1.5 × the slowest settling time (the run's
-    end if one never settled, its stop if it diverged), None if that is the whole run."""
+    """The end [s] of the plots' default window: 1.5 × the slowest settling time, at least a
+    tenth of the run (the run's end if one never settled, its stop if it diverged), None if
+    that is the whole run."""
     ends = []
     for r in runs:
         m, T = r.simulation.metrics, float(r.simulation.time[-1])
