@@ -146,7 +146,11 @@ def blueprint(
             rrb.Tabs(*docs[:1], *(_run_tab(n, keys.get(n, ()), w) for n in runs), *docs[1:]),
             row_shares=[2, 2, 2, 5],
         )
+    # the viewer's side panels start collapsed (a click opens them): on a laptop screen they
+    # left the plots so little room that their y axes showed one tick
     return rrb.Blueprint(
-        rrb.Horizontal(scene3d, right, column_shares=[3, 2]),
+        rrb.Horizontal(scene3d, right, column_shares=[3, 2] if not runs else [1, 1]),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed"),
     )
