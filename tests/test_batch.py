@@ -401,7 +401,8 @@ def _closed_distance(data: dict, base: Path, joints: set[str]) -> float:
     closing rule's distance-only queries."""
     import pinocchio as pin
 
-    from geograsp.model.geometry import _distance, _geom_placement, _set_q0, object_geometry
+    from geograsp.model.coal_distance import _distance
+    from geograsp.model.geometry import _geom_placement, _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
 

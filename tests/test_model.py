@@ -215,7 +215,8 @@ def test_auto_contact_distance_gradient() -> None:
 
 
 def _check_gradient(gm: GraspModel, c: object, cm: object, og: object, oMo: object) -> None:
-    from geograsp.model.geometry import _distance, _geom_placement
+    from geograsp.model.coal_distance import _distance
+    from geograsp.model.geometry import _geom_placement
 
     m = gm.robot.model
     d = m.createData()
@@ -250,9 +251,8 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
     frame_from_normal(s) are rotations with z along the normal (y world z in a plane)."""
     import scipy.linalg as sla
 
+    from geograsp.model.coal_distance import DistanceQuery, _distance
     from geograsp.model.geometry import (
-        DistanceQuery,
-        _distance,
         _geom_placement,
         block_diag,
         frame_from_normal,

@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import SceneError
-from geograsp.model.geometry import DistanceQuery, _link_frame, frames_from_normals
+from geograsp.model.coal_distance import DistanceQuery
+from geograsp.model.geometry import _link_frame, frames_from_normals
 from geograsp.model.robot import Robot
 from geograsp.model.scene_types import AutoContacts
 

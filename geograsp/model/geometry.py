@@ -1,10 +1,9 @@
 """Geometry and contact frames: world constants, contact frames from normals, the row directions of
-the contact models, the object as a coal shape and signed distances between collision
-geometries."""
+the contact models and the object as a coal shape (signed distances between collision
+geometries: :mod:`geograsp.model.coal_distance`)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -12,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import SceneError
+from geograsp.model.coal_distance import DistanceQuery
 from geograsp.model.robot import Robot
 from geograsp.model.scene import Scene
 
@@ -265,111 +265,6 @@ def _point_distance(shape: Any, M: Any, p: Array) -> float:
             np.asarray(p).tolist(),
             "a point coal can measure against its link (non-finite distance)",
         ) from None
-
-
-def _requests() -> list[Any]:
-    """Coal distance requests: tolerances 1e-8 (accurate gradients, Pinocchio notes), then the
-    default 1e-6 for the retry when the EPA fails on a deep penetration."""
-    import coal
-
-    out = []
-    for tol in (1e-8, 1e-6):
-        req = coal.DistanceRequest()
-        req.gjk_tolerance = tol
-        req.epa_tolerance = tol
-        out.append(req)
-    return out
-
-
-def _witness(res: Any) -> tuple[float, Array, Array, Array] | None:
-    """Distance, witness points and normal of a coal result, or None when not finite (coal's
-    EPA can return −1.8e308 with infinite points). The normal comes from the points when coal
-    gives none (``p2 − p1 = d n``, coal's convention)."""
-    d = float(res.min_distance)
-    W = np.array((res.getNearestPoint1(), res.getNearestPoint2(), res.normal))
-    if not (abs(d) < 1e3 and np.isfinite(W[:2]).all()):
-        return None
-    p1, p2, n = W
-    if not np.isfinite(n).all() and abs(d) > 1e-12:
-        n = (p2 - p1) / d
-    return d, p1, p2, n
-
-
-def _no_distance(d: float) -> SceneError:
-    return SceneError(
-        "contacts",
-        f"a coal distance query returning {d:.3g}",
-        "a finite distance (the geometries interpenetrate too deeply?)",
-    )
-
-
-class DistanceQuery:
-    """Signed distances [m] from robot geometries to one fixed shape, for many placements.
-
-    Only the distance is read (no witness points), and coal's request/result objects are made
-    once: about 2 µs a query against 15 µs through :func:`_distance`. The 1e-8 tolerances
-    are retried at 1e-6 when coal's EPA fails (a non-finite result), as in :func:`_distance`.
-    """
-
-    def __init__(self, shape: Any, M: Any) -> None:
-        import coal
-
-        self.shape = shape
-        self.T = coal.Transform3s(M.rotation, M.translation)
-        self.requests = _requests()
-        self.result = coal.DistanceResult()
-        self._distance = coal.distance
-
-    def __call__(self, geometry: Any, M: Any) -> float:
-        """Signed distance from ``geometry`` placed at the SE3 ``M`` (world) to the shape.
-
-        Raises:
-            SceneError: coal could not compute the distance (non-finite result).
-        """
-        d = math.inf
-        for req in self.requests:
-            self.result.clear()
-            # coal takes a Pinocchio SE3 as its transform (one conversion less a query)
-            d = float(self._distance(geometry, M, self.shape, self.T, req, self.result))
-            if abs(d) < 1e3:
-                return d
-        raise _no_distance(d)
-
-    def witness(self) -> tuple[Array, Array, Array]:
-        """Of the last query: the nearest points (on the geometry, on the shape; world) [m] and
-        the unit normal from the first towards the second (coal's convention), as
-        :func:`_distance` returns them (the normal from the points when coal gives none)."""
-        w = _witness(self.result)
-        if w is None:
-            raise SceneError(
-                "contacts", "a coal distance query without witness points", "finite points"
-            )
-        return w[1], w[2], w[3]
-
-
-def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array, Array, Array]:
-    """Signed distance, witness points (on shape 1, on shape 2) and normal (1 → 2) from coal.
-
-    Tolerances 1e-8 give accurate gradients (Pinocchio notes); on deep penetrations coal's
-    EPA can fail and return −1.8e308 with infinite points, so such a result is retried at the
-    default 1e-6, and a result still not finite raises.
-
-    Raises:
-        SceneError: coal could not compute the distance (non-finite result).
-    """
-    import coal
-
-    T1 = coal.Transform3s(M1.rotation, M1.translation)
-    T2 = coal.Transform3s(M2.rotation, M2.translation)
-    d = math.inf
-    for req in _requests():
-        res = coal.DistanceResult()
-        coal.distance(shape1, T1, shape2, T2, req, res)
-        w = _witness(res)
-        if w is not None:
-            return w
-        d = float(res.min_distance)
-    raise _no_distance(d)
 
 
 def spatial_inertia(mass: float, com: Array, I_c: Array) -> Array:

@@ -28,6 +28,7 @@ from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError
 from geograsp.model.actuation import Actuation, coupled_inertia, follow, robot_actuation
 from geograsp.model.auto import Gap, automatic_contacts
+from geograsp.model.coal_distance import _distance
 from geograsp.model.cones import Cones
 from geograsp.model.geometry import (
     _SPATIAL_ROWS,
@@ -35,7 +36,6 @@ from geograsp.model.geometry import (
     PLANAR_DOFS,
     Contact,
     _cross,
-    _distance,
     _geom_placement,
     _link_frame,
     _link_geoms,

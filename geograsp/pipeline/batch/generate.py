@@ -97,7 +97,8 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     import pinocchio as pin
     from scipy.optimize import brentq
 
-    from geograsp.model.geometry import DistanceQuery, _set_q0, object_geometry
+    from geograsp.model.coal_distance import DistanceQuery
+    from geograsp.model.geometry import _set_q0, object_geometry
     from geograsp.model.robot import load_robot
     from geograsp.model.scene import parse_scene
 
