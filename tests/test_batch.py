@@ -625,3 +625,17 @@ def test_closing_a_mimic_leader_moves_its_followers(tmp_path: Path) -> None:
         InputError, match=r"closing.joints: got 'right_proximal'.*follows left_proximal"
     ):
         run_batch(load_spec(f), tmp_path / "o.parquet", quiet=True)
+
+
+def test_a_mistake_in_a_contact_set_is_named_as_the_spec_names_it(tmp_path: Path) -> None:
+    """A misspelt contact model in either of the Allegro family's contact sets is one line
+    naming `contact_sets[k]…` (the first grasp carries one of the sets, whose mistake was
+    named `contacts.auto.model`, a key the spec does not have), before any grasp runs."""
+    import yaml
+
+    for k in (0, 1):
+        sets = yaml.safe_load(ALLEGRO.read_text())["contact_sets"]
+        sets[k]["auto"]["model"] = "hard_fingr"
+        bad = load_spec(_allegro_spec(tmp_path, contact_sets=sets))
+        with pytest.raises(InputError, match=rf"^contact_sets\[{k}\]\.auto\.model: got 'hard_fin"):
+            run_batch(bad, tmp_path / f"o{k}.parquet", quiet=True)

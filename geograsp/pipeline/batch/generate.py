@@ -202,13 +202,15 @@ def _check_generator(spec: BatchSpec) -> None:
     if spec.scenes:
         return
     data, _ = generate(spec, 0)
-    scene = parse_scene(data, spec.base)
-    for i, contacts in enumerate(spec.contact_sets):  # each alternative parses
+    # each alternative first (grasp 0 carries one of them: its mistake would be named
+    # `contacts…`, a key the spec does not have)
+    for i, contacts in enumerate(spec.contact_sets):
         try:
             parse_scene({**data, "contacts": contacts}, spec.base)
         except InputError as e:  # the scene's field, named as the spec's
             fld = e.field.removeprefix("contacts")
             raise InputError(f"contact_sets[{i}]{fld}", e.value, e.expected) from None
+    scene = parse_scene(data, spec.base)
     robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
     _check_closing_joints(
         (spec.closing or {}).get("joints", {}), robot.joint_names, _mimic_followers(robot, scene)
