@@ -217,6 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="?",
         const="linear",
         default=None,
+        choices=["linear", "nonlinear"],  # a spec path after it is then named, not swallowed
         metavar="PLANT",
         help="simulate each grasp's 2 s unit squeeze on PLANT: linear (default) | nonlinear",
     )
