@@ -639,3 +639,17 @@ def test_a_mistake_in_a_contact_set_is_named_as_the_spec_names_it(tmp_path: Path
         bad = load_spec(_allegro_spec(tmp_path, contact_sets=sets))
         with pytest.raises(InputError, match=rf"^contact_sets\[{k}\]\.auto\.model: got 'hard_fin"):
             run_batch(bad, tmp_path / f"o{k}.parquet", quiet=True)
+
+
+def test_stage_means_are_those_of_the_grasps_this_run_evaluated(tmp_path: Path) -> None:
+    """A resumed run's per-stage means count only the grasps it evaluated: earlier rows kept
+    their own times (a simulated resume of a 42-row table read 'simulation 24 ms' for two
+    grasps of about 500 ms each)."""
+    rows = [{"grasp_id": i, "status": "ok", "t_simulation": 0.0} for i in range(40)]
+    rows += [{"grasp_id": i, "status": "ok", "t_simulation": 0.5} for i in (40, 41)]
+    assert summarize(rows, 1.0).stage_means["simulation"] == pytest.approx(1.0 / 42)
+    s = summarize(rows, 1.0, evaluated=2, this_run={40, 41})
+    assert s.stage_means["simulation"] == pytest.approx(0.5)
+    assert summarize(rows, 1.0, evaluated=0, this_run=set()).stage_means["simulation"] == (
+        pytest.approx(1.0 / 42)
+    )

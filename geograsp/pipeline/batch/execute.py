@@ -140,7 +140,7 @@ def run_batch(
     elapsed = time.perf_counter() - t_start
     all_rows = _assemble(out, spec.run_fingerprint(simulate))
     rate = len(todo) / elapsed if elapsed > 0 and todo else 0.0
-    summary = summarize(all_rows, rate, evaluated=len(todo))
+    summary = summarize(all_rows, rate, evaluated=len(todo), this_run=set(todo))
     if all_rows:
         histograms(all_rows, out.with_suffix(".png"))
     return all_rows, summary

@@ -74,16 +74,25 @@ def failure_cause(error: str) -> str:
     return head[:120]
 
 
-def summarize(rows: list[dict[str, Any]], rate: float, evaluated: int | None = None) -> Summary:
-    """Counts of defective grasps, H2 failures, repairs and failures by cause."""
+def summarize(
+    rows: list[dict[str, Any]],
+    rate: float,
+    evaluated: int | None = None,
+    this_run: set[int] | None = None,
+) -> Summary:
+    """Counts of defective grasps, H2 failures, repairs and failures by cause; the per-stage
+    mean times over the grasps of ``this_run`` (ids) when given and any of them is in
+    ``rows`` (a resumed run's earlier rows kept their own, perhaps other, stages), else over
+    all rows."""
     ok = [r for r in rows if r.get("status") == "ok"]
     causes: dict[str, int] = {}
     for r in rows:
         if r.get("status") == "failed":
             c = failure_cause(str(r.get("error")))
             causes[c] = causes.get(c, 0) + 1
+    timed = [r for r in rows if this_run is None or r.get("grasp_id") in this_run] or rows
     means = {
-        s: float(np.mean([r.get(f"t_{s}") or 0.0 for r in rows])) if rows else 0.0 for s in STAGES
+        s: float(np.mean([r.get(f"t_{s}") or 0.0 for r in timed])) if timed else 0.0 for s in STAGES
     }
     return Summary(
         total=len(rows),
