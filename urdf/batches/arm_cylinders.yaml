@@ -1,8 +1,9 @@
 # A Panda embracing cylinders at varied poses and sizes: the cylinder is placed around the
 # embrace of panda_embrace.yaml, the elbow starts open and closes until the arm it moves (the
 # forearm, wrist or hand) touches it;
-# contacts are found automatically from the arm's capsules (5 mm). Poses far from the embrace
-# leave too few contacts or none: such grasps are rows with status 'failed'.
+# contacts are found automatically from the arm's capsules (5 mm). Grasps the decoupled
+# controller cannot serve (H1 and H2 fail and V*'s fixed modes are unstable: 40 of the 200 on
+# 2026-12-21), or with too few contacts, are rows with status 'failed'.
 description: Panda whole-arm embraces of cylinders
 base: ../scenes/panda_embrace.yaml
 count: 200
