@@ -71,14 +71,20 @@ def _requests() -> list[Any]:
     return out
 
 
-def _witness(res: Any, deepest: float = math.inf) -> tuple[float, Array, Array, Array] | None:
-    """Distance, witness points and normal of a coal result, or None when not finite (coal's
-    EPA can return −1.8e308 with infinite points) or deeper than ``deepest`` [m] (a failed
-    EPA's finite answer). The normal comes from the points when coal gives none
-    (``p2 − p1 = d n``, coal's convention)."""
+def _possible(d: float, bound: float) -> bool:
+    """Whether coal's distance ``d`` [m] is an answer: finite (not a failed EPA's ±1.8e308)
+    and no deeper than ``bound`` (:func:`deepest`)."""
+    return abs(d) < 1e3 and d > -bound
+
+
+def _witness(res: Any, bound: float = math.inf) -> tuple[float, Array, Array, Array] | None:
+    """Distance, witness points and normal of a coal result, or None when it is no answer
+    (:func:`_possible` with ``bound`` [m]; coal's EPA can also leave infinite points). The
+    normal comes from the points when coal gives none (``p2 − p1 = d n``, coal's
+    convention)."""
     d = float(res.min_distance)
     W = np.array((res.getNearestPoint1(), res.getNearestPoint2(), res.normal))
-    if not (abs(d) < 1e3 and d > -deepest and np.isfinite(W[:2]).all()):
+    if not (_possible(d, bound) and np.isfinite(W[:2]).all()):
         return None
     p1, p2, n = W
     if not np.isfinite(n).all() and abs(d) > 1e-12:
@@ -125,11 +131,12 @@ class DistanceQuery:
             self.result.clear()
             # coal takes a Pinocchio SE3 as its transform (one conversion less a query)
             d = float(self._distance(geometry, M, self.shape, self.T, req, self.result))
-            if 0 <= d < 1e3 or -self._bound(geometry) < d < 0:
+            # the bound (a dictionary lookup) only for a penetration: most queries are gaps
+            if 0 <= d < 1e3 or (d < 0 and _possible(d, self._bound(geometry))):
                 return d
         self.result.clear()
         d = float(self._distance(self.shape, self.T, geometry, M, self.requests[-1], self.result))
-        if abs(d) < 1e3 and d > -self._bound(geometry):
+        if _possible(d, self._bound(geometry)):
             return d
         raise _no_distance(d)
 
@@ -168,8 +175,9 @@ def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array,
     T1 = coal.Transform3s(M1.rotation, M1.translation)
     T2 = coal.Transform3s(M2.rotation, M2.translation)
     bound = deepest(widths(shape1), widths(shape2))
+    requests = _requests()
     d = math.inf
-    for req in _requests():
+    for req in requests:
         res = coal.DistanceResult()
         coal.distance(shape1, T1, shape2, T2, req, res)
         w = _witness(res, bound)
@@ -177,7 +185,7 @@ def _distance(shape1: Any, M1: Any, shape2: Any, M2: Any) -> tuple[float, Array,
             return w
         d = float(res.min_distance)
     res = coal.DistanceResult()
-    coal.distance(shape2, T2, shape1, T1, _requests()[-1], res)
+    coal.distance(shape2, T2, shape1, T1, requests[-1], res)
     w = _witness(res, bound)
     if w is not None:
         return w[0], w[2], w[1], -w[3]
