@@ -182,10 +182,12 @@ def _execute(
     )
     futs = [ex.submit(run_part, spec, c, simulate, rec) for c in chunks]
     given: set[Any] = set()
+    completed = False
     try:
         for f in cf_completed(futs):
             given.add(f)
             yield f.result()
+        completed = True
     except KeyboardInterrupt:
         # Ctrl-C: the chunks not started never start (the pool's exit waited for every queued
         # chunk, 30 s and more, and then dropped them all); those that finished meanwhile are
@@ -195,12 +197,9 @@ def _execute(
         for f in futs:
             if f not in given and f.done() and not f.cancelled() and f.exception() is None:
                 yield f.result()
-        ex.shutdown(wait=False, cancel_futures=True)
         raise
-    except BaseException:
-        ex.shutdown(wait=False, cancel_futures=True)
-        raise
-    ex.shutdown(wait=True)
+    finally:  # on any stop short of the end (an error, a consumer gone): no waiting
+        ex.shutdown(wait=completed, cancel_futures=not completed)
 
 
 def _die_with_parent(parent: int) -> None:
