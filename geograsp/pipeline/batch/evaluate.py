@@ -15,7 +15,7 @@ import numpy as np
 from geograsp._text import finite_or_none
 from geograsp.errors import GeograspError
 from geograsp.pipeline.batch.generate import _close_joints, generate
-from geograsp.pipeline.batch.spec import BatchSpec
+from geograsp.pipeline.batch.spec import BatchSpec, simulated_plant
 from geograsp.pipeline.batch.store import _ipc_bytes, _table
 
 Array = np.ndarray
@@ -59,7 +59,7 @@ def evaluate(
             row.update(drawn)
             scene = parse_scene(data, spec.base)
         gm = build_model(scene)
-        plant = "linear" if simulate is True else simulate or None
+        plant = simulated_plant(simulate)
         lin = gm.linearize(geometric=plant == "nonlinear")
         times["model"] = time.perf_counter() - t0
         row["n_contacts"] = len(gm.contacts)

@@ -24,6 +24,12 @@ MAX_SPEC_BYTES = 1 << 20
 MAX_COUNT = 10_000_000
 
 
+def simulated_plant(simulate: bool | str) -> str | None:
+    """The plant a batch's ``simulate`` names: ``True`` is ``linear``, a name itself, and
+    ``False`` or ``None`` none."""
+    return "linear" if simulate is True else simulate or None
+
+
 @dataclass(frozen=True)
 class BatchSpec:
     """A validated batch spec: scene files, or a generator (base scene and sampling rules)."""
@@ -57,7 +63,7 @@ class BatchSpec:
         columns and, for ``nonlinear``, designs on the model with geometric stiffness, which
         changes analysis columns too (spectral abscissa, at times the route). Without it the
         fingerprint is the spec's, so tables of earlier versions still resume."""
-        plant = "linear" if simulate is True else simulate or None
+        plant = simulated_plant(simulate)
         return self.fingerprint if plant is None else f"{self.fingerprint}+simulate:{plant}"
 
     @cached_property
