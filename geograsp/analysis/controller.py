@@ -11,6 +11,7 @@ from geograsp import subspace as ss
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.forces import internal_force_projector
 from geograsp.analysis.linear import LinearModel
+from geograsp.errors import InputError
 
 Array = np.ndarray
 
@@ -67,6 +68,23 @@ class Controller:
         if self.invariance_residual is not None:
             ok = ok and self.invariance_residual <= rtol
         return bool(ok)
+
+
+def check_stable_poles(p: Array, fld: str, what: str = "a stable closed loop") -> None:
+    """Refuse eigenvalues a stable loop cannot have (``Re λ ≥ 0``): placing them would give a
+    loop that runs away (or an estimate that never converges), never what a user asks for.
+    Shared by the controller's and the observer's pole lists.
+
+    Raises:
+        InputError: naming ``fld``, the first offending eigenvalues and ``what`` they are for.
+    """
+    bad = p[~(p.real < 0)]
+    if bad.size:
+        raise InputError(
+            fld,
+            ss.format_eigs(bad[:3]) + (", …" if bad.size > 3 else ""),
+            f"eigenvalues with negative real parts [1/s] ({what})",
+        )
 
 
 def augmented_loop(A: Array, B: Array, F: Array, K_z: Array, T: Array) -> tuple[Array, Array]:

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from geograsp import subspace as ss
-from geograsp.analysis.controller import Controller
+from geograsp.analysis.controller import Controller, check_stable_poles
 from geograsp.analysis.forces import internal_force_projector
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.sensors import Detectability, Sensors, detectability
@@ -126,9 +126,7 @@ def design_observer(
         qd = np.r_[np.zeros(m), acc / D[m:]]  # accelerations enter the velocity rows
         est = ss.kalman(dc.A, Ch, np.diag(qd**2), np.eye(Ch.shape[0]))
     else:
-        from geograsp.analysis.synthesis import _check_stable_poles
-
-        _check_stable_poles(
+        check_stable_poles(
             np.asarray(poles, dtype=complex).ravel(), "observer poles", "a converging estimate"
         )
         est = ss.observer_place(dc.A, Ch, poles)

@@ -47,6 +47,7 @@ from geograsp.analysis.controller import (
     _sorted,
     _tracked_basis,
     augmented_loop,
+    check_stable_poles,
     invariance_residual,
     reference_direction,
 )
@@ -98,20 +99,8 @@ def _split_poles(
             f"{n_inner + n_outer}: {n_inner} for the internal-force loop on R_S "
             f"(with its integrators) then {n_outer} for X/S",
         )
-    _check_stable_poles(p, "poles")
+    check_stable_poles(p, "poles")
     return p[:n_inner], p[n_inner:]
-
-
-def _check_stable_poles(p: Array, fld: str, what: str = "a stable closed loop") -> None:
-    """Refuse eigenvalues a stable loop cannot have (``Re λ ≥ 0``): placing them would give a
-    loop that runs away (or an estimate that never converges), never what a user asks for."""
-    bad = p[~(p.real < 0)]
-    if bad.size:
-        raise InputError(
-            fld,
-            ss.format_eigs(bad[:3]) + (", …" if bad.size > 3 else ""),
-            f"eigenvalues with negative real parts [1/s] ({what})",
-        )
 
 
 MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)

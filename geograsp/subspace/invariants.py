@@ -213,12 +213,13 @@ def _controllable_split(
 
 def _unmovable(a: Array, b: Array, below: float, rtol: float = 1e-7) -> tuple[Array, Array]:
     """Eigenvalues ``λ`` of ``a`` with ``Re λ ≥ below`` that no input moves to ``rtol``: the PBH
-    distance ``σ_min([a − λI, b]) / ‖[a b]‖₂ ≤ rtol``, and those distances. For an error message
-    where the Krylov rank decision of :func:`_controllable_split` saw the whole space as
-    reachable: with one input the later Krylov directions shrink like the powers of ``a``, so a
-    mode unreachable to round-off and one reachable only through a 1e8 gain look alike there,
-    while the PBH test at the mode itself separates them (the adaptive gripper on soft
-    contacts: two modes at +40.5 s⁻¹ with distances 1e-15)."""
+    distance ``σ_min([a − λI, b]) / ‖[a b]‖₂ ≤ rtol``, and those distances. The LQR margin
+    search bounds its margin by them, and names them, where the Krylov rank decision of
+    :func:`_controllable_split` saw the whole space as reachable: with one input the later
+    Krylov directions shrink like the powers of ``a``, so a mode unreachable to round-off and
+    one reachable only through a 1e8 gain look alike there, while the PBH test at the mode
+    itself separates them (the adaptive gripper on soft contacts: two modes at +40.5 s⁻¹ with
+    distances 1e-15)."""
     ev = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
     scale = _norm2(np.hstack([a, b])) or 1.0
     lam, dist = [], []
