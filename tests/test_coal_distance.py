@@ -58,6 +58,10 @@ def test_an_impossible_depth_is_retried() -> None:
     q._distance = lambda *a: -0.237
     with pytest.raises(Exception, match="a finite distance"):
         q(link, pin.SE3.Identity())
+    # a geometry of unknown width (no bound): a failed EPA's -1.79e308 is still no answer
+    unknown = object()
+    q._distance = lambda g1, *a: -0.01 if g1 is obj else -1.79e308  # coal: about -DBL_MAX
+    assert q(unknown, pin.SE3.Identity()) == -0.01
 
 
 def test_no_arm_family_contact_is_deeper_than_its_shapes_allow() -> None:
