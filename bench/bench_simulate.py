@@ -32,6 +32,7 @@ def main() -> None:
     ):
         gm = build_model(load_scene(ROOT / "urdf" / "scenes" / f"{name}.yaml"))
         run_scene(gm, "decoupled", "linear", duration=0.1)  # warm caches
+        run_scene(gm, "decoupled", "nonlinear", duration=0.01)  # and the compiled kernels
         lin = gm.linearize(geometric=True)
         a = analyze(lin, [c.rows for c in gm.contacts], repair=False)
         t0 = time.perf_counter()

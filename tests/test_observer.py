@@ -16,7 +16,7 @@ from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.observer import design_observer, observer_loop, with_controller
 from geograsp.analysis.sensors import SENSOR_SETS, NoiseLevels, detectability, sensor_model
 from geograsp.analysis.synthesis import synthesize
-from geograsp.errors import SolverError
+from geograsp.errors import InputError, SolverError
 from geograsp.model import build_model, load_scene
 from geograsp.model.keys import SCENE_KEYS
 from geograsp.pipeline.casestudy import paper_linear_model
@@ -160,6 +160,29 @@ def test_kalman_and_luenberger_error_dynamics_have_the_reported_eigenvalues() ->
     assert lu.kind == "luenberger"
     with pytest.raises(Exception, match="observer poles"):
         design_observer(lin, se, poles=poles[:3])
+
+
+def test_kalman_takes_diagonal_densities_as_vectors() -> None:
+    """Vectors Q and R are the diagonal matrices: the same gain and the same filter Riccati
+    solution, whose residual ``AP + PAᵀ − PCᵀR⁻¹CP + Q`` is round-off (computed here); bad vectors
+    are one InputError naming the field."""
+    rng = np.random.default_rng(7)
+    n, p = 6, 3
+    A = rng.normal(size=(n, n)) - 3.0 * np.eye(n)
+    C = rng.normal(size=(p, n))
+    q = rng.uniform(0.1, 2.0, n)
+    r = rng.uniform(0.5, 3.0, p)
+    dense = ss.kalman(A, C, np.diag(q), np.diag(r))
+    vec = ss.kalman(A, C, q, r)
+    assert np.allclose(vec.L, dense.L, rtol=1e-10, atol=1e-12)
+    P = vec.P
+    assert P is not None
+    res = A @ P + P @ A.T - P @ C.T @ np.diag(1 / r) @ C @ P + np.diag(q)
+    assert np.abs(res).max() < 1e-9 * max(1.0, np.abs(P).max() * np.abs(A).max())
+    with pytest.raises(InputError, match=r"^R\[2\]: got 0.0, expected 3 finite entries > 0"):
+        ss.kalman(A, C, q, np.r_[r[:-1], 0.0])
+    with pytest.raises(InputError, match=r"^Q: got 'a vector of 5 entries', expected 6 finite"):
+        ss.kalman(A, C, q[:-1], r)
 
 
 def test_separation_principle() -> None:

@@ -124,7 +124,7 @@ def design_observer(
         ]
         m = lin.nv + lin.d
         qd = np.r_[np.zeros(m), acc / D[m:]]  # accelerations enter the velocity rows
-        est = ss.kalman(dc.A, Ch, np.diag(qd**2), np.eye(Ch.shape[0]))
+        est = ss.kalman(dc.A, Ch, qd**2, np.ones(Ch.shape[0]))  # diagonal densities
     else:
         check_stable_poles(
             np.asarray(poles, dtype=complex).ravel(), "observer poles", "a converging estimate"

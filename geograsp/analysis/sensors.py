@@ -232,9 +232,13 @@ def detectability(lin: LinearModel, sensors: Sensors) -> Detectability:
         )  # fmt: skip
     Ch = (sensors.C / sensors.sigma[:, None]) * dc.D[None, :]
     obs = ss.observability(dc.A, Ch)
+    if obs.dim == 0:  # observable: nothing unseen, nothing to check
+        return Detectability(
+            sensors.name, sensors.outputs, 0, obs.eigenvalues, True, np.zeros((lin.d, 0)),
+            np.zeros((lin.n, 0)), 0.0,
+        )  # fmt: skip
     N = obs.N * dc.D[:, None]
-    if N.shape[1]:
-        N = N / np.linalg.norm(N, axis=0)[None, :]
+    N = N / np.linalg.norm(N, axis=0)[None, :]
     sl = lin.slices()
     obj = np.hstack([N[sl["du"]], N[sl["udot"]]])
     keep = np.linalg.norm(obj, axis=0) > 1e-9
@@ -243,7 +247,7 @@ def detectability(lin: LinearModel, sensors: Sensors) -> Detectability:
         dirs = ss.orth(obj[:, keep] / np.linalg.norm(obj[:, keep], axis=0))
     Cn = Ch / np.linalg.norm(Ch, axis=1)[:, None]
     resid = max(
-        float(np.linalg.norm(Cn @ obs.N)) if obs.dim else 0.0,
+        float(np.linalg.norm(Cn @ obs.N)),
         obs.invariance_residual(dc.A),
     )
     return Detectability(

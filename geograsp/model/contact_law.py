@@ -58,7 +58,7 @@ _ZERO = np.zeros(1)
 STICK, SLIP, SEPARATED = 0, 1, 2
 """Contact states along a run."""
 
-_ON_LIMIT = 1.0 + 8.0 * float(np.finfo(float).eps)
+ON_LIMIT = 1.0 + 8.0 * float(np.finfo(float).eps)
 """A force on the limit surface to rounding sticks (``λ ≤ 1 + 8ε``): after a slip's return
 mapping the same pose must stick, whichever way the last bits of the force were rounded."""
 
@@ -130,7 +130,7 @@ class ContactLaw:
         fn, ft2 = cn.squared_parts(t)
         fn_el = elastic[cn.normal]  # every limited contact has a real normal row
         # the common case first: every contact pressing and inside its limit surface
-        inside = (fn_el > 0.0) & (fn > 0.0) & (ft2 <= (_ON_LIMIT * cn.mu * fn) ** 2)
+        inside = (fn_el > 0.0) & (fn > 0.0) & (ft2 <= (ON_LIMIT * cn.mu * fn) ** 2)
         if inside.all():
             return t, state, None
         apart = fn_el <= 0.0
@@ -140,7 +140,7 @@ class ContactLaw:
         fr = cn.mu > 0
         with np.errstate(divide="ignore", invalid="ignore"):
             lam[fr] = np.where(fn[fr] > 0, ft[fr] / (cn.mu[fr] * fn[fr]), np.inf)
-        slipping = (lam > _ON_LIMIT) & ~apart
+        slipping = (lam > ON_LIMIT) & ~apart
         if not (apart.any() or slipping.any()):
             return t, state, None
         out = np.concatenate((t, _ZERO))

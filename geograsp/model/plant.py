@@ -125,21 +125,35 @@ class GraspPlant:
         r"""The contact law of the module docstring at state ``(x, v)`` with slip offsets
         ``slip`` (t,; None: zero), from one kinematics pass.
 
-        The kinematics are vectorized over contacts
-        (:class:`geograsp.model.plant_kinematics.ContactKinematics`)."""
-        ps = self.kin.evaluate(self._model, self._data, x, v, self.R_o0)
-        g = self.grasp
-        ci = self.law.row_contact
-        # rows turn with the link: D_i(q) = D_i0 diag(R_relᵀ, R_relᵀ)
-        Dq = (self.kin.D0r @ ps.Rrel[ci].transpose(0, 2, 1)).reshape(-1, 6)
-        r, rdot = (ps.X[ci] @ Dq[:, :, None])[:, :, 0].T
-        e = r if slip is None else r - slip
-        elastic = g.t_o + g.K @ e
-        t = elastic + g.B @ rdot
-        t, state, new_slip = self.law.limit(t, elastic, r, slip)
-        W = self.law.row_sum @ (Dq * t[:, None])  # nc × 6, world axes
-        gen = self.kin.generalized(ps, W)
-        return ContactForces(t=t, generalized=gen, rows=Dq, state=state, slip=new_slip)
+        The arithmetic over contacts is compiled (:mod:`geograsp.model.plant_kernel`); a step
+        where some contact slips or separates goes through the return mapping of
+        :meth:`geograsp.model.contact_law.ContactLaw.limit`."""
+        import pinocchio as pin
+
+        from geograsp.model.plant_kernel import generalized_force, trial_forces
+
+        kin, law, g = self.kin, self.law, self.grasp
+        pin.computeJointJacobians(self._model, self._data, x)
+        oMi = self._data.oMi
+        H = np.array([oMi[j].homogeneous for j in kin.joints])  # one read a joint
+        J = np.asarray(self._data.J)
+        cn = law.cones
+        t, elastic, r, D, P, sticking = trial_forces(
+            H, kin.point_joint, kin.local_h, kin.robot_joint, kin.R_r0T, kin.D0r,
+            law.row_contact, kin.rotations(H, self.R_o0), J, kin.mask, v, g.t_o, g.K, g.B,
+            self._no_slip if slip is None else slip, cn.normal, cn.tangent, cn.torsion,
+            cn.torsion_scale, cn.mu,
+        )  # fmt: skip
+        if sticking:
+            state, new_slip = np.zeros(len(g.contacts), dtype=np.int8), None
+        else:
+            t, state, new_slip = law.limit(t, elastic, r, slip)
+        gen = generalized_force(P, D, t, law.row_contact, kin.mask, J)
+        return ContactForces(t=t, generalized=gen, rows=D, state=state, slip=new_slip)
+
+    @cached_property
+    def _no_slip(self) -> Array:
+        return np.zeros(self.grasp.t)
 
     def contact_forces(self, x: Array, v: Array, slip: Array | None = None) -> Array:
         """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m]."""

@@ -1,4 +1,4 @@
-r"""The contacts' kinematics on the nonlinear plant, vectorized over contacts.
+r"""The contacts' kinematics on the nonlinear plant: the index tables a step uses.
 
 A step reads each distinct joint's placement once; every contact point (the robot's, fixed in
 its link, and the object's, fixed in the object) follows as :math:`p = R\,p_{local} + o`, and
@@ -13,7 +13,8 @@ through the velocity columns of each body's support:
   :math:`(f, m + p \times f)`, through ``Jᵀ`` and each body's columns.
 
 This is what ``getFrameJacobian(..., LOCAL_WORLD_ALIGNED)`` of every contact frame gives
-(tested against it), without building 2 nc Jacobians a step.
+(tested against it), without building 2 nc Jacobians a step. The loops themselves are in
+:mod:`geograsp.model.plant_kernel`.
 """
 
 from __future__ import annotations
@@ -27,27 +28,6 @@ if TYPE_CHECKING:
     from geograsp.model.grasp import GraspModel
 
 Array = np.ndarray
-
-_SKEW = np.array([0, 2, 1, 2, 0, 0, 1, 0, 0])
-_SKEW_SIGN = np.array([0.0, -1.0, 1.0, 1.0, 0.0, -1.0, -1.0, 1.0, 0.0])
-"""``[p]×`` of the rows of ``p`` as ``(p[:, _SKEW] * _SKEW_SIGN).reshape(-1, 3, 3)``."""
-
-
-@dataclass(frozen=True)
-class PointState:
-    """The contacts' kinematics at one state.
-
-    Attributes:
-        Rrel: per contact, its link's rotation relative to the reference (nc × 3 × 3).
-        X: per contact, the displacement ``(p_r − p_o, θ_r − θ_o)`` and the relative velocity
-            ``(v_r − v_o, ω_r − ω_o)``, world axes (nc × 2 × 6) [m, rad; m/s, rad/s].
-        Sp: ``[p]×`` of every point (2 nc × 3 × 3). J: the world Jacobian (6 × nv).
-    """
-
-    Rrel: Array
-    X: Array
-    Sp: Array
-    J: Array
 
 
 @dataclass(frozen=True)
@@ -79,38 +59,20 @@ class ContactKinematics:
     angular: Array
     has_angular: bool
 
-    def evaluate(self, model: Any, data: Any, x: Array, v: Array, R_o0: Array) -> PointState:
-        """The kinematics at configuration ``x`` and velocity ``v`` (``R_o0``: the object's
-        reference rotation); runs ``computeJointJacobians`` on ``data``."""
-        import pinocchio as pin
-
-        pin.computeJointJacobians(model, data, x)
+    def rotations(self, H: Array, R_o0: Array) -> Array:
+        """Per contact the rotation part of its displacement, ``log(R_r R_r0ᵀ) − log(R_o
+        R_o0ᵀ)`` [rad] (nc × 3; zero rows for contacts without moment rows), from the joint
+        placements ``H`` (``joints`` order) and the object's reference rotation ``R_o0``."""
         nc = len(self.robot_joint)
-        oMi = data.oMi
-        H = np.array([oMi[j].homogeneous for j in self.joints])  # one read a joint
-        # the robot points, then the object points (world) [m]: p = R p_local + o
-        P = (H[self.point_joint, :3, :] @ self.local_h[:, :, None])[:, :, 0]
-        Rrel = H[self.robot_joint, :3, :3] @ self.R_r0T  # a robot frame turns with its joint
-        X = np.zeros((nc, 2, 6))
-        X[:, 0, :3] = P[:nc] - P[nc:]
+        theta = np.zeros((nc, 3))
         if self.has_angular:
+            import pinocchio as pin
+
             rot_o = pin.log3(H[self.object_joint, :3, :3] @ R_o0.T)
             for i in np.nonzero(self.angular)[0]:
-                X[i, 0, 3:] = pin.log3(Rrel[i]) - rot_o
-        J = np.asarray(data.J)
-        Sp = (P[:, _SKEW] * _SKEW_SIGN).reshape(-1, 3, 3)
-        V = (J @ (self.mask * v).T).T  # (v_0, ω) of each point's body
-        Vp = V[:, :3] - (Sp @ V[:, 3:, None])[:, :, 0]
-        X[:, 1, :3] = Vp[:nc] - Vp[nc:]
-        X[:, 1, 3:] = V[:nc, 3:] - V[nc:, 3:]
-        return PointState(Rrel, X, Sp, J)
-
-    def generalized(self, s: PointState, W: Array) -> Array:
-        """``−Σ_i J_rel,iᵀ (f_i, m_i)`` (nv,) for the contact wrenches ``W`` (nc × 6, world
-        axes) on the object, their reactions on the links."""
-        W2 = np.concatenate((W, -W))  # on the links (reaction), on the object
-        W2[:, 3:] += (s.Sp @ W2[:, :3, None])[:, :, 0]  # m + p × f at the world origin
-        return np.asarray(-(self.mask * (W2 @ s.J)).sum(axis=0))
+                Rrel = H[self.robot_joint[i], :3, :3] @ self.R_r0T[i]  # turns with its joint
+                theta[i] = pin.log3(Rrel) - rot_o
+        return theta
 
 
 def _support_mask(model: Any, joint: int) -> Array:
@@ -165,7 +127,7 @@ def _fix_hessian(H: Any) -> Array:
     return H.ravel(order="C").reshape(H.shape, order="F")
 
 
-__all__ = ["ContactKinematics", "PointState", "contact_kinematics", "fd_state_matrix"]
+__all__ = ["ContactKinematics", "contact_kinematics", "fd_state_matrix"]
 
 
 def fd_state_matrix(plant: Any, eps: float = 1e-6) -> Array:

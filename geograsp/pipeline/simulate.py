@@ -271,7 +271,7 @@ def simulate_nonlinear(
         Jcl, _ = augmented_loop(lin_g.A, lin_g.B_tau, ctrl.F, ctrl.K_z, ctrl.T)
     else:
         Jcl = observer_loop(ctrl, obs, lin_g.A).A
-    step_inv = np.linalg.inv(np.eye(Jcl.shape[0]) - dt * Jcl)
+    step_inv = dt * np.linalg.inv(np.eye(Jcl.shape[0]) - dt * Jcl)  # dt (I − dt J)⁻¹
     P = internal_force_projector(lin.G, lin.K)
     WtP = ctrl.W.T @ P
     rb = rigid_body(lin.J, lin.G)
@@ -296,9 +296,7 @@ def simulate_nonlinear(
     u_o = gm.input_preload()
     n = 2 * nv
     xz = np.zeros(n + r)  # [dx; z], or [x̂; z] with an observer
-    M_ref = np.vstack([np.zeros((n, r)), np.eye(r)])  # y_ref enters ż only
-    f_ref = M_ref @ y_ref + np.concatenate([np.zeros(n), WtP @ gm.t_o])
-    S = np.vstack([np.zeros((n, gm.t)), -WtP])  # ż = y_ref − WᵀP (t − t_o)
+    z_ref = y_ref + WtP @ gm.t_o  # ż = y_ref − WᵀP (t − t_o) = z_ref − WᵀP t
     f = np.zeros(Jcl.shape[0])
     if estimation is not None:
         assert obs is not None
@@ -328,9 +326,9 @@ def simulate_nonlinear(
             xhs[k] = xh
         if k == steps:
             break
-        f[: n + r] = S @ t + f_ref
         f[:nv] = v
         f[nv:n] = acc
+        f[n : n + r] = z_ref - WtP @ t
         if estimation is not None:
             y = Co @ dx  # the sensors: joints and object pose from the plant's state,
             if by_forces:
@@ -342,7 +340,7 @@ def simulate_nonlinear(
             else:
                 f[n : n + r] = y_ref - ctrl.T @ xh
             f[n + r :] = Ao @ xh + BKz @ z + Lo @ y
-        d = dt * (step_inv @ f)
+        d = step_inv @ f
         x = pl.integrate(x, d[:nv])
         v = v + d[nv:n]
         z = z + d[n : n + r]

@@ -17,6 +17,7 @@ Part of :mod:`geograsp.subspace` (see its docstring for the conventions). For
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -122,15 +123,18 @@ def _norm2_lower(a: Array, steps: int = 4) -> float:
     j = int(np.argmax(col)) if col.size else 0
     if not col.size or col[j] == 0:
         return 0.0
-    best = float(np.sqrt(col[j]))
+    best = math.sqrt(col[j])
     v = a.T @ a[:, j]
     for _ in range(steps):
-        nv = float(np.linalg.norm(v))
+        nv = math.sqrt(float(v @ v))
         if nv == 0:
             break
-        w = a @ (v / nv)
-        best = max(best, float(np.linalg.norm(w)))
-        v = a.T @ w
+        w = a @ v
+        nw = math.sqrt(float(w @ w))
+        best = max(best, nw / nv)  # ‖a v‖ / ‖v‖
+        if nw == 0:
+            break
+        v = (a.T @ w) / nw  # rescaled: no overflow over the steps
     return best
 
 
@@ -182,8 +186,9 @@ class Estimator:
 @single_threaded
 def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     r"""Steady-state Kalman–Bucy gain :math:`L = P C^T R^{-1}` for process-noise density ``Q``
-    (n × n, ⪰ 0) and measurement-noise density ``R`` (p × p, ≻ 0), with ``P`` the stabilizing
-    solution of the filter Riccati equation
+    (n × n, ⪰ 0; or a vector: its diagonal) and measurement-noise density ``R`` (p × p, ≻ 0; or a
+    vector of p positive densities: independent channels), with ``P`` the stabilizing solution of
+    the filter Riccati equation
 
     .. math:: A P + P A^T - P C^T R^{-1} C P + Q = 0,
 
@@ -192,25 +197,41 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     no eigenvalue decomposition), else the Schur method, else scipy.
 
     Raises:
+        InputError: a shape that does not fit, or a vector ``Q`` or ``R`` with an entry that is
+            negative (``Q``) or not positive (``R``).
         SolverError: no stabilizing solution (the pair is not detectable, or ``Q`` leaves a
             mode on the imaginary axis unexcited).
     """
     a = _square(A)
     n = a.shape[0]
     c = _as_matrix(C, "C", cols=n)
-    q = _as_matrix(Q, "Q", rows=n, cols=n)
-    r = _as_matrix(R, "R", rows=c.shape[0], cols=c.shape[0])
-    diag = np.diag(r).copy()
-    independent = bool(np.all(diag > 0)) and np.count_nonzero(r) == np.count_nonzero(diag)
+    p = c.shape[0]
+    qv = np.asarray(Q, dtype=float)
+    if qv.ndim == 1:
+        _check_densities(qv, n, "Q", positive=False)
+        q = np.diag(qv)
+    else:
+        q = _as_matrix(Q, "Q", rows=n, cols=n)
+        q = (q + q.T) / 2
+    rv = np.asarray(R, dtype=float)
+    if rv.ndim == 1:
+        _check_densities(rv, p, "R", positive=True)
+        diag = rv
+        independent = True
+    else:
+        r = _as_matrix(R, "R", rows=p, cols=p)
+        diag = np.diag(r).copy()
+        independent = bool(np.all(diag > 0)) and np.count_nonzero(r) == np.count_nonzero(diag)
     if independent:  # channels with independent noise: R⁻¹ is a scaling
         CtRi = c.T / diag[None, :]
     else:
         CtRi = c.T @ np.linalg.inv(r)
     Gm = CtRi @ c
     Gm = (Gm + Gm.T) / 2
-    q = (q + q.T) / 2
     sol = _care_sda(a.T, Gm, q, 0.5 * (float(np.linalg.norm(a)) / np.sqrt(n) or 1.0))
     if sol is None:
+        if rv.ndim == 1:
+            r = np.diag(rv)
         sol = _care(a.T, c.T, q, r)
     if sol is None:
         try:
@@ -224,6 +245,17 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
     P, ev = sol
     L = P @ CtRi
     return Estimator(L, _sorted(np.asarray(ev)), "kalman", P)
+
+
+def _check_densities(v: Array, size: int, name: str, positive: bool) -> None:
+    """A vector of noise densities: ``size`` finite entries, ``> 0`` (``positive``) or ``≥ 0``."""
+    want = f"{size} finite entries {'> 0' if positive else '≥ 0'}"
+    if v.shape != (size,):
+        raise InputError(name, f"a vector of {v.size} entries", want)
+    bad = ~np.isfinite(v) | ((v <= 0) if positive else (v < 0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"{name}[{i}]", float(v[i]), want)
 
 
 @single_threaded

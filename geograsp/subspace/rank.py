@@ -195,7 +195,9 @@ def _kernel_abs(M: Array, atol: float) -> Array:
     n = M.shape[1]
     if M.shape[0] == 0 or n == 0:
         return np.eye(n)
-    _, s, Vt = np.linalg.svd(M, full_matrices=True)
+    # Vt is n × n either way; the thin SVD of a tall M skips the m × m U (a fifth of the time
+    # at 44 × 6)
+    _, s, Vt = np.linalg.svd(M, full_matrices=M.shape[0] < n)
     _audit(s, atol)
     r = int(np.sum(s > atol))
     return Vt[r:].T.copy()
@@ -224,7 +226,7 @@ def _kernel_rel(a: Array, rtol: float) -> Array:
     n = a.shape[1]
     if a.shape[0] == 0 or n == 0:
         return np.eye(n)
-    _, s, Vt = np.linalg.svd(a, full_matrices=True)
+    _, s, Vt = np.linalg.svd(a, full_matrices=a.shape[0] < n)  # Vt is n × n either way
     r = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
     return Vt[r:].T.copy()
 
