@@ -232,11 +232,20 @@ class GeneratedPose(_Strict):
     rpy: Spread | None = Field(None, description="[rad]")
 
 
+class Approach(_Strict):
+    """The object slides along a direction until a link touches it (before the joints close)."""
+
+    link: str = Field(description="the link the object moves onto (with collision geometry)")
+    direction: Vec3 = Field(description="world axes, normalized; the object moves along it")
+    travel: Positive = Field(0.1, description="[m] searched either side of the drawn position")
+
+
 class Closing(_Strict):
     """The closing rule: each joint closes from its open value until its link touches."""
 
     joints: dict[str, float] = Field(description="joint → open value [rad, m], in order")
     penetration: NonNegative = Field(0.001, description="[m] inside the object")
+    approach: Approach | None = None
 
 
 class BatchSpec(_Strict):

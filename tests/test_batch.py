@@ -437,7 +437,7 @@ def test_closing_rule_finds_the_touching_angle() -> None:
     inside = 0
     for gid in range(6):
         data, _ = generate(spec, gid)
-        angles = _close_joints(data, spec, spec.base)
+        angles = _close_joints(data, spec, spec.base).angles
         scene = parse_scene(data, spec.base)
         m = load_robot(scene.robot.urdf, scene.robot.name, collision=True)._model
         for name, theta in angles.items():
@@ -555,6 +555,72 @@ def test_spec_mistakes_every_grasp_shares_fail_before_the_batch(tmp_path: Path) 
         load_spec(both)
 
 
+def test_approach_rests_the_object_on_its_link(tmp_path: Path) -> None:
+    """`closing.approach`: with every closing joint open, the object moved along the direction
+    by the offset the row reports leaves the approach link exactly `penetration` inside it,
+    measured with coal's full query (witness points), independent of the approach's own
+    distance-only queries; its mistakes are one line naming the key."""
+    import pinocchio as pin
+    import yaml
+
+    from geograsp.model.coal_distance import _distance
+    from geograsp.model.geometry import _geom_placement, _set_q0, object_geometry
+    from geograsp.model.robot import load_robot
+    from geograsp.model.scene import parse_scene
+    from geograsp.pipeline.batch import generate
+    from geograsp.pipeline.batch.evaluate import evaluate
+    from geograsp.pipeline.batch.generate import _close_joints
+
+    spec = load_spec(ALLEGRO)
+    assert spec.closing is not None
+    ap, pen = spec.closing["approach"], spec.closing["penetration"]
+    u = np.asarray(ap["direction"])
+    moved = 0
+    for gid in range(5):
+        data, _ = generate(spec, gid)
+        drawn = np.array(data["object"]["pose"]["position"])
+        closed = _close_joints(data, spec, spec.base)
+        assert closed.approach is not None
+        at = np.array(data["object"]["pose"]["position"])
+        np.testing.assert_allclose(at, drawn + closed.approach * u, rtol=0, atol=1e-12)
+        data["robot"]["q0"].update(spec.closing["joints"])  # the fingers open again
+        scene = parse_scene(data, spec.base)
+        robot = load_robot(scene.robot.urdf, scene.robot.name, collision=True)
+        m, cm = robot._model, robot._collision
+        d = m.createData()
+        pin.forwardKinematics(m, d, _set_q0(robot, scene))
+        oMo = pin.SE3(scene.object.rotation, scene.object.position)
+        dist = min(
+            _distance(g.geometry, _geom_placement(robot, d, i), object_geometry(scene), oMo)[0]
+            for i, g in enumerate(cm.geometryObjects)
+            if m.frames[g.parentFrame].name == ap["link"]
+        )
+        assert abs(dist + pen) < 2e-6, (gid, dist)  # Brent's xtol is 1 µm
+        moved += abs(closed.approach) > 1e-4
+    assert moved >= 3  # the drawn poses did not already touch
+    assert evaluate(spec, 0)["approach_offset"] == pytest.approx(
+        _close_joints(generate(spec, 0)[0], spec, spec.base).approach, abs=0
+    )
+    base = yaml.safe_load(ALLEGRO.read_text())["closing"]
+    for change, msg in (
+        ({"direction": [0, 0, 0]}, r"^closing.approach.direction: got \[0, 0, 0\], expected a non"),
+        ({"travel": -1}, r"^closing.approach.travel: got -1"),
+        ({"side": 1}, r"^closing.approach.side: got 'an unknown key'"),
+    ):
+        bad = _allegro_spec(tmp_path, closing=dict(base, approach=dict(base["approach"], **change)))
+        with pytest.raises(InputError, match=msg):
+            load_spec(bad)
+    bad = _allegro_spec(tmp_path, closing=dict(base, approach=dict(base["approach"], link="x")))
+    with pytest.raises(
+        InputError, match=r"^closing.approach.link: got 'x', expected a link .*palm"
+    ):
+        run_batch(load_spec(bad), tmp_path / "r.parquet", limit=2, quiet=True)
+    # a pose the link cannot reach within the travel is that grasp's failed row
+    far = _allegro_spec(tmp_path, closing=dict(base, approach=dict(base["approach"], travel=0.001)))
+    row = evaluate(load_spec(far), 0)
+    assert row["status"] == "failed" and row["error"].startswith("model: closing.approach: ")
+
+
 def test_a_joint_whose_own_links_never_touch_closes_until_what_it_moves_does() -> None:
     """The arm family's elbow (panda_joint4): its own body never reaches the cylinder, so it
     closes until anything it moves (forearm, wrist, hand) is `penetration` inside; it used to
@@ -569,7 +635,7 @@ def test_a_joint_whose_own_links_never_touch_closes_until_what_it_moves_does() -
     pen = spec.closing["penetration"]
     for gid in range(4):
         data, _ = generate(spec, gid)
-        theta = _close_joints(data, spec, spec.base)["panda_joint4"]
+        theta = _close_joints(data, spec, spec.base).angles["panda_joint4"]
         scene = parse_scene(data, spec.base)
         m = load_robot(scene.robot.urdf, scene.robot.name, collision=True)._model
         j = m.joints[m.getJointId("panda_joint4")]
@@ -608,7 +674,7 @@ def test_closing_a_mimic_leader_moves_its_followers(tmp_path: Path) -> None:
     touched = 0
     for gid in range(3):
         data, _ = generate(spec, gid)
-        angles = _close_joints(data, spec, spec.base)
+        angles = _close_joints(data, spec, spec.base).angles
         assert set(angles) == {"left_proximal", "right_proximal"}
         assert angles["right_proximal"] == angles["left_proximal"]
         if min(abs(angles["left_proximal"] - e) for e in (-0.3, -0.5, 1.8)) < 1e-9:

@@ -485,7 +485,7 @@ def test_planar_nearest_point_contact_lies_in_the_plane() -> None:
         build_model(parse_scene(data, path))
 
 
-@pytest.mark.parametrize("grasp_id", [0, 1, 3, 11])
+@pytest.mark.parametrize("grasp_id", [1, 4, 10, 11])
 def test_random_sticking_grasps_plant_jacobian_is_the_geometric_A(grasp_id: int) -> None:
     """Generated Allegro grasps (the shipped family: random cylinders and poses, closing rule,
     automatic contacts with line contacts split, power or fingertip sets) whose preload holds

@@ -41,6 +41,7 @@ SPEC_MODELS: dict[str, type[BaseModel]] = {
     "pose": sc.GeneratedPose,
     "pose.position": sc.Spread,
     "closing": sc.Closing,
+    "closing.approach": sc.Approach,
 }
 
 

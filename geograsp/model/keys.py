@@ -80,6 +80,7 @@ SPEC_KEYS: dict[str, tuple[str, ...]] = {
     "object": ("shape", "radius", "length", "size_x", "size_y", "size_z", "mass", "density"),
     "pose": ("position", "rpy"),
     "pose.position": ("center", "half_width"),
-    "closing": ("joints", "penetration"),
+    "closing": ("joints", "penetration", "approach"),
+    "closing.approach": ("link", "direction", "travel"),
 }
 """Batch-spec keys by mapping (``pose.rpy`` has the keys of ``pose.position``)."""

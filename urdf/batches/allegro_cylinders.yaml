@@ -1,4 +1,5 @@
-# An Allegro grasp family: cylinders of varied radius, length and mass laid across the palm;
+# An Allegro grasp family: cylinders of varied radius, length and mass laid across the palm
+# (each slides along -x from its drawn position until it rests on the palm, 1 mm inside);
 # every finger starts open and closes, phalanx after phalanx, until it touches the cylinder;
 # contacts are found automatically from the collision boxes. Each grasp draws one of two
 # contact sets: the whole power grasp (every phalanx and the palm that touches: no rigid-body
@@ -21,6 +22,7 @@ closing:
            joint_7.0: 0.0, joint_9.0: 0.0, joint_10.0: 0.0, joint_11.0: 0.0,
            joint_14.0: 0.0, joint_15.0: -0.2}
   penetration: 0.001
+  approach: {link: palm_link, direction: [-1.0, 0.0, 0.0]}
 contact_sets:
   - auto: {threshold: 0.002, model: hard_finger, stiffness: [300.0, 300.0, 1000.0], damping: 0.02, friction: 0.8}
   - auto: {threshold: 0.002, links: [palm_link, link_3.0, link_7.0, link_11.0, link_15.0],

@@ -54,7 +54,10 @@ def evaluate(
             data, params = generate(spec, grasp_id)
             drawn.update(params)
             if spec.closing is not None:
-                for k, v in _close_joints(data, spec, spec.base).items():
+                closed = _close_joints(data, spec, spec.base)
+                if closed.approach is not None:
+                    drawn["approach_offset"] = closed.approach
+                for k, v in closed.angles.items():
                     drawn[f"q_{k}"] = v
             row.update(drawn)
             scene = parse_scene(data, spec.base)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -85,15 +86,33 @@ def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, 
     return data, params
 
 
-def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> dict[str, float]:
-    """Close the ``closing.joints`` in order until their link touches the object: each starts at
+@dataclass(frozen=True)
+class Closed:
+    """What the closing rule did to a drawn grasp: the joint values it found (the followers'
+    included) [rad, m] and the object's offset along ``closing.approach.direction`` [m] (None
+    without an approach)."""
+
+    angles: dict[str, float]
+    approach: float | None
+
+
+def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> Closed:
+    """With ``closing.approach``, first slide the object along its direction (world axes) from
+    the drawn position until the approach link is ``penetration`` inside it (:func:`_approach`;
+    every closing joint at its open value). Then close the ``closing.joints`` in order until
+    their link touches the object: each starts at
     its open value and moves towards the base q0 value (and on, to the joint limit); Brent's
-    method on ``distance + penetration = 0`` for the geometry carried by the joint. A mimic
+    method on ``distance + penetration = 0`` for the geometry carried by the joint. A link
+    already deeper than ``penetration`` at the open value opens on, towards its other limit,
+    until it touches (it stays open when even that limit leaves it inside). A mimic
     leader (when the scene honours mimic joints) carries its followers, ``q_f = k q + c``,
     and their geometries count. A joint whose own links never touch closes until anything it
     moves touches (its subtree: the Panda's elbow, whose forearm body never reaches the
-    cylinder, stopped at its limit with the wrist 40–180 mm inside the object). Returns the
-    angles, the followers' included."""
+    cylinder, stopped at its limit with the wrist 40–180 mm inside the object).
+
+    Raises:
+        SceneError: the approach link does not reach the object within the travel.
+    """
     import pinocchio as pin
     from scipy.optimize import brentq
 
@@ -108,9 +127,8 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
     m = robot._model
     d = m.createData()
     q = _set_q0(robot, scene)
-    dist = DistanceQuery(
-        object_geometry(scene), pin.SE3(scene.object.rotation, scene.object.position)
-    )
+    pose = pin.SE3(scene.object.rotation, scene.object.position)
+    dist = DistanceQuery(object_geometry(scene), pose)
     pen = float(spec.closing.get("penetration", 0.001))
     fk, oMi = pin.forwardKinematics, d.oMi
     angles: dict[str, float] = {}
@@ -119,6 +137,28 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
         carried.setdefault(go.joint, []).append((go.geometry, go.placement, go.joint))
     followers = _mimic_followers(robot, scene)
     _check_closing_joints(spec.closing["joints"], robot.joint_names, followers)
+    offset = None
+    ap = spec.closing.get("approach")
+    if ap is not None:
+        for jname, open_value in spec.closing["joints"].items():  # every finger open
+            q[m.joints[m.getJointId(jname)].idx_q] = open_value
+            for fn, (lead, k, c) in followers.items():
+                if lead == jname:
+                    q[m.joints[m.getJointId(fn)].idx_q] = k * open_value + c
+        fk(m, d, q)
+        link = [
+            (g.geometry, oMi[g.joint] * g.placement)
+            for g in robot.geometries
+            if g.link == ap["link"]
+        ]
+        u = np.asarray(ap["direction"], dtype=float)
+        offset = _approach(
+            lambda s: min(dist(g, _shifted(M, -s * u)) for g, M in link) + pen, ap, pen
+        )
+        pose = pin.SE3(pose.rotation, pose.translation + offset * u)
+        dist = DistanceQuery(object_geometry(scene), pose)
+        data["object"]["pose"]["position"] = pose.translation.tolist()
+        q = _set_q0(robot, scene)
     for jname, open_value in spec.closing["joints"].items():
         jid = m.getJointId(jname)
         j = m.joints[jid]
@@ -158,7 +198,11 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
             geoms = [g for t in tops for jj in m.subtrees[t] for g in carried.get(jj, [])]
             f = functools.partial(f, geoms=geoms)
             f0, f1 = f(start), f(far)
-        if f0 <= 0:  # already touching
+        if f0 < 0:  # inside at the open value: open on, towards the other limit, until it
+            # just touches (a sampled pose that buries a link is not a grasp of it)
+            back = lo if far == hi else hi
+            root = float(brentq(f, back, start, xtol=1e-5, maxiter=60)) if f(back) > 0 else start
+        elif f0 == 0:  # touching
             root = start
         elif f1 > 0:  # never touches: leave it fully closed
             root = far
@@ -171,7 +215,52 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> d
         for fq, k, c, fn in moved:
             angles[fn] = q[fq] = k * root + c
     data.setdefault("robot", {}).setdefault("q0", {}).update(angles)
-    return angles
+    return Closed(angles, offset)
+
+
+def _shifted(M: Any, dp: Array) -> Any:
+    """The SE3 ``M`` translated by ``dp`` (world) [m]."""
+    import pinocchio as pin
+
+    return pin.SE3(M.rotation, M.translation + dp)
+
+
+def _approach(gap: Any, ap: dict[str, Any], pen: float) -> float:
+    """The offset ``s`` [m] along the approach direction at which ``gap(s)`` (the approach
+    link's signed distance to the object moved by ``s``, plus the penetration) first reaches
+    zero: from ``−travel`` (where the link must be clear of the object) forward in steps of a
+    twentieth of the travel, then Brent's method on the first step that crosses (to 1 µm).
+
+    Raises:
+        SceneError: naming ``closing.approach``: the link is inside the object even at
+            ``−travel``, or does not reach it by ``+travel``.
+    """
+    from scipy.optimize import brentq
+
+    from geograsp.errors import SceneError
+
+    travel = float(ap["travel"])
+    h = travel / 20
+    a, ga = -travel, gap(-travel)
+    if ga <= 0:
+        raise SceneError(
+            "closing.approach",
+            f"link {ap['link']} inside the object {travel:.3g} m back along the direction",
+            "a drawn pose within the travel of touching it (a larger travel?)",
+        )
+    gb = ga
+    while a < travel:
+        b = min(a + h, travel)
+        gb = gap(b)
+        if gb <= 0:
+            return float(brentq(gap, a, b, xtol=1e-6, maxiter=60))
+        a = b
+    raise SceneError(
+        "closing.approach",
+        f"link {ap['link']} still {gb - pen:.3g} m from the object {travel:.3g} m along the "
+        "direction",
+        "a drawn pose within the travel of touching it (a larger travel?)",
+    )
 
 
 def _mimic_followers(robot: Any, scene: Any) -> dict[str, tuple[str, float, float]]:
@@ -215,3 +304,11 @@ def _check_generator(spec: BatchSpec) -> None:
     _check_closing_joints(
         (spec.closing or {}).get("joints", {}), robot.joint_names, _mimic_followers(robot, scene)
     )
+    ap = (spec.closing or {}).get("approach")
+    links = sorted({g.link for g in robot.geometries})
+    if ap and ap["link"] not in links:
+        raise InputError(
+            "closing.approach.link",
+            ap["link"],
+            f"a link of the robot with collision geometry: {', '.join(links)}",
+        )

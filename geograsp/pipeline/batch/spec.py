@@ -250,6 +250,8 @@ def load_spec(path: str | Path) -> BatchSpec:
             _number(v, f"closing.joints.{k}")
         if "penetration" in closing:
             _number(closing["penetration"], "closing.penetration", nonneg=True)
+        if "approach" in closing:
+            closing = {**closing, "approach": _approach(closing["approach"])}
     sets = d.get("contact_sets")
     if sets is not None:
         if "contacts" in d:
@@ -278,6 +280,29 @@ def load_spec(path: str | Path) -> BatchSpec:
         d.get("contacts"),
         tuple(sets or ()),
     )
+
+
+def _approach(a: Any) -> dict[str, Any]:
+    """``closing.approach`` checked: a link name, a non-zero direction (normalized; world axes)
+    and a positive travel [m] (default :data:`APPROACH_TRAVEL`)."""
+    from geograsp.model.fields import _number, _vector
+
+    a = _check_keys(a, "closing.approach", SPEC_KEYS["closing.approach"])
+    link = a.get("link")
+    if not isinstance(link, str) or not link:
+        raise InputError("closing.approach.link", link, "the name of a link of the robot")
+    if "direction" not in a:
+        raise InputError("closing.approach.direction", "nothing", "a list of 3 numbers")
+    u = _vector(a["direction"], "closing.approach.direction", 3)
+    n = float(np.linalg.norm(u))
+    if not n > 0 or not np.isfinite(n):
+        raise InputError("closing.approach.direction", a["direction"], "a non-zero direction")
+    travel = _number(a.get("travel", APPROACH_TRAVEL), "closing.approach.travel", positive=True)
+    return {"link": link, "direction": (u / n).tolist(), "travel": travel}
+
+
+APPROACH_TRAVEL = 0.1
+"""How far [m] the approach searches on either side of the drawn position, by default."""
 
 
 def _check_closing_joints(
