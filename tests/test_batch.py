@@ -619,6 +619,22 @@ def test_approach_rests_the_object_on_its_link(tmp_path: Path) -> None:
     far = _allegro_spec(tmp_path, closing=dict(base, approach=dict(base["approach"], travel=0.001)))
     row = evaluate(load_spec(far), 0)
     assert row["status"] == "failed" and row["error"].startswith("model: closing.approach: ")
+    # a reversed direction never pushes the object through the link to its far side: grasp 0
+    # is drawn with the palm inside (its offset above is negative), grasp 4 clear of it
+    rev = dict(base["approach"], direction=[1.0, 0.0, 0.0], travel=0.3)
+    rows = [evaluate(load_spec(_allegro_spec(tmp_path, closing=dict(base, approach=rev))), g)
+            for g in (0, 4)]  # fmt: skip
+    assert rows[0]["error"].startswith("model: closing.approach.direction: ")
+    assert rows[1]["error"].startswith("model: closing.approach: got 'link palm_link 0.")
+    # approach: null is no approach (as the JSON Schema allows)
+    none = load_spec(_allegro_spec(tmp_path, closing=dict(base, approach=None)))
+    assert none.closing is not None and "approach" not in none.closing
+    # a scene list runs its files as they are: generator keys beside it are refused
+    listed = tmp_path / "list.yaml"
+    listed.write_text(yaml.safe_dump({"scenes": [str(ROOT / "urdf/scenes/planar_squeeze.yaml")],
+                                      "closing": base}))  # fmt: skip
+    with pytest.raises(InputError, match=r"^closing: got 'given with scenes: \[...\]'"):
+        load_spec(listed)
 
 
 def test_a_joint_whose_own_links_never_touch_closes_until_what_it_moves_does() -> None:

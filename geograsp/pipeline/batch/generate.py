@@ -226,14 +226,16 @@ def _shifted(M: Any, dp: Array) -> Any:
 
 
 def _approach(gap: Any, ap: dict[str, Any], pen: float) -> float:
-    """The offset ``s`` [m] along the approach direction at which ``gap(s)`` (the approach
-    link's signed distance to the object moved by ``s``, plus the penetration) first reaches
-    zero: from ``−travel`` (where the link must be clear of the object) forward in steps of a
-    twentieth of the travel, then Brent's method on the first step that crosses (to 1 µm).
+    """The offset ``s`` [m] along the approach direction nearest the drawn pose at which
+    ``gap(s)`` (the approach link's signed distance to the object moved by ``s``, plus the
+    penetration) reaches zero: a link clear of the object at ``s = 0`` is met ahead, stepping
+    forward a twentieth of the travel at a time up to ``+travel``; a link inside it is left
+    behind, stepping back down to ``−travel``; then Brent's method on that step (to 1 µm).
 
     Raises:
-        SceneError: naming ``closing.approach``: the link is inside the object even at
-            ``−travel``, or does not reach it by ``+travel``.
+        SceneError: naming ``closing.approach``: the link is not reached within the travel, or
+            naming ``closing.approach.direction``: the link is inside the object and moving
+            along the direction makes it shallower (the direction points away from the link).
     """
     from scipy.optimize import brentq
 
@@ -241,24 +243,30 @@ def _approach(gap: Any, ap: dict[str, Any], pen: float) -> float:
 
     travel = float(ap["travel"])
     h = travel / 20
-    a, ga = -travel, gap(-travel)
-    if ga <= 0:
-        raise SceneError(
-            "closing.approach",
-            f"link {ap['link']} inside the object {travel:.3g} m back along the direction",
-            "a drawn pose within the travel of touching it (a larger travel?)",
-        )
-    gb = ga
-    while a < travel:
-        b = min(a + h, travel)
+    g0 = gap(0.0)
+    if g0 <= 0:
+        dg = gap(min(h, 1e-3)) - g0
+        if not dg < 0:
+            raise SceneError(
+                "closing.approach.direction",
+                f"{ap['direction']}, moving along which the object leaves link {ap['link']} "
+                "(inside it at the drawn pose)",
+                "a direction along which the object moves onto the link",
+            )
+    step = h if g0 > 0 else -h
+    a, ga = 0.0, g0
+    while abs(a) < travel:
+        b = max(-travel, min(travel, a + step))
         gb = gap(b)
-        if gb <= 0:
-            return float(brentq(gap, a, b, xtol=1e-6, maxiter=60))
-        a = b
+        if (gb <= 0) != (ga <= 0):
+            lo, hi = min(a, b), max(a, b)
+            return float(brentq(gap, lo, hi, xtol=1e-6, maxiter=60))
+        a, ga = b, gb
+    where = "still inside the object" if g0 <= 0 else f"{ga - pen:.3g} m from the object"
+    moved = "back against" if g0 <= 0 else "along"
     raise SceneError(
         "closing.approach",
-        f"link {ap['link']} still {gb - pen:.3g} m from the object {travel:.3g} m along the "
-        "direction",
+        f"link {ap['link']} {where} after moving it {travel:.3g} m {moved} the direction",
         "a drawn pose within the travel of touching it (a larger travel?)",
     )
 

@@ -169,6 +169,11 @@ def load_spec(path: str | Path) -> BatchSpec:
             raise InputError(
                 "scenes", "both scenes and base", "either a list of scenes or a generator"
             )
+        for k in ("count", "object", "pose", "closing", "contacts", "contact_sets"):
+            if k in d:  # a scene list runs its files as they are: these would be ignored
+                raise InputError(
+                    k, "given with scenes: [...]", "it only in a generator (base: …, count: …)"
+                )
         sc = d["scenes"]
         if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
             raise InputError("scenes", repr(sc)[:60], "a non-empty list of scene file paths")
@@ -250,8 +255,10 @@ def load_spec(path: str | Path) -> BatchSpec:
             _number(v, f"closing.joints.{k}")
         if "penetration" in closing:
             _number(closing["penetration"], "closing.penetration", nonneg=True)
-        if "approach" in closing:
+        if closing.get("approach") is not None:
             closing = {**closing, "approach": _approach(closing["approach"])}
+        else:
+            closing = {k: v for k, v in closing.items() if k != "approach"}
     sets = d.get("contact_sets")
     if sets is not None:
         if "contacts" in d:
