@@ -130,9 +130,10 @@ def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
         np.testing.assert_allclose(out[[ta, tor]], t[[ta, tor]] / max(lam, 1.0), rtol=1e-12)
 
 
-def test_vectorized_contact_kinematics_equal_pinocchio_frame_jacobians() -> None:
-    """The plant's per-step contact kinematics (one world Jacobian through each body's support
-    columns) against ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` of every contact frame, at
+def test_compiled_contact_kinematics_equal_pinocchio_frame_jacobians() -> None:
+    """The plant's per-step contact kinematics (the compiled kernels of
+    ``geograsp.model.plant_kernel``: one world Jacobian through each body's support columns)
+    against ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` of every contact frame, at
     seeded random states of every shipped scene: the generalized contact force equals
     ``−Σ J_rel,iᵀ D_i(q)ᵀ t_i`` and the damping force ``t(v) − t(0)`` equals ``B D(q) J_rel v``
     (near the reference, so every contact sticks; 1e-9 relative)."""
