@@ -137,11 +137,21 @@ def test_compiled_contact_kinematics_equal_pinocchio_frame_jacobians() -> None:
     seeded random states of every shipped scene: the generalized contact force equals
     ``−Σ J_rel,iᵀ D_i(q)ᵀ t_i`` and the damping force ``t(v) − t(0)`` equals ``B D(q) J_rel v``
     (near the reference, so every contact sticks; 1e-9 relative)."""
+    import yaml
+
     from geograsp.model import load_scene
 
+    # and the row layouts no shipped scene has: a complete contact (6 rows, torsion and two
+    # rolling moments) and a frictionless one (the normal only) on the Baxter hug
+    hug = ROOT / "urdf/scenes/baxter_hug.yaml"
+    data = yaml.safe_load(hug.read_text())
+    data["contacts"][1].update(model="complete", stiffness=[3000.0, 3000.0, 8000.0, 5, 5, 5])
+    data["contacts"][3].update(model="frictionless", stiffness=8000.0)
+    del data["contacts"][3]["friction"]
     rng = np.random.default_rng(3)
-    for path in sorted((ROOT / "urdf" / "scenes").glob("*.yaml")):
-        gm = build_model(load_scene(path))
+    scenes = [load_scene(p) for p in sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))]
+    for scene in [*scenes, parse_scene(data, hug)]:
+        gm = build_model(scene)
         pl = build_plant(gm)
         pl = getattr(pl, "base", pl)  # the full joints (a coupled robot's plant wraps them)
         nc = len(gm.contacts)
