@@ -25,7 +25,7 @@ from geograsp.analysis.decoupling import vstar_test
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.repair import (
     StiffnessRepair,
-    _repair_program,
+    programs_compiled,
     repair_stiffness,
     repaired_model,
 )
@@ -86,7 +86,7 @@ def analyze(
     vs = vstar_test(lin, E_uc, itf.E_ti, rtol, image=itf.output_basis)
     t5 = time.perf_counter()
     rep = None
-    compiled = _repair_program.cache_info().misses
+    compiled = programs_compiled()
     if repair and not h2.holds:
         try:
             rep = repair_stiffness(lin, rb.Gamma_uc, sizes, diagonal)
@@ -102,7 +102,7 @@ def analyze(
         repair=t6 - t5,
         # the repair's first call with a slot layout compiles its program (cvxpy, ~0.6 s once
         # a process): said apart so that a one-off analysis is not read as the steady cost
-        repair_compile=(t6 - t5) if _repair_program.cache_info().misses > compiled else 0.0,
+        repair_compile=(t6 - t5) if programs_compiled() > compiled else 0.0,
         total=t6 - t0,
     )
     a = GraspAnalysis(

@@ -111,6 +111,12 @@ def _slots(sizes: list[int]) -> tuple[tuple[int, ...], list[int]]:
     return tuple(slots), where
 
 
+def programs_compiled() -> int:
+    """How many repair programs this process has compiled (one a slot layout; the first
+    call with a layout pays cvxpy's compilation, ~0.6 s)."""
+    return int(_repair_program.cache_info().misses)
+
+
 @lru_cache(maxsize=64)
 def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _RepairProgram:
     import cvxpy as cp
