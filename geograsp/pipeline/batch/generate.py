@@ -111,7 +111,8 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> C
     cylinder, stopped at its limit with the wrist 40–180 mm inside the object).
 
     Raises:
-        SceneError: the approach link does not reach the object within the travel.
+        SceneError: from :func:`_approach`: naming ``closing.approach`` (the link is not
+            reached within the travel) or ``closing.approach.direction`` (a reversed one).
     """
     import pinocchio as pin
     from scipy.optimize import brentq
