@@ -356,6 +356,9 @@ def test_columns_and_simulation(tmp_path: Path) -> None:
     assert summary.force_closure == sum(bool(x["force_closure"]) for x in rows)
     assert summary.outcomes is not None and sum(summary.outcomes.values()) == len(rows)
     assert "in force closure" in summary.format() and "simulated: " in summary.format()
+    pens = sorted(x["penetration_max"] for x in rows)
+    assert summary.penetration == (float(np.median(pens)), pens[-1])
+    assert f"deepest {pens[-1] * 1e3:.2f} mm" in summary.format()
     for x in rows:
         assert x["outcome"] in ("held", "slipped", "separated", "diverged")
         assert x["force_closure"] == (x["grasp_margin_relative"] > 1e-6)

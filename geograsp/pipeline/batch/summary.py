@@ -35,6 +35,9 @@ class Summary:
     outcomes: dict[str, int] | None = None
     """Simulated grasps by outcome (held, slipped, separated, diverged); None without
     simulation."""
+    penetration: tuple[float, float] | None = None
+    """Median and largest ``penetration_max`` of the ok grasps [m] (how deep the robot's
+    geometry reaches into the object); None when no grasp has contacts from geometry."""
 
     def format(self) -> str:
         """A readable summary."""
@@ -55,6 +58,13 @@ class Summary:
             "closure",
             f"{speed}; mean per stage [ms]: {stages}",
         ]
+        if self.penetration is not None:
+            med, top = self.penetration
+            lines.insert(
+                1,
+                f"robot geometry inside the object (penetration_max): median {med * 1e3:.2f} "
+                f"mm, deepest {top * 1e3:.2f} mm",
+            )
         if self.outcomes:
             told = ", ".join(f"{n} {k}" for k, n in self.outcomes.items())
             lines.insert(1, f"simulated: {told}")
@@ -107,7 +117,14 @@ def summarize(
         evaluated=evaluated,
         force_closure=sum(1 for r in ok if r.get("force_closure")),
         outcomes=_outcomes(ok),
+        penetration=_penetration(ok),
     )
+
+
+def _penetration(ok: list[dict[str, Any]]) -> tuple[float, float] | None:
+    """Median and largest ``penetration_max`` over the rows that have one [m]."""
+    got = [float(r["penetration_max"]) for r in ok if r.get("penetration_max") is not None]
+    return (float(np.median(got)), max(got)) if got else None
 
 
 def _outcomes(ok: list[dict[str, Any]]) -> dict[str, int] | None:
