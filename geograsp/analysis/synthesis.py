@@ -273,7 +273,7 @@ def synthesize(
         raise SolverError(
             f"synthesis: the closed loop is not stable (spectral abscissa "
             f"{float(ev.real.max()):.4g} s⁻¹; eigenvalues "
-            f"{ss.format_eigs(ev[~(ev.real < -ss.STAB_RTOL * norm_A)])} not left of "
+            f"{ss.format_eigs(ss.unstable(ev, norm_A))} not left of "
             f"-{ss.STAB_RTOL:g} ‖A‖)"
         )
     return Controller(

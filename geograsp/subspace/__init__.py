@@ -120,6 +120,7 @@ from geograsp.subspace.zeros import (
     is_internally_stabilizable,
     is_stable,
     max_stabilizable_controlled_invariant,
+    unstable,
 )
 
 __all__ = [
@@ -178,4 +179,5 @@ __all__ = [
     "subspace_distance",
     "subspace_sum",
     "time_scale",
+    "unstable",
 ]

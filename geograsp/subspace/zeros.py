@@ -32,10 +32,16 @@ def invariant_zeros(A: object, B: object, C: object, rtol: float = RTOL) -> Arra
     return internal_eigenvalues(a, b, bal.sub_out(vb, rtol), rtol)
 
 
+def unstable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> Array:
+    """The eigenvalues not left of ``−stab_rtol·scale`` (``scale``: ``‖A‖₂``): those that make
+    :func:`is_stable` false."""
+    e = np.asarray(eigs, dtype=complex)
+    return e[~(e.real < -stab_rtol * max(scale, 1e-300))]
+
+
 def is_stable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> bool:
     """True when every eigenvalue satisfies ``Re λ < −stab_rtol·scale`` (``scale``: ``‖A‖₂``)."""
-    e = np.asarray(eigs, dtype=complex)
-    return bool(np.all(e.real < -stab_rtol * max(scale, 1e-300)))
+    return unstable(eigs, scale, stab_rtol).size == 0
 
 
 def is_internally_stabilizable(
