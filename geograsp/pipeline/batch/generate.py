@@ -138,14 +138,16 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> C
         carried.setdefault(go.joint, []).append((go.geometry, go.placement, go.joint))
     followers = _mimic_followers(robot, scene)
     _check_closing_joints(spec.closing["joints"], robot.joint_names, followers)
+    led: dict[str, list[tuple[str, float, float]]] = {}  # leader → its (follower, k, c)
+    for fn, (lead, k, c) in followers.items():
+        led.setdefault(lead, []).append((fn, k, c))
     offset = None
     ap = spec.closing.get("approach")
     if ap is not None:
         for jname, open_value in spec.closing["joints"].items():  # every finger open
             q[m.joints[m.getJointId(jname)].idx_q] = open_value
-            for fn, (lead, k, c) in followers.items():
-                if lead == jname:
-                    q[m.joints[m.getJointId(fn)].idx_q] = k * open_value + c
+            for fn, k, c in led.get(jname, []):
+                q[m.joints[m.getJointId(fn)].idx_q] = k * open_value + c
         fk(m, d, q)
         link = [
             (g.geometry, oMi[g.joint] * g.placement)
@@ -163,7 +165,7 @@ def _close_joints(data: dict[str, Any], spec: BatchSpec, path: Path | None) -> C
     for jname, open_value in spec.closing["joints"].items():
         jid = m.getJointId(jname)
         j = m.joints[jid]
-        mine = [(fn, k, c) for fn, (lead, k, c) in followers.items() if lead == jname]
+        mine = led.get(jname, [])
         moved = [(m.joints[m.getJointId(fn)].idx_q, k, c, fn) for fn, k, c in mine]
         geoms = list(carried.get(jid, []))  # the geometries carried by this joint's body
         for fn, _, _ in mine:  # and by the followers it moves
