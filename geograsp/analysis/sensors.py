@@ -225,18 +225,16 @@ def detectability(lin: LinearModel, sensors: Sensors) -> Detectability:
     """The unobservable subspace of ``(A, C)``, its eigenvalues and the object directions in it
     (computed in design coordinates, rows of ``C`` over their noise levels)."""
     dc = lin.design
+    observable = Detectability(
+        sensors.name, sensors.outputs, 0, np.zeros(0, complex), True, np.zeros((lin.d, 0)),
+        np.zeros((lin.n, 0)), 0.0,
+    )  # fmt: skip
     if sensors.name == "full":
-        return Detectability(
-            "full", sensors.outputs, 0, np.zeros(0, complex), True, np.zeros((lin.d, 0)),
-            np.zeros((lin.n, 0)), 0.0,
-        )  # fmt: skip
+        return observable
     Ch = (sensors.C / sensors.sigma[:, None]) * dc.D[None, :]
     obs = ss.observability(dc.A, Ch)
-    if obs.dim == 0:  # observable: nothing unseen, nothing to check
-        return Detectability(
-            sensors.name, sensors.outputs, 0, obs.eigenvalues, True, np.zeros((lin.d, 0)),
-            np.zeros((lin.n, 0)), 0.0,
-        )  # fmt: skip
+    if obs.dim == 0:  # nothing unseen, nothing to check
+        return observable
     N = obs.N * dc.D[:, None]
     N = N / np.linalg.norm(N, axis=0)[None, :]
     sl = lin.slices()
