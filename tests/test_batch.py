@@ -426,7 +426,8 @@ def _closed_distance(data: dict, base: Path, joints: set[str]) -> float:
 
 def test_closing_rule_finds_the_touching_angle() -> None:
     """Every closed joint ends at its open value, at its limit, or where its link (or, when
-    that never touches, what it moves) is exactly `penetration` inside the object, measured
+    that never touches, what it moves) is exactly `penetration` inside the object (a link
+    inside at the open value having opened on until it touches), measured
     with coal's full query (witness points), an independent path from the closing's own
     distance-only queries."""
     from geograsp.model.robot import load_robot
@@ -437,7 +438,8 @@ def test_closing_rule_finds_the_touching_angle() -> None:
     spec = load_spec(ALLEGRO)
     assert spec.closing is not None
     pen = spec.closing["penetration"]
-    inside = 0
+    target = spec.base_data["robot"]["q0"]
+    inside = backed = 0
     for gid in range(6):
         data, _ = generate(spec, gid)
         angles = _close_joints(data, spec, spec.base).angles
@@ -459,7 +461,11 @@ def test_closing_rule_finds_the_touching_angle() -> None:
             # Brent's xtol 1e-5 rad moves a phalanx point by at most ~1 µm
             assert abs(dist + pen) < 2e-6, (gid, name, dist)
             inside += 1
+            # a link inside at its open value opened on, away from the closing direction
+            open_value = spec.closing["joints"][name]
+            backed += (theta - open_value) * (target.get(name, open_value) - open_value) < 0
     assert inside >= 20  # most joints close onto the object
+    assert backed >= 1  # grasp 3's distal index phalanx (it stayed open, inside, before)
 
 
 def test_cli_batch_uses_every_core_by_default(
