@@ -22,6 +22,7 @@ from geograsp.pipeline.run import scene_sensors
 from geograsp.pipeline.simulate import simulate_linear, simulate_nonlinear
 
 ROOT = Path(__file__).resolve().parents[1]
+ROUNDS = 5
 
 
 def main() -> None:
@@ -36,15 +37,23 @@ def main() -> None:
         for s in ("joints", "joints+forces", "joints+object_pose"):
             se = scene_sensors(gm, lin, s)
             t_det = best(lambda: detectability(lin, se), 50)  # noqa: B023
-            t_obs = best(lambda: design_observer(lin, se), 50)  # noqa: B023
+            # five rounds of 40 calls, 0.2 s apart: the machine's slow phases last seconds, so
+            # the spread of the rounds' bests shows them beside the undisturbed figure
+            rounds = []
+            for _ in range(ROUNDS):
+                rounds.append(best(lambda: design_observer(lin, se), 40))  # noqa: B023
+                time.sleep(0.2)
             print(
                 f"  {s:<19} p = {se.outputs:>3}: detectability {t_det * 1e3:5.2f} ms, "
-                f"observer design (with it) {t_obs * 1e3:5.2f} ms"
+                f"observer design (with it) {min(rounds) * 1e3:5.2f} ms "
+                f"(rounds' bests {min(rounds) * 1e3:.2f}–{max(rounds) * 1e3:.2f})"
             )
         se = scene_sensors(gm, lin, "joints+forces")
         obs = with_controller(ctrl, design_observer(lin, se))
         est = Estimation(obs, np.zeros(lin.n))
         simulate_linear(ctrl, gm, 1.0, 0.1, estimation=est)  # warm
+        # and the nonlinear plant's compiled kernels loaded (0.9 s a process, not a run's cost)
+        simulate_nonlinear(ctrl, gm, 1.0, 0.01)
         t0 = time.perf_counter()
         simulate_linear(ctrl, gm, 1.0, 10.0)
         t_lf = time.perf_counter() - t0
