@@ -15,6 +15,7 @@ from geograsp import subspace as ss
 from geograsp.analysis import LinearModel, internal_forces, rigid_body
 from geograsp.analysis.analyze import analyze, repaired_model
 from geograsp.analysis.structure import internal_force_projector
+from geograsp.errors import InputError
 from geograsp.model import build_model, load_scene
 from geograsp.pipeline.casestudy import PAPER_G, PAPER_J
 from geograsp.pipeline.cli import main
@@ -280,9 +281,11 @@ def test_diagonal_repair_equals_the_closed_form_projection() -> None:
     assert np.linalg.norm(M @ np.diag(r.K)) < 1e-6 * np.linalg.norm(M) * np.max(v0)
 
 
-def test_repair_is_independent_of_what_was_solved_before() -> None:
-    """The compiled repair program is reused across grasps of one block structure; its result
-    must be the grasp's alone (bitwise), whatever was solved in between."""
+@pytest.mark.parametrize("solver", ["clarabel", "cvxpy"])
+def test_repair_is_independent_of_what_was_solved_before(solver: str) -> None:
+    """The compiled cvxpy program is reused across grasps of one block structure, and the direct
+    one shares nothing; either way the result must be the grasp's alone (bitwise), whatever was
+    solved in between."""
     from geograsp.analysis.analyze import repair_stiffness
 
     lin = _anisotropic()
@@ -290,11 +293,62 @@ def test_repair_is_independent_of_what_was_solved_before() -> None:
         PAPER_J, PAPER_G, np.diag([2.0, 1.0, 0.7, 3.0]), np.eye(4), np.eye(2), np.eye(3)
     )
     G = analyze(lin, [2, 2], repair=False).rigid.Gamma_uc
-    first = repair_stiffness(lin, G, [2, 2])
-    repair_stiffness(other, G, [2, 2])
-    again = repair_stiffness(lin, G, [2, 2])
+    first = repair_stiffness(lin, G, [2, 2], solver=solver)
+    repair_stiffness(other, G, [2, 2], solver=solver)
+    again = repair_stiffness(lin, G, [2, 2], solver=solver)
     assert first.K is not None and again.K is not None
     assert np.array_equal(first.K, again.K)
+
+
+@pytest.mark.parametrize(
+    ("scene", "diagonal"),
+    [
+        ("panda_embrace", False),
+        ("panda_embrace", True),
+        ("allegro_fingertips", False),
+        ("allegro_fingertips", True),
+        ("panda_soft_roll", False),
+    ],
+)
+def test_direct_repair_equals_the_cvxpy_program(scene: str, diagonal: bool) -> None:
+    """The repair built for Clarabel by hand (quadratic objective, positive-semidefinite triangle
+    cones in scaled upper-triangle order) and the same program stated in cvxpy reach the same
+    optimum to the solver's tolerance, or are infeasible together (the fingertip grasp's
+    diagonal repair); the result keeps every block's eigenvalues above its floor, is symmetric
+    and makes H2 hold."""
+    from geograsp.analysis.analyze import repair_stiffness
+
+    gm, a = _scene_analysis(scene)
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    assert not a.H2.holds
+    direct = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal)
+    ref = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal, solver="cvxpy")
+    assert (direct.K is None) == (ref.K is None)
+    if ref.K is None:
+        assert direct.status.startswith("infeasible") and ref.status.startswith("infeasible")
+        return
+    assert direct.K is not None and direct.h2_after is not None and direct.h2_after.holds
+    assert np.linalg.norm(direct.K - ref.K) < 1e-4 * np.linalg.norm(ref.K)
+    assert abs(direct.relative_change - ref.relative_change) < 1e-5
+    assert np.array_equal(direct.K, direct.K.T)
+    k = 0
+    for r in sizes:
+        K0 = lin.K[k : k + r, k : k + r]
+        floor = 1e-2 * np.linalg.eigvalsh(K0)[0]
+        assert np.linalg.eigvalsh(direct.K[k : k + r, k : k + r])[0] >= floor * (1 - 1e-6)
+        if diagonal:
+            Kd = direct.K[k : k + r, k : k + r]
+            assert np.array_equal(Kd, np.diag(np.diag(Kd)))
+        k += r
+
+
+def test_repair_refuses_an_unknown_solver() -> None:
+    from geograsp.analysis.analyze import repair_stiffness
+
+    lin = _anisotropic()
+    with pytest.raises(InputError, match="solver"):
+        repair_stiffness(lin, np.zeros((3, 0)), [2, 2], solver="mosek")
 
 
 def test_repair_slots_group_by_size_and_pad() -> None:
@@ -319,7 +373,7 @@ def test_repair_padding_does_not_change_the_optimum(monkeypatch: pytest.MonkeyPa
         monkeypatch.setattr(an, "_PAD", pad)
         slots = an._slots(sizes)[0]
         assert all(slots.count(r) % pad == 0 for r in set(sizes)) and len(slots) > len(sizes) - pad
-        got[pad] = an.repair_stiffness(lin, a.rigid.Gamma_uc, sizes)
+        got[pad] = an.repair_stiffness(lin, a.rigid.Gamma_uc, sizes, solver="cvxpy")
     K1, K5 = got[1].K, got[5].K
     assert K1 is not None and K5 is not None
     assert np.linalg.norm(K1 - K5) < 1e-5 * np.linalg.norm(K1)

@@ -251,10 +251,10 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
     frame_from_normal(s) are rotations with z along the normal (y world z in a plane)."""
     import scipy.linalg as sla
 
+    from geograsp._arrays import block_diag
     from geograsp.model.coal_distance import DistanceQuery, _distance
     from geograsp.model.geometry import (
         _geom_placement,
-        block_diag,
         frame_from_normal,
         frames_from_normals,
         object_geometry,

@@ -100,8 +100,8 @@ def analyze(
         hypotheses=t4 - t3,
         vstar=t5 - t4,
         repair=t6 - t5,
-        # the repair's first call with a slot layout compiles its program (cvxpy, ~0.6 s once
-        # a process): said apart so that a one-off analysis is not read as the steady cost
+        # the cvxpy repair's first call with a slot layout compiles its program (~0.6 s once a
+        # process): said apart so that a one-off analysis is not read as the steady cost
         repair_compile=(t6 - t5) if programs_compiled() > compiled else 0.0,
         total=t6 - t0,
     )

@@ -1,6 +1,6 @@
 """The stiffness repair: the nearest contact stiffness (symmetric or diagonal blocks, eigenvalues
-above a floor) that makes H2 hold, a convex program compiled once per slot layout (cvxpy,
-Clarabel), and the repaired model."""
+above a floor) that makes H2 hold, a convex program built for Clarabel directly (or stated in
+cvxpy, the reference, compiled once per slot layout), and the repaired model."""
 
 from __future__ import annotations
 
@@ -13,11 +13,13 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp import subspace as ss
+from geograsp._arrays import block_diag
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import (
     Hypothesis,
     hypothesis_h2,
 )
+from geograsp.errors import InputError
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -112,8 +114,8 @@ def _slots(sizes: list[int]) -> tuple[tuple[int, ...], list[int]]:
 
 
 def programs_compiled() -> int:
-    """How many repair programs this process has compiled (one a slot layout; the first
-    call with a layout pays cvxpy's compilation, ~0.6 s)."""
+    """How many cvxpy repair programs (``solver="cvxpy"``) this process has compiled (one a
+    slot layout; the first call with a layout pays cvxpy's compilation, ~0.6 s)."""
     return int(_repair_program.cache_info().misses)
 
 
@@ -145,6 +147,17 @@ def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _Repai
     return _RepairProgram(prob, slots, x, weight, target, floor, constraint, maps, offsets, entries)
 
 
+REPAIR_SOLVERS = ("clarabel", "cvxpy")
+"""How :func:`repair_stiffness` solves its program: ``clarabel`` builds the conic program itself
+(a quadratic objective, one positive-semidefinite or nonnegative cone a block, one equality
+block) and calls Clarabel directly; ``cvxpy`` states the same program in cvxpy (the readable
+reference, compiled once per slot layout) and lets it call Clarabel. The two agree to the
+solver's tolerance (tested); the direct one took 0.9–2.4 ms on the shipped grasps whose H2
+fails against 2.8–7.8 ms through the compiled cvxpy program (3.4 against 22 ms a repaired
+Allegro batch grasp, 12 slots), and needs no cvxpy import (0.8 s once a process) or
+compilation (~0.6 s once a layout)."""
+
+
 @single_threaded
 def repair_stiffness(
     lin: LinearModel,
@@ -152,17 +165,25 @@ def repair_stiffness(
     sizes: list[int],
     diagonal: bool = False,
     floor_ratio: float = 1e-2,
+    solver: str = "clarabel",
 ) -> StiffnessRepair:
-    r"""Nearest H2-admissible stiffness (see module docstring); re-checks H2 on the result.
+    r"""Nearest H2-admissible stiffness: the blocks :math:`K_i` (symmetric, or diagonal with
+    ``diagonal``) that minimize :math:`\sum_i \|K_i - K_i^0\|_F^2 / \|K_i^0\|_F^2` with
+    :math:`K_i \succeq \kappa_i I` (``κ_i = floor_ratio · λ_min(K_i⁰)``) and H2 holding;
+    re-checks H2 on the result. ``solver``: one of :data:`REPAIR_SOLVERS`.
 
     H2's condition :math:`C_L K C_R = 0`, with :math:`C_L = \tilde\Gamma^T C^{-1} G` and
     :math:`C_R = G^T C^{-T} \tilde N` (``Mo = C Cᵀ``; :math:`\tilde\Gamma` an orthonormal
     basis of :math:`C^T \Gamma_{uc}` and :math:`\tilde N` its complement: H2 in kinetic-energy
     coordinates, :func:`~geograsp.analysis.structure.hypothesis_h2`), is linear in the blocks:
     :math:`\sum_i (C_{R,i}^T \otimes C_{L,i}) \operatorname{vec} K_i = 0` (column-major vec),
-    scaled to a unit largest entry."""
-    import cvxpy as cp
+    scaled to a unit largest entry.
 
+    Raises:
+        InputError: an unknown ``solver``.
+    """
+    if solver not in REPAIR_SOLVERS:
+        raise InputError("solver", solver, " or ".join(repr(s) for s in REPAIR_SOLVERS))
     K0 = _blocks_from_K(lin.K, sizes)
     # H2 in the kinetic-energy coordinates ũ = Cᵀu (Mo = C Cᵀ, see hypothesis_h2):
     # Γ̃ᵀ C⁻¹ G K Gᵀ C⁻ᵀ Ñ = 0 with Γ̃ = orth(Cᵀ Γ_uc) and Ñ its Euclidean complement
@@ -172,25 +193,130 @@ def repair_stiffness(
     CG = np.linalg.solve(C, lin.G)  # C⁻¹ G
     CL = Gt.T @ CG
     CR = CG.T @ N
-    rows = CL.shape[0] * CR.shape[1]
+    starts = np.cumsum([0, *sizes[:-1]])
+    # per contact: the constraint's columns on vec K_i, 1/‖K_i⁰‖_F and the eigenvalue floor
+    M = [np.kron(CR[k : k + r].T, CL[:, k : k + r]) for k, r in zip(starts, sizes, strict=True)]
+    w = [1.0 / float(np.linalg.norm(Ki, "fro")) for Ki in K0]
+    f = [floor_ratio * float(np.linalg.eigvalsh(Ki)[0]) for Ki in K0]
+    if solver == "clarabel":
+        status, blocks = _solve_direct(K0, M, w, f, diagonal)
+    else:
+        status, blocks = _solve_cvxpy(K0, M, w, f, sizes, diagonal)
+    if blocks is None and status.startswith("solver failed"):
+        return StiffnessRepair(status, None, float("nan"), (), diagonal, None)
+    if blocks is None:
+        what = "diagonal blocks" if diagonal else "symmetric blocks"
+        return StiffnessRepair(
+            f"infeasible: no {what} with eigenvalues ≥ {floor_ratio} × the original minimum "
+            f"make ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant ({status})",
+            None,
+            float("nan"),
+            (),
+            diagonal,
+            None,
+        )
+    Kn = block_diag(blocks)  # symmetric by construction
+    per = tuple(
+        float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))
+        for a, b in zip(blocks, K0, strict=True)
+    )
+    h2 = hypothesis_h2(lin.G, Kn, lin.Mo, Gamma_uc)
+    rel = float(np.linalg.norm(Kn - lin.K, "fro") / np.linalg.norm(lin.K, "fro"))
+    return StiffnessRepair(status, Kn, rel, per, diagonal, h2)
+
+
+_CLARABEL_STATUS = {
+    "Solved": "optimal",
+    "AlmostSolved": "optimal_inaccurate",
+    "PrimalInfeasible": "infeasible",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+}
+"""Clarabel's statuses in cvxpy's words, so both solvers report alike."""
+
+
+def _solve_direct(
+    K0: list[Array], M: list[Array], w: list[float], f: list[float], diagonal: bool
+) -> tuple[str, list[Array] | None]:
+    r"""The repair program in Clarabel's form: ``x`` stacks each block's free parameters
+    ``p_i`` (:func:`_block_map`: ``vec K_i = S_i p_i``); objective
+    :math:`\sum_i w_i^2 \|S_i p_i - \operatorname{vec} K_i^0\|^2`, i.e. ``P = 2 w_i² S_iᵀS_i``
+    and ``q = −2 w_i² S_iᵀ vec K_i⁰`` up to a constant; the equality rows
+    :math:`\sum_i M_i S_i p_i = 0` scaled to a unit largest entry; and ``K_i − κ_i I`` in the
+    positive-semidefinite triangle cone (upper triangle by columns, off-diagonal entries times
+    √2: ``p_i``'s own order) or, for diagonal blocks, ``p_i ≥ κ_i``. Returns the status and
+    the blocks (None unless solved)."""
+    import clarabel
+    import scipy.sparse as sp
+
+    maps = [_block_map(Ki.shape[0], diagonal) for Ki in K0]
+    P = block_diag([2.0 * wi**2 * (S.T @ S) for S, wi in zip(maps, w, strict=True)])
+    q = np.concatenate(
+        [-2.0 * wi**2 * (S.T @ Ki.ravel(order="F")) for S, Ki, wi in zip(maps, K0, w, strict=True)]
+    )
+    rows: list[Array] = []
+    rhs: list[Array] = []
+    cones: list[Any] = []
+    eq = np.hstack([Mi @ S for Mi, S in zip(M, maps, strict=True)])
+    if eq.shape[0]:
+        rows.append(eq / (float(np.max(np.abs(eq))) or 1.0))
+        rhs.append(np.zeros(eq.shape[0]))
+        cones.append(clarabel.ZeroConeT(eq.shape[0]))
+    blocks = []
+    for S, Ki, fi in zip(maps, K0, f, strict=True):
+        r = Ki.shape[0]
+        diag_entry = S.sum(axis=0) == 1  # parameters on the diagonal (off-diagonal ones map twice)
+        scale = np.where(diag_entry, 1.0, np.sqrt(2.0))
+        blocks.append(-np.diag(scale))  # s = scale ⊙ p − κ svec(I) in the cone
+        rhs.append(np.where(diag_entry, -fi, 0.0))
+        cones.append(clarabel.NonnegativeConeT(r) if diagonal else clarabel.PSDTriangleConeT(r))
+    rows.append(block_diag(blocks))
+    A = np.vstack(rows)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    sol = clarabel.DefaultSolver(
+        sp.csc_matrix(np.triu(P)), q, sp.csc_matrix(A), np.concatenate(rhs), cones, settings
+    ).solve()
+    name = str(sol.status)
+    status = _CLARABEL_STATUS.get(name, f"solver failed: Clarabel status {name}")
+    if status not in ("optimal", "optimal_inaccurate"):
+        return status, None
+    x = np.asarray(sol.x, dtype=float)
+    out, o = [], 0
+    for S, Ki in zip(maps, K0, strict=True):
+        r = Ki.shape[0]
+        out.append((S @ x[o : o + S.shape[1]]).reshape(r, r, order="F"))
+        o += S.shape[1]
+    return status, out
+
+
+def _solve_cvxpy(
+    K0: list[Array],
+    M: list[Array],
+    w: list[float],
+    f: list[float],
+    sizes: list[int],
+    diagonal: bool,
+) -> tuple[str, list[Array] | None]:
+    """The repair program through cvxpy (:class:`_RepairProgram`, padded slots). Returns the
+    status and the blocks (None unless solved)."""
+    import cvxpy as cp
+
     slots, where = _slots(sizes)
+    rows = M[0].shape[0] if M else 0
     prog = _repair_program(slots, rows, diagonal)
-    w = np.ones(prog.weight.shape)
+    wv = np.ones(prog.weight.shape)
     T = np.concatenate([np.eye(r).ravel() for r in slots])  # padding: K = I
-    f = np.zeros(len(slots))
+    fv = np.zeros(len(slots))
     A = np.zeros((rows, prog.x.shape[0]))
-    k = 0
-    for r, Ki, s in zip(sizes, K0, where, strict=True):
+    for r, Ki, Mi, wi, fi, s in zip(sizes, K0, M, w, f, where, strict=True):
         S, o, e = prog.maps[s], prog.offsets[s], prog.entries[s]
-        nrm = float(np.linalg.norm(Ki, "fro"))
-        w[e : e + r * r] = 1.0 / nrm
-        T[e : e + r * r] = Ki.ravel(order="F") / nrm
-        f[s] = floor_ratio * float(np.linalg.eigvalsh(Ki)[0])
-        A[:, o : o + S.shape[1]] = np.kron(CR[k : k + r].T, CL[:, k : k + r]) @ S
-        k += r
-    prog.weight.value = w
+        wv[e : e + r * r] = wi
+        T[e : e + r * r] = Ki.ravel(order="F") * wi
+        fv[s] = fi
+        A[:, o : o + S.shape[1]] = Mi @ S
+    prog.weight.value = wv
     prog.target.value = T
-    prog.floor.value = f
+    prog.floor.value = fv
     if prog.constraint is not None:
         prog.constraint.value = A / (float(np.max(np.abs(A))) or 1.0)
     prob = prog.problem
@@ -202,27 +328,11 @@ def repair_stiffness(
             warnings.simplefilter("ignore", UserWarning)
             prob.solve(solver=cp.CLARABEL, warm_start=False)
     except cp.error.SolverError as e:
-        return StiffnessRepair(f"solver failed: {e}", None, float("nan"), (), diagonal, None)
+        return f"solver failed: {e}", None
     if prob.status not in ("optimal", "optimal_inaccurate"):
-        what = "diagonal blocks" if diagonal else "symmetric blocks"
-        return StiffnessRepair(
-            f"infeasible: no {what} with eigenvalues ≥ {floor_ratio} × the original minimum "
-            f"make ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant ({prob.status})",
-            None,
-            float("nan"),
-            (),
-            diagonal,
-            None,
-        )
+        return str(prob.status), None
     xv = np.asarray(prog.x.value, dtype=float)
-    Kn = sla.block_diag(*[prog.block(s, xv) for s in where])  # symmetric by construction
-    per = tuple(
-        float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))
-        for a, b in zip(_blocks_from_K(Kn, sizes), K0, strict=True)
-    )
-    h2 = hypothesis_h2(lin.G, Kn, lin.Mo, Gamma_uc)
-    rel = float(np.linalg.norm(Kn - lin.K, "fro") / np.linalg.norm(lin.K, "fro"))
-    return StiffnessRepair(prob.status, Kn, rel, per, diagonal, h2)
+    return str(prob.status), [prog.block(s, xv) for s in where]
 
 
 def repaired_model(lin: LinearModel, K: Array, sizes: list[int]) -> LinearModel:

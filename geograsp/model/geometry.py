@@ -69,19 +69,6 @@ def _cross(a: Array, b: Array) -> Array:
     )
 
 
-def block_diag(blocks: list[Array]) -> Array:
-    """Block-diagonal matrix of square or rectangular blocks (scipy's costs 10× more here)."""
-    r = sum(b.shape[0] for b in blocks)
-    c = sum(b.shape[1] for b in blocks)
-    out = np.zeros((r, c))
-    i = j = 0
-    for b in blocks:
-        out[i : i + b.shape[0], j : j + b.shape[1]] = b
-        i += b.shape[0]
-        j += b.shape[1]
-    return out
-
-
 # the rows of each spatial contact model among the six of [Rᵀ v; Rᵀ ω] (forces along the contact
 # axes, then torques about them)
 _SPATIAL_ROWS = {

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from geograsp._arrays import block_diag
 from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError
 from geograsp.model.actuation import Actuation, coupled_inertia, follow, robot_actuation
@@ -41,7 +42,6 @@ from geograsp.model.geometry import (
     _link_geoms,
     _point_distance,
     _set_q0,
-    block_diag,
     frame_from_normal,
     object_geometry,
     row_directions,
