@@ -53,12 +53,15 @@ def maximize_margin(
     max_steps: int = 12,
     balls: list[tuple[Array, float]] | None = None,
     rho0: float = 0.0,
+    polish: bool = True,
 ) -> MarginProgram:
     r"""Forces ``t = c + E y`` with the largest smallest relative friction margin (module
     docstring), subject to ``A_eq y = b_eq``, every normal force in ``[f_min, f_max]`` [N],
     ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``; ``rho0``: a smallest
     relative margin some admissible ``y`` is known to reach (the first step's level; 0 when
-    none is known). Steps stop when the margin gains less than 1e-4 of itself. Among the maximizers
+    none is known). Steps stop when the margin gains less than 1e-4 of itself. Without
+    ``polish`` the last step's forces are returned as they are (for a verdict: with
+    ``max_steps=1``, whether any forces lie inside the cones, one solve). Among the maximizers
     it takes the one of smallest :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows,
     one over a stated length on moment rows): a last solve minimizes it with the margin held to
     within 1e-7 of the best.
@@ -124,6 +127,8 @@ def maximize_margin(
             break
         rho = new
         dk = np.maximum(cones.mu * cones.parts(t)[0], 1e-12 * scale)
+    if not polish:
+        return MarginProgram(y, c + E @ y, rho, steps, "solved")
     # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
     target = rho - 1e-7 * max(abs(rho), 1e-3)
     data, b = lay.at(target, dk)

@@ -132,7 +132,10 @@ def _reason(cones: Cones, G: Array, w: Array, f_min: float, f_max: float) -> str
             f"(it is not in im G; least-squares residual {res:.3g})"
         )
     if np.isfinite(f_max) and cones.frictional.any():
-        wide = maximize_margin(cones, np.zeros(G.shape[1]), np.eye(G.shape[1]), G, -w, f_min)
+        # only whether forces inside the cones exist without the upper bound: the first step
+        wide = maximize_margin(
+            cones, np.zeros(G.shape[1]), np.eye(G.shape[1]), G, -w, f_min, max_steps=1, polish=False
+        )
         if wide.status == "solved":
             return (
                 f"balancing the object wrench inside the friction cones needs a normal force "
