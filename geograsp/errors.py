@@ -9,6 +9,21 @@ code 2. Subclasses that describe bad values also derive from :class:`ValueError`
 from __future__ import annotations
 
 
+class Described(str):
+    """A description of what was given (``"an unknown key"``, ``"3 eigenvalues"``), shown in an
+    error's "got …" as it reads; a value itself is shown quoted (``got 'naive'``)."""
+
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
+def described(text: str) -> Described:
+    """``text`` as a description of the value, for :class:`InputError`'s ``value``."""
+    return Described(text)
+
+
 class GeograspError(Exception):
     """Root of every error geograsp raises on purpose."""
 
@@ -50,6 +65,7 @@ class GeograspWarning(UserWarning):
 
 
 __all__ = [
+    "Described",
     "GeograspError",
     "GeograspWarning",
     "InputError",
@@ -57,4 +73,5 @@ __all__ = [
     "RobotError",
     "SceneError",
     "SolverError",
+    "described",
 ]

@@ -403,5 +403,5 @@ def test_a_stiffness_that_overflows_the_model_is_one_clear_error() -> None:
 
     J = np.array([[1.0, 0.5], [0.0, 1.0]])
     G = np.array([[1.0, -1.0]])
-    with pytest.raises(InputError, match=r"^linear model: got 'non-finite A.*max \|K\| 1e\+308"):
+    with pytest.raises(InputError, match=r"^linear model: got non-finite A.*max \|K\| 1e\+308"):
         LinearModel.from_matrices(J, G, 1e308 * np.eye(2), np.eye(2), np.eye(2), np.eye(1))

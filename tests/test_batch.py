@@ -374,7 +374,7 @@ def test_columns_and_simulation(tmp_path: Path) -> None:
 def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     f = tmp_path / "s.yaml"
     f.write_text("base: ../x.yaml\ncount: 3\nsed: 1\n")
-    with pytest.raises(InputError, match=r"sed: got .an unknown key.*did you mean .seed."):
+    with pytest.raises(InputError, match=r"sed: got an unknown key,.*did you mean .seed."):
         load_spec(f)
     f.write_text(f"base: {ROOT / 'urdf/scenes/allegro_cylinder.yaml'}\ncount: -2\n")
     with pytest.raises(InputError, match="count: got -2, expected a whole number"):
@@ -386,15 +386,15 @@ def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     base = tmp_path / "base.yaml"
     f.write_text("base: base.yaml\ncount: 2\n")
     base.write_text("robot: [unclosed\n")
-    with pytest.raises(InputError, match=r"base: got .base.yaml: invalid YAML at line 2."):
+    with pytest.raises(InputError, match=r"base: got base.yaml: invalid YAML at line 2,"):
         load_spec(f)
     assert main(["batch", str(f), "--out", str(tmp_path / "o.parquet")]) == 2
-    assert "base: got 'base.yaml: invalid YAML" in capsys.readouterr().err
+    assert "base: got base.yaml: invalid YAML" in capsys.readouterr().err
     base.write_text("- a list\n")
-    with pytest.raises(InputError, match=r"base: got .base.yaml: a list, not a mapping."):
+    with pytest.raises(InputError, match=r"base: got base.yaml: a list, not a mapping,"):
         load_spec(f)
     f.write_text("scenes: [unclosed\n")
-    with pytest.raises(InputError, match=r"spec: got .s.yaml: invalid YAML at line 2."):
+    with pytest.raises(InputError, match=r"spec: got s.yaml: invalid YAML at line 2,"):
         load_spec(f)
 
 
@@ -614,7 +614,7 @@ def test_approach_rests_the_object_on_its_link(tmp_path: Path) -> None:
     for change, msg in (
         ({"direction": [0, 0, 0]}, r"^closing.approach.direction: got \[0, 0, 0\], expected a non"),
         ({"travel": -1}, r"^closing.approach.travel: got -1"),
-        ({"side": 1}, r"^closing.approach.side: got 'an unknown key'"),
+        ({"side": 1}, r"^closing.approach.side: got an unknown key,"),
     ):
         bad = _allegro_spec(tmp_path, closing=dict(base, approach=dict(base["approach"], **change)))
         with pytest.raises(InputError, match=msg):
@@ -634,7 +634,7 @@ def test_approach_rests_the_object_on_its_link(tmp_path: Path) -> None:
     rows = [evaluate(load_spec(_allegro_spec(tmp_path, closing=dict(base, approach=rev))), g)
             for g in (0, 4)]  # fmt: skip
     assert rows[0]["error"].startswith("model: closing.approach.direction: ")
-    assert rows[1]["error"].startswith("model: closing.approach: got 'link palm_link 0.")
+    assert rows[1]["error"].startswith("model: closing.approach: got link palm_link 0.")
     # approach: null is no approach (as the JSON Schema allows)
     none = load_spec(_allegro_spec(tmp_path, closing=dict(base, approach=None)))
     assert none.closing is not None and "approach" not in none.closing
@@ -642,7 +642,7 @@ def test_approach_rests_the_object_on_its_link(tmp_path: Path) -> None:
     listed = tmp_path / "list.yaml"
     listed.write_text(yaml.safe_dump({"scenes": [str(ROOT / "urdf/scenes/planar_squeeze.yaml")],
                                       "closing": base}))  # fmt: skip
-    with pytest.raises(InputError, match=r"^closing: got 'given with scenes: \[...\]'"):
+    with pytest.raises(InputError, match=r"^closing: got given with scenes: \[...\],"):
         load_spec(listed)
 
 

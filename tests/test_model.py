@@ -390,7 +390,7 @@ _DROP = object()
             r"robot.q0.thta: got 'thta', expected a joint of the robot: theta, d",
         ),
         ("contacts.0.point", [0, 2], r"contacts\[0\].point: .*expected a list of 3 numbers"),
-        ("contacts.0.axes", _DROP, r"contacts\[0\].normal: got 'nothing'"),
+        ("contacts.0.axes", _DROP, r"contacts\[0\].normal: got nothing,"),
         ("contacts.0.stiffness", [[1, 2], [2, 1]], r"contacts\[0\].stiffness: .*positive definite"),
         (
             "contacts.0.stiffness",
@@ -404,7 +404,7 @@ _DROP = object()
             r"robot.urdf: got '/nonexistent/robot.urdf', expected an existing URDF",
         ),
         ("contacts.1.point", [2.5, 2, 0], r"contacts\[1\].point: .*within 0.005 m of link 'link2'"),
-        ("object.gravty", True, r"object.gravty: got 'an unknown key'.*did you mean 'gravity'"),
+        ("object.gravty", True, r"object.gravty: got an unknown key,.*did you mean 'gravity'"),
     ],
 )
 def test_bad_scene_messages(path: str, value: object, message: str) -> None:
@@ -481,7 +481,7 @@ def test_planar_nearest_point_contact_lies_in_the_plane() -> None:
     np.testing.assert_allclose(c.rotation.T @ c.rotation, np.eye(3), atol=1e-15)
     np.testing.assert_allclose(c.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-5)  # link1 → object
     data["object"]["pose"]["position"] = [1.0, 2.0, 0.202]  # 2 mm over link1: the normal along z
-    with pytest.raises(SceneError, match=r"contacts\[0\]\.point: got .nearest, with a normal"):
+    with pytest.raises(SceneError, match=r"contacts\[0\]\.point: got nearest, with a normal"):
         build_model(parse_scene(data, path))
 
 

@@ -181,7 +181,7 @@ def test_kalman_takes_diagonal_densities_as_vectors() -> None:
     assert np.abs(res).max() < 1e-9 * max(1.0, np.abs(P).max() * np.abs(A).max())
     with pytest.raises(InputError, match=r"^R\[2\]: got 0.0, expected 3 finite entries > 0"):
         ss.kalman(A, C, q, np.r_[r[:-1], 0.0])
-    with pytest.raises(InputError, match=r"^Q: got 'a vector of 5 entries', expected 6 finite"):
+    with pytest.raises(InputError, match=r"^Q: got a vector of 5 entries, expected 6 finite"):
         ss.kalman(A, C, q[:-1], r)
 
 

@@ -252,7 +252,7 @@ def test_view_without_a_display_says_so(
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["view", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("geograsp: error: view: got 'no display") and "--web-viewer" in err
+    assert err.startswith("geograsp: error: view: got no display") and "--web-viewer" in err
     assert "--screenshot OUT.png" in err and "--asset DIR/robot.rrd" in err
     assert len(err.strip().splitlines()) == 1
 

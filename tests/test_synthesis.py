@@ -70,7 +70,7 @@ def test_user_poles_give_that_spectrum(paper) -> None:  # type: ignore[no-untype
     want = np.concatenate([poles, probe.fixed])
     assert ss.spectrum_error(c.eigenvalues, want) < 1e-6
     assert c.invariance_residual is not None and c.invariance_residual < 1e-12
-    with pytest.raises(InputError, match="poles: got '3 eigenvalues', expected 9"):
+    with pytest.raises(InputError, match="poles: got 3 eigenvalues, expected 9"):
         synthesize(lin, a, poles=poles[:3])
 
 

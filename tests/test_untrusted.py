@@ -187,15 +187,15 @@ def test_enormous_files_fail_fast(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "text,field",
     [
-        ("- 1\n- 2\n", r"scene: got 's.yaml: a list, not a mapping', expected a mapping"),
+        ("- 1\n- 2\n", r"scene: got s.yaml: a list, not a mapping, expected a mapping"),
         ("robot: !!python/object/apply:os.system ['echo hi']\n", "invalid YAML"),
         ("robot: {name: panda}\nobject: {mass: .nan}\ncontacts: []\n", "object.mass: got nan"),
-        ("robt: {name: panda}\n", "robt: got 'an unknown key'.*did you mean 'robot'"),
+        ("robt: {name: panda}\n", "robt: got an unknown key,.*did you mean 'robot'"),
         ("\x00\x01\x02", "invalid YAML|a mapping|readable UTF-8"),
         # a key given twice: YAML would keep the last silently (the contact's second stiffness)
         (
             "robot: {name: panda}\ncontacts:\n  - {link: a, stiffness: 1, stiffness: 5}\n",
-            r"s.yaml: the key stiffness twice in one mapping \(lines 3 and 3\)', expected each key",
+            r"s.yaml: the key stiffness twice in one mapping \(lines 3 and 3\), expected each key",
         ),
         ("robot: {name: panda}\nrobot: {name: baxter}\n", r"key robot twice.*\(lines 1 and 2\)"),
         # aliases of one mapping are not duplicates (the same keys reached twice)
@@ -464,7 +464,7 @@ def test_a_400_digit_number_is_one_line(tmp_path: Path) -> None:
     text = base.replace("../planar_squeeze.urdf", "planar_squeeze.urdf")
     p = tmp_path / "big.yaml"
     p.write_text(text + "squeeze: " + "9" * 400 + "\n")
-    with pytest.raises(SceneError, match="squeeze: got 'a number of 400 digits'"):
+    with pytest.raises(SceneError, match="squeeze: got a number of 400 digits,"):
         load_scene(p)
 
 
@@ -551,8 +551,8 @@ def test_a_subnormal_number_is_refused_where_the_scene_is_read(tmp_path: Path) -
 @pytest.mark.parametrize(
     ("n", "joint", "message"),
     [
-        (102, "revolute", "101 degrees of freedom', expected at most 100 degrees of freedom"),
-        (501, "fixed", "501 links', expected at most 500 links"),
+        (102, "revolute", "101 degrees of freedom, expected at most 100 degrees of freedom"),
+        (501, "fixed", "501 links, expected at most 500 links"),
     ],
 )
 def test_robot_size_is_bounded_before_pinocchio(
@@ -693,7 +693,7 @@ def test_a_base_scene_of_the_wrong_shape_is_one_line(
     spec.write_text("base: base.yaml\ncount: 2\nobject: {shape: cylinder, radius: [0.03, 0.04]}\n")
     r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert f"{field}: got 'base.yaml: " in r.stderr and "expected a mapping" in r.stderr
+    assert f"{field}: got base.yaml: " in r.stderr and "expected a mapping" in r.stderr
 
 
 def test_a_scene_list_entry_that_is_a_device_is_refused_unread(tmp_path: Path) -> None:
@@ -819,7 +819,7 @@ def test_urdf_root_tag_and_meshes_are_not_trusted(tmp_path: Path) -> None:
         u.write_text(
             robot_text(visual=f'<visual><geometry><mesh filename="{name}"/></geometry></visual>')
         )
-        with pytest.raises(RobotError, match=r"mesh: got '(fifo\.stl'.*regular file|big\.stl)"):
+        with pytest.raises(RobotError, match=r"mesh: got ('fifo\.stl'.*regular file|big\.stl)"):
             load_robot(u, None, collision=True)
 
 
@@ -855,8 +855,8 @@ def test_a_nearest_contact_whose_link_does_not_touch_is_refused() -> None:
     data["object"]["pose"]["position"][2] += 0.05
     with pytest.raises(
         SceneError,
-        match=r"contacts\[\d\]\.point: got .nearest, with link .* m "
-        r"from the object., expected a link within point_tolerance = 0.005 m",
+        match=r"contacts\[\d\]\.point: got nearest, with link .* m "
+        r"from the object, expected a link within point_tolerance = 0.005 m",
     ):
         build_model(parse_scene(data, path))
     data = yaml.safe_load(path.read_text())

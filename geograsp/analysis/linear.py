@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 
 Array = np.ndarray
 
@@ -32,7 +32,7 @@ def _mat(M: object, name: str, shape: tuple[int, int]) -> Array:
     if a.ndim != 2 or a.shape != shape:
         raise InputError(f"{name}.shape", a.shape, f"{shape}")
     if not np.all(np.isfinite(a)):
-        raise InputError(name, "a matrix with NaN or inf", "finite entries")
+        raise InputError(name, described("a matrix with NaN or inf"), "finite entries")
     a = a.copy()
     a.setflags(write=False)
     return a
@@ -206,7 +206,7 @@ class LinearModel(GraspDimensions):
         """
         Ja = np.asarray(J, dtype=float)
         if Ja.ndim != 2:
-            raise InputError("J", f"array of shape {Ja.shape}", "a t × nv matrix")
+            raise InputError("J", described(f"array of shape {Ja.shape}"), "a t × nv matrix")
         t, nv = Ja.shape
         Ga = np.asarray(G, dtype=float)
         if Ga.ndim != 2 or Ga.shape[1] != t:
@@ -224,11 +224,13 @@ class LinearModel(GraspDimensions):
                 if M.size and np.linalg.norm(M - M.T) > 1e-9 * max(
                     float(np.linalg.norm(M)), 1e-300
                 ):
-                    raise InputError(name, "a non-symmetric matrix", "a symmetric matrix")
+                    raise InputError(
+                        name, described("a non-symmetric matrix"), "a symmetric matrix"
+                    )
                 if M.size and not _positive_definite((M + M.T) / 2):
                     raise InputError(
                         name,
-                        f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}",
+                        described(f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}"),
                         "a positive definite matrix",
                     )
             m = nv + d
@@ -267,7 +269,7 @@ class LinearModel(GraspDimensions):
             )
             raise InputError(
                 "linear model",
-                f"non-finite {', '.join(overflowed)} ({biggest})",
+                described(f"non-finite {', '.join(overflowed)} ({biggest})"),
                 "stiffness, damping and masses whose products with J and G stay finite",
             )
         for a in arrays.values():

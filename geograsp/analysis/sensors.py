@@ -24,7 +24,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp.analysis.linear import LinearModel
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 
 Array = np.ndarray
 
@@ -117,7 +117,9 @@ def _moment_rows(t: int, moment_rows: Array | None) -> Array:
         return np.zeros(t, dtype=bool)
     m = np.asarray(moment_rows, dtype=bool).ravel()
     if m.size != t:
-        raise InputError("moment_rows", f"{m.size} entries", f"{t} (one per contact-force row)")
+        raise InputError(
+            "moment_rows", described(f"{m.size} entries"), f"{t} (one per contact-force row)"
+        )
     return m
 
 

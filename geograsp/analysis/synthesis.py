@@ -53,7 +53,7 @@ from geograsp.analysis.controller import (
 )
 from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
 from geograsp.analysis.linear import LinearModel
-from geograsp.errors import InputError, SolverError
+from geograsp.errors import InputError, SolverError, described
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -95,7 +95,7 @@ def _split_poles(
     if p.size != n_inner + n_outer:
         raise InputError(
             "poles",
-            f"{p.size} eigenvalues",
+            described(f"{p.size} eigenvalues"),
             f"{n_inner + n_outer}: {n_inner} for the internal-force loop on R_S "
             f"(with its integrators) then {n_outer} for X/S",
         )

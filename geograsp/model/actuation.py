@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 
 Array = np.ndarray
 
@@ -230,7 +230,9 @@ def resolve_actuation(
         names.append(p)
     T = np.column_stack(cols) if cols else np.zeros((nv, 0))
     if m == 0:
-        raise SceneError("robot.actuation", "no actuator left", "at least one actuated joint")
+        raise SceneError(
+            "robot.actuation", described("no actuator left"), "at least one actuated joint"
+        )
     T.setflags(write=False)
     return Actuation(
         T=T,
@@ -279,7 +281,9 @@ def robot_actuation(robot: Any, spec: ActuationSpec) -> Actuation:
     if not (mimic or spec.passive or spec.synergies is not None):
         return identity_actuation(names)
     if not one_dof:
-        raise SceneError("robot.actuation", "a robot with multi-dof joints", "one-dof joints")
+        raise SceneError(
+            "robot.actuation", described("a robot with multi-dof joints"), "one-dof joints"
+        )
     return resolve_actuation(names, mimic, spec)
 
 

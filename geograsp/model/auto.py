@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 from geograsp.model.coal_distance import DistanceQuery
 from geograsp.model.geometry import _link_frame, frames_from_normals
 from geograsp.model.robot import Robot
@@ -67,7 +67,7 @@ def automatic_contacts(
         raise SceneError("object.shape", None, "a primitive shape for contacts: {auto: ...}")
     if not robot.geometries:
         raise SceneError(
-            "contacts.auto", "a robot without collision geometry", "collision geometry"
+            "contacts.auto", described("a robot without collision geometry"), "collision geometry"
         )
     allowed = set(a.links) if a.links else None
     if allowed:
@@ -88,7 +88,7 @@ def automatic_contacts(
         if bad.any():
             raise SceneError(
                 f"contacts.auto[{found[int(np.argmax(bad))][0].name}]",
-                "no contact normal from coal",
+                described("no contact normal from coal"),
                 "a geometry that touches the object at a regular point",
             )
         regions: list[tuple[Any, float, Array, list[Array]]] = []

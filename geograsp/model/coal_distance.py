@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 
 Array = np.ndarray
 
@@ -95,7 +95,7 @@ def _witness(res: Any, bound: float = math.inf) -> tuple[float, Array, Array, Ar
 def _no_distance(d: float) -> SceneError:
     return SceneError(
         "contacts",
-        f"a coal distance query returning {d:.3g}",
+        described(f"a coal distance query returning {d:.3g}"),
         "a finite distance (the geometries interpenetrate too deeply?)",
     )
 
@@ -154,7 +154,9 @@ class DistanceQuery:
         w = _witness(self.result)
         if w is None:
             raise SceneError(
-                "contacts", "a coal distance query without witness points", "finite points"
+                "contacts",
+                described("a coal distance query without witness points"),
+                "finite points",
             )
         return w[1], w[2], w[3]
 

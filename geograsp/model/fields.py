@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from geograsp.errors import InputError, SceneError
+from geograsp.errors import InputError, SceneError, described
 
 Array = np.ndarray
 
@@ -58,19 +58,21 @@ def check_keys(
     named by its type, its keys and values never quoted (it may be any file, a secret)."""
     where = f"{source}: " if source else ""
     if not isinstance(data, dict):
-        got = _short(data) if path else f"{where}a {type(data).__name__}, not a mapping"
+        got = _short(data) if path else described(f"{where}a {type(data).__name__}, not a mapping")
         raise error(path or root, got, "a mapping")
     if not path and data and not any(_near(k, allowed) for k in data):
         raise error(
             root,
-            f"{where}a mapping without any {root} key",
+            described(f"{where}a mapping without any {root} key"),
             f"a {root} file (keys from {sorted(allowed)})",
         )
     for k in data:
         if not isinstance(k, str) or k not in allowed:
             near = difflib.get_close_matches(str(k), allowed, n=1)
             hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise error(_join(path, str(k)), "an unknown key", f"one of {sorted(allowed)}{hint}")
+            raise error(
+                _join(path, str(k)), described("an unknown key"), f"one of {sorted(allowed)}{hint}"
+            )
     return data
 
 
@@ -105,7 +107,7 @@ class _Node:
     ) -> float:
         if key not in self.data:
             if default is None:
-                raise SceneError(self.field(key), "nothing", "a number (required)")
+                raise SceneError(self.field(key), described("nothing"), "a number (required)")
             return default
         return _number(self.data[key], self.field(key), positive, nonneg)
 
@@ -114,7 +116,7 @@ class _Node:
     ) -> str:
         if key not in self.data:
             if default is None:
-                raise SceneError(self.field(key), "nothing", "a string (required)")
+                raise SceneError(self.field(key), described("nothing"), "a string (required)")
             return default
         v = self.data[key]
         if not isinstance(v, str):
@@ -158,7 +160,9 @@ def _number(v: Any, fld: str, positive: bool = False, nonneg: bool = False) -> f
     try:
         x = float(v)
     except OverflowError:
-        raise SceneError(fld, f"a number of {len(str(abs(v)))} digits", "a finite number") from None
+        raise SceneError(
+            fld, described(f"a number of {len(str(abs(v)))} digits"), "a finite number"
+        ) from None
     if not math.isfinite(x):
         raise SceneError(fld, v, "a finite number")
     if not in_magnitude(x):
@@ -244,12 +248,16 @@ def read_text_file(
     if not regular:
         raise error(fld, str(path), f"an existing {what} (a regular file)")
     if size > max_bytes:
-        raise error(fld, f"{path} ({size} bytes)", f"at most {max_bytes} bytes")
+        raise error(fld, described(f"{path} ({size} bytes)"), f"at most {max_bytes} bytes")
     try:
         with path.open("rb") as fh:
             raw = fh.read(max_bytes + 1)
         if len(raw) > max_bytes:
-            raise error(fld, f"{path} (grew past {max_bytes} bytes)", f"at most {max_bytes} bytes")
+            raise error(
+                fld,
+                described(f"{path} (grew past {max_bytes} bytes)"),
+                f"at most {max_bytes} bytes",
+            )
         return raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise error(fld, str(path), f"a readable UTF-8 file ({type(e).__name__})") from None
@@ -279,7 +287,7 @@ def read_yaml_file(
                 if depth > MAX_YAML_DEPTH:
                     raise error(
                         fld,
-                        f"{path.name}: nested deeper than {MAX_YAML_DEPTH}",
+                        described(f"{path.name}: nested deeper than {MAX_YAML_DEPTH}"),
                         f"at most {MAX_YAML_DEPTH} levels",
                     )
             elif isinstance(
@@ -291,7 +299,7 @@ def read_yaml_file(
                 if aliases > MAX_YAML_ALIASES:
                     raise error(
                         fld,
-                        f"{path.name}: more than {MAX_YAML_ALIASES} YAML aliases",
+                        described(f"{path.name}: more than {MAX_YAML_ALIASES} YAML aliases"),
                         f"at most {MAX_YAML_ALIASES} (anchors are not a way to repeat data)",
                     )
         loader = _LOADER(text)  # a safe loader: no Python objects
@@ -308,18 +316,22 @@ def read_yaml_file(
             # (1000) before this loop sees the first token
             raise error(
                 fld,
-                f"{path.name}: nested deeper than {MAX_YAML_DEPTH}",
+                described(f"{path.name}: nested deeper than {MAX_YAML_DEPTH}"),
                 f"at most {MAX_YAML_DEPTH} levels",
             ) from None
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise error(fld, f"{path.name}: invalid YAML{where}", "a YAML mapping") from None
+        raise error(fld, described(f"{path.name}: invalid YAML{where}"), "a YAML mapping") from None
     except RecursionError:
         raise error(
-            fld, f"{path.name}: nested too deep", f"at most {MAX_YAML_DEPTH} levels"
+            fld, described(f"{path.name}: nested too deep"), f"at most {MAX_YAML_DEPTH} levels"
         ) from None
     if _has_cycle(data):
-        raise error(fld, f"{path.name}: a self-referencing YAML alias", "data without alias cycles")
+        raise error(
+            fld,
+            described(f"{path.name}: a self-referencing YAML alias"),
+            "data without alias cycles",
+        )
     return text, data
 
 
@@ -344,8 +356,10 @@ def _check_unique_keys(root: Any, path: Path, fld: str, error: type[InputError])
                     key = k.value if re.fullmatch(r"[A-Za-z_][\w.\-]{0,39}", k.value) else "a key"
                     raise error(
                         fld,
-                        f"{path.name}: the key {key} twice in one mapping (lines "
-                        f"{lines[k.value]} and {k.start_mark.line + 1})",
+                        described(
+                            f"{path.name}: the key {key} twice in one mapping (lines "
+                            f"{lines[k.value]} and {k.start_mark.line + 1})"
+                        ),
                         "each key once",
                     )
                 lines[k.value] = k.start_mark.line + 1

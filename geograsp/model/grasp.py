@@ -26,7 +26,7 @@ import numpy as np
 
 from geograsp._arrays import block_diag
 from geograsp.analysis.linear import GraspDimensions, LinearModel
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 from geograsp.model.actuation import Actuation, coupled_inertia, follow, robot_actuation
 from geograsp.model.auto import Gap, automatic_contacts
 from geograsp.model.coal_distance import _distance
@@ -205,21 +205,21 @@ def build_model(scene: Scene) -> GraspModel:
             if dist > scene.point_tolerance:  # a gap: the link does not touch the object
                 raise SceneError(
                     f"{fld}.point",
-                    f"nearest, with link '{c.link}' {dist:.4f} m from the object",
+                    described(f"nearest, with link '{c.link}' {dist:.4f} m from the object"),
                     f"a link within point_tolerance = {scene.point_tolerance} m of the object "
                     "(touching it or pressed in)",
                 )
             if c.normal is None and not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0.5):
                 raise SceneError(
                     f"{fld}.point",
-                    "nearest, without a normal from coal",
+                    described("nearest, without a normal from coal"),
                     "a link that does not touch the object at a single point, or "
                     "an explicit normal",
                 )
             if c.normal is None and planar and math.hypot(n[0], n[1]) < 0.5 * np.linalg.norm(n):
                 raise SceneError(
                     f"{fld}.point",
-                    f"nearest, with a normal {np.round(n, 3).tolist()} out of the plane",
+                    described(f"nearest, with a normal {np.round(n, 3).tolist()} out of the plane"),
                     "a link that touches the object within the plane, or an explicit normal",
                 )
             R = (

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import RobotError
+from geograsp.errors import RobotError, described
 from geograsp.model.erd import erd_robot_names, erd_share_dir, resolve_erd
 
 
@@ -225,7 +225,7 @@ def load_robot(urdf: Path | None = None, name: str | None = None, collision: boo
     if name is not None:
         urdf, srdf, posture = resolve_erd(name)
     if urdf is None:
-        raise RobotError("robot", "nothing", "robot.urdf or robot.name")
+        raise RobotError("robot", described("nothing"), "robot.urdf or robot.name")
     from geograsp.model.fields import resolved_path
 
     resolved_path(Path(urdf), "robot.urdf", "URDF file", RobotError)

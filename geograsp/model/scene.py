@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import (
     CONTACT_MODELS,
@@ -59,7 +59,9 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     rn = top.node("robot", SCENE_KEYS["robot"])
     if rn.has("urdf") == rn.has("name"):
         raise SceneError(
-            "robot", "both or neither of urdf and name", "exactly one of robot.urdf, robot.name"
+            "robot",
+            described("both or neither of urdf and name"),
+            "exactly one of robot.urdf, robot.name",
         )
     urdf = None
     name = None
@@ -110,7 +112,9 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
         )
         if plane is not None:
             raise SceneError(
-                "contacts.auto", "automatic contacts", "hand-placed contacts in plane: xy"
+                "contacts.auto",
+                described("automatic contacts"),
+                "hand-placed contacts in plane: xy",
             )
     elif isinstance(cv, list) and cv:
         for i, c in enumerate(cv):

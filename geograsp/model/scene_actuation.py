@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import _Node, _number, _short, check_keys, read_text_file
 from geograsp.model.keys import SCENE_KEYS
@@ -49,7 +49,9 @@ def parse_actuation(rn: _Node, base: Path) -> ActuationSpec:
         joints = tuple(jl)
         if sn.has("matrix") == sn.has("csv"):
             raise SceneError(
-                "robot.actuation.synergies", "both or neither of matrix and csv", "exactly one"
+                "robot.actuation.synergies",
+                described("both or neither of matrix and csv"),
+                "exactly one",
             )
         if sn.has("matrix"):
             S = _synergy_matrix(sn.get("matrix"), "robot.actuation.synergies.matrix", len(jl))
@@ -76,7 +78,7 @@ def _synergy_matrix(v: Any, fld: str, rows: int) -> np.ndarray:
     zero = np.flatnonzero(np.abs(S).sum(axis=0) == 0)
     if zero.size:
         raise SceneError(
-            f"{fld}[:, {int(zero[0])}]", "a zero column", "every actuator moving a joint"
+            f"{fld}[:, {int(zero[0])}]", described("a zero column"), "every actuator moving a joint"
         )
     return S
 
@@ -95,7 +97,7 @@ def _read_csv(path: Path, rows: int) -> np.ndarray:
         try:
             table.append([float(x) for x in line.replace(",", " ").split()])
         except ValueError:
-            raise SceneError(fld, f"{path.name} line {n}", "numbers only") from None
+            raise SceneError(fld, described(f"{path.name} line {n}"), "numbers only") from None
     return _synergy_matrix(table, fld, rows)
 
 

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 from geograsp.model.fields import CONTACT_MODELS, _matrix, _Node, _number, _short, _spd
 from geograsp.model.scene_types import ContactSpec
 
@@ -78,7 +78,9 @@ def contact_matrices(
     else:
         if stiffness.shape != (rows, rows):
             raise SceneError(
-                f"{fld}.stiffness", f"a {stiffness.shape} matrix", f"a {rows}×{rows} matrix"
+                f"{fld}.stiffness",
+                described(f"a {stiffness.shape} matrix"),
+                f"a {rows}×{rows} matrix",
             )
         K = _spd(stiffness, f"{fld}.stiffness")
     if isinstance(damping, float):
@@ -86,7 +88,7 @@ def contact_matrices(
     else:
         if damping.shape != (rows, rows):
             raise SceneError(
-                f"{fld}.damping", f"a {damping.shape} matrix", f"a {rows}×{rows} matrix"
+                f"{fld}.damping", described(f"a {damping.shape} matrix"), f"a {rows}×{rows} matrix"
             )
         B = damping
         if np.linalg.matrix_rank(B) != rows:
@@ -117,7 +119,9 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
     elif c.has("axes"):
         axes = c.string("axes", ("world",))
     elif point is not None:
-        raise SceneError(c.field("normal"), "nothing", "a normal into the object, or axes: world")
+        raise SceneError(
+            c.field("normal"), described("nothing"), "a normal into the object, or axes: world"
+        )
     model = c.string("model", CONTACT_MODELS, "hard_finger")
     if planar and axes is None and normal is not None and abs(normal[2]) > 1e-9:
         raise SceneError(

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from geograsp.errors import SceneError
+from geograsp.errors import SceneError, described
 from geograsp.model.fields import SHAPES, _matrix, _Node, _short, _spd, _vector
 from geograsp.model.keys import SCENE_KEYS
 from geograsp.model.scene_types import ObjectSpec
@@ -16,7 +16,9 @@ Array = np.ndarray
 
 def _rotation(node: _Node) -> np.ndarray:
     if node.has("rpy") and node.has("quaternion"):
-        raise SceneError(node.field("rpy"), "both rpy and quaternion", "only one of them")
+        raise SceneError(
+            node.field("rpy"), described("both rpy and quaternion"), "only one of them"
+        )
     if node.has("quaternion"):
         q = node.vector("quaternion", 4)  # x y z w
         nq = np.linalg.norm(q)
@@ -132,7 +134,7 @@ def _object(node: _Node) -> ObjectSpec:
         inertia = _primitive_inertia(shape, size, mass)
     else:
         raise SceneError(
-            node.field("inertia"), "nothing", "an inertia or a shape to derive it from"
+            node.field("inertia"), described("nothing"), "an inertia or a shape to derive it from"
         )
     gravity = node.get("gravity", True)
     if not isinstance(gravity, bool):

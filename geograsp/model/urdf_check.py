@@ -31,7 +31,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from geograsp.errors import RobotError
+from geograsp.errors import RobotError, described
 
 MAX_URDF_BYTES = 4 * 1024 * 1024
 """Bytes a URDF may have: 20 times example-robot-data's largest (tiago_dual, 0.2 MB); a 49 MB
@@ -126,11 +126,15 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
     except OSError:
         raise RobotError("robot.urdf", str(path), "an existing URDF file") from None
     if size > MAX_URDF_BYTES:
-        raise RobotError("robot.urdf", f"{name} ({size} bytes)", f"at most {MAX_URDF_BYTES} bytes")
+        raise RobotError(
+            "robot.urdf", described(f"{name} ({size} bytes)"), f"at most {MAX_URDF_BYTES} bytes"
+        )
     with path.open("rb") as fh:  # at most the limit, even if the file grows meanwhile
         data = fh.read(MAX_URDF_BYTES + 1)
     if len(data) > MAX_URDF_BYTES:
-        raise RobotError("robot.urdf", f"{name} (grew)", f"at most {MAX_URDF_BYTES} bytes")
+        raise RobotError(
+            "robot.urdf", described(f"{name} (grew)"), f"at most {MAX_URDF_BYTES} bytes"
+        )
     declared = _DECLARED.search(data[:200])
     if b"\x00" in data or (
         declared is not None and declared.group(1).lower() not in (b"utf-8", b"utf8", b"ascii")
@@ -152,7 +156,9 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         raise RobotError("robot.urdf", f"{name}: {e}"[:120], "well-formed XML") from None
     if root.tag != "robot":
         # the tag is not quoted: the file may be any XML (a secret's content)
-        raise RobotError("robot.urdf", f"{name}: another root element", "a <robot> root element")
+        raise RobotError(
+            "robot.urdf", described(f"{name}: another root element"), "a <robot> root element"
+        )
     for what, n, cap in (
         ("links", len(root.findall("link")), MAX_LINKS),
         ("joints", len(root.findall("joint")), MAX_LINKS),
@@ -168,15 +174,21 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         ),
     ):
         if n > cap:
-            raise RobotError("robot.urdf", f"{name}: {n} {what}", f"at most {cap} {what}")
+            raise RobotError(
+                "robot.urdf", described(f"{name}: {n} {what}"), f"at most {cap} {what}"
+            )
     links: set[str] = set()
     meshes: set[Path] = set()
     for link in root.findall("link"):
         ln = link.get("name")
         if not ln:
-            raise RobotError("robot.urdf", f"{name}: a <link> without name", "named links")
+            raise RobotError(
+                "robot.urdf", described(f"{name}: a <link> without name"), "named links"
+            )
         if ln in links:
-            raise RobotError("robot.urdf", f"{name}: link '{ln}' twice", "unique link names")
+            raise RobotError(
+                "robot.urdf", described(f"{name}: link '{ln}' twice"), "unique link names"
+            )
         links.add(ln)
         for inert in link.iter("inertial"):
             for m in inert.iter("mass"):
@@ -205,13 +217,13 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         if p not in links or c not in links:
             raise RobotError(
                 f"{name}: joint '{jn}'",
-                f"parent {p!r}, child {c!r}",
+                described(f"parent {p!r}, child {c!r}"),
                 "existing parent and child links",
             )
         if c in parent_of:
             raise RobotError(
                 f"{name}: link '{c}'",
-                f"two parents ({parent_of[c]}, {p})",
+                described(f"two parents ({parent_of[c]}, {p})"),
                 "one parent joint per link",
             )
         parent_of[c] = p
@@ -236,7 +248,9 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         while node not in done:
             if node in path_seen:
                 raise RobotError(
-                    f"{name}: joint graph", f"a cycle through link '{node}'", "a tree of links"
+                    f"{name}: joint graph",
+                    described(f"a cycle through link '{node}'"),
+                    "a tree of links",
                 )
             path_seen.add(node)
             if node not in parent_of:
@@ -246,7 +260,7 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
     roots = [ln for ln in links if ln not in parent_of]
     if len(roots) != 1:
         raise RobotError(
-            f"{name}: joint graph", f"{len(roots)} root links", "exactly one root link"
+            f"{name}: joint graph", described(f"{len(roots)} root links"), "exactly one root link"
         )
 
 
@@ -264,13 +278,15 @@ def _check_meshes(name: str, meshes: set[Path]) -> None:
             raise RobotError(f"{name}: mesh", m.name, "a mesh file (a regular file)")
         if st.st_size > MAX_MESH_BYTES:
             raise RobotError(
-                f"{name}: mesh", f"{m.name} ({st.st_size} bytes)", f"at most {MAX_MESH_BYTES} bytes"
+                f"{name}: mesh",
+                described(f"{m.name} ({st.st_size} bytes)"),
+                f"at most {MAX_MESH_BYTES} bytes",
             )
         total += st.st_size
     if total > MAX_MESHES_BYTES:
         raise RobotError(
             f"{name}: meshes",
-            f"{len(meshes)} meshes of {total} bytes",
+            described(f"{len(meshes)} meshes of {total} bytes"),
             f"at most {MAX_MESHES_BYTES} bytes together",
         )
 

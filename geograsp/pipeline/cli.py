@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geograsp.errors import GeograspError
+from geograsp.errors import GeograspError, described
 from geograsp.pipeline.cli_parser import _joined_lists, build_parser
 
 NOT_HELD = 3
@@ -215,7 +215,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     ):
         raise InputError(
             "view",
-            "no display (DISPLAY and WAYLAND_DISPLAY unset)",
+            described("no display (DISPLAY and WAYLAND_DISPLAY unset)"),
             "a graphical session; on a headless machine render a PNG with `geograsp view "
             "FILE.rrd --screenshot OUT.png`, copy the .rrd files to a machine with a screen, "
             "or serve them with `rerun --web-viewer FILE.rrd` (batch grasp files: add "
@@ -234,7 +234,7 @@ def _screenshot(args: argparse.Namespace) -> int:
     if not renderer_available():
         from geograsp.pipeline.record.screenshot import NO_RENDERER
 
-        raise InputError("view --screenshot", "no Vulkan driver found", NO_RENDERER)
+        raise InputError("view --screenshot", described("no Vulkan driver found"), NO_RENDERER)
     shot = screenshot(args.paths, out, time=args.time)
     at = "" if shot.time is None else f" at sim_time {shot.time:.3g} s"
     print(f"screenshot: {shot.path}{at}")

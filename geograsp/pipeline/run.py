@@ -16,7 +16,7 @@ from geograsp.analysis.observer import Observer
 from geograsp.analysis.sensors import Sensors
 from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 from geograsp.model import GraspModel, build_model, load_scene
 from geograsp.model.fields import MAGNITUDES, in_magnitude
 from geograsp.pipeline.estimation import Estimation
@@ -96,7 +96,9 @@ def run_scene(
         ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
     else:
         if poles is not None:
-            raise InputError("--poles", "a pole list", "no poles for the baseline (PD + integral)")
+            raise InputError(
+                "--poles", described("a pole list"), "no poles for the baseline (PD + integral)"
+            )
         ctrl = baseline(lin, a)
     est = _estimation(gm, ctrl, sensors, observer_poles, noise, estimate_error, seed)
     sq = grasp_squeeze(gm, lin, a) if reference == "auto" else None
@@ -145,7 +147,7 @@ def _estimation(
             if given:
                 raise InputError(
                     flag,
-                    "given with --sensors full (the full state needs no estimate)",
+                    described("given with --sensors full (the full state needs no estimate)"),
                     "a sensor set other than full: --sensors joints, joints+forces or "
                     "joints+object_pose",
                 )

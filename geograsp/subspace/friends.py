@@ -11,7 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 from geograsp.subspace.algebra import _Balanced, _intersect, _off, _qr_basis, _span, complement
 from geograsp.subspace.invariants import _controllable_split, _require_controlled_invariant, _rv
 from geograsp.subspace.placement import place, spectrum_error
@@ -275,7 +275,7 @@ def _friend_core(
     r = R.shape[1]
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:
-        raise InputError("internal", f"{req_int.size} eigenvalues", f"{r} (dim R_V)")
+        raise InputError("internal", described(f"{req_int.size} eigenvalues"), f"{r} (dim R_V)")
     p_int = np.zeros(0, dtype=complex)
     if r and assign:
         Gr, p_int = _assign_block(R.T @ Acl @ R, R.T @ b @ Usel, req_int, lqr, lqr_balance)
@@ -297,7 +297,9 @@ def _friend_core(
     req_ext = np.asarray(external, dtype=complex).ravel() if external is not None else None
     if req_ext is not None and req_ext.size != nc:
         raise InputError(
-            "external", f"{req_ext.size} eigenvalues", f"{nc} (the assignable part of X/V)"
+            "external",
+            described(f"{req_ext.size} eigenvalues"),
+            f"{nc} (the assignable part of X/V)",
         )
     p_ext = np.zeros(0, dtype=complex)
     if nc and assign:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 from geograsp.subspace.algebra import (
     _Balanced,
     _basis,
@@ -173,7 +173,7 @@ def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-
     if res > tol:
         raise InputError(
             "V",
-            f"a subspace with ‖(I−P_(V+B)) A V‖ = {res:.2e}",
+            described(f"a subspace with ‖(I−P_(V+B)) A V‖ = {res:.2e}"),
             "an (A, im B)-controlled invariant (A V ⊆ V + im B)",
         )
 

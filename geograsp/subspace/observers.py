@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from geograsp.errors import InputError, SolverError
+from geograsp.errors import InputError, SolverError, described
 from geograsp.subspace.algebra import _balance
 from geograsp.subspace.placement import place
 from geograsp.subspace.rank import (
@@ -251,7 +251,7 @@ def _check_densities(v: Array, size: int, name: str, positive: bool) -> None:
     """A vector of noise densities: ``size`` finite entries, ``> 0`` (``positive``) or ``≥ 0``."""
     want = f"{size} finite entries {'> 0' if positive else '≥ 0'}"
     if v.shape != (size,):
-        raise InputError(name, f"a vector of {v.size} entries", want)
+        raise InputError(name, described(f"a vector of {v.size} entries"), want)
     bad = ~np.isfinite(v) | ((v <= 0) if positive else (v < 0))
     if bad.any():
         i = int(np.argmax(bad))
@@ -272,7 +272,9 @@ def observer_place(A: object, C: object, poles: Sequence[complex] | Array) -> Es
     c = _as_matrix(C, "C", cols=n)
     p = np.asarray(poles, dtype=complex).ravel()
     if p.size != n:
-        raise InputError("observer poles", f"{p.size} eigenvalues", f"{n} (the state dimension)")
+        raise InputError(
+            "observer poles", described(f"{p.size} eigenvalues"), f"{n} (the state dimension)"
+        )
     obs = observability(a, c)
     if obs.dim:
         raise SolverError(

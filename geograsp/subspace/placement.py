@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import scipy.linalg as sla
 
-from geograsp.errors import GeograspWarning, InputError, SolverError
+from geograsp.errors import GeograspWarning, InputError, SolverError, described
 from geograsp.subspace.rank import (
     RTOL,
     _as_matrix,
@@ -103,7 +103,9 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     b = _as_matrix(B, "B", rows=n)
     p = np.asarray(poles, dtype=complex).ravel()
     if p.size != n:
-        raise InputError("poles", f"{p.size} eigenvalues", f"{n} (the size of the system)")
+        raise InputError(
+            "poles", described(f"{p.size} eigenvalues"), f"{n} (the size of the system)"
+        )
     if n == 0:
         return np.zeros((b.shape[1], 0))
     if not _conjugate_closed(p):

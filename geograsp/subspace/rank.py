@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geograsp.errors import GeograspWarning, InputError, NumericalError
+from geograsp.errors import GeograspWarning, InputError, NumericalError, described
 
 Array = np.ndarray
 
@@ -88,13 +88,13 @@ def _as_matrix(M: object, name: str, rows: int | None = None, cols: int | None =
     if a.ndim == 1:
         a = a.reshape(-1, 1) if rows is None or a.shape[0] == rows else a.reshape(1, -1)
     if a.ndim != 2:
-        raise InputError(name, f"array of shape {a.shape}", "a 2-D matrix")
+        raise InputError(name, described(f"array of shape {a.shape}"), "a 2-D matrix")
     if rows is not None and a.shape[0] != rows:
         raise InputError(f"{name}.shape", a.shape, f"{rows} rows")
     if cols is not None and a.shape[1] != cols:
         raise InputError(f"{name}.shape", a.shape, f"{cols} columns")
     if not np.all(np.isfinite(a)):
-        raise InputError(name, "a matrix with NaN or inf entries", "finite entries")
+        raise InputError(name, described("a matrix with NaN or inf entries"), "finite entries")
     return a
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 from geograsp.pipeline.batch.spec import BatchSpec, _check_closing_joints, _range
 
 Array = np.ndarray
@@ -252,8 +252,10 @@ def _approach(gap: Any, ap: dict[str, Any], pen: float) -> float:
         if not dg < 0:
             raise SceneError(
                 "closing.approach.direction",
-                f"{ap['direction']}, moving along which the object leaves link {ap['link']} "
-                "(inside it at the drawn pose)",
+                described(
+                    f"{ap['direction']}, moving along which the object leaves link {ap['link']} "
+                    "(inside it at the drawn pose)"
+                ),
                 "a direction along which the object moves onto the link",
             )
     step = h if g0 > 0 else -h
@@ -269,7 +271,9 @@ def _approach(gap: Any, ap: dict[str, Any], pen: float) -> float:
     moved = "back against" if g0 <= 0 else "along"
     raise SceneError(
         "closing.approach",
-        f"link {ap['link']} {where} after moving it {travel:.3g} m {moved} the direction",
+        described(
+            f"link {ap['link']} {where} after moving it {travel:.3g} m {moved} the direction"
+        ),
         "a drawn pose within the travel of touching it (a larger travel?)",
     )
 

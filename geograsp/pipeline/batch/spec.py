@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 from geograsp.model.keys import SPEC_KEYS
 
 Array = np.ndarray
@@ -167,12 +167,16 @@ def load_spec(path: str | Path) -> BatchSpec:
     if "scenes" in d:
         if "base" in d:
             raise InputError(
-                "scenes", "both scenes and base", "either a list of scenes or a generator"
+                "scenes",
+                described("both scenes and base"),
+                "either a list of scenes or a generator",
             )
         for k in ("count", "object", "pose", "closing", "contacts", "contact_sets"):
             if k in d:  # a scene list runs its files as they are: these would be ignored
                 raise InputError(
-                    k, "given with scenes: [...]", "it only in a generator (base: …, count: …)"
+                    k,
+                    described("given with scenes: [...]"),
+                    "it only in a generator (base: …, count: …)",
                 )
         sc = d["scenes"]
         if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
@@ -215,7 +219,9 @@ def load_spec(path: str | Path) -> BatchSpec:
         ("object.pose", obj_base.get("pose") if isinstance(obj_base, dict) else None),
     ):
         if v is not None and not isinstance(v, dict):
-            raise InputError(f"base: {fld}", f"{base.name}: {type(v).__name__}", "a mapping")
+            raise InputError(
+                f"base: {fld}", described(f"{base.name}: {type(v).__name__}"), "a mapping"
+            )
     pose_base = obj_base.get("pose") if isinstance(obj_base, dict) else None
     for key in ("position", "rpy"):  # the generator adds its draws to these
         if isinstance(pose_base, dict) and pose_base.get(key) is not None:
@@ -263,7 +269,9 @@ def load_spec(path: str | Path) -> BatchSpec:
     if sets is not None:
         if "contacts" in d:
             raise InputError(
-                "contact_sets", "both contacts and contact_sets", "one of them (or neither)"
+                "contact_sets",
+                described("both contacts and contact_sets"),
+                "one of them (or neither)",
             )
         if not isinstance(sets, list) or not sets:
             raise InputError("contact_sets", repr(sets)[:60], "a non-empty list of contact specs")
@@ -299,7 +307,7 @@ def _approach(a: Any) -> dict[str, Any]:
     if not isinstance(link, str) or not link:
         raise InputError("closing.approach.link", link, "the name of a link of the robot")
     if "direction" not in a:
-        raise InputError("closing.approach.direction", "nothing", "a list of 3 numbers")
+        raise InputError("closing.approach.direction", described("nothing"), "a list of 3 numbers")
     u = _vector(a["direction"], "closing.approach.direction", 3)
     n = float(np.linalg.norm(u))
     if not n > 0 or not np.isfinite(n):

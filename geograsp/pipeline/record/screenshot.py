@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described
 from geograsp.pipeline.record.view import view_command
 
 NO_RENDERER = (
@@ -72,14 +72,18 @@ def _connect(proc: subprocess.Popen[bytes], port: int, log: Path, timeout: float
                 (ln.strip() for ln in text.splitlines() if "panicked" in ln or "rror" in ln),
                 f"exit {proc.returncode}",
             )
-            raise InputError("view --screenshot", f"no renderer ({first[:100]})", NO_RENDERER)
+            raise InputError(
+                "view --screenshot", described(f"no renderer ({first[:100]})"), NO_RENDERER
+            )
         try:
             client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
             client.get_state()
             return client
         except Exception:
             _time.sleep(0.3)
-    raise InputError("view --screenshot", f"no viewer answer in {timeout:g} s", NO_RENDERER)
+    raise InputError(
+        "view --screenshot", described(f"no viewer answer in {timeout:g} s"), NO_RENDERER
+    )
 
 
 def _loaded(client: Any, timeout: float) -> Any:
