@@ -301,16 +301,22 @@ def test_repair_is_independent_of_what_was_solved_before(solver: str) -> None:
 
 
 @pytest.mark.parametrize(
-    ("scene", "diagonal"),
+    ("scene", "diagonal", "floor_ratio"),
     [
-        ("panda_embrace", False),
-        ("panda_embrace", True),
-        ("allegro_fingertips", False),
-        ("allegro_fingertips", True),
-        ("panda_soft_roll", False),
+        ("panda_embrace", False, 1e-2),
+        ("panda_embrace", True, 1e-2),
+        ("panda_embrace", False, 0.5),  # floors active
+        ("panda_embrace_auto", False, 1e-2),
+        ("panda_embrace_auto", True, 1e-2),
+        ("allegro_fingertips", False, 1e-2),
+        ("allegro_fingertips", True, 1e-2),
+        ("panda_soft_roll", False, 1e-2),
+        ("panda_soft_roll", True, 1e-2),
     ],
 )
-def test_direct_repair_equals_the_cvxpy_program(scene: str, diagonal: bool) -> None:
+def test_direct_repair_equals_the_cvxpy_program(
+    scene: str, diagonal: bool, floor_ratio: float
+) -> None:
     """The repair built for Clarabel by hand (quadratic objective, positive-semidefinite triangle
     cones in scaled upper-triangle order) and the same program stated in cvxpy reach the same
     optimum to the solver's tolerance, or are infeasible together (the fingertip grasp's
@@ -322,8 +328,8 @@ def test_direct_repair_equals_the_cvxpy_program(scene: str, diagonal: bool) -> N
     lin = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
     assert not a.H2.holds
-    direct = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal)
-    ref = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal, solver="cvxpy")
+    direct = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal, floor_ratio)
+    ref = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal, floor_ratio, solver="cvxpy")
     assert (direct.K is None) == (ref.K is None)
     if ref.K is None:
         assert direct.status.startswith("infeasible") and ref.status.startswith("infeasible")
@@ -335,12 +341,71 @@ def test_direct_repair_equals_the_cvxpy_program(scene: str, diagonal: bool) -> N
     k = 0
     for r in sizes:
         K0 = lin.K[k : k + r, k : k + r]
-        floor = 1e-2 * np.linalg.eigvalsh(K0)[0]
-        assert np.linalg.eigvalsh(direct.K[k : k + r, k : k + r])[0] >= floor * (1 - 1e-6)
+        floor = floor_ratio * np.linalg.eigvalsh(K0)[0]
+        assert np.linalg.eigvalsh(direct.K[k : k + r, k : k + r])[0] >= floor * (1 - 1e-3)
         if diagonal:
             Kd = direct.K[k : k + r, k : k + r]
             assert np.array_equal(Kd, np.diag(np.diag(Kd)))
         k += r
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "cvxpy"])
+@pytest.mark.parametrize("diagonal", [False, True])
+def test_repair_does_not_depend_on_the_stiffness_unit(solver: str, diagonal: bool) -> None:
+    """The repair program is homogeneous in K: contacts 1e-4 to 1e6 times stiffer give the
+    repaired stiffness scaled alike, the same relative change and status. Solved in N/m the
+    unknowns and floors were 1e6 against an objective of order 1 and Clarabel stopped
+    "optimal" 14 % away from the optimum at 1e3 (symmetric) or called it infeasible
+    (diagonal)."""
+    from geograsp.analysis.analyze import repair_stiffness
+
+    gm, a = _scene_analysis("panda_embrace")
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    ref = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, diagonal, solver=solver)
+    assert ref.K is not None
+    for s in (1e-4, 1e3, 1e6):
+        scaled = lin.with_contacts(lin.K * s, lin.B * s)
+        Gs = analyze(scaled, sizes).rigid.Gamma_uc
+        got = repair_stiffness(scaled, Gs, sizes, diagonal, solver=solver)
+        assert got.status == ref.status and got.K is not None
+        assert np.linalg.norm(got.K / s - ref.K) < 1e-6 * np.linalg.norm(ref.K)
+        assert abs(got.relative_change - ref.relative_change) < 1e-7
+
+
+def test_a_repair_that_misses_its_constraints_is_not_returned() -> None:
+    """Every repair returned keeps its floors and makes H2 hold; on congruence-perturbed
+    fingertip stiffnesses whose diagonal repair is weakly infeasible the solver stops
+    "solved" at a point a million times the stiffness with floors missed (seeds 0, 2, 3, 11
+    of these draws; the independent cvxpy statement of a review called them infeasible):
+    such a point is reported infeasible instead."""
+    from scipy.linalg import block_diag, sqrtm
+
+    from geograsp.analysis.analyze import repair_stiffness
+
+    gm, a = _scene_analysis("allegro_fingertips")
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    starts = np.cumsum([0, *sizes[:-1]])
+    missed = 0
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        blocks = []
+        for k, r in zip(starts, sizes, strict=True):
+            Q, _ = np.linalg.qr(rng.standard_normal((r, r)))
+            A = sqrtm(Q @ np.diag(rng.uniform(0.3, 3.0, r)) @ Q.T).real
+            Kb = A @ lin.K[k : k + r, k : k + r] @ A
+            blocks.append((Kb + Kb.T) / 2)
+        p = lin.with_contacts(block_diag(*blocks), lin.B)
+        r_ = repair_stiffness(p, a.rigid.Gamma_uc, sizes, diagonal=True)
+        if r_.K is None:
+            missed += "misses them" in r_.status
+            continue
+        assert r_.h2_after is not None and r_.h2_after.holds
+        for k, r, Kb in zip(starts, sizes, blocks, strict=True):
+            floor = 1e-2 * np.linalg.eigvalsh(Kb)[0]
+            assert np.linalg.eigvalsh(r_.K[k : k + r, k : k + r])[0] >= floor * (1 - 1e-3)
+    assert missed >= 1  # the case the check exists for is among these draws
 
 
 def test_repair_refuses_an_unknown_solver() -> None:

@@ -2,7 +2,8 @@ r"""The analysis stage: everything the paper needs before a controller is design
 
 ``analyze(lin, blocks)`` runs, on the linearized model: the five-way classification, reachable
 internal forces (and those not reachable), rigid-body motions, H1/H2 with margins, the general
-V* solvability test, and, when H2 fails, the nearest H2-admissible stiffness (cvxpy):
+V* solvability test, and, when H2 fails, the nearest H2-admissible stiffness (a convex
+program, :func:`~geograsp.analysis.repair.repair_stiffness`):
 
 .. math::
     \min_K \sum_i \frac{\|K_i - K_i^0\|_F^2}{\|K_i^0\|_F^2}\quad\text{s.t.}\quad

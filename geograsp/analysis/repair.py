@@ -151,11 +151,14 @@ REPAIR_SOLVERS = ("clarabel", "cvxpy")
 """How :func:`repair_stiffness` solves its program: ``clarabel`` builds the conic program itself
 (a quadratic objective, one positive-semidefinite or nonnegative cone a block, one equality
 block) and calls Clarabel directly; ``cvxpy`` states the same program in cvxpy (the readable
-reference, compiled once per slot layout) and lets it call Clarabel. The two agree to the
-solver's tolerance (tested); the direct one took 0.9–2.4 ms on the shipped grasps whose H2
-fails against 2.8–7.8 ms through the compiled cvxpy program (3.4 against 22 ms a repaired
-Allegro batch grasp, 12 slots), and needs no cvxpy import (0.8 s once a process) or
-compilation (~0.6 s once a layout)."""
+reference, compiled once per slot layout) and lets it call Clarabel. Both solve it in
+unit-free coordinates (:func:`repair_stiffness`) and agree to the solver's tolerance (tested;
+a review's 125 solved cases, perturbed, with active floors and 1e-4 to 1e6 times the
+stiffness: within 1.8e-5 relative, never one feasible where the other is not); the direct one
+took 0.9–2.4 ms on the shipped grasps whose H2 fails against 2.8–7.8 ms through the compiled
+cvxpy program (2.1–2.9 against 4.8–5.7 ms on the Allegro batch grasps whose H2 fails, 8
+slots), and needs no cvxpy import (0.8 s once a process) or compilation (~0.6 s once a
+layout)."""
 
 
 @single_threaded
@@ -194,14 +197,27 @@ def repair_stiffness(
     CL = Gt.T @ CG
     CR = CG.T @ N
     starts = np.cumsum([0, *sizes[:-1]])
-    # per contact: the constraint's columns on vec K_i, 1/‖K_i⁰‖_F and the eigenvalue floor
-    M = [np.kron(CR[k : k + r].T, CL[:, k : k + r]) for k, r in zip(starts, sizes, strict=True)]
-    w = [1.0 / float(np.linalg.norm(Ki, "fro")) for Ki in K0]
-    f = [floor_ratio * float(np.linalg.eigvalsh(Ki)[0]) for Ki in K0]
+    # solved for X_i = K_i / ‖K_i⁰‖_F, unit-free: the objective is Σ ‖X_i − X_i⁰‖_F², the
+    # floors κ_i / ‖K_i⁰‖_F, and H2's columns on vec X_i are ‖K_i⁰‖_F (C_R,iᵀ ⊗ C_L,i). In N/m
+    # the floors and unknowns would be ~1e6 on stiff contacts against an objective of order 1:
+    # Clarabel then stopped "optimal" 14 % away from the optimum, or called it infeasible
+    nrm = [float(np.linalg.norm(Ki, "fro")) for Ki in K0]
+    X0 = [Ki / n for Ki, n in zip(K0, nrm, strict=True)]
+    M = [
+        n * np.kron(CR[k : k + r].T, CL[:, k : k + r])
+        for k, r, n in zip(starts, sizes, nrm, strict=True)
+    ]
+    f = [floor_ratio * float(np.linalg.eigvalsh(Xi)[0]) for Xi in X0]
     if solver == "clarabel":
-        status, blocks = _solve_direct(K0, M, w, f, diagonal)
+        status, unit = _solve_direct(X0, M, f, diagonal)
     else:
-        status, blocks = _solve_cvxpy(K0, M, w, f, sizes, diagonal)
+        status, unit = _solve_cvxpy(X0, M, f, sizes, diagonal)
+    if unit is not None and not _meets_constraints(unit, M, f):
+        # a "solved" point that misses the floors or H2 in the unit-free coordinates: the
+        # solver's tolerances are relative to its iterate, and on a weakly infeasible program
+        # (constraints met only in the limit) it stops at a point ~1e6 times too large
+        status, unit = "infeasible: the solver stopped at a point that misses them", None
+    blocks = None if unit is None else [n * Xi for Xi, n in zip(unit, nrm, strict=True)]
     if blocks is None and status.startswith("solver failed"):
         return StiffnessRepair(status, None, float("nan"), (), diagonal, None)
     if blocks is None:
@@ -225,6 +241,31 @@ def repair_stiffness(
     return StiffnessRepair(status, Kn, rel, per, diagonal, h2)
 
 
+FLOOR_TOL = 1e-3
+"""How far below its floor a solved block's smallest eigenvalue may lie, as a fraction of the
+floor: interior-point solvers meet the cones to ~1e-8 of the iterate, which is ~1e-5 of an
+active floor here (measured up to 8e-6); a point on a weakly infeasible program misses them
+by more than the floor itself."""
+
+H2_TOL = 1e-6
+"""How far a solved repair may miss H2 in the unit-free coordinates (blocks of unit norm, H2's
+rows scaled to a unit largest entry); solved repairs meet it to ~1e-12."""
+
+
+def _meets_constraints(unit: list[Array], M: list[Array], f: list[float]) -> bool:
+    """Whether the unit-free blocks keep their floors to :data:`FLOOR_TOL` and H2 to
+    :data:`H2_TOL`."""
+    for Xi, fi in zip(unit, f, strict=True):
+        if float(np.linalg.eigvalsh(Xi)[0]) < fi * (1.0 - FLOOR_TOL) - 1e-12:
+            return False
+    if not M or not M[0].shape[0]:
+        return True
+    A = np.hstack(M)
+    x = np.concatenate([Xi.ravel(order="F") for Xi in unit])
+    scale = float(np.max(np.abs(A))) or 1.0
+    return float(np.linalg.norm(A @ x)) <= H2_TOL * scale
+
+
 _CLARABEL_STATUS = {
     "Solved": "optimal",
     "AlmostSolved": "optimal_inaccurate",
@@ -235,24 +276,23 @@ _CLARABEL_STATUS = {
 
 
 def _solve_direct(
-    K0: list[Array], M: list[Array], w: list[float], f: list[float], diagonal: bool
+    X0: list[Array], M: list[Array], f: list[float], diagonal: bool
 ) -> tuple[str, list[Array] | None]:
-    r"""The repair program in Clarabel's form: ``x`` stacks each block's free parameters
-    ``p_i`` (:func:`_block_map`: ``vec K_i = S_i p_i``); objective
-    :math:`\sum_i w_i^2 \|S_i p_i - \operatorname{vec} K_i^0\|^2`, i.e. ``P = 2 w_i² S_iᵀS_i``
-    and ``q = −2 w_i² S_iᵀ vec K_i⁰`` up to a constant; the equality rows
-    :math:`\sum_i M_i S_i p_i = 0` scaled to a unit largest entry; and ``K_i − κ_i I`` in the
-    positive-semidefinite triangle cone (upper triangle by columns, off-diagonal entries times
-    √2: ``p_i``'s own order) or, for diagonal blocks, ``p_i ≥ κ_i``. Returns the status and
-    the blocks (None unless solved)."""
+    r"""The unit-free repair program (:func:`repair_stiffness`: blocks ``X_i`` near ``X_i⁰``,
+    floors ``f``, H2's columns ``M``) in Clarabel's form: ``x`` stacks each block's free
+    parameters ``p_i`` (:func:`_block_map`: ``vec X_i = S_i p_i``); objective
+    :math:`\sum_i \|S_i p_i - \operatorname{vec} X_i^0\|^2`, i.e. ``P = 2 S_iᵀS_i`` and
+    ``q = −2 S_iᵀ vec X_i⁰`` up to a constant; the equality rows :math:`\sum_i M_i S_i p_i = 0`
+    scaled to a unit largest entry; and ``X_i − f_i I`` in the positive-semidefinite triangle
+    cone (upper triangle by columns, off-diagonal entries times √2: ``p_i``'s own order) or,
+    for diagonal blocks, ``p_i ≥ f_i``. Returns the status and the blocks (None unless
+    solved)."""
     import clarabel
     import scipy.sparse as sp
 
-    maps = [_block_map(Ki.shape[0], diagonal) for Ki in K0]
-    P = block_diag([2.0 * wi**2 * (S.T @ S) for S, wi in zip(maps, w, strict=True)])
-    q = np.concatenate(
-        [-2.0 * wi**2 * (S.T @ Ki.ravel(order="F")) for S, Ki, wi in zip(maps, K0, w, strict=True)]
-    )
+    maps = [_block_map(Xi.shape[0], diagonal) for Xi in X0]
+    P = block_diag([2.0 * (S.T @ S) for S in maps])
+    q = np.concatenate([-2.0 * (S.T @ Xi.ravel(order="F")) for S, Xi in zip(maps, X0, strict=True)])
     rows: list[Array] = []
     rhs: list[Array] = []
     cones: list[Any] = []
@@ -262,8 +302,8 @@ def _solve_direct(
         rhs.append(np.zeros(eq.shape[0]))
         cones.append(clarabel.ZeroConeT(eq.shape[0]))
     blocks = []
-    for S, Ki, fi in zip(maps, K0, f, strict=True):
-        r = Ki.shape[0]
+    for S, Xi, fi in zip(maps, X0, f, strict=True):
+        r = Xi.shape[0]
         diag_entry = S.sum(axis=0) == 1  # parameters on the diagonal (off-diagonal ones map twice)
         scale = np.where(diag_entry, 1.0, np.sqrt(2.0))
         blocks.append(-np.diag(scale))  # s = scale ⊙ p − κ svec(I) in the cone
@@ -282,23 +322,19 @@ def _solve_direct(
         return status, None
     x = np.asarray(sol.x, dtype=float)
     out, o = [], 0
-    for S, Ki in zip(maps, K0, strict=True):
-        r = Ki.shape[0]
+    for S, Xi in zip(maps, X0, strict=True):
+        r = Xi.shape[0]
         out.append((S @ x[o : o + S.shape[1]]).reshape(r, r, order="F"))
         o += S.shape[1]
     return status, out
 
 
 def _solve_cvxpy(
-    K0: list[Array],
-    M: list[Array],
-    w: list[float],
-    f: list[float],
-    sizes: list[int],
-    diagonal: bool,
+    X0: list[Array], M: list[Array], f: list[float], sizes: list[int], diagonal: bool
 ) -> tuple[str, list[Array] | None]:
-    """The repair program through cvxpy (:class:`_RepairProgram`, padded slots). Returns the
-    status and the blocks (None unless solved)."""
+    """The unit-free repair program of :func:`_solve_direct` through cvxpy
+    (:class:`_RepairProgram`, padded slots, unit weights). Returns the status and the blocks
+    (None unless solved)."""
     import cvxpy as cp
 
     slots, where = _slots(sizes)
@@ -308,10 +344,9 @@ def _solve_cvxpy(
     T = np.concatenate([np.eye(r).ravel() for r in slots])  # padding: K = I
     fv = np.zeros(len(slots))
     A = np.zeros((rows, prog.x.shape[0]))
-    for r, Ki, Mi, wi, fi, s in zip(sizes, K0, M, w, f, where, strict=True):
+    for r, Xi, Mi, fi, s in zip(sizes, X0, M, f, where, strict=True):
         S, o, e = prog.maps[s], prog.offsets[s], prog.entries[s]
-        wv[e : e + r * r] = wi
-        T[e : e + r * r] = Ki.ravel(order="F") * wi
+        T[e : e + r * r] = Xi.ravel(order="F")
         fv[s] = fi
         A[:, o : o + S.shape[1]] = Mi @ S
     prog.weight.value = wv
