@@ -333,6 +333,7 @@ def test_direct_repair_equals_the_cvxpy_program(
     assert (direct.K is None) == (ref.K is None)
     if ref.K is None:
         assert direct.status.startswith("infeasible") and ref.status.startswith("infeasible")
+        assert "(infeasible)" not in direct.status  # said once
         return
     assert direct.K is not None and direct.h2_after is not None and direct.h2_after.holds
     assert np.linalg.norm(direct.K - ref.K) < 1e-4 * np.linalg.norm(ref.K)
@@ -399,7 +400,7 @@ def test_a_repair_that_misses_its_constraints_is_not_returned() -> None:
         p = lin.with_contacts(block_diag(*blocks), lin.B)
         r_ = repair_stiffness(p, a.rigid.Gamma_uc, sizes, diagonal=True)
         if r_.K is None:
-            missed += "misses them" in r_.status
+            missed += "misses the floors or H2" in r_.status
             continue
         assert r_.h2_after is not None and r_.h2_after.holds
         for k, r, Kb in zip(starts, sizes, blocks, strict=True):

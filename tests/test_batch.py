@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -396,6 +397,17 @@ def test_bad_specs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     f.write_text("scenes: [unclosed\n")
     with pytest.raises(InputError, match=r"spec: got s.yaml: invalid YAML at line 2,"):
         load_spec(f)
+    # what was given is quoted when it is the user's value, described when it is not
+    ALLEGRO_SCENE = ROOT / "urdf/scenes/allegro_cylinder.yaml"
+    for text, want in (
+        ("scenes: 5\n", "scenes: got 5, expected a non-empty list"),
+        ("scenes: [1, 2]\n", "scenes: got [1, 2], expected a non-empty list"),
+        (f"base: {ALLEGRO_SCENE}\ncount: 2\nseed: [1, 2]\n", "seed: got a list, expected a whole"),
+        (f"base: {ALLEGRO_SCENE}\ncount: 2\nseed: list\n", "seed: got 'list', expected a whole"),
+    ):
+        f.write_text(text)
+        with pytest.raises(InputError, match=re.escape(want)):
+            load_spec(f)
 
 
 def _closed_distance(data: dict, base: Path, joints: set[str]) -> float:
@@ -642,7 +654,7 @@ def test_approach_rests_the_object_on_its_link(tmp_path: Path) -> None:
     listed = tmp_path / "list.yaml"
     listed.write_text(yaml.safe_dump({"scenes": [str(ROOT / "urdf/scenes/planar_squeeze.yaml")],
                                       "closing": base}))  # fmt: skip
-    with pytest.raises(InputError, match=r"^closing: got given with scenes: \[...\],"):
+    with pytest.raises(InputError, match=r"^closing: got a generator key beside scenes: \[...\],"):
         load_spec(listed)
 
 

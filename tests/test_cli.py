@@ -116,3 +116,38 @@ def test_numbers_on_the_command_line_have_the_scene_bounds(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"geograsp: error: {flag}: got ")
     assert "1e-30" in err[0] and "1e+30" in err[0]
+
+
+def test_repair_that_the_route_does_not_need_is_said(capsys: pytest.CaptureFixture[str]) -> None:
+    """On the hand-placed Panda embrace H2 fails and V* decouples: ``--repair`` changes nothing,
+    and the report says so instead of staying silent (a review found the flag doing nothing
+    on every shipped scene whose H2 fails); without ``--repair`` nothing is said."""
+    scene = str(ROOT / "urdf" / "scenes" / "panda_embrace.yaml")
+    assert main(["simulate", scene, "--repair", "--duration", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "route vstar" in out
+    assert "--repair not applied: route vstar decouples with the grasp's own stiffness" in out
+    assert main(["simulate", scene, "--duration", "0.5"]) == 0
+    assert "--repair" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "line"),
+    [
+        (["--duration", "abc"], "--duration: got 'abc', expected a number"),
+        (["--seed", "x"], "--seed: got 'x', expected a whole number"),
+        (["--sensors", "foo"], "--sensors: got 'foo', expected one of 'full', 'joints'"),
+        (["--reference", "lots"], "--reference: got 'lots', expected an internal force [N]"),
+    ],
+)
+def test_argparse_mistakes_read_like_every_other(
+    args: list[str], line: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A bad flag value caught by argparse is one line in the form of every other mistake
+    (``FIELD: got VALUE, expected WHAT``), exit 2, not argparse's "argument --duration: invalid
+    float value: 'abc'"."""
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", PLANAR, *args])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"geograsp: error: {line}") and err.count("\n") == 1

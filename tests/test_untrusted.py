@@ -693,7 +693,7 @@ def test_a_base_scene_of_the_wrong_shape_is_one_line(
     spec.write_text("base: base.yaml\ncount: 2\nobject: {shape: cylinder, radius: [0.03, 0.04]}\n")
     r = cli("batch", str(spec), "--out", str(tmp_path / "o.parquet"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert f"{field}: got base.yaml: " in r.stderr and "expected a mapping" in r.stderr
+    assert f"{field}: got a " in r.stderr and " in base.yaml, expected a mapping" in r.stderr
 
 
 def test_a_scene_list_entry_that_is_a_device_is_refused_unread(tmp_path: Path) -> None:

@@ -206,7 +206,7 @@ class LinearModel(GraspDimensions):
         """
         Ja = np.asarray(J, dtype=float)
         if Ja.ndim != 2:
-            raise InputError("J", described(f"array of shape {Ja.shape}"), "a t × nv matrix")
+            raise InputError("J", described(f"an array of shape {Ja.shape}"), "a t × nv matrix")
         t, nv = Ja.shape
         Ga = np.asarray(G, dtype=float)
         if Ga.ndim != 2 or Ga.shape[1] != t:
@@ -230,7 +230,9 @@ class LinearModel(GraspDimensions):
                 if M.size and not _positive_definite((M + M.T) / 2):
                     raise InputError(
                         name,
-                        described(f"min eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}"),
+                        described(
+                            f"a matrix with smallest eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g}"
+                        ),
                         "a positive definite matrix",
                     )
             m = nv + d

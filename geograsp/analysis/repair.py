@@ -216,15 +216,16 @@ def repair_stiffness(
         # a "solved" point that misses the floors or H2 in the unit-free coordinates: the
         # solver's tolerances are relative to its iterate, and on a weakly infeasible program
         # (constraints met only in the limit) it stops at a point ~1e6 times too large
-        status, unit = "infeasible: the solver stopped at a point that misses them", None
+        status, unit = "the solver's point misses the floors or H2", None
     blocks = None if unit is None else [n * Xi for Xi, n in zip(unit, nrm, strict=True)]
     if blocks is None and status.startswith("solver failed"):
         return StiffnessRepair(status, None, float("nan"), (), diagonal, None)
     if blocks is None:
-        what = "diagonal blocks" if diagonal else "symmetric blocks"
+        what = "diagonal blocks" if diagonal else "SPD blocks"
         return StiffnessRepair(
             f"infeasible: no {what} with eigenvalues ≥ {floor_ratio} × the original minimum "
-            f"make ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant ({status})",
+            f"make ker Γ_ucᵀ Mo⁻¹GKGᵀ-invariant"
+            + ("" if status == "infeasible" else f" ({status})"),
             None,
             float("nan"),
             (),

@@ -223,7 +223,8 @@ def resolved_path(path: Path, fld: str, what: str, error: type[InputError] = Sce
     a NUL byte in it (``embedded null byte``) or a symlink loop (``Symlink loop from``), which
     were internal errors wherever a path was resolved."""
     if "\x00" in str(path):
-        raise error(fld, repr(str(path).replace("\x00", "\\0"))[:80], "a path without a NUL byte")
+        shown = str(path).replace("\x00", "\\0")[:80]
+        raise error(fld, described(f"'{shown}'"), "a path without a NUL byte")
     try:
         return path.resolve()
     except (OSError, RuntimeError, ValueError):
@@ -248,14 +249,14 @@ def read_text_file(
     if not regular:
         raise error(fld, str(path), f"an existing {what} (a regular file)")
     if size > max_bytes:
-        raise error(fld, described(f"{path} ({size} bytes)"), f"at most {max_bytes} bytes")
+        raise error(fld, described(f"'{path}' ({size} bytes)"), f"at most {max_bytes} bytes")
     try:
         with path.open("rb") as fh:
             raw = fh.read(max_bytes + 1)
         if len(raw) > max_bytes:
             raise error(
                 fld,
-                described(f"{path} (grew past {max_bytes} bytes)"),
+                described(f"'{path}' (grew past {max_bytes} bytes)"),
                 f"at most {max_bytes} bytes",
             )
         return raw.decode("utf-8")

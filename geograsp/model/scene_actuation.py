@@ -63,7 +63,11 @@ def parse_actuation(rn: _Node, base: Path) -> ActuationSpec:
 def _synergy_matrix(v: Any, fld: str, rows: int) -> np.ndarray:
     """A rows × m matrix of finite numbers with no zero column."""
     if not isinstance(v, list) or len(v) != rows:
-        got = f"{len(v)} rows" if isinstance(v, list) else _short(v)
+        got = (
+            described(f"{len(v)} row{'' if len(v) == 1 else 's'}")
+            if isinstance(v, list)
+            else _short(v)
+        )
         raise SceneError(f"{fld}.shape", got, f"{rows} rows, one per synergy joint")
     if not all(isinstance(r, list) and r for r in v):
         raise SceneError(fld, _short(v), "a list of rows of numbers")
@@ -97,7 +101,7 @@ def _read_csv(path: Path, rows: int) -> np.ndarray:
         try:
             table.append([float(x) for x in line.replace(",", " ").split()])
         except ValueError:
-            raise SceneError(fld, described(f"{path.name} line {n}"), "numbers only") from None
+            raise SceneError(fld, described(f"'{path.name}' line {n}"), "numbers only") from None
     return _synergy_matrix(table, fld, rows)
 
 

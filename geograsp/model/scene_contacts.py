@@ -13,6 +13,11 @@ from geograsp.model.scene_types import ContactSpec
 Array = np.ndarray
 
 
+def _shape(M: np.ndarray) -> str:
+    """``a 3×3 matrix`` (or the array's shape when it is not 2-D)."""
+    return f"a {M.shape[0]}×{M.shape[1]} matrix" if M.ndim == 2 else f"an array of shape {M.shape}"
+
+
 def model_rows(model: str, planar: bool) -> int:
     """Number of force rows of a contact model (in space, or in a plane)."""
     if planar:
@@ -79,7 +84,7 @@ def contact_matrices(
         if stiffness.shape != (rows, rows):
             raise SceneError(
                 f"{fld}.stiffness",
-                described(f"a {stiffness.shape} matrix"),
+                described(_shape(stiffness)),
                 f"a {rows}×{rows} matrix",
             )
         K = _spd(stiffness, f"{fld}.stiffness")
@@ -88,7 +93,7 @@ def contact_matrices(
     else:
         if damping.shape != (rows, rows):
             raise SceneError(
-                f"{fld}.damping", described(f"a {damping.shape} matrix"), f"a {rows}×{rows} matrix"
+                f"{fld}.damping", described(_shape(damping)), f"a {rows}×{rows} matrix"
             )
         B = damping
         if np.linalg.matrix_rank(B) != rows:

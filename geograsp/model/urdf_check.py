@@ -153,7 +153,7 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
     try:
         root = ET.fromstring(data)
     except ET.ParseError as e:
-        raise RobotError("robot.urdf", f"{name}: {e}"[:120], "well-formed XML") from None
+        raise RobotError("robot.urdf", described(f"{name}: {e}"[:120]), "well-formed XML") from None
     if root.tag != "robot":
         # the tag is not quoted: the file may be any XML (a secret's content)
         raise RobotError(
@@ -223,7 +223,7 @@ def check_urdf(path: Path, package_dirs: Sequence[Path] = ()) -> None:
         if c in parent_of:
             raise RobotError(
                 f"{name}: link '{c}'",
-                described(f"two parents ({parent_of[c]}, {p})"),
+                described(f"two parents ('{parent_of[c]}', '{p}')"),
                 "one parent joint per link",
             )
         parent_of[c] = p

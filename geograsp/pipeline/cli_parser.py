@@ -13,7 +13,29 @@ SENSOR_SETS = ("full", "joints", "joints+forces", "joints+object_pose")
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
-        self.exit(2, f"geograsp: error: {message}{_suggestion(message)}\n")
+        self.exit(2, f"geograsp: error: {_field_form(message)}{_suggestion(message)}\n")
+
+
+_ARGPARSE_FORMS = (
+    (r"^argument ([^:]+): invalid float value: (.*)$", r"\1: got \2, expected a number"),
+    (r"^argument ([^:]+): invalid int value: (.*)$", r"\1: got \2, expected a whole number"),
+    (
+        r"^argument ([^:]+): invalid choice: (.*) \(choose from (.*)\)$",
+        r"\1: got \2, expected one of \3",
+    ),
+    (r"^argument ([^:]+): (got .*)$", r"\1: \2"),
+)
+"""argparse's own messages for a bad value, in the form of every other mistake (``FIELD: got
+VALUE, expected WHAT``); others (a missing argument, an unknown flag) are left as they are."""
+
+
+def _field_form(message: str) -> str:
+    import re
+
+    for pattern, form in _ARGPARSE_FORMS:
+        if re.match(pattern, message):
+            return re.sub(pattern, form, message)
+    return message
 
 
 class _Defaults(argparse.ArgumentDefaultsHelpFormatter):
@@ -64,7 +86,7 @@ def _reference(text: str) -> float | str:
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"{text!r}: expected an internal force [N] or 'auto'"
+            f"got {text!r}, expected an internal force [N] or 'auto'"
         ) from None
 
 

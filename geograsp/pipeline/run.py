@@ -41,6 +41,8 @@ class Run:
     """The optimal squeeze the run tracked (``reference="auto"``), else None."""
     observer: Observer | None = None
     """The observer the controller acted through (sensors other than ``full``), else None."""
+    repair_asked: bool = False
+    """``--repair`` was given (the report says when the route did not need it)."""
 
 
 @single_threaded
@@ -110,7 +112,7 @@ def run_scene(
             ctrl, gm, value, duration, dt, wrench, progress=progress, estimation=est
         )
     size = float(np.linalg.norm(sq.reference)) if sq is not None else float(reference)
-    return Run(gm, a, ctrl, sim, size, sq, est.observer if est is not None else None)
+    return Run(gm, a, ctrl, sim, size, sq, est.observer if est is not None else None, repair)
 
 
 def scene_sensors(gm: GraspModel, lin: LinearModel, name: str | None = None) -> Sensors:
@@ -147,7 +149,7 @@ def _estimation(
             if given:
                 raise InputError(
                     flag,
-                    described("given with --sensors full (the full state needs no estimate)"),
+                    described("a full-state run (--sensors full), which needs no estimate"),
                     "a sensor set other than full: --sensors joints, joints+forces or "
                     "joints+object_pose",
                 )
@@ -227,7 +229,12 @@ def format_run(run: Run) -> str:
     c, m = run.controller, run.simulation.metrics
     lines = [
         _outcome_line(run),
-        f"{c.kind} controller (route {c.route}) on the {run.simulation.plant} plant",
+        f"{c.kind} controller (route {c.route}) on the {run.simulation.plant} plant"
+        + (
+            f" (--repair not applied: route {c.route} decouples with the grasp's own stiffness)"
+            if run.repair_asked and c.kind == "decoupled" and c.route != "repaired"
+            else ""
+        ),
         f"  closed loop: spectral abscissa {c.spectral_abscissa():.4g} s⁻¹, ‖F‖ = "
         f"{np.linalg.norm(c.F, 2):.4g}"
         + (

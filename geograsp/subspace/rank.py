@@ -88,7 +88,7 @@ def _as_matrix(M: object, name: str, rows: int | None = None, cols: int | None =
     if a.ndim == 1:
         a = a.reshape(-1, 1) if rows is None or a.shape[0] == rows else a.reshape(1, -1)
     if a.ndim != 2:
-        raise InputError(name, described(f"array of shape {a.shape}"), "a 2-D matrix")
+        raise InputError(name, described(f"an array of shape {a.shape}"), "a 2-D matrix")
     if rows is not None and a.shape[0] != rows:
         raise InputError(f"{name}.shape", a.shape, f"{rows} rows")
     if cols is not None and a.shape[1] != cols:

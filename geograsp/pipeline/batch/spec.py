@@ -137,12 +137,12 @@ MAX_SEED = 2**63 - 1
 
 def _seed(v: object) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_SEED:
-        got = f"a number of {len(str(v))} digits" if isinstance(v, int) and v > MAX_SEED else v
-        raise InputError(
-            "seed",
-            got if not isinstance(got, (list, dict)) else type(v).__name__,
-            "a whole number from 0 to 2^63 − 1",
-        )
+        got: object = v
+        if isinstance(v, int) and v > MAX_SEED:
+            got = described(f"a number of {len(str(v))} digits")
+        elif isinstance(v, (list, dict)):
+            got = described(f"a {type(v).__name__}")
+        raise InputError("seed", got, "a whole number from 0 to 2^63 − 1")
     return v
 
 
@@ -175,12 +175,12 @@ def load_spec(path: str | Path) -> BatchSpec:
             if k in d:  # a scene list runs its files as they are: these would be ignored
                 raise InputError(
                     k,
-                    described("given with scenes: [...]"),
-                    "it only in a generator (base: …, count: …)",
+                    described("a generator key beside scenes: [...]"),
+                    "no generator keys with a scene list (they belong with base: …, count: …)",
                 )
         sc = d["scenes"]
         if not isinstance(sc, list) or not sc or not all(isinstance(x, str) for x in sc):
-            raise InputError("scenes", repr(sc)[:60], "a non-empty list of scene file paths")
+            raise InputError("scenes", sc, "a non-empty list of scene file paths")
         paths = tuple(
             resolved_path(base_dir / x, f"scenes[{i}]", "scene file", InputError)
             for i, x in enumerate(sc)
@@ -220,7 +220,7 @@ def load_spec(path: str | Path) -> BatchSpec:
     ):
         if v is not None and not isinstance(v, dict):
             raise InputError(
-                f"base: {fld}", described(f"{base.name}: {type(v).__name__}"), "a mapping"
+                f"base: {fld}", described(f"a {type(v).__name__} in {base.name}"), "a mapping"
             )
     pose_base = obj_base.get("pose") if isinstance(obj_base, dict) else None
     for key in ("position", "rpy"):  # the generator adds its draws to these
@@ -274,12 +274,12 @@ def load_spec(path: str | Path) -> BatchSpec:
                 "one of them (or neither)",
             )
         if not isinstance(sets, list) or not sets:
-            raise InputError("contact_sets", repr(sets)[:60], "a non-empty list of contact specs")
+            raise InputError("contact_sets", sets, "a non-empty list of contact specs")
         for i, c in enumerate(sets):
             if not isinstance(c, (list, dict)) or not c:
                 raise InputError(
                     f"contact_sets[{i}]",
-                    repr(c)[:60],
+                    c,
                     "a scene's contacts: a list of contacts or {auto: {...}}",
                 )
     return BatchSpec(
