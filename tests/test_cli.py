@@ -151,3 +151,13 @@ def test_argparse_mistakes_read_like_every_other(
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith(f"geograsp: error: {line}") and err.count("\n") == 1
+
+
+def test_pole_mistakes_name_the_flag(capsys: pytest.CaptureFixture[str]) -> None:
+    """A pole list the library refuses is named by the flag the user typed (``--poles``,
+    ``--observer-poles``), not by the library's argument."""
+    assert main(["simulate", PLANAR, "--poles", "-1,-2"]) == 2
+    assert capsys.readouterr().err.startswith("geograsp: error: --poles: got 2 eigenvalues")
+    args = ["simulate", PLANAR, "--sensors", "joints+forces", "--observer-poles", "-1,-2"]
+    assert main(args) == 2
+    assert capsys.readouterr().err.startswith("geograsp: error: --observer-poles: got 2 eig")

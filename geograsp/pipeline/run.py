@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -95,7 +97,8 @@ def run_scene(
     sizes = [c.rows for c in gm.contacts]
     a = analyze(lin, sizes, repair=True)
     if controller == "decoupled":
-        ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
+        with _as_flag("poles", "--poles"):
+            ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
     else:
         if poles is not None:
             raise InputError(
@@ -154,7 +157,8 @@ def _estimation(
                     "joints+object_pose",
                 )
         return None
-    obs = with_controller(ctrl, design_observer(ctrl.linear, se, poles))
+    with _as_flag("observer poles", "--observer-poles"):
+        obs = with_controller(ctrl, design_observer(ctrl.linear, se, poles))
     lin = ctrl.linear
     return Estimation(obs, object_position_error(lin.d, lin.nv, lin.n, error), noise, seed)
 
@@ -222,6 +226,18 @@ def run_to_json(run: Run) -> dict[str, Any]:
 
 def _maybe(x: float | None) -> float | None:
     return None if x is None else finite_or_none(x)
+
+
+@contextmanager
+def _as_flag(field: str, flag: str) -> Iterator[None]:
+    """A mistake the library names by its argument (``poles``) named by the command line's
+    flag (``--poles``), which is what the user typed."""
+    try:
+        yield
+    except InputError as e:
+        if e.field != field:
+            raise
+        raise InputError(flag, e.value, e.expected) from None
 
 
 def format_run(run: Run) -> str:
