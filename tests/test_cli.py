@@ -161,3 +161,13 @@ def test_pole_mistakes_name_the_flag(capsys: pytest.CaptureFixture[str]) -> None
     args = ["simulate", PLANAR, "--sensors", "joints+forces", "--observer-poles", "-1,-2"]
     assert main(args) == 2
     assert capsys.readouterr().err.startswith("geograsp: error: --observer-poles: got 2 eig")
+
+
+def test_a_negative_seed_is_a_mistake_not_an_internal_error(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """numpy's generators refuse negative seeds; ``--seed -3`` with ``--noise`` ended in
+    "internal error: ValueError" (found by a review)."""
+    args = ["simulate", PLANAR, "--sensors", "joints+forces", "--noise", "--seed", "-3"]
+    assert main(args) == 2
+    assert capsys.readouterr().err.startswith("geograsp: error: --seed: got -3, expected a whole")

@@ -84,6 +84,8 @@ def run_scene(
         raise InputError("--controller", controller, "'decoupled' or 'baseline'")
     if plant not in ("linear", "nonlinear"):
         raise InputError("--plant", plant, "'linear' or 'nonlinear'")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise InputError("--seed", seed, "a whole number from 0 to 2^63 − 1")
     if isinstance(reference, str):
         if reference != "auto":
             raise InputError("--reference", reference, "a finite internal force [N] or 'auto'")
