@@ -222,8 +222,10 @@ def _wrench(wrench: Array | None, d: int) -> Array:
 def _check_times(duration: float, dt: float) -> None:
     if not (np.isfinite(duration) and duration > 0):
         raise InputError("--duration", duration, "a positive number of seconds")
-    if not (np.isfinite(dt) and 0 < dt <= duration):
-        raise InputError("dt", dt, f"a positive step no longer than the duration {duration}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError("dt", dt, "a positive time step [s]")
+    if dt > duration:  # the step is fixed (1 ms on the command line): the duration is too short
+        raise InputError("--duration", duration, f"at least one time step, dt = {dt:g} s")
     if duration / dt > 5e6:
         raise InputError("--duration", duration, f"at most {5e6 * dt:g} s at dt = {dt:g} s")
 
