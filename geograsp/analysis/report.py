@@ -155,8 +155,10 @@ def format_analysis(a: GraspAnalysis) -> str:
         else:
             lines.append(
                 f"stiffness repair ({'diagonal' if r.diagonal else 'SPD'} blocks): "
-                f"{percent(r.relative_change)} relative change; H2 after: "
-                f"{'holds' if r.h2_after and r.h2_after.holds else 'fails'}"
+                f"{percent(r.relative_change)} relative change (per contact "
+                f"{', '.join(percent(c) for c in r.per_contact)}); H2 after: "
+                f"{'holds' if r.h2_after and r.h2_after.holds else 'fails'}; the repaired "
+                "stiffness is stiffness_repair.K in --json"
             )
     first = a.timings.get("repair_compile", 0.0)
     lines.append(
