@@ -20,7 +20,7 @@ from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError, described
 from geograsp.model import GraspModel, build_model, load_scene
-from geograsp.model.fields import MAGNITUDES, in_magnitude
+from geograsp.model.fields import MAGNITUDES, in_magnitude, seed_value
 from geograsp.pipeline.estimation import Estimation
 from geograsp.pipeline.simulate import DIVERGED, Simulation, simulate_linear, simulate_nonlinear
 from geograsp.threads import single_threaded
@@ -84,8 +84,7 @@ def run_scene(
         raise InputError("--controller", controller, "'decoupled' or 'baseline'")
     if plant not in ("linear", "nonlinear"):
         raise InputError("--plant", plant, "'linear' or 'nonlinear'")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
-        raise InputError("--seed", seed, "a whole number from 0 to 2^63 − 1")
+    seed = seed_value(seed, "--seed")
     if isinstance(reference, str):
         if reference != "auto":
             raise InputError("--reference", reference, "a finite internal force [N] or 'auto'")

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import InputError, described
+from geograsp.model.fields import seed_value
 from geograsp.model.keys import SPEC_KEYS
 
 Array = np.ndarray
@@ -131,21 +132,6 @@ def _check_keys(d: Any, fld: str, allowed: tuple[str, ...], source: str = "") ->
     return check_keys(d, fld, allowed, InputError, "spec", source)
 
 
-MAX_SEED = 2**63 - 1
-"""Seeds are whole numbers from 0 to this (numpy's generators take them with the grasp id)."""
-
-
-def _seed(v: object) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_SEED:
-        got: object = v
-        if isinstance(v, int) and v > MAX_SEED:
-            got = described(f"a number of {len(str(v))} digits")
-        elif isinstance(v, (list, dict)):
-            got = described(f"a {type(v).__name__}")
-        raise InputError("seed", got, "a whole number from 0 to 2^63 − 1")
-    return v
-
-
 def load_spec(path: str | Path) -> BatchSpec:
     """Read and validate a batch spec (see the module docstring).
 
@@ -196,7 +182,7 @@ def load_spec(path: str | Path) -> BatchSpec:
             None,
             {},
             len(sc),
-            _seed(d.get("seed", 0)),
+            seed_value(d.get("seed", 0)),
             {},
             {},
             None,
@@ -231,7 +217,7 @@ def load_spec(path: str | Path) -> BatchSpec:
     count = d.get("count")
     if isinstance(count, bool) or not isinstance(count, int) or not 0 < count <= MAX_COUNT:
         raise InputError("count", count, f"a whole number from 1 to {MAX_COUNT}")
-    seed = _seed(d.get("seed", 0))
+    seed = seed_value(d.get("seed", 0))
     obj = _check_keys(d.get("object", {}), "object", SPEC_KEYS["object"])
     shape = obj.get("shape", (base_data.get("object", {}).get("shape") or {}).get("type"))
     if shape not in ("box", "cylinder", "sphere"):
