@@ -63,20 +63,20 @@ class _RepairProgram:
     The unknowns are one vector ``x``: per slot the upper triangle of a symmetric r × r block
     (or its diagonal), mapped to the column-major vec of the block by the constant ``maps[i]``.
     One parameter of each kind covers all slots, which keeps cvxpy's per-solve work small.
-    Slots beyond the grasp's contacts are padding: target I, weight 1, floor 0 and no constraint
-    columns, so their optimum is the interior point K = I and the real blocks' optimum is the
-    unpadded one (the programs decouple)."""
+    The blocks are unit-free (:func:`repair_stiffness`: ``K_i / ‖K_i⁰‖_F``), so every entry
+    weighs alike. Slots beyond the grasp's contacts are padding: target I, floor 0 and no
+    constraint columns, so their optimum is the interior point K = I and the real blocks'
+    optimum is the unpadded one (the programs decouple)."""
 
     problem: Any = field(repr=False)
     slots: tuple[int, ...]  # block size r of each slot
     x: Any  # cp.Variable: the stacked block parameters
-    weight: Any  # Σ r² per-entry weights 1/‖K_i⁰‖_F
     target: Any  # Σ r² stacked vec(K_i⁰)/‖K_i⁰‖_F
     floor: Any  # per slot κ_i
     constraint: Any  # rows × len(x): Σ M_i S_i x_i = 0
     maps: tuple[Array, ...]  # S_i: r² × (r(r+1)/2 or r)
     offsets: tuple[int, ...]  # start of slot i in x
-    entries: tuple[int, ...]  # start of slot i in weight and target
+    entries: tuple[int, ...]  # start of slot i in target
 
     def block(self, i: int, x: Array) -> Array:
         """Slot i's r × r block from a value of x."""
@@ -128,8 +128,7 @@ def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _Repai
     offsets = tuple(int(o) for o in np.cumsum([0] + [S.shape[1] for S in maps[:-1]]))
     n_x = sum(S.shape[1] for S in maps)
     x = cp.Variable(n_x)
-    weight = cp.Parameter(sum(r * r for r in slots), nonneg=True)
-    target = cp.Parameter(weight.shape)
+    target = cp.Parameter(sum(r * r for r in slots))
     floor = cp.Parameter(len(slots), nonneg=True)
     vec = sp.block_diag(maps, format="csr") @ x
     cons: list[Any] = []
@@ -142,9 +141,9 @@ def _repair_program(slots: tuple[int, ...], rows: int, diagonal: bool) -> _Repai
     constraint = cp.Parameter((rows, n_x)) if rows else None
     if constraint is not None:
         cons.append(constraint @ x == 0)
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(weight, vec) - target)), cons)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(vec - target)), cons)
     entries = tuple(int(o) for o in np.cumsum([0] + [r * r for r in slots[:-1]]))
-    return _RepairProgram(prob, slots, x, weight, target, floor, constraint, maps, offsets, entries)
+    return _RepairProgram(prob, slots, x, target, floor, constraint, maps, offsets, entries)
 
 
 REPAIR_SOLVERS = ("clarabel", "cvxpy")
@@ -334,14 +333,13 @@ def _solve_cvxpy(
     X0: list[Array], M: list[Array], f: list[float], sizes: list[int], diagonal: bool
 ) -> tuple[str, list[Array] | None]:
     """The unit-free repair program of :func:`_solve_direct` through cvxpy
-    (:class:`_RepairProgram`, padded slots, unit weights). Returns the status and the blocks
+    (:class:`_RepairProgram`, padded slots). Returns the status and the blocks
     (None unless solved)."""
     import cvxpy as cp
 
     slots, where = _slots(sizes)
     rows = M[0].shape[0] if M else 0
     prog = _repair_program(slots, rows, diagonal)
-    wv = np.ones(prog.weight.shape)
     T = np.concatenate([np.eye(r).ravel() for r in slots])  # padding: K = I
     fv = np.zeros(len(slots))
     A = np.zeros((rows, prog.x.shape[0]))
@@ -350,7 +348,6 @@ def _solve_cvxpy(
         T[e : e + r * r] = Xi.ravel(order="F")
         fv[s] = fi
         A[:, o : o + S.shape[1]] = Mi @ S
-    prog.weight.value = wv
     prog.target.value = T
     prog.floor.value = fv
     if prog.constraint is not None:
