@@ -171,3 +171,26 @@ def test_a_negative_seed_is_a_mistake_not_an_internal_error(
     args = ["simulate", PLANAR, "--sensors", "joints+forces", "--noise", "--seed", "-3"]
     assert main(args) == 2
     assert capsys.readouterr().err.startswith("geograsp: error: --seed: got -3, expected a whole")
+
+
+def test_a_duration_shorter_than_the_step_names_the_duration(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The command line has no ``dt``: a too-short ``--duration`` read "dt: got 0.001"."""
+    assert main(["simulate", PLANAR, "--duration", "1e-9"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("geograsp: error: --duration: got 1e-09, expected at least one time step")
+
+
+def test_the_repair_line_gives_the_change_per_contact(capsys: pytest.CaptureFixture[str]) -> None:
+    """The text report of a repaired grasp gives each contact's change beside the total, and
+    where the repaired stiffness is; the numbers are the JSON's."""
+    import json
+
+    scene = str(ROOT / "urdf" / "scenes" / "panda_embrace.yaml")
+    assert main(["analyze", scene, "--json"]) == 0
+    per = json.loads(capsys.readouterr().out)["stiffness_repair"]["per_contact"]
+    assert main(["analyze", scene]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if "stiffness repair" in x)
+    assert f"(per contact {', '.join(f'{100 * c:.1f}%' for c in per)})" in line
+    assert "stiffness_repair.K in --json" in line
