@@ -35,24 +35,6 @@ MAGNITUDES = f"0 or of magnitude {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}"
 """The range in words, for messages."""
 
 
-MAX_SEED = 2**63 - 1
-"""Seeds are whole numbers from 0 to this (numpy's generators take them; a batch with the grasp
-id)."""
-
-
-def seed_value(v: object, fld: str = "seed") -> int:
-    """``v`` as a seed (a whole number from 0 to :data:`MAX_SEED`), or one ``InputError``
-    naming ``fld``: numpy's generators refuse negative seeds with a ValueError."""
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v <= MAX_SEED:
-        got: object = v
-        if isinstance(v, (int, np.integer)) and v > MAX_SEED:
-            got = described(f"a number of {len(str(v))} digits")
-        elif isinstance(v, (list, dict)):
-            got = described(f"a {type(v).__name__}")
-        raise InputError(fld, got, "a whole number from 0 to 2^63 − 1")
-    return int(v)
-
-
 def in_magnitude(x: complex) -> bool:
     """``x`` is 0 or has ``|x|`` in ``[MIN_MAGNITUDE, MAX_MAGNITUDE]`` (so NaN and infinities
     are not): the numbers a scene, a spec or a command-line value may hold (no product of a few

@@ -20,8 +20,9 @@ from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
 from geograsp.errors import InputError, described
 from geograsp.model import GraspModel, build_model, load_scene
-from geograsp.model.fields import MAGNITUDES, in_magnitude, seed_value
+from geograsp.model.fields import MAGNITUDES, in_magnitude
 from geograsp.pipeline.estimation import Estimation
+from geograsp.pipeline.seeds import seed_value
 from geograsp.pipeline.simulate import DIVERGED, Simulation, simulate_linear, simulate_nonlinear
 from geograsp.threads import single_threaded
 

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 
 from geograsp.errors import InputError, described
-from geograsp.model.fields import seed_value
 from geograsp.model.keys import SPEC_KEYS
+from geograsp.pipeline.seeds import seed_value
 
 Array = np.ndarray
 
