@@ -15,7 +15,14 @@ import pyarrow.parquet as pq
 import pytest
 
 from geograsp.errors import InputError
-from geograsp.pipeline.batch import finished_ids, load_spec, parts_dir, run_batch, summarize
+from geograsp.pipeline.batch import (
+    failure_cause,
+    finished_ids,
+    load_spec,
+    parts_dir,
+    run_batch,
+    summarize,
+)
 from geograsp.pipeline.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -756,3 +763,19 @@ def test_stage_means_are_those_of_the_grasps_this_run_evaluated(tmp_path: Path) 
     assert summarize(rows, 1.0, evaluated=0, this_run=set()).stage_means["simulation"] == (
         pytest.approx(1.0 / 42)
     )
+
+
+def test_failure_causes_group_by_measured_numbers_and_keep_names() -> None:
+    """Failures group by their cause with the measured numbers blanked out, but the digits that
+    name something stay: the summary of the arm family had read 'H# and H# fail (Theorem #)
+    … eigenvalu', cut inside a word."""
+    text = (
+        "synthesis: decoupled internal-force control is not possible: H1 and H2 fail "
+        "(Theorem 1) and the fixed internal eigenvalues of V* are unstable (V* test)"
+    )
+    assert failure_cause(text) == text
+    a = failure_cause("lqr: margin 9.74 at -1.2e-3 on link2 of 12 contacts [1, 2]: got 5")
+    b = failure_cause("lqr: margin 0.5 at 3e+2 on link2 of 7 contacts [3]: got 'x'")
+    assert a == b == "lqr: margin # at # on link2 of # contacts [#]"
+    long = failure_cause("model: " + "word " * 60)
+    assert len(long) <= 162 and long.endswith("word …")

@@ -75,13 +75,17 @@ class Summary:
 
 def failure_cause(error: str) -> str:
     """The cause of a failure: its text up to the offending values (``: got …``), with
-    numbers and bracketed vectors replaced by ``#``, so that equal causes group together."""
+    measured numbers and bracketed vectors replaced by ``#``, so that equal causes group
+    together. Digits that name something stay (``H1``, ``V*``, ``Theorem 1``, ``link2``); a
+    cause longer than 160 characters is cut at a word, with ``…``."""
     import re
 
     head = error.split(": got ")[0]
     head = re.sub(r"\[[^\]]*\]", "[#]", head)
-    head = re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", head)
-    return head[:120]
+    head = re.sub(r"(?<![\w.])(?<!Theorem )-?\d+(\.\d+)?(e[-+]?\d+)?(?!\w)", "#", head)
+    if len(head) > 160:
+        head = head[:160].rsplit(" ", 1)[0] + " …"
+    return head
 
 
 def summarize(
