@@ -74,6 +74,8 @@ def test_a_signed_reference_is_reported_with_its_sign(capsys: pytest.CaptureFixt
     assert main(["simulate", PLANAR, "--reference", "-1", "--duration", "1"]) == 0
     out = capsys.readouterr().out
     assert "squeeze reference -1 N (negative: the contacts are asked to pull" in out
+    # the reached internal force is not an error: the line says what it is
+    assert "internal force reached: ‖e_ti‖ = " in out and "N at the end, relative tracking" in out
     assert main(["simulate", PLANAR, "--reference", "0.5", "--duration", "1", "--json"]) == 0
     import json
 

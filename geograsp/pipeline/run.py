@@ -281,8 +281,8 @@ def format_run(run: Run) -> str:
                 )
             ]
         ),
-        f"  internal force: final ‖e_ti‖ = {m.e_ti_final_norm:.4g} N, tracking error "
-        f"{m.tracking_error:.2e}, "
+        f"  internal force reached: ‖e_ti‖ = {m.e_ti_final_norm:.4g} N at the end, relative "
+        f"tracking error {m.tracking_error:.2e}, "
         + (
             f"settling time {m.settling_time:.3g} s"
             if math.isfinite(m.settling_time)
