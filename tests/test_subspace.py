@@ -547,3 +547,20 @@ def test_lqr_margin_gain_and_reported_spectrum() -> None:
     for f in ss.LQR_MARGINS[:k]:  # every larger margin costs more than the budget
         assert balanced_gain(ss.lqr(A, B, margin=f * om)) > ss.LQR_GAIN_BUDGET * abn
     assert np.all(np.linalg.eigvals(A + B @ dflt.G).real < -dflt.margin * (1 - 1e-9))
+
+
+def test_spectral_norm_equals_the_largest_singular_value_on_any_scale() -> None:
+    """``_norm2`` (from the Gram matrix's largest eigenvalue, scaled) equals the SVD's largest
+    singular value to a few ulps on random matrices of every shape and of scales 1e-150..1e150,
+    also with columns 1e-9 of the others; empty and zero matrices have norm 0."""
+    from geograsp.subspace.rank import _norm2
+
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        m, n = (int(k) for k in rng.integers(1, 40, 2))
+        A = rng.standard_normal((m, n)) * 10.0 ** rng.uniform(-150, 150)
+        if rng.random() < 0.3:
+            A[:, : max(1, n // 2)] *= 1e-9
+        ref = float(np.linalg.svd(A, compute_uv=False)[0])
+        assert abs(_norm2(A) - ref) <= 1e-13 * ref
+    assert _norm2(np.zeros((3, 2))) == 0.0 and _norm2(np.zeros((0, 3))) == 0.0
