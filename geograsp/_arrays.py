@@ -23,4 +23,22 @@ def block_diag(blocks: Sequence[Array]) -> Array:
     return out
 
 
-__all__ = ["block_diag"]
+def norm2(A: Array) -> float:
+    r"""The spectral norm :math:`\|A\|_2 = \sigma_{max}(A)` (0 for an empty matrix), from the
+    largest eigenvalue of the smaller Gram matrix of ``A / max|a_ij|`` (scaled so that the
+    square neither overflows nor underflows): the largest eigenvalue of a symmetric matrix is
+    accurate to a few ulps of itself, so this is exact to rounding like the SVD, at a third to
+    half of its cost on the tall blocks here. A vector's is its Euclidean norm."""
+    if not A.size:
+        return 0.0
+    if A.ndim == 1:
+        return float(np.linalg.norm(A))
+    s = float(np.max(np.abs(A)))
+    if not s > 0 or not np.isfinite(s):
+        return s if np.isnan(s) or s == 0 else float(np.linalg.norm(A, 2))
+    B = A / s
+    gram = B.T @ B if B.shape[0] >= B.shape[1] else B @ B.T
+    return s * float(np.sqrt(max(float(np.linalg.eigvalsh(gram)[-1]), 0.0)))
+
+
+__all__ = ["block_diag", "norm2"]

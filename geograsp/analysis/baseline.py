@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.analyze import GraspAnalysis, analyze
 from geograsp.analysis.controller import Controller, _loop_eigenvalues, _tracked_basis
 from geograsp.analysis.linear import LinearModel
@@ -39,8 +40,8 @@ def baseline(
     # through the actuators only, passive joints keep their own springs
     Bi = np.eye(nv) if lin.B_in is None else lin.B_in
     JKJ = lin.J.T @ lin.K @ lin.J
-    kp = kp if kp is not None else float(np.linalg.norm(JKJ, 2)) or 1.0
-    kd = kd if kd is not None else 2.0 * float(np.sqrt(kp * np.linalg.norm(lin.Mh, 2)))
+    kp = kp if kp is not None else float(norm2(JKJ)) or 1.0
+    kd = kd if kd is not None else 2.0 * float(np.sqrt(kp * norm2(lin.Mh)))
     F = np.zeros((Bi.shape[1], lin.n))
     F[:, sl["dq"]] = -kp * Bi.T
     F[:, sl["qdot"]] = -kd * Bi.T

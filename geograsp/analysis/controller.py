@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.forces import internal_force_projector
 from geograsp.analysis.linear import LinearModel
@@ -105,7 +106,7 @@ def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
         return 0.0  # the zero subspace and the whole space are invariant under every map
     So = ss.basis(S)
     AS = (lin.A + lin.B_tau @ F) @ So
-    return float(np.linalg.norm(AS - So @ (So.T @ AS), 2) / lin.norm_A)
+    return float(norm2(AS - So @ (So.T @ AS)) / lin.norm_A)
 
 
 def _tracked_basis(a: GraspAnalysis) -> Array:
@@ -155,7 +156,7 @@ def reference_direction(
     if W.shape[1]:
         C = squeeze_reach(lin, W) if reach is None else reach
         reach = C @ y
-        if np.linalg.norm(reach) > 1e-12 * np.linalg.norm(C, 2) * float(np.linalg.norm(y)):
+        if np.linalg.norm(reach) > 1e-12 * norm2(C) * float(np.linalg.norm(y)):
             y = reach
     nrm = float(np.linalg.norm(y))
     if nrm < 1e-12:  # no inward part (or no internal force at all: the empty direction)

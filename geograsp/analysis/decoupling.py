@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import object_metric_complement
 from geograsp.errors import InputError, NumericalError
@@ -131,7 +132,7 @@ def output_reachable_rank(
         c = np.linalg.svd(Vt @ R, compute_uv=False)
         got = ss.decide_rank(c, 1.0, rtol, "E_ti R_V* (row space of E_ti against R_V*)").rank
         return got, target, 0.0 if got == target else 1.0
-    sc = float(np.linalg.norm(E_ti, 2)) if scale is None else float(scale)
+    sc = float(norm2(E_ti)) if scale is None else float(scale)
     if E_ti.size == 0 or sc == 0.0:
         return 0, 0, 0.0
     Ut, st, _ = np.linalg.svd(E_ti, full_matrices=False)

@@ -9,6 +9,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.ranks import _nrm, kernels
 
 Array = np.ndarray
@@ -68,7 +69,7 @@ class InternalForces:
 
     def residual(self, G: Array) -> float:
         """``‖G · basis‖₂ / ‖G‖₂``: how far the basis is from being internal (≈ 0)."""
-        return float(np.linalg.norm(G @ self.basis, 2) / _nrm(G))
+        return float(norm2(G @ self.basis) / _nrm(G))
 
 
 def internal_forces(

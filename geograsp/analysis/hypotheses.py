@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.ranks import H_TOL, Kernels, RigidBody, _nrm, kernels
 
@@ -71,7 +72,7 @@ def hypothesis_h2(G: Array, K: Array, Mo: Array, Gamma_uc: Array, tol: float = H
     if N.shape[1] == 0:
         return Hypothesis(True, 0.0, tol)
     LN = Lt @ N
-    res = float(np.linalg.norm(LN - N @ (N.T @ LN), 2) / _nrm(Lt))
+    res = float(norm2(LN - N @ (N.T @ LN)) / _nrm(Lt))
     return Hypothesis(holds=res <= tol, value=res, tol=tol)
 
 

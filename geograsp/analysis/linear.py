@@ -22,6 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
+from geograsp._arrays import norm2
 from geograsp.errors import InputError, described
 
 Array = np.ndarray
@@ -176,7 +177,7 @@ class LinearModel(GraspDimensions):
     def norm_A(self) -> float:
         """``‖A‖₂`` [1/s]: the scale of the stability and invariance tests (computed once: the
         analysis and the synthesis of a grasp each need it)."""
-        return float(np.linalg.norm(self.A, 2))
+        return float(norm2(self.A))
 
     @property
     def S(self) -> Array:
@@ -331,7 +332,7 @@ class DesignCoordinates:
     @cached_property
     def norm_A(self) -> float:
         """``‖Â‖₂`` (computed once: the V* test and the synthesis both need it)."""
-        return float(np.linalg.norm(self.A, 2))
+        return float(norm2(self.A))
 
     def subspace(self, V: Array) -> Array:
         """Orthonormal basis (design coordinates) of the subspace with basis ``V``."""

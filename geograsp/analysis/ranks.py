@@ -8,13 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 
 Array = np.ndarray
 
 
 def _nrm(M: Array) -> float:
     """``‖M‖₂`` floored away from zero, for relative residuals."""
-    return max(float(np.linalg.norm(M, 2)), 1e-300)
+    return max(float(norm2(M)), 1e-300)
 
 
 H_TOL: float = 1e-7
@@ -192,7 +193,7 @@ class RigidBody:
         if self.Gamma_uc.shape[1] == 0:
             return 0.0
         S = np.hstack([J, -G.T])
-        return float(np.linalg.norm(J @ self.Gamma_qc - G.T @ self.Gamma_uc, 2) / _nrm(S))
+        return float(norm2(J @ self.Gamma_qc - G.T @ self.Gamma_uc) / _nrm(S))
 
 
 def rigid_body(

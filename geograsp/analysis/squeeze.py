@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geograsp._arrays import norm2
 from geograsp._text import finite_or_none, percent
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.controller import reference_direction, squeeze_reach
@@ -117,7 +118,7 @@ class Squeeze:
         n = float(np.linalg.norm(self.reference))
         if n == 0:
             return 0.0
-        return float(np.linalg.norm(G @ self.reference) / (np.linalg.norm(G, 2) * n))
+        return float(np.linalg.norm(G @ self.reference) / (norm2(G) * n))
 
 
 DEFAULT_BOUND = 1.0

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp._text import format_spectrum
 from geograsp.analysis import LinearModel, internal_forces, rigid_body, theorem1_subspace
 
@@ -66,7 +67,7 @@ def run_case_study(poles: Array | None = None) -> CaseStudy:
     fr = ss.friend(lin.A, lin.B_tau, S, internal=p[:r], external=p[r:])
     Acl = lin.A + lin.B_tau @ PAPER_F
     AS = Acl @ S
-    res = float(np.linalg.norm(AS - S @ (S.T @ AS), 2) / lin.norm_A)
+    res = float(norm2(AS - S @ (S.T @ AS)) / lin.norm_A)
     ev = np.linalg.eigvals(Acl)
     return CaseStudy(
         R_ti=itf.basis,

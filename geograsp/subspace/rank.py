@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geograsp._arrays import norm2 as _norm2
 from geograsp.errors import GeograspWarning, InputError, NumericalError, described
 
 Array = np.ndarray
@@ -103,22 +104,6 @@ def _square(A: object, name: str = "A") -> Array:
     if a.shape[0] != a.shape[1]:
         raise InputError(f"{name}.shape", a.shape, "a square matrix")
     return a
-
-
-def _norm2(A: Array) -> float:
-    r"""The spectral norm :math:`\|A\|_2 = \sigma_{max}(A)` (0 for an empty matrix), from the
-    largest eigenvalue of the smaller Gram matrix of ``A / max|a_ij|`` (scaled so that the
-    square neither overflows nor underflows): the largest eigenvalue of a symmetric matrix is
-    accurate to a few ulps of itself, so this is exact to rounding like the SVD, at a third to
-    half of its cost on the tall blocks here."""
-    if not A.size:
-        return 0.0
-    s = float(np.max(np.abs(A)))
-    if not s > 0 or not np.isfinite(s):
-        return s if np.isnan(s) or s == 0 else float(np.linalg.norm(A, 2))
-    B = A / s
-    gram = B.T @ B if B.shape[0] >= B.shape[1] else B @ B.T
-    return s * float(np.sqrt(max(float(np.linalg.eigvalsh(gram)[-1]), 0.0)))
 
 
 def _normalized(A: Array) -> Array:
