@@ -779,3 +779,28 @@ def test_failure_causes_group_by_measured_numbers_and_keep_names() -> None:
     assert a == b == "lqr: margin # at # on link2 of # contacts [#]"
     long = failure_cause("model: " + "word " * 60)
     assert len(long) <= 162 and long.endswith("word …")
+
+
+def test_object_dimensions_belong_to_the_shape_and_default_only_from_the_same_shape(
+    tmp_path: Path,
+) -> None:
+    """A dimension key of another shape is a mistake naming it (``radius`` beside ``shape:
+    box`` was ignored and every box drawn 0.1 m on a side); a missing dimension is the base
+    scene's when its object has the same shape, and an error naming it otherwise; a negative
+    pose half-width is refused."""
+    from geograsp.pipeline.batch import generate
+
+    obj = {"shape": "box", "radius": [0.03, 0.04], "mass": 0.2}
+    with pytest.raises(InputError, match=r"^object\.radius: got a dimension of another shape"):
+        load_spec(_allegro_spec(tmp_path, object=obj))
+    obj = {"shape": "cylinder", "size_x": 0.1}
+    with pytest.raises(InputError, match=r"^object\.size_x: .*expected the dimensions of a cyl"):
+        load_spec(_allegro_spec(tmp_path, object=obj))
+    with pytest.raises(InputError, match=r"^object\.size_x: got nothing, .*object is a cylinder"):
+        load_spec(_allegro_spec(tmp_path, object={"shape": "box"}))
+    spec = load_spec(_allegro_spec(tmp_path, object={"shape": "cylinder", "length": 0.2}))
+    base_radius = spec.base_data["object"]["shape"]["radius"]
+    assert generate(spec, 0)[1]["radius"] == base_radius
+    pose = {"position": {"center": [0.05, 0.0, 0.0], "half_width": [-0.002, 0.0, 0.0]}}
+    with pytest.raises(InputError, match=r"^pose\.position\.half_width: got .*3 numbers ≥ 0"):
+        load_spec(_allegro_spec(tmp_path, pose=pose))

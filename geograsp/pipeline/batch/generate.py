@@ -34,22 +34,24 @@ def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, 
     params: dict[str, float | str] = {"shape": spec.object["shape"]}
     shape = spec.object["shape"]
     defaults = obj.get("shape") or {}
+    # a dimension the spec does not give is the base scene's (load_spec checked it has one)
     if shape == "box":
-        base_size = defaults.get("size", [0.1, 0.1, 0.1])
         size = [
-            _draw(rng, _range(spec.object.get(f"size_{a}", base_size[i]), f"object.size_{a}"))
+            _draw(
+                rng, _range(spec.object.get(f"size_{a}") or defaults["size"][i], f"object.size_{a}")
+            )
             for i, a in enumerate("xyz")
         ]
         obj["shape"] = {"type": "box", "size": size}
         params.update(size_x=size[0], size_y=size[1], size_z=size[2])
     else:
         radius = _draw(
-            rng, _range(spec.object.get("radius", defaults.get("radius", 0.05)), "object.radius")
+            rng, _range(spec.object.get("radius") or defaults["radius"], "object.radius")
         )
         params["radius"] = radius
         if shape == "cylinder":
             length = _draw(
-                rng, _range(spec.object.get("length", defaults.get("length", 0.2)), "object.length")
+                rng, _range(spec.object.get("length") or defaults["length"], "object.length")
             )
             obj["shape"] = {"type": "cylinder", "radius": radius, "length": length}
             params["length"] = length

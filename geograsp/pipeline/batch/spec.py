@@ -227,6 +227,7 @@ def load_spec(path: str | Path) -> BatchSpec:
             lo, _ = _range(v, f"object.{k}")
             if lo <= 0:
                 raise InputError(f"object.{k}", v, "positive values")
+    _check_dimensions(obj, shape, base_data.get("object", {}).get("shape") or {})
     pose = _check_keys(d.get("pose", {}), "pose", SPEC_KEYS["pose"])
     for k, v in pose.items():
         _check_keys(v, f"pose.{k}", SPEC_KEYS["pose.position"])
@@ -234,7 +235,9 @@ def load_spec(path: str | Path) -> BatchSpec:
             if kk in v:
                 from geograsp.model.fields import _vector
 
-                _vector(v[kk], f"pose.{k}.{kk}", 3)
+                vec = _vector(v[kk], f"pose.{k}.{kk}", 3)
+                if kk == "half_width" and np.any(vec < 0):
+                    raise InputError(f"pose.{k}.{kk}", v[kk], "3 numbers ≥ 0")
     closing = d.get("closing")
     if closing is not None:
         closing = _check_keys(closing, "closing", SPEC_KEYS["closing"])
@@ -281,6 +284,39 @@ def load_spec(path: str | Path) -> BatchSpec:
         d.get("contacts"),
         tuple(sets or ()),
     )
+
+
+DIMENSIONS = {
+    "box": ("size_x", "size_y", "size_z"),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+}
+"""The generated object's dimension keys for each shape [m]."""
+
+
+def _check_dimensions(obj: dict[str, Any], shape: str, base_shape: dict[str, Any]) -> None:
+    """Every dimension key of ``object`` belongs to ``shape``, and every dimension of ``shape``
+    is given or comes from the base scene's object of the same shape (a box's ``size``, a
+    cylinder's or sphere's ``radius`` and ``length``): a ``radius`` beside ``shape: box`` was
+    ignored and every box drawn 0.1 m on a side, a default no document gave."""
+    dims = DIMENSIONS[shape]
+    for k in obj:
+        if k not in (*dims, "shape", "mass", "density"):
+            raise InputError(
+                f"object.{k}",
+                described(f"a dimension of another shape than a {shape}"),
+                f"the dimensions of a {shape}: {', '.join(dims)}",
+            )
+    base_type = base_shape.get("type")
+    for k in dims:
+        if k not in obj and base_type != shape:
+            raise InputError(
+                f"object.{k}",
+                described("nothing"),
+                f"a length [m] or a [low, high] range: the base scene's object is "
+                f"{'a ' + str(base_type) if base_type else 'not given'}, so a {shape}'s {k} "
+                f"has no default",
+            )
 
 
 def _approach(a: Any) -> dict[str, Any]:
