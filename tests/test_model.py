@@ -154,6 +154,34 @@ def test_infeasible_preload_is_a_verdict_naming_the_reason() -> None:
     assert "cannot balance the object wrench" in str(gm.forces.reason)
 
 
+def test_a_wrench_no_forces_balance_has_no_margin_and_no_squeeze() -> None:
+    """One soft-finger contact cannot hold the box's weight (its moment about the contact is not
+    in im G): the least-squares preload's friction margin says nothing about holding the object,
+    so the smallest margin is NaN (null in the JSON and the batch; an arm grasp of one contact
+    had read ``grasp_margin_relative`` 0.555 beside ``force_closure`` false) and the squeeze is
+    ``unbalanced`` with no margin either."""
+    import yaml
+
+    from geograsp.analysis.analyze import analyze
+    from geograsp.analysis.squeeze import grasp_squeeze
+    from geograsp.model.report import grasp_forces_to_json
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"] = data["contacts"][:1]
+    gm = build_model(parse_scene(data, path))
+    f = gm.forces
+    assert not f.force_closure and not f.balanced and "not in im G" in str(f.reason)
+    assert np.isnan(f.margin_relative_min) and f.balance_residual(gm.G, gm.w_ext) > 1.0
+    assert grasp_forces_to_json(gm)["margin_relative"] is None
+    lin = gm.linearize()
+    sq = grasp_squeeze(gm, lin, analyze(lin, [c.rows for c in gm.contacts]))
+    assert sq.status == "unbalanced" and np.isnan(sq.margin_relative)
+    assert not np.any(sq.reference) and "none holds the object" in sq.summary()
+    # a balanced preload says so
+    assert build_model(parse_scene(yaml.safe_load(path.read_text()), path)).forces.balanced
+
+
 def test_contact_parameters_refused_with_one_line() -> None:
     """μ = 0 on a contact with friction rows, a non-positive torsional friction, a cap below
     the squeeze: one error naming the field."""

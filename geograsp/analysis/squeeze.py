@@ -59,7 +59,8 @@ class Squeeze:
         status: ``solved``; ``infeasible`` (no squeeze within the bounds puts every contact
             inside its cone: ``e*`` is the least-violating one, possibly zero); ``unbounded``
             (no friction-limited contact: ``e* = s d``); ``none`` (no reachable internal
-            force).
+            force); ``unbalanced`` (no contact forces balance the object's wrench: ``e* = 0``,
+            ``d = 0``, margins and ``σ`` NaN).
     """
 
     reference: Array
@@ -89,6 +90,8 @@ class Squeeze:
         """One line for the text report."""
         if self.status == "none":
             return "squeeze: no internal force is reachable"
+        if self.status == "unbalanced":
+            return "squeeze: none holds the object (no contact forces balance its wrench)"
         lim = (
             "no limit along the default direction"
             if not math.isfinite(self.max_along_reference)
@@ -131,6 +134,9 @@ def grasp_squeeze(
     """The squeeze of a grasp model: ``R_ti`` from its analysis, the default direction of
     ``simulate`` (:func:`reference_direction`, the steepest joint closing), ``‖e*‖ ≤ bound``."""
     W = a.internal.basis
+    if not gm.forces.balanced:  # no forces hold the object: no squeeze can, nor has a margin
+        z = np.zeros(gm.t)
+        return Squeeze(z, math.nan, math.nan, bound, z, math.nan, None, "unbalanced")
     if not W.shape[1]:
         return optimal_squeeze(W, gm.t_o, gm.cones(), np.zeros(gm.t), bound)
     C = squeeze_reach(lin, W, a.internal.P_NG)  # the direction and the deflection bound's

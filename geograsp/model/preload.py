@@ -42,9 +42,13 @@ class GraspForces:
         reason: why not (None when it is).
         preload: ``t_o`` [N, N·m] (t,). margin, margin_relative: per contact, the friction
             margin [N] and relative margin of ``t_o`` (NaN for contacts without a normal).
-        margin_relative_min: the smallest relative margin (NaN without limited contacts).
+        margin_relative_min: the smallest relative margin (NaN without limited contacts, and
+            when no forces balance the wrench at all: the least-squares preload's margins, which
+            may be large, say nothing about holding the object).
         f_min, f_max: the normal-force bounds used [N]. length: ``ℓ`` [m] weighing moments.
         steps: Dinkelbach steps taken.
+        balanced: the preload balances the wrench (False: it is not in im G, and the preload
+            is the least-squares one).
     """
 
     force_closure: bool
@@ -57,6 +61,7 @@ class GraspForces:
     f_max: float
     length: float
     steps: int
+    balanced: bool = True
 
     def balance_residual(self, G: Array, w: Array) -> float:
         """``‖G t_o + w‖`` [N, N·m]: zero unless the wrench cannot be balanced at all."""
@@ -83,11 +88,13 @@ def grasp_forces(
         [np.where(np.any(c.directions[:, 3:] != 0, axis=1), 1.0 / length, 1.0) for c in contacts]
     )
 
-    def verdict(t: Array, closure: bool, reason: str | None, steps: int) -> GraspForces:
+    def verdict(
+        t: Array, closure: bool, reason: str | None, steps: int, balanced: bool = True
+    ) -> GraspForces:
         a, r = cones.margins(t)
-        lim = r[cones.contact[cones.frictional]] if cones.contact.size else np.array([])
-        rmin = float(np.min(lim)) if lim.size else float("nan")
-        return GraspForces(closure, reason, t, a, r, rmin, squeeze, f_max, length, steps)
+        lim = r[cones.contact[cones.frictional]] if cones.contact.size and balanced else []
+        rmin = float(np.min(lim)) if len(lim) else float("nan")
+        return GraspForces(closure, reason, t, a, r, rmin, squeeze, f_max, length, steps, balanced)
 
     if squeeze == 0 and not np.any(w):
         return verdict(np.zeros(T), True, None, 0)
@@ -106,15 +113,16 @@ def grasp_forces(
         t = _smallest_balance(cones, G, w, squeeze, np.inf, weights)
         if t is not None:
             return verdict(t, True, None, prog.steps)
-        return verdict(
-            _least_squares(G, w), False, _reason(cones, G, w, squeeze, np.inf), prog.steps
-        )
+        t = _least_squares(G, w)
+        reason = _reason(cones, G, w, squeeze, np.inf)
+        return verdict(t, False, reason, prog.steps, _balances(G, w, t))
     if np.all(np.isfinite(prog.t)):  # the balance of least friction violation
         t = prog.t
     else:  # the normal bounds cannot be met with friction: without it, else least squares
         smallest = _smallest_balance(cones, G, w, squeeze, f_max, weights)
         t = smallest if smallest is not None else _least_squares(G, w)
-    return verdict(t, False, _reason(cones, G, w, squeeze, f_max), prog.steps)
+    reason = _reason(cones, G, w, squeeze, f_max)
+    return verdict(t, False, reason, prog.steps, _balances(G, w, t))
 
 
 def _least_squares(G: Array, w: Array) -> Array:
@@ -122,11 +130,17 @@ def _least_squares(G: Array, w: Array) -> Array:
     return np.asarray(np.linalg.lstsq(G, -w, rcond=None)[0])
 
 
+def _balances(G: Array, w: Array, t: Array) -> bool:
+    """``G t + w = 0`` to 1e-9 of ``‖w‖``: the forces hold the object's wrench."""
+    return float(np.linalg.norm(G @ t + w)) <= 1e-9 * max(float(np.linalg.norm(w)), 1e-300)
+
+
 def _reason(cones: Cones, G: Array, w: Array, f_min: float, f_max: float) -> str:
     """Why no balance lies inside the cones: not in im G at all, the bound on the normal forces,
     or the cones themselves."""
-    res = float(np.linalg.norm(G @ _least_squares(G, w) + w))
-    if res > 1e-9 * max(float(np.linalg.norm(w)), 1e-300):
+    t = _least_squares(G, w)
+    if not _balances(G, w, t):
+        res = float(np.linalg.norm(G @ t + w))
         return (
             f"the contacts cannot balance the object wrench {np.round(w, 4).tolist()} at all "
             f"(it is not in im G; least-squares residual {res:.3g})"
