@@ -196,3 +196,20 @@ def test_the_repair_line_gives_the_change_per_contact(capsys: pytest.CaptureFixt
     line = next(x for x in capsys.readouterr().out.splitlines() if "stiffness repair" in x)
     assert f"(per contact {', '.join(f'{100 * c:.1f}%' for c in per)})" in line
     assert "stiffness_repair.K in --json" in line
+
+
+def test_the_applied_wrench_is_stated(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--wrench`` changes the run (‖e_uc‖ from round-off to 1.8e-2 on the paper's case), so
+    the report and the JSON say which wrench was applied; without one, JSON ``wrench`` is null
+    and the text has no disturbance line."""
+    import json
+
+    args = ["simulate", PLANAR, "--duration", "1"]
+    assert main([*args, "--wrench", "0.1,0,0"]) == 0
+    assert "disturbance: object wrench [0.1, 0.0, 0.0] [N, N·m] (object)" in capsys.readouterr().out
+    assert main([*args, "--wrench", "0.1,0,0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["wrench"] == [0.1, 0.0, 0.0]
+    assert main([*args, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["wrench"] is None
+    assert main(args) == 0
+    assert "disturbance" not in capsys.readouterr().out

@@ -46,6 +46,8 @@ class Run:
     """The observer the controller acted through (sensors other than ``full``), else None."""
     repair_asked: bool = False
     """``--repair`` was given (the report says when the route did not need it)."""
+    wrench: Array | None = None
+    """The constant object wrench applied (``--wrench``) [N, N·m], object axes, else None."""
 
 
 @single_threaded
@@ -117,7 +119,8 @@ def run_scene(
             ctrl, gm, value, duration, dt, wrench, progress=progress, estimation=est
         )
     size = float(np.linalg.norm(sq.reference)) if sq is not None else float(reference)
-    return Run(gm, a, ctrl, sim, size, sq, est.observer if est is not None else None, repair)
+    w = None if wrench is None else np.asarray(wrench, dtype=float).ravel()
+    return Run(gm, a, ctrl, sim, size, sq, est.observer if est is not None else None, repair, w)
 
 
 def scene_sensors(gm: GraspModel, lin: LinearModel, name: str | None = None) -> Sensors:
@@ -194,6 +197,7 @@ def run_to_json(run: Run) -> dict[str, Any]:
         "reference": run.simulation.y_ref.tolist(),
         "squeeze": run.reference,
         "squeeze_mode": "value" if run.squeeze is None else "auto",
+        "wrench": None if run.wrench is None else run.wrench.tolist(),
         "metrics": {
             "e_ti_final_norm": finite_or_none(m.e_ti_final_norm),
             "tracking_error": finite_or_none(m.tracking_error),
@@ -292,6 +296,11 @@ def format_run(run: Run) -> str:
         f"whole object displacement: max {m.object_translation_max:.3e} m, "
         f"{m.object_rotation_max:.3e} rad",
         f"  peak joint torque departure {m.tau_peak:.4g} N·m",
+        *(
+            [f"  disturbance: object wrench {np.round(run.wrench, 6).tolist()} [N, N·m] (object)"]
+            if run.wrench is not None and np.any(run.wrench)
+            else []
+        ),
         *_observer_lines(run),
     ]
     if m.diverged_at is not None:
