@@ -158,9 +158,9 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         ("stiffness_repair_change", "repair: relative ΔK"),
         ("spectral_abscissa", "closed-loop spectral abscissa [1/s]"),
         ("e_uc_max", "max ‖e_uc‖ (simulated)"),
-        ("grasp_margin_relative", "preload: smallest margin / μ f_n (≤ −1 at −1)"),
-        ("squeeze_margin_relative", "optimal squeeze: smallest margin / μ f_n (≤ −1 at −1)"),
-        ("friction_margin_min_relative", "simulated: smallest margin / μ f_n (≤ −1 at −1)"),
+        ("grasp_margin_relative", "preload: min friction margin"),
+        ("squeeze_margin_relative", "optimal squeeze: min friction margin"),
+        ("friction_margin_min_relative", "simulated: min friction margin"),
         ("outcome", "simulated outcome"),
     ]
     xlabels = {
@@ -172,9 +172,9 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         "stiffness_repair_change": "relative change of K",
         "spectral_abscissa": "max Re λ [1/s]",
         "e_uc_max": "max ‖e_uc‖ [m, rad]",
-        "grasp_margin_relative": "margin / μ f_n",
-        "squeeze_margin_relative": "margin / μ f_n",
-        "friction_margin_min_relative": "margin / μ f_n",
+        "grasp_margin_relative": "margin / μ f_n (≤ −1 drawn at −1)",
+        "squeeze_margin_relative": "margin / μ f_n (≤ −1 drawn at −1)",
+        "friction_margin_min_relative": "margin / μ f_n (≤ −1 drawn at −1)",
         "outcome": "outcome",
     }
     whole_keys = {"dim_ker_JT", "dim_internal_forces", "dim_coordinated", "n_contacts"}
