@@ -321,3 +321,40 @@ def test_an_unstable_mode_no_input_moves_is_named() -> None:
     gm, lin, a = _gripper(0.04)
     with pytest.raises(SolverError, match=r"eigenvalue\(s\) .*40\.5.*cannot be moved"):
         synthesize(lin, a, sizes=[c.rows for c in gm.contacts])
+
+
+def test_the_repair_hint_only_where_the_repair_decouples() -> None:
+    """``simulate`` without ``--repair`` names the repair only when it would give a design: on
+    a grasp whose H1 fails too (two world-axis contacts on the paper's robot holding a ball) the
+    hint sent the user to a second refusal ("the stiffness repair restores H2 but H1 fails")."""
+    from geograsp.model import parse_scene
+
+    data: dict[str, object] = {
+        "robot": {"urdf": str(ROOT / "urdf/planar_squeeze.urdf")},
+        "object": {
+            "mass": 1,
+            "shape": {"type": "sphere", "radius": 0.1},
+            "pose": {"position": [1, 2, 0]},
+        },
+    }
+    data["contacts"] = [
+        {
+            "link": link,
+            "point": p,
+            "axes": "world",
+            "model": "hard_finger",
+            "stiffness": 1.0,
+            "damping": 1.0,
+        }
+        for link, p in (("link1", [0.0, 2.0, 0.0]), ("link2", [2.0, 2.0, 0.0]))
+    ]
+    gm = build_model(parse_scene(data, PAPER))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    a = analyze(lin, sizes, repair=True)
+    assert not a.H1.holds and a.repair is not None and a.repair.K is not None
+    with pytest.raises(SolverError) as e:
+        synthesize(lin, a, sizes=sizes)
+    assert "--repair" not in str(e.value)
+    with pytest.raises(SolverError, match="the stiffness repair restores H2 but"):
+        synthesize(lin, a, allow_repair=True, sizes=sizes)

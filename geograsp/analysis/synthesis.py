@@ -53,7 +53,7 @@ from geograsp.analysis.controller import (
 )
 from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
 from geograsp.analysis.linear import LinearModel
-from geograsp.errors import InputError, SolverError, described
+from geograsp.errors import GeograspError, InputError, SolverError, described
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -62,6 +62,19 @@ Array = np.ndarray
 def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     """``S = V`` for orthonormal bases of equal dimension (``‖S − V Vᵀ S‖_F ≤ tol``)."""
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
+
+
+def _repair_decouples(lin: LinearModel, a: GraspAnalysis, sizes: list[int] | None) -> bool:
+    """The analysis proposes a stiffness repair and the synthesis on the repaired model
+    succeeds: only then does ``--repair`` help (a hint that it might, where H1 failed too,
+    sent a user to a second refusal)."""
+    if a.repair is None or a.repair.K is None:
+        return False
+    try:
+        synthesize(lin, a, allow_repair=True, sizes=sizes)
+    except GeograspError:
+        return False
+    return True
 
 
 def _why_not(a: GraspAnalysis) -> str:
@@ -175,7 +188,11 @@ def synthesize(
                 f"restores H2 but {_why_not(a)}"
             )
     else:
-        hint = "; --repair proposes the nearest admissible stiffness" if not allow_repair else ""
+        hint = (
+            "; --repair applies the nearest admissible stiffness, with which it is"
+            if not allow_repair and _repair_decouples(lin, a, sizes)
+            else ""
+        )
         raise SolverError(f"decoupled internal-force control is not possible: {_why_not(a)}{hint}")
     E_ti = a.internal.E_ti
     assert E_ti is not None
