@@ -213,3 +213,21 @@ def test_the_applied_wrench_is_stated(capsys: pytest.CaptureFixture[str]) -> Non
     assert json.loads(capsys.readouterr().out)["wrench"] is None
     assert main(args) == 0
     assert "disturbance" not in capsys.readouterr().out
+
+
+def test_a_scene_for_a_spec_and_a_spec_for_a_scene_say_so(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """A scene file given to ``batch`` (or a spec to ``analyze``) is named for what it is: it
+    read 'robot: got an unknown key' (or 'base: …'), true but no help."""
+    root = Path(__file__).resolve().parents[1]
+    scene = root / "urdf/scenes/allegro_cylinder.yaml"
+    spec = root / "urdf/batches/allegro_cylinders.yaml"
+    assert main(["batch", str(scene), "--out", str(tmp_path / "x.parquet")]) == 2
+    err = capsys.readouterr().err
+    assert "spec: got a scene file (allegro_cylinder.yaml has robot:)" in err
+    assert "run one scene with geograsp analyze or simulate" in err
+    assert main(["analyze", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert "scene: got a batch spec (allegro_cylinders.yaml has base:)" in err
+    assert "run a spec with geograsp batch" in err

@@ -114,3 +114,7 @@ def test_view_screenshot_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     png = tmp_path / "s.png"
     assert main(["view", str(rec), "--screenshot", str(png), "--time", "0.5"]) == 0
     assert png.is_file() and "at sim_time 0.5 s" in capsys.readouterr().out
+    # a time outside the recording is clamped, and the line says so
+    assert main(["view", str(rec), "--screenshot", str(png), "--time", "7"]) == 0
+    out = capsys.readouterr().out
+    assert "at sim_time 1 s (--time 7 is outside the recording's 0 to 1 s)" in out

@@ -212,7 +212,8 @@ class Detectability:
             return f"sensors {self.sensors} ({self.outputs} channels): the state is observable"
         verdict = "detectable" if self.detectable else "NOT detectable"
         obj = (
-            f"; it moves the object along {self.object_directions.shape[1]} direction(s)"
+            f"; {'it moves' if self.unobservable_dim == 1 else 'they move'} the object along "
+            f"{self.object_directions.shape[1]} direction(s)"
             if self.object_directions.shape[1]
             else "; the object is seen"
         )

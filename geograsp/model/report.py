@@ -120,7 +120,13 @@ def format_model(gm: GraspModel) -> str:
         f"  ‖J‖ = {np.linalg.norm(J := gm.J, 2):.4g}, rank J = {np.linalg.matrix_rank(J)}, "
         f"rank G = {np.linalg.matrix_rank(gm.G)}, object mass {gm.scene.object.mass:.4g} kg"
     )
-    lines.append(f"  preload t_o: max normal {np.max(np.abs(gm.t_o)) if gm.t_o.size else 0:.4g} N")
+    fn = gm.cones().parts(gm.t_o)[0] if gm.t_o.size else np.zeros(0)
+    lines.append(
+        f"  preload t_o: normal forces {fn.min():.4g} to {fn.max():.4g} N"
+        if fn.size
+        else f"  preload t_o: largest component {np.max(np.abs(gm.t_o), initial=0.0):.4g} N "
+        "(no contact has a normal: world-axis rows)"
+    )
     if gm.actuation is not None:
         lines.append("  " + gm.actuation.summary())
     lines.append("  " + format_grasp_forces(gm))

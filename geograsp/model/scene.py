@@ -189,6 +189,12 @@ def load_scene(path: str | Path) -> Scene:
     """
     p = Path(path)
     text, data = read_yaml_file(p, "scene", "scene file", MAX_SCENE_BYTES)
+    if isinstance(data, dict) and "robot" not in data and ("base" in data or "scenes" in data):
+        raise SceneError(  # 'base: got an unknown key' did not say what the file is
+            "scene",
+            described(f"a batch spec ({p.name} has {'base' if 'base' in data else 'scenes'}:)"),
+            "a scene file (robot:, object:, contacts:); run a spec with geograsp batch",
+        )
     return parse_scene(data, resolved_path(p, "scene", "scene file"), text)
 
 

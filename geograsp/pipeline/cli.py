@@ -237,6 +237,13 @@ def _screenshot(args: argparse.Namespace) -> int:
         raise InputError("view --screenshot", described("no Vulkan driver found"), NO_RENDERER)
     shot = screenshot(args.paths, out, time=args.time)
     at = "" if shot.time is None else f" at sim_time {shot.time:.3g} s"
+    if args.time is not None and shot.time != args.time:  # clamped (or no timeline at all)
+        lo, hi = shot.time_range or (0.0, 0.0)
+        at += (
+            f" (--time {args.time:g} is outside the recording's {lo:.3g} to {hi:.3g} s)"
+            if shot.time_range is not None
+            else f" (--time {args.time:g}: the recording has no sim_time timeline)"
+        )
     print(f"screenshot: {shot.path}{at}")
     return 0
 

@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Analysis and control of internal forces in "
         "robotic power grasps (geometric approach). Exit codes: 0 done, 2 a mistake in the "
         "input (one line on stderr), 3 simulate: the grasp did not hold, 1 an internal error, "
-        "130 interrupted.",
+        "130 interrupted, 141 the reader of stdout left.",
     )
     p.add_argument("--version", action="version", version=f"geograsp {__version__}")
     p.add_argument(

@@ -48,9 +48,7 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
         ax.axhline(ref, color="k", ls=":", lw=1, label=f"reference {ref:.3g} N")
         if observed:  # which column acts on an estimate (the figure title names the sensors)
             feedback = "Kalman estimate" if s.estimate.size else "full state"
-            head = (
-                f"{run.controller.kind} ({s.plant} plant, {feedback}):\nreachable internal force"
-            )
+            head = f"{run.controller.kind} ({s.plant} plant, {feedback}):\nreachable internal force"
         else:
             head = f"{run.controller.kind} ({s.plant} plant): reachable internal force"
         ax.set_title(head)

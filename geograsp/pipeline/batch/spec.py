@@ -143,6 +143,13 @@ def load_spec(path: str | Path) -> BatchSpec:
 
     p = Path(path)
     _, data = read_yaml_file(p, "spec", "batch spec file", MAX_SPEC_BYTES, InputError)
+    if isinstance(data, dict) and "robot" in data and not ("base" in data or "scenes" in data):
+        raise InputError(  # 'robot: got an unknown key' did not say what the file is
+            "spec",
+            described(f"a scene file ({p.name} has robot:)"),
+            "a batch spec (base: SCENE, count: N, … or scenes: [...]); run one scene with "
+            "geograsp analyze or simulate",
+        )
     d = _check_keys(data, "", SPEC_KEYS[""], p.name)
     if d.get("description") is not None and not isinstance(d["description"], str):
         from geograsp.model.fields import _short

@@ -32,13 +32,15 @@ class Screenshot:
         path: the PNG. time: the ``sim_time`` shown [s] (None: the recording has no
             timeline). warnings: the viewer's WARN and ERROR log lines while it loaded and
             drew. views: (name, view class, reports) of each view of the layout; reports are
-            the view's own warnings ("nothing to show" and the like).
+            the view's own warnings ("nothing to show" and the like). time_range: the
+            recording's ``sim_time`` range [s] (None: no such timeline).
     """
 
     path: Path
     time: float | None
     warnings: tuple[str, ...]
     views: tuple[tuple[str, str, tuple[str, ...]], ...]
+    time_range: tuple[float, float] | None = None
 
 
 def renderer_available() -> bool:
@@ -159,4 +161,4 @@ def screenshot(
     )
     if not out.is_file():
         raise InputError("view --screenshot", str(out), "a PNG the viewer wrote (none was)")
-    return Screenshot(out, shown, tuple(warnings), views)
+    return Screenshot(out, shown, tuple(warnings), views, rng)
