@@ -238,3 +238,19 @@ def test_a_synergy_csv_is_the_inline_matrix(tmp_path: Path) -> None:
     csv = _scene(tmp_path, ALLEGRO, {"synergies": {"joints": joints, "csv": "s.csv"}})
     b = build_model(load_scene(csv)).actuation
     assert a is not None and b is not None and np.array_equal(a.T, b.T)
+
+
+def test_the_report_says_why_im_E_ti_is_larger_than_R_ti() -> None:
+    """The adaptive gripper's one actuator holds dim R_ti = 1 at rest, while its passive joints'
+    deflections make im E_ti three-dimensional: the V* line's "3 of 3" beside "dim 1 of 9" read
+    as a contradiction, so the report explains it (and only where the two differ)."""
+    from geograsp.analysis.report import format_analysis
+
+    gm = build_model(load_scene(GRIPPER))
+    a = analyze(gm.linearize(), [c.rows for c in gm.contacts])
+    assert a.vstar.target_rank > a.internal.dim
+    text = format_analysis(a)
+    assert f"(dim im E_ti = {a.vstar.target_rank}, more than dim R_ti = {a.internal.dim}" in text
+    gm = build_model(load_scene(ALLEGRO))
+    b = analyze(gm.linearize(), [c.rows for c in gm.contacts])
+    assert b.vstar.target_rank == b.internal.dim and "dim im E_ti" not in format_analysis(b)

@@ -118,6 +118,15 @@ def format_analysis(a: GraspAnalysis) -> str:
         f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
         f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
         f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}",
+        *(
+            [
+                f"  (dim im E_ti = {a.vstar.target_rank}, more than dim R_ti = {a.internal.dim}: "
+                "the internal forces a state produces, through passive joints' deflections or "
+                "damping not proportional to K, beside the R_ti the actuators hold at rest)"
+            ]
+            if a.vstar.target_rank > a.internal.dim
+            else []
+        ),
         *([] if a.vstar.ambiguity is None else [f"  {a.vstar.ambiguity}: not used"]),
         *(
             [
