@@ -4,6 +4,7 @@ the simulation, stored blueprint, `rerun rrd verify`, and a writer killed with S
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -492,3 +493,4 @@ def test_batch_grasp_files_carry_parameters_and_scene(tmp_path: Path) -> None:
     assert scene.startswith("# generated scene") and "allegro_right_hand" in scene
     report = _text(grasp, "/report")
     assert "## Generated grasp" in report and "| radius |" in report
+    assert re.search(r"\| radius \| [0-9.e-]+ \| m \|", report)  # units beside the values

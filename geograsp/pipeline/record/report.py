@@ -97,8 +97,8 @@ def report(
             "",
         ]
     if parameters:
-        lines += ["## Generated grasp", "", "| parameter | value |", "| --- | --- |"]
-        lines += [f"| {k} | {_value(v)} |" for k, v in parameters.items()]
+        lines += ["## Generated grasp", "", "| parameter | value | unit |", "| --- | --- | --- |"]
+        lines += [f"| {k} | {_value(v)} | {_unit(k)} |" for k, v in parameters.items()]
         lines += [""]
     lines += ["## Analysis", "", "```", format_analysis(analysis), "```", ""]
     for name, r in runs.items():
@@ -114,6 +114,17 @@ def report(
         "- reachable internal-force directions: up to three basis vectors (cyan)",
     ]
     return "\n".join(lines)
+
+
+def _unit(key: str) -> str:
+    """The unit of a generated grasp's parameter (``docs/batch.md``'s columns)."""
+    if key in ("radius", "length", "approach_offset") or key.startswith(("size_", "pos_")):
+        return "m"
+    if key.startswith("rpy_"):
+        return "rad"
+    if key.startswith("q_"):
+        return "rad (m for a prismatic joint)"
+    return {"mass": "kg", "density": "kg/m³"}.get(key, "")
 
 
 def _value(v: Any) -> str:
