@@ -84,7 +84,8 @@ def test_separates_when_pulled_and_carries_no_tension() -> None:
             assert law.state[0] == SEPARATED and np.all(law.t[:2] == 0.0)
         else:
             assert law.state[0] == STICK
-            assert law.t[1] == pytest.approx(F_N - K_N * frac * gap, rel=1e-9)
+            # the preload comes from an interior-point solve (tolerance 1e-8 of its scale)
+            assert law.t[1] == pytest.approx(F_N - K_N * frac * gap, rel=1e-8)
 
 
 @pytest.mark.parametrize("frac", [0.5, 0.99, 1.01, 2.0])

@@ -9,8 +9,13 @@ program. It is solved by Dinkelbach's iteration: with :math:`N_i = \mu f_n - \|\
 half-planes in a plane), then sets :math:`\rho_{k+1} = \min_i N_i / D_i`; ``ρ`` rises
 monotonically to the optimum, superlinearly (gains of 5e-2, 3e-3, 8e-6, 1e-9 on the Allegro
 squeeze), in 1–9 steps on the shipped grasps; it stops after a step that gains less than 1e-4
-of the margin (the next would add ~1e-8), and one last solve picks the smallest forces that
-keep it. The steps share one Clarabel solver whose data are updated in place.
+of the margin (on the Allegro squeeze the next would add ~1e-8), and one last solve picks the
+smallest forces that keep it. The steps share one Clarabel solver whose data are updated in
+place. Where no forces lie inside the cones (the first step's ``s < 0``) the same steps go on
+below zero, to the forces of least relative violation. The program is homogeneous in the
+forces, so it is solved for forces over their largest bound or datum: the answer is the same
+in any force unit (it was not: a pull towards small forces grew with the unit, and a 1e5 N
+pinch had its optimal margin halved).
 """
 
 from __future__ import annotations
@@ -57,9 +62,10 @@ def maximize_margin(
 ) -> MarginProgram:
     r"""Forces ``t = c + E y`` with the largest smallest relative friction margin (module
     docstring), subject to ``A_eq y = b_eq``, every normal force in ``[f_min, f_max]`` [N],
-    ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``; ``rho0``: a smallest
-    relative margin some admissible ``y`` is known to reach (the first step's level; 0 when
-    none is known). Steps stop when the margin gains less than 1e-4 of itself. Without
+    ``‖y‖ ≤ y_max`` and ``‖R y‖ ≤ r`` for each ``(R, r)`` of ``balls``; ``rho0``: the
+    smallest relative margin of ``y = 0`` when it is admissible (the first step's level, and
+    the answer when no step improves on it; 0 when unknown). Steps stop when the margin gains
+    less than 1e-4 of itself. Without
     ``polish`` the last step's forces are returned as they are (for a verdict: with
     ``max_steps=1``, whether any forces lie inside the cones, one solve). Among the maximizers
     it takes the one of smallest :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows,
@@ -73,35 +79,57 @@ def maximize_margin(
     import clarabel
 
     T, ny = E.shape
-    ball = [(np.eye(ny), y_max)] if y_max is not None else []
-    ball += balls or []
     fr = np.nonzero(cones.frictional)[0]
     if fr.size == 0:
         return MarginProgram(np.zeros(ny), c.copy(), np.nan, 0, "unbounded")
+    # the program is homogeneous in the forces: it is solved for forces / ``unit`` (so that
+    # 1e5 N grasps are as well conditioned as 1 N ones, and the answer does not change with
+    # the force unit), and ``y`` scaled back
+    mags = [f_max if np.isfinite(f_max) else 0.0, f_min, float(np.abs(c).max(initial=0.0))]
+    if b_eq is not None:
+        mags.append(float(np.abs(b_eq).max(initial=0.0)))
+    unit = max(mags)
+    unit = unit if unit > 0 and np.isfinite(unit) else 1.0
+    c0 = c
+    c, f_min, f_max = c / unit, f_min / unit, f_max / unit
+    b_eq = None if b_eq is None else np.asarray(b_eq, dtype=float) / unit
+    ball = [(np.eye(ny), y_max / unit)] if y_max is not None else []
+    ball += [(R, r / unit) for R, r in balls or []]
+
+    def result(y: Array, rho: float, steps: int, status: str) -> MarginProgram:
+        return MarginProgram(y * unit, c0 + E @ (y * unit), rho, steps, status)
+
     w = np.ones(T) if weights is None else weights
-    scale = max(f_max if np.isfinite(f_max) else 0.0, f_min, float(np.abs(c).max()), 1e-300)
     nx = ny + 1  # y, then s
     Ew = w[:, None] * E
     EwE = Ew.T @ Ew
     Ewc = Ew.T @ (w * c)
     # a small pull towards small forces keeps a step bounded when f_max is infinite
     P = np.zeros((nx, nx))
-    P[:ny, :ny] = 2e-6 / scale * EwE
+    P[:ny, :ny] = 2e-6 * EwE
     q = np.zeros(nx)
-    q[:ny] = 2e-6 / scale * Ewc
+    q[:ny] = 2e-6 * Ewc
     q[ny] = -1.0
     Ee = np.vstack([E, np.zeros((1, ny))])
     ce = np.concatenate([c, [0.0]])
-    rho, steps, y = max(rho0, 0.0), 0, np.zeros(ny)
+    level, steps = max(rho0, 0.0), 0
+    # the best point so far and its margin: y = 0 reaches rho0 when one is given
+    best_y, best = (np.zeros(ny), rho0) if rho0 > 0 else (None, -np.inf)
     # D_i(t_k): each contact's margin measured relative to it; the first step's from the
     # normal forces of c (the preload, when squeezing) or the upper bound
-    fn0 = cones.parts(c)[0] if np.any(c) else np.full(len(cones.mu), scale)
-    dk = np.maximum(cones.mu * np.maximum(fn0, f_min), 1e-12 * scale)
+    fn0 = cones.parts(c)[0] if np.any(c) else np.full(len(cones.mu), 1.0)
+    # each step's scales D_i(t_k), floored at 1e-3 of the force scale: a contact left unloaded
+    # (f_n ≈ 0) would otherwise get no weight in the step and hold the smallest margin where it
+    # is (any positive scales keep the steps monotone; D_i itself makes them superlinear)
+    dk_floor = np.maximum(1e-3 * cones.mu, 1e-12)
+    dk = np.maximum(cones.mu * np.maximum(fn0, f_min), dk_floor)
+    best_dk = dk
     settings = _settings()
     lay = _Layout.of(cones, fr, Ee, ce, ny, A_eq, b_eq, f_min, f_max, ball)
     solver: Any = None
+    infeasible, upper = False, np.inf
     while steps < max_steps:
-        data, b = lay.at(rho, dk)
+        data, b = lay.at(level, dk)
         if solver is None:
             solver = clarabel.DefaultSolver(
                 _csc(np.triu(P)), q, lay.matrix(data), b, lay.cones, settings
@@ -112,26 +140,49 @@ def maximize_margin(
         steps += 1
         if str(sol.status) not in ("Solved", "AlmostSolved"):
             if steps == 1:
-                return MarginProgram(
-                    np.full(ny, np.nan), np.full(T, np.nan), np.nan, steps, "infeasible"
-                )
-            break  # keep the last solved step
+                return result(np.full(ny, np.nan), np.nan, steps, "infeasible")
+            break  # keep the best solved step
         y = np.asarray(sol.x[:ny], dtype=float)
         s = float(sol.x[ny])
         t = c + E @ y
         new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
-        if steps == 1 and s < -1e-9:  # no forces inside the cones: the least violating ones
-            return MarginProgram(y, t, new, steps, "infeasible")
-        if s <= 1e-9 or new - rho <= 1e-4 * max(abs(rho), 1e-3):
-            rho = max(rho, new)
+        prev = best
+        if new > best:
+            best_y, best, best_dk = y, new, np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
+        if steps == 1 and s < -1e-9:
+            # no forces inside the cones: the steps go on below 0 towards the least relative
+            # violation (the first step alone maximizes the violation over μ f_max)
+            infeasible, upper = True, 0.0
+        if infeasible:
+            if steps > 1 and s < -1e-9:  # no forces reach this level: the optimum is below
+                upper = min(upper, level)
+            elif steps > 1 and level == prev and best - prev <= 1e-4 * abs(prev):
+                break  # a Dinkelbach step from the best point gained nothing
+            if upper - best <= 1e-4 * max(abs(best), 1e-3):
+                break
+            # Dinkelbach from the best point; but a contact near f_n = 0 that carries a
+            # tangential force can put it at -1e12, where the step program is ill-posed: more
+            # than a decade below the bracket's top, probe the geometric mean instead, and
+            # no deeper than 1000 times the top (a tangential force 1000 μ f_n)
+            top = max(abs(upper), 1.0)
+            probe = max(-float(np.sqrt(-best * top)), -1e3 * top)
+            level = best if best >= -10.0 * top else probe
+        elif s <= 1e-9 or new - level <= 1e-4 * max(abs(level), 1e-3):
             break
-        rho = new
-        dk = np.maximum(cones.mu * cones.parts(t)[0], 1e-12 * scale)
+        else:
+            level = new
+        if level == best:
+            dk = best_dk
+        else:
+            dk = np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
+    assert best_y is not None
+    if infeasible:
+        return result(best_y, best, steps, "infeasible")
     if not polish:
-        return MarginProgram(y, c + E @ y, rho, steps, "solved")
+        return result(best_y, best, steps, "solved")
     # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
-    target = rho - 1e-7 * max(abs(rho), 1e-3)
-    data, b = lay.at(target, dk)
+    target = best - 1e-7 * max(abs(best), 1e-3)
+    data, b = lay.at(target, best_dk)
     A = np.vstack([lay.dense(data), -np.eye(1, nx, ny)])  # s ≥ 0
     b = np.append(b, 0.0)
     cone = [*lay.cones, clarabel.NonnegativeConeT(1)]
@@ -144,7 +195,9 @@ def maximize_margin(
     if str(sol.status) in ("Solved", "AlmostSolved"):
         y = np.asarray(sol.x[:ny], dtype=float)
         rho = float(np.min(cones.margins(c + E @ y)[1][cones.contact[fr]]))
-    return MarginProgram(y, c + E @ y, rho, steps, "solved")
+        if rho >= target - 1e-9:  # else the polish missed its own constraint: keep the best
+            return result(y, rho, steps, "solved")
+    return result(best_y, best, steps, "solved")
 
 
 def _settings() -> Any:
