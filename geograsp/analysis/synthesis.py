@@ -40,10 +40,12 @@ from __future__ import annotations
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
 from geograsp.analysis.baseline import baseline
 from geograsp.analysis.controller import (
     Controller,
+    _loop_eigenvalues,
     _sorted,
     _tracked_basis,
     augmented_loop,
@@ -62,6 +64,31 @@ Array = np.ndarray
 def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     """``S = V`` for orthonormal bases of equal dimension (``‖S − V Vᵀ S‖_F ≤ tol``)."""
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
+
+
+def _not_stable(lin: LinearModel, ev: Array) -> str:
+    """Why the formed closed loop is unstable: its unstable eigenvalues, and the open-loop
+    modes the inputs cannot move (PBH distance ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``)."""
+    A, B = lin.A, lin.B_tau
+    scale = norm2(np.hstack([A, B])) or 1.0
+    stuck = [
+        lam
+        for lam in np.linalg.eigvals(A)
+        if lam.real > -ss.STAB_RTOL * lin.norm_A
+        and np.linalg.svd(np.hstack([lam * np.eye(lin.n) - A, B]), compute_uv=False)[-1]
+        <= 1e-8 * scale
+    ]
+    why = (
+        f"; the open-loop eigenvalue(s) {ss.format_eigs(np.sort_complex(np.array(stuck)))} "
+        "cannot be moved by the inputs (PBH distance ≤ 1e-8 of ‖[A B]‖): no stabilizing design"
+        if stuck
+        else ""
+    )
+    return (
+        f"synthesis: the closed loop is not stable (spectral abscissa {float(ev.real.max()):.4g} "
+        f"s⁻¹; eigenvalues {ss.format_eigs(ss.unstable(ev, lin.norm_A))} not left of "
+        f"-{ss.STAB_RTOL:g} ‖A‖){why}"
+    )
 
 
 def _repair_decouples(lin: LinearModel, a: GraspAnalysis, sizes: list[int] | None) -> bool:
@@ -286,13 +313,13 @@ def synthesize(
     resid = invariance_residual(lin, F, S)
     err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
     fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
-    if not ss.is_stable(ev, norm_A):  # placed and fixed parts were stable: never expected
-        raise SolverError(
-            f"synthesis: the closed loop is not stable (spectral abscissa "
-            f"{float(ev.real.max()):.4g} s⁻¹; eigenvalues "
-            f"{ss.format_eigs(ss.unstable(ev, norm_A))} not left of "
-            f"-{ss.STAB_RTOL:g} ‖A‖)"
-        )
+    # the spectrum above follows from the loop's structure; the gains must also give it: a
+    # mode the inputs reach only at round-off (a PBH distance of 1e-17) can be counted
+    # reachable, "placed", and left unstable (+162 s⁻¹ on a soft-contact gripper reported as
+    # −6.3): the closed loop actually formed decides
+    true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
+    if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, lin.norm_A)):
+        raise SolverError(_not_stable(lin, true_ev))
     return Controller(
         "decoupled",
         route,
