@@ -358,3 +358,18 @@ def test_the_repair_hint_only_where_the_repair_decouples() -> None:
     assert "--repair" not in str(e.value)
     with pytest.raises(SolverError, match="the stiffness repair restores H2 but"):
         synthesize(lin, a, allow_repair=True, sizes=sizes)
+
+
+@pytest.mark.parametrize(
+    "scene", ["allegro_cylinder", "panda_embrace", "baxter_hug", "adaptive_gripper_cylinder"]
+)
+def test_the_reported_spectrum_is_the_formed_loops(scene: str) -> None:
+    """The closed-loop spectrum a decoupled design reports (from the loop's structure) is the
+    spectrum of the augmented loop its gains form, to 1e-6 of ‖A‖: a design had reported
+    −6.3 s⁻¹ for a loop at +162 s⁻¹."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes" / f"{scene}.yaml"))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    c = synthesize(lin, analyze(lin, sizes), sizes=sizes)
+    formed = np.linalg.eigvals(c.augmented()[0])
+    assert abs(float(formed.real.max()) - c.spectral_abscissa()) <= 1e-6 * lin.norm_A
