@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -41,4 +42,22 @@ def norm2(A: Array) -> float:
     return s * float(np.sqrt(max(float(np.linalg.eigvalsh(gram)[-1]), 0.0)))
 
 
-__all__ = ["block_diag", "norm2"]
+def svd(A: Array, full_matrices: bool = True, compute_uv: bool = True) -> Any:
+    """``np.linalg.svd``, checked: OpenBLAS's divide-and-conquer ``gesdd`` can return NaN
+    singular vectors with success (seen on a finite 46 × 56 block of norm 1 inside the V*
+    iteration, which then stopped with "SVD did not converge"), and can fail to converge; the
+    QR-iteration driver ``gesvd`` is used then."""
+    try:
+        out: Any = np.linalg.svd(A, full_matrices=full_matrices, compute_uv=compute_uv)  # type: ignore[call-overload]
+        parts = out if compute_uv else (out,)
+        if all(np.isfinite(x).all() for x in parts) or not np.isfinite(A).all():
+            return out
+    except np.linalg.LinAlgError:
+        if not np.isfinite(A).all():
+            raise
+    import scipy.linalg as sla
+
+    return sla.svd(A, full_matrices=full_matrices, compute_uv=compute_uv, lapack_driver="gesvd")
+
+
+__all__ = ["block_diag", "norm2", "svd"]

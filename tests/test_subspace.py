@@ -564,3 +564,34 @@ def test_spectral_norm_equals_the_largest_singular_value_on_any_scale() -> None:
         ref = float(np.linalg.svd(A, compute_uv=False)[0])
         assert abs(_norm2(A) - ref) <= 1e-13 * ref
     assert _norm2(np.zeros((3, 2))) == 0.0 and _norm2(np.zeros((0, 3))) == 0.0
+
+
+def test_svd_falls_back_when_the_divide_and_conquer_driver_returns_nan(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """OpenBLAS's ``gesdd`` returned NaN singular vectors, with success, on a finite block of
+    norm 1 inside the V* iteration (fuzz seed 2014): ``geograsp._arrays.svd`` then answers with
+    ``gesvd``. Checked by making numpy's SVD return NaN vectors (and fail to converge); NaN
+    input is left to fail as before."""
+    from geograsp._arrays import svd
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((9, 6))
+    ref = np.linalg.svd(A, compute_uv=False)
+    real = np.linalg.svd
+
+    def nan_vectors(a, full_matrices=True, compute_uv=True):  # type: ignore[no-untyped-def]
+        out = real(a, full_matrices=full_matrices, compute_uv=compute_uv)
+        return (out[0] * np.nan, out[1], out[2]) if compute_uv else out
+
+    def diverges(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise np.linalg.LinAlgError("SVD did not converge")
+
+    for fake in (nan_vectors, diverges):
+        monkeypatch.setattr(np.linalg, "svd", fake)
+        U, s, Vt = svd(A, full_matrices=False)
+        np.testing.assert_allclose(s, ref, rtol=1e-12)
+        np.testing.assert_allclose(U @ np.diag(s) @ Vt, A, atol=1e-12)
+    monkeypatch.setattr(np.linalg, "svd", diverges)
+    with pytest.raises(np.linalg.LinAlgError):
+        svd(np.full((3, 3), np.nan))

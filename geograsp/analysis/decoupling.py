@@ -27,6 +27,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
+from geograsp._arrays import svd as _svd
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import object_metric_complement
 from geograsp.errors import InputError, NumericalError
@@ -128,20 +129,20 @@ def output_reachable_rank(
             return target, target, 0.0
         if R.shape[1] == 0:
             return 0, target, 1.0
-        _, _, Vt = np.linalg.svd(image.T @ E_ti, full_matrices=False)
-        c = np.linalg.svd(Vt @ R, compute_uv=False)
+        _, _, Vt = _svd(image.T @ E_ti, full_matrices=False)
+        c = _svd(Vt @ R, compute_uv=False)
         got = ss.decide_rank(c, 1.0, rtol, "E_ti R_V* (row space of E_ti against R_V*)").rank
         return got, target, 0.0 if got == target else 1.0
     sc = float(norm2(E_ti)) if scale is None else float(scale)
     if E_ti.size == 0 or sc == 0.0:
         return 0, 0, 0.0
-    Ut, st, _ = np.linalg.svd(E_ti, full_matrices=False)
+    Ut, st, _ = _svd(E_ti, full_matrices=False)
     target = ss.decide_rank(st, sc, rtol, "E_ti").rank
     if R.shape[1] == R.shape[0]:  # R is the whole state space: E_ti R = im E_ti
         return target, target, 0.0
     if R.shape[1] == 0:
         return 0, target, 1.0 if target else 0.0
-    Ug, sg, _ = np.linalg.svd(E_ti @ R, full_matrices=False)
+    Ug, sg, _ = _svd(E_ti @ R, full_matrices=False)
     got = ss.decide_rank(sg, sc, rtol, "E_ti R_V*").rank
     gap = ss.subspace_distance(Ug[:, :got], Ut[:, :target]) if got or target else 0.0
     return got, target, gap

@@ -10,6 +10,7 @@ import scipy.linalg as sla
 
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
+from geograsp._arrays import svd as _svd
 from geograsp.analysis.ranks import _nrm, kernels
 
 Array = np.ndarray
@@ -109,7 +110,7 @@ def internal_forces(
     else:
         nR = _nrm(J_reach) if J_reach.size else 1.0
         NR = N.T @ J_reach / nR
-    U, s, _ = np.linalg.svd(NR, full_matrices=True)
+    U, s, _ = _svd(NR, full_matrices=True)
     dec = ss.decide_rank(s, 1.0, rtol, "Nᵀ J (the joints' reach into ker G)")
     Q, _ = np.linalg.qr(W @ U[:, : dec.rank])
     # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g
@@ -134,7 +135,7 @@ def _output_basis(
             sKB = _nrm(KiB)
             blocks.append(N.T @ KiB @ J / (sKB * _nrm(J)))
             blocks.append(N.T @ KiB @ G.T / (sKB * _nrm(G)))
-    U, s, _ = np.linalg.svd(np.hstack(blocks), full_matrices=False)
+    U, s, _ = _svd(np.hstack(blocks), full_matrices=False)
     r = ss.decide_rank(s, 1.0, rtol, "E_ti (the internal-force output)").rank
     Q, _ = np.linalg.qr(W @ U[:, :r])
     return np.asarray(N @ Q)

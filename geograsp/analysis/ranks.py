@@ -9,6 +9,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
+from geograsp._arrays import svd as _svd
 
 Array = np.ndarray
 
@@ -103,7 +104,7 @@ def _svd_decided(M: Array, rtol: float, name: str) -> tuple[Array, Array, Array,
     rows, cols = M.shape
     if M.size == 0:
         return np.eye(rows), np.zeros(0), np.eye(cols), ss.decide_rank(np.zeros(0), 0.0, rtol, name)
-    U, s, Vt = np.linalg.svd(M, full_matrices=True)
+    U, s, Vt = _svd(M, full_matrices=True)
     return U, s, Vt, ss.decide_rank(s, float(s[0]), rtol, name)
 
 
@@ -121,7 +122,7 @@ def kernels(J: Array, G: Array, rtol: float = ss.RTOL) -> Kernels:
     t = J.shape[0]
     if rG and rJ < t:
         # sines of the principal angles between im Gᵀ and im J: σ((I − P_J) V_G)
-        _, ssh, Vsht = np.linalg.svd(im_GT - im_J @ (im_J.T @ im_GT), full_matrices=True)
+        _, ssh, Vsht = _svd(im_GT - im_J @ (im_J.T @ im_GT), full_matrices=True)
         shared = ss.decide_rank(ssh, 1.0, rtol, "(I − P_J) Gᵀ (the angles between im J and im Gᵀ)")
         shared_basis = Vsht[shared.rank :].T.copy()
     else:

@@ -41,6 +41,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
+from geograsp._arrays import svd as _svd
 from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
 from geograsp.analysis.baseline import baseline
 from geograsp.analysis.controller import (
@@ -75,8 +76,7 @@ def _not_stable(lin: LinearModel, ev: Array) -> str:
         lam
         for lam in np.linalg.eigvals(A)
         if lam.real > -ss.STAB_RTOL * lin.norm_A
-        and np.linalg.svd(np.hstack([lam * np.eye(lin.n) - A, B]), compute_uv=False)[-1]
-        <= 1e-8 * scale
+        and _svd(np.hstack([lam * np.eye(lin.n) - A, B]), compute_uv=False)[-1] <= 1e-8 * scale
     ]
     why = (
         f"; the open-loop eigenvalue(s) {ss.format_eigs(np.sort_complex(np.array(stuck)))} "

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from geograsp._arrays import svd as _svd
 from geograsp.errors import SceneError, described
 from geograsp.model.coal_distance import DistanceQuery
 from geograsp.model.geometry import _link_frame, frames_from_normals
@@ -175,7 +176,7 @@ def contact_region(
     if float(np.hypot(*span)) < MIN_EXTENT:
         return [p]
     c = tang - tang.mean(axis=0)
-    _, sv, Vt = np.linalg.svd(c, full_matrices=False)
+    _, sv, Vt = _svd(c, full_matrices=False)
     along = c @ Vt[0]
     if len(sv) < 2 or sv[1] < 0.2 * sv[0]:  # a line: line_points from end to end
         lo, hi = P[int(np.argmin(along))], P[int(np.argmax(along))]

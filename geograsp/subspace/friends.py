@@ -11,6 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
+from geograsp._arrays import svd as _svd
 from geograsp.errors import InputError, described
 from geograsp.subspace.algebra import _Balanced, _intersect, _off, _qr_basis, _span, complement
 from geograsp.subspace.invariants import _controllable_split, _require_controlled_invariant, _rv
@@ -240,7 +241,7 @@ def _friend_core(
     # gains stay minimal in the caller's input coordinates
     bn, c = _column_normalized(b) if m else (b, np.ones(0))
     if m:
-        Ub, sb, _ = np.linalg.svd(bn, full_matrices=False)
+        Ub, sb, _ = _svd(bn, full_matrices=False)
         rb = int(np.sum(sb > rtol * sb[0])) if sb[0] > 0 else 0
         bq = Ub[:, :rb]
         row = _qr_basis(b.T @ bq) if rb else np.zeros((m, 0))  # row space of b
@@ -255,10 +256,10 @@ def _friend_core(
     # (I-P_V) b decided on its normalized columns, the pseudo-inverse in b's own coordinates)
     if 0 < k < n and m:
         Pb = _off(v, b)
-        Um, sm, Vmt = np.linalg.svd(Pb, full_matrices=False)
+        Um, sm, Vmt = _svd(Pb, full_matrices=False)
         # against the operand's scale ‖b_n‖ (not ‖(I-P_V) b_n‖, which is small when the
         # inputs act nearly inside V): a direction that leaves V by rounding is no input
-        sn = np.linalg.svd(Pb / c[None, :], compute_uv=False)
+        sn = _svd(Pb / c[None, :], compute_uv=False)
         rm = int(np.sum(sn > rtol * float(sb[0])))
         U0 = Vmt[:rm].T @ ((Um[:, :rm].T @ _off(v, a @ v)) / sm[:rm, None])
         F = -U0 @ v.T

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from geograsp._arrays import svd as _svd
 from geograsp.errors import InputError, described
 from geograsp.subspace.algebra import (
     _Balanced,
@@ -225,7 +226,7 @@ def _unmovable(a: Array, b: Array, below: float, rtol: float = 1e-7) -> tuple[Ar
     lam, dist = [], []
     for z in ev[ev.real >= below]:
         m = np.hstack([a - z * np.eye(a.shape[0]), b])
-        d = float(np.linalg.svd(m, compute_uv=False)[-1]) / scale
+        d = float(_svd(m, compute_uv=False)[-1]) / scale
         if d <= rtol:
             lam.append(z)
             dist.append(d)

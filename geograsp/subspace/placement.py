@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import scipy.linalg as sla
 
+from geograsp._arrays import svd as _svd
 from geograsp.errors import GeograspWarning, InputError, SolverError, described
 from geograsp.subspace.rank import (
     RTOL,
@@ -111,12 +112,12 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
     if not _conjugate_closed(p):
         raise InputError("poles", p.tolist(), "a list closed under complex conjugation")
     # rank decided on B's normalized columns (an input's units do not matter)
-    sn = np.linalg.svd(_column_normalized(b)[0], compute_uv=False)
+    sn = _svd(_column_normalized(b)[0], compute_uv=False)
     r = int(np.sum(sn > RTOL * sn[0])) if sn.size and sn[0] > 0 else 0
     if r == 0:
         raise SolverError("place: the input matrix is zero; no eigenvalue can be assigned")
     _warn_weak_inputs(sn, r, "place")
-    Ub, sb, Vbt = np.linalg.svd(b, full_matrices=False)
+    Ub, sb, Vbt = _svd(b, full_matrices=False)
     Q = Ub[:, :r]
     s = max(_norm2(a), float(np.max(np.abs(p))), 1e-300)
     an, pn = a / s, p / s
@@ -217,7 +218,7 @@ def _allowable(a: Array, q: Array, lams: Sequence[complex]) -> list[Array]:
             Y = sla.solve_triangular(T - lam * np.eye(T.shape[0]), WM1)
             S = q - u1 @ (W @ Y)
         else:
-            S = np.linalg.svd(u1.T @ (a - lam * np.eye(n)))[2][n - r :].conj().T
+            S = _svd(u1.T @ (a - lam * np.eye(n)))[2][n - r :].conj().T
         out.append(np.linalg.qr(S.real if lam.imag == 0 else S)[0])
     return out
 

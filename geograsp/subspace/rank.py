@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geograsp._arrays import norm2 as _norm2
+from geograsp._arrays import svd as _svd
 from geograsp.errors import GeograspWarning, InputError, NumericalError, described
 
 Array = np.ndarray
@@ -181,7 +182,7 @@ def _orth_abs(M: Array, atol: float) -> Array:
     n = M.shape[0]
     if M.shape[1] == 0 or n == 0:
         return np.zeros((n, 0))
-    U, s, _ = np.linalg.svd(M, full_matrices=False)
+    U, s, _ = _svd(M, full_matrices=False)
     _audit(s, atol)
     r = int(np.sum(s > atol))
     return U[:, :r].copy()
@@ -194,7 +195,7 @@ def _kernel_abs(M: Array, atol: float) -> Array:
         return np.eye(n)
     # Vt is n × n either way; the thin SVD of a tall M skips the m × m U (a fifth of the time
     # at 44 × 6)
-    _, s, Vt = np.linalg.svd(M, full_matrices=M.shape[0] < n)
+    _, s, Vt = _svd(M, full_matrices=M.shape[0] < n)
     _audit(s, atol)
     r = int(np.sum(s > atol))
     return Vt[r:].T.copy()
@@ -204,7 +205,7 @@ def _orth_rel(a: Array, rtol: float) -> Array:
     """Orthonormal basis of ``im a`` from one SVD, threshold ``rtol·σ_max(a)``."""
     if a.size == 0:
         return np.zeros((a.shape[0], 0))
-    U, s, _ = np.linalg.svd(a, full_matrices=False)
+    U, s, _ = _svd(a, full_matrices=False)
     r = int(np.sum(s > rtol * s[0])) if s[0] > 0 else 0
     return U[:, :r].copy()
 
@@ -223,7 +224,7 @@ def _kernel_rel(a: Array, rtol: float) -> Array:
     n = a.shape[1]
     if a.shape[0] == 0 or n == 0:
         return np.eye(n)
-    _, s, Vt = np.linalg.svd(a, full_matrices=a.shape[0] < n)  # Vt is n × n either way
+    _, s, Vt = _svd(a, full_matrices=a.shape[0] < n)  # Vt is n × n either way
     r = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
     return Vt[r:].T.copy()
 

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from geograsp._arrays import svd as _svd
 from geograsp.errors import SolverError
 from geograsp.subspace.rank import _norm2, format_eigs
 
@@ -130,7 +131,7 @@ def _place_block(Tk: Array, Bk: Array, target: tuple[Any, ...]) -> Array | None:
         l1, l2 = float(target[1]), float(target[2])
         Mt = np.array([[l1, Tk[0, 1]], [0.0, l2]])
         tr, det = l1 + l2, l1 * l2
-    U, sv, Vt = np.linalg.svd(Bk)
+    U, sv, Vt = _svd(Bk)
     if sv.size > 1 and sv[1] > 1e-8 * sv[0]:
         return np.asarray(np.linalg.pinv(Bk) @ (Mt - Tk))
     # rank-one input block: Ackermann on the 2×2 pair (Tk, b2), b2 = Bk v
