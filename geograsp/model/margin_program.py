@@ -150,6 +150,8 @@ def maximize_margin(
         if new > best:
             best_y, best, best_dk = y, new, np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
         if steps == 1 and s < -1e-9:
+            if rho0 > 0:  # y = 0 reaches rho0 > 0 and has s = 0: a numerical miss, keep it
+                break
             # no forces inside the cones: the steps go on below 0 towards the least relative
             # violation (the first step alone maximizes the violation over μ f_max)
             infeasible, upper = True, 0.0
