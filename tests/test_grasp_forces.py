@@ -125,3 +125,16 @@ def test_the_least_relative_violation_is_the_least() -> None:
         assert f.margin_relative_min >= ref - 1e-4 * max(1.0, abs(ref)), trial
         close += abs(f.margin_relative_min - ref) <= 1e-4 * max(1.0, abs(ref))
     assert compared >= 25 and close >= compared - 3
+
+
+def test_a_far_cap_keeps_the_balance() -> None:
+    """With a normal-force cap far above the wrench (1e3 to 1e7 times) the forces still balance
+    it and the margin is the closed form to 1e-4: normalized by the cap, the wrench fell below
+    the solver's tolerances and a polish that held half the weight was taken."""
+    W, mu = 2.0, 0.5
+    for cap in (1e3, 1e5, 1e7):
+        f = pinch_model(W, mu, cap).forces
+        gm = pinch_model(W, mu, cap)
+        assert f.force_closure and f.balanced
+        assert f.balance_residual(gm.G, gm.w_ext) <= 1e-8 * W
+        assert f.margin_relative_min == pytest.approx(1 - W / (2 * mu * cap), abs=1e-4)

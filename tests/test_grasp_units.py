@@ -103,3 +103,21 @@ def test_same_grasp_in_other_units(path: Path, ell: float, tau: float) -> None:
     # eigenvalues [1/time]: ×1/τ; compared relative to the spectrum's own size
     scale = float(np.max(np.abs(ev1)))
     assert ss.spectrum_error(ev2 * tau / scale, ev1 / scale) < 1e-6
+
+
+@pytest.mark.parametrize(("scene", "ell"), [("panda_embrace", 1e6), ("allegro_fingertips", 1e-3)])
+def test_the_formed_loop_check_is_unit_free(scene: str, ell: float) -> None:
+    """The synthesis' check of the loop it forms measures stability against the design
+    coordinates' ‖Â‖: in micrometres (or kilometres) the model's ‖A‖ is 1e6–1e7 times that, and
+    a loop at −15.5 s⁻¹ had been refused as "not left of −1e-8 ‖A‖". The design and its
+    spectrum are those of SI units."""
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes" / f"{scene}.yaml"))
+    sizes = [c.rows for c in gm.contacts]
+    si = gm.linearize()
+    c_si = synthesize(si, analyze(si, sizes), sizes=sizes)
+    lin = rescaled(si, gm, ell, 1.0)
+    c = synthesize(lin, analyze(lin, sizes), sizes=sizes)
+    assert c.spectral_abscissa() == pytest.approx(c_si.spectral_abscissa(), rel=1e-6)
+    formed = np.linalg.eigvals(c.augmented()[0])
+    assert float(formed.real.max()) == pytest.approx(c.spectral_abscissa(), rel=1e-6)

@@ -67,15 +67,17 @@ def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
 
 
-def _not_stable(lin: LinearModel, ev: Array) -> str:
+def _not_stable(lin: LinearModel, ev: Array, norm_A: float) -> str:
     """Why the formed closed loop is unstable: its unstable eigenvalues, and the open-loop
-    modes the inputs cannot move (PBH distance ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``)."""
+    modes the inputs cannot move (PBH distance ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``);
+    ``norm_A``: the design coordinates' ``‖Â‖`` the stability margin is measured against (the
+    model's own ‖A‖ can be 1e7 times it on a grasp in micrometres)."""
     A, B = lin.A, lin.B_tau
     scale = norm2(np.hstack([A, B])) or 1.0
     stuck = [
         lam
         for lam in np.linalg.eigvals(A)
-        if lam.real > -ss.STAB_RTOL * lin.norm_A
+        if lam.real > -ss.STAB_RTOL * norm_A
         and _svd(np.hstack([lam * np.eye(lin.n) - A, B]), compute_uv=False)[-1] <= 1e-8 * scale
     ]
     why = (
@@ -86,8 +88,8 @@ def _not_stable(lin: LinearModel, ev: Array) -> str:
     )
     return (
         f"synthesis: the closed loop is not stable (spectral abscissa {float(ev.real.max()):.4g} "
-        f"s⁻¹; eigenvalues {ss.format_eigs(ss.unstable(ev, lin.norm_A))} not left of "
-        f"-{ss.STAB_RTOL:g} ‖A‖){why}"
+        f"s⁻¹; eigenvalues {ss.format_eigs(ss.unstable(ev, norm_A))} not left of "
+        f"-{ss.STAB_RTOL:g} ‖Â‖){why}"
     )
 
 
@@ -318,8 +320,8 @@ def synthesize(
     # reachable, "placed", and left unstable (+162 s⁻¹ on a soft-contact gripper reported as
     # −6.3): the closed loop actually formed decides
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
-    if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, lin.norm_A)):
-        raise SolverError(_not_stable(lin, true_ev))
+    if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
+        raise SolverError(_not_stable(lin, true_ev, norm_A))
     return Controller(
         "decoupled",
         route,

@@ -85,11 +85,14 @@ def maximize_margin(
     # the program is homogeneous in the forces: it is solved for forces / ``unit`` (so that
     # 1e5 N grasps are as well conditioned as 1 N ones, and the answer does not change with
     # the force unit), and ``y`` scaled back
-    mags = [f_max if np.isfinite(f_max) else 0.0, f_min, float(np.abs(c).max(initial=0.0))]
+    # the unit is the data's own size (the forces c, the wrench b_eq, the lower bound), not a
+    # far cap: over f_max = 1e7 a 2 N wrench became 2e-7, below the solver's tolerances
+    mags = [f_min, float(np.abs(c).max(initial=0.0))]
     if b_eq is not None:
         mags.append(float(np.abs(b_eq).max(initial=0.0)))
     unit = max(mags)
-    unit = unit if unit > 0 and np.isfinite(unit) else 1.0
+    if not (unit > 0 and np.isfinite(unit)):
+        unit = f_max if 0 < f_max < np.inf else 1.0
     c0 = c
     c, f_min, f_max = c / unit, f_min / unit, f_max / unit
     b_eq = None if b_eq is None else np.asarray(b_eq, dtype=float) / unit
@@ -98,6 +101,16 @@ def maximize_margin(
 
     def result(y: Array, rho: float, steps: int, status: str) -> MarginProgram:
         return MarginProgram(y * unit, c0 + E @ (y * unit), rho, steps, status)
+
+    def admissible(y: Array) -> bool:
+        """The point meets the equalities and the normal bounds (to 1e-6 of the unit): a
+        solve that stopped 'almost solved' or a polish can miss them."""
+        if A_eq is not None and b_eq is not None and A_eq.shape[0]:
+            miss = float(np.linalg.norm(A_eq @ y - b_eq))
+            if miss > 1e-6 * max(1.0, float(np.linalg.norm(b_eq))):
+                return False
+        fn = cones.parts(c + E @ y)[0]
+        return bool(np.all(fn >= f_min - 1e-6) and np.all(fn <= f_max * (1 + 1e-9) + 1e-6))
 
     w = np.ones(T) if weights is None else weights
     nx = ny + 1  # y, then s
@@ -139,15 +152,15 @@ def maximize_margin(
         sol = solver.solve()
         steps += 1
         if str(sol.status) not in ("Solved", "AlmostSolved"):
-            if steps == 1:
+            if steps == 1 and best_y is None:
                 return result(np.full(ny, np.nan), np.nan, steps, "infeasible")
-            break  # keep the best solved step
+            break  # keep the best solved step (or y = 0 and its rho0)
         y = np.asarray(sol.x[:ny], dtype=float)
         s = float(sol.x[ny])
         t = c + E @ y
         new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
-        prev = best
-        if new > best:
+        prev, prev_upper = best, upper
+        if new > best and admissible(y):
             best_y, best, best_dk = y, new, np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
         if steps == 1 and s < -1e-9:
             if rho0 > 0:  # y = 0 reaches rho0 > 0 and has s = 0: a numerical miss, keep it
@@ -160,6 +173,8 @@ def maximize_margin(
                 upper = min(upper, level)
             elif steps > 1 and level == prev and best - prev <= 1e-4 * abs(prev):
                 break  # a Dinkelbach step from the best point gained nothing
+            elif steps > 1 and best == prev and upper == prev_upper:
+                break  # a probe that moved neither bound would only repeat
             if upper - best <= 1e-4 * max(abs(best), 1e-3):
                 break
             # Dinkelbach from the best point; but a contact near f_n = 0 that carries a
@@ -177,7 +192,8 @@ def maximize_margin(
             dk = best_dk
         else:
             dk = np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
-    assert best_y is not None
+    if best_y is None:  # no step (max_steps 0) or none admissible
+        return result(np.full(ny, np.nan), np.nan, steps, "infeasible")
     if infeasible:
         return result(best_y, best, steps, "infeasible")
     if not polish:
@@ -197,7 +213,7 @@ def maximize_margin(
     if str(sol.status) in ("Solved", "AlmostSolved"):
         y = np.asarray(sol.x[:ny], dtype=float)
         rho = float(np.min(cones.margins(c + E @ y)[1][cones.contact[fr]]))
-        if rho >= target - 1e-9:  # else the polish missed its own constraint: keep the best
+        if rho >= target - 1e-9 and admissible(y):  # else it missed a constraint: keep the best
             return result(y, rho, steps, "solved")
     return result(best_y, best, steps, "solved")
 

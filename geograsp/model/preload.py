@@ -116,13 +116,15 @@ def grasp_forces(
         t = _least_squares(G, w)
         reason = _reason(cones, G, w, squeeze, np.inf)
         return verdict(t, False, reason, prog.steps, _balances(G, w, t))
+    balanced = True  # the solvers' balances hold the wrench (to their tolerance, 1e-8)
     if np.all(np.isfinite(prog.t)):  # the balance of least friction violation
         t = prog.t
     else:  # the normal bounds cannot be met with friction: without it, else least squares
         smallest = _smallest_balance(cones, G, w, squeeze, f_max, weights)
         t = smallest if smallest is not None else _least_squares(G, w)
+        balanced = smallest is not None or _balances(G, w, t)
     reason = _reason(cones, G, w, squeeze, f_max)
-    return verdict(t, False, reason, prog.steps, _balances(G, w, t))
+    return verdict(t, False, reason, prog.steps, balanced)
 
 
 def _least_squares(G: Array, w: Array) -> Array:
