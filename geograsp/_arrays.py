@@ -35,8 +35,8 @@ def norm2(A: Array) -> float:
     if A.ndim == 1:
         return float(np.linalg.norm(A))
     s = float(np.max(np.abs(A)))
-    if not s > 0 or not np.isfinite(s):
-        return s if np.isnan(s) or s == 0 else float(np.linalg.norm(A, 2))
+    if not s > 0 or not np.isfinite(s):  # zero, NaN, or an infinite entry (norm ∞)
+        return s
     B = A / s
     gram = B.T @ B if B.shape[0] >= B.shape[1] else B @ B.T
     return s * float(np.sqrt(max(float(np.linalg.eigvalsh(gram)[-1]), 0.0)))
