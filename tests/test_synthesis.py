@@ -373,3 +373,20 @@ def test_the_reported_spectrum_is_the_formed_loops(scene: str) -> None:
     c = synthesize(lin, analyze(lin, sizes), sizes=sizes)
     formed = np.linalg.eigvals(c.augmented()[0])
     assert abs(float(formed.real.max()) - c.spectral_abscissa()) <= 1e-6 * lin.norm_A
+
+
+def test_the_analysis_says_when_no_feedback_can_stabilize() -> None:
+    """The soft-contact gripper's modes at +40.5 and +40.7 s⁻¹ that no input moves (PBH) make
+    every design unstable: the V* verdict says so (it had said "by V* yes", and the synthesis
+    reported a stable loop that diverged), in the report and the JSON; the shipped gripper has
+    none."""
+    from geograsp.analysis.report import analysis_to_json, format_analysis
+
+    _, _, a = _gripper(0.04)
+    assert not a.vstar.stable and not a.solvable
+    assert np.all(a.vstar.unmovable.real > 40.0) and a.vstar.unmovable.size >= 2
+    assert "unstable and unmovable by the inputs" in format_analysis(a)
+    doc = analysis_to_json(a)["decoupling"]
+    assert len(doc["unmovable_eigenvalues"]) == a.vstar.unmovable.size
+    _, _, ok = _gripper(1.0)
+    assert ok.vstar.unmovable.size == 0 and ok.solvable

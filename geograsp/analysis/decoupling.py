@@ -77,7 +77,8 @@ class VstarTest:
         fixed_internal: eigenvalues on V*/R_V* (fixed for every decoupling feedback).
         output_rank: ``dim E_ti R_V*``; ``target_rank``: ``dim im E_ti``.
         solvable: ``E_ti R_V* = im E_ti`` (every reachable internal force is reachable decoupled).
-        stable: the fixed internal eigenvalues are stable with the margin.
+        stable: the fixed internal eigenvalues are stable with the margin, and no unstable
+            eigenvalue is one the inputs cannot move (``unmovable``).
         Vstar_design: V* in the design coordinates (:attr:`LinearModel.design`).
         friend: the least-squares friend of V* it was computed with, in the design
             coordinates (its ``R`` is R_V* there, its ``U`` the inputs acting inside V*, in
@@ -103,6 +104,10 @@ class VstarTest:
     friend: ss.Friend = field(repr=False)
     ambiguity: str | None = None
     rank_margin: float = float("inf")
+    unmovable: Array = field(default_factory=lambda: np.zeros(0, dtype=complex))
+    """Eigenvalues of A not stable with the margin that no input moves
+    (:func:`geograsp.subspace.unmovable_unstable`, design coordinates): no feedback stabilizes
+    the grasp while one is left (a soft-contact gripper under gravity: +40 to +53 s⁻¹)."""
 
 
 def output_reachable_rank(
@@ -225,6 +230,7 @@ def _vstar_once(
         ) from None
     got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
     scale = dc.norm_A
+    unmovable = ss.unmovable_unstable(dc.A, dc.B, stab_rtol)
     return VstarTest(
         Vstar=dc.subspace_out(V),
         Vstar_design=V,
@@ -233,8 +239,10 @@ def _vstar_once(
         output_rank=got,
         target_rank=target,
         solvable=bool(got == target and gap < 1e-6),
-        stable=ss.is_stable(fr.internal_fixed, scale, stab_rtol)
-        if fr.internal_fixed.size
-        else True,
+        stable=(
+            ss.is_stable(fr.internal_fixed, scale, stab_rtol) if fr.internal_fixed.size else True
+        )
+        and not unmovable.size,
         friend=fr,
+        unmovable=unmovable,
     )

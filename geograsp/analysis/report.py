@@ -79,6 +79,7 @@ def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
             "fixed_internal_eigenvalues": [
                 [float(z.real), float(z.imag)] for z in a.vstar.fixed_internal
             ],
+            "unmovable_eigenvalues": [[float(z.real), float(z.imag)] for z in a.vstar.unmovable],
             "vstar_ambiguity": a.vstar.ambiguity,
             "vstar_rank_margin_decades": (
                 None if math.isinf(a.vstar.rank_margin) else float(a.vstar.rank_margin)
@@ -117,7 +118,12 @@ def format_analysis(a: GraspAnalysis) -> str:
         f"{a.H2.value:.3g} (tol {a.H2.tol:g})",
         f"V* test: dim V* = {a.vstar.Vstar.shape[1]}, dim R_V* = {a.vstar.R_Vstar.shape[1]}, "
         f"rank E_ti R_V* = {a.vstar.output_rank} of {a.vstar.target_rank}; fixed internal "
-        f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}",
+        f"eigenvalues {format_spectrum(a.vstar.fixed_internal)}"
+        + (
+            f"; unstable and unmovable by the inputs {format_spectrum(a.vstar.unmovable)}"
+            if a.vstar.unmovable.size
+            else ""
+        ),
         *(
             [
                 f"  (dim im E_ti = {a.vstar.target_rank}, more than dim R_ti = {a.internal.dim}: "

@@ -40,8 +40,6 @@ from __future__ import annotations
 import numpy as np
 
 from geograsp import subspace as ss
-from geograsp._arrays import norm2
-from geograsp._arrays import svd as _svd
 from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
 from geograsp.analysis.baseline import baseline
 from geograsp.analysis.controller import (
@@ -72,18 +70,12 @@ def _not_stable(lin: LinearModel, ev: Array, norm_A: float) -> str:
     modes the inputs cannot move (PBH distance ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``);
     ``norm_A``: the design coordinates' ``‖Â‖`` the stability margin is measured against (the
     model's own ‖A‖ can be 1e7 times it on a grasp in micrometres)."""
-    A, B = lin.A, lin.B_tau
-    scale = norm2(np.hstack([A, B])) or 1.0
-    stuck = [
-        lam
-        for lam in np.linalg.eigvals(A)
-        if lam.real > -ss.STAB_RTOL * norm_A
-        and _svd(np.hstack([lam * np.eye(lin.n) - A, B]), compute_uv=False)[-1] <= 1e-8 * scale
-    ]
+    dc = lin.design
+    stuck = ss.unmovable_unstable(dc.A, dc.B)
     why = (
-        f"; the open-loop eigenvalue(s) {ss.format_eigs(np.sort_complex(np.array(stuck)))} "
-        "cannot be moved by the inputs (PBH distance ≤ 1e-8 of ‖[A B]‖): no stabilizing design"
-        if stuck
+        f"; the open-loop eigenvalue(s) {ss.format_eigs(stuck)} cannot be moved by the inputs "
+        "(PBH distance ≤ 1e-8 of ‖[A B]‖): no stabilizing design"
+        if stuck.size
         else ""
     )
     return (
@@ -122,6 +114,11 @@ def _why_not(a: GraspAnalysis) -> str:
         vstar = a.vstar.ambiguity
     elif not a.vstar.solvable:
         vstar = "E_ti R_V* ≠ im E_ti (V* test)"
+    elif a.vstar.unmovable.size:
+        vstar = (
+            f"the eigenvalue(s) {ss.format_eigs(a.vstar.unmovable)} cannot be moved by the "
+            "inputs (PBH test): no feedback stabilizes the grasp"
+        )
     else:
         vstar = "the fixed internal eigenvalues of V* are unstable (V* test)"
     verb = "fails" if len(failed) == 1 else "fail"

@@ -120,6 +120,7 @@ from geograsp.subspace.zeros import (
     is_internally_stabilizable,
     is_stable,
     max_stabilizable_controlled_invariant,
+    unmovable_unstable,
     unstable,
 )
 
@@ -179,5 +180,6 @@ __all__ = [
     "subspace_distance",
     "subspace_sum",
     "time_scale",
+    "unmovable_unstable",
     "unstable",
 ]

@@ -44,6 +44,31 @@ def is_stable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> bool:
     return unstable(eigs, scale, stab_rtol).size == 0
 
 
+PBH_RTOL: float = 1e-8
+r"""An eigenvalue ``λ`` the inputs cannot move: :math:`\sigma_{min}([\lambda I - A,\ B]) \le`
+``PBH_RTOL`` :math:`\|[A\ B]\|_2` (the PBH test with a tolerance relative to scale)."""
+
+
+def unmovable_unstable(
+    A: object, B: object, stab_rtol: float = STAB_RTOL, pbh_rtol: float = PBH_RTOL
+) -> Array:
+    """The eigenvalues of ``A`` not stable with the margin (:func:`unstable`) that no input
+    moves (PBH distance ≤ ``pbh_rtol`` of ``‖[A B]‖``): while any is left, no feedback
+    ``A + B F`` is stable, whatever subspace it keeps invariant."""
+    a = _square(A)
+    n = a.shape[0]
+    b = _as_matrix(B, "B", rows=n)
+    scale = _norm2(np.hstack([a, b])) or 1.0
+    cand = unstable(np.linalg.eigvals(a), _norm2(a), stab_rtol) if n else np.zeros(0, complex)
+    out = [
+        lam
+        for lam in cand
+        if np.linalg.svd(np.hstack([lam * np.eye(n) - a, b]), compute_uv=False)[-1]
+        <= pbh_rtol * scale
+    ]
+    return np.sort_complex(np.array(out, dtype=complex))
+
+
 def is_internally_stabilizable(
     A: object, B: object, V: object, rtol: float = RTOL, stab_rtol: float = STAB_RTOL
 ) -> bool:
