@@ -60,13 +60,17 @@ def unmovable_unstable(
     b = _as_matrix(B, "B", rows=n)
     scale = _norm2(np.hstack([a, b])) or 1.0
     cand = unstable(np.linalg.eigvals(a), _norm2(a), stab_rtol) if n else np.zeros(0, complex)
-    out = [
-        lam
-        for lam in cand
-        if np.linalg.svd(np.hstack([lam * np.eye(n) - a, b]), compute_uv=False)[-1]
-        <= pbh_rtol * scale
-    ]
-    return np.sort_complex(np.array(out, dtype=complex))
+    out: list[complex] = []
+    tested: dict[complex, bool] = {}  # one PBH test per distinct value (a hand's six zeros)
+    for lam in np.sort_complex(cand):
+        key = next((k for k in tested if abs(k - lam) <= 1e-9 * scale), None)
+        if key is None:
+            pbh = np.linalg.svd(np.hstack([lam * np.eye(n) - a, b]), compute_uv=False)[-1]
+            key = complex(lam)
+            tested[key] = bool(pbh <= pbh_rtol * scale)
+        if tested[key]:
+            out.append(complex(lam))
+    return np.array(out, dtype=complex)
 
 
 def is_internally_stabilizable(
