@@ -224,10 +224,14 @@ def _unmovable(a: Array, b: Array, below: float, rtol: float = 1e-7) -> tuple[Ar
     ev = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
     scale = _norm2(np.hstack([a, b])) or 1.0
     lam, dist = [], []
-    for z in ev[ev.real >= below]:
-        m = np.hstack([a - z * np.eye(a.shape[0]), b])
-        d = float(_svd(m, compute_uv=False)[-1]) / scale
-        if d <= rtol:
+    tested: dict[complex, float] = {}  # one PBH test per distinct value (a hand's six zeros)
+    for z in np.sort_complex(ev[ev.real >= below]):
+        key = next((k for k in tested if abs(k - z) <= 1e-9 * scale), None)
+        if key is None:
+            m = np.hstack([a - z * np.eye(a.shape[0]), b])
+            key = complex(z)
+            tested[key] = float(_svd(m, compute_uv=False)[-1]) / scale
+        if tested[key] <= rtol:
             lam.append(z)
-            dist.append(d)
+            dist.append(tested[key])
     return np.asarray(lam, dtype=complex), np.asarray(dist)

@@ -11,7 +11,7 @@ import scipy.linalg as sla
 
 from geograsp.subspace.algebra import _Balanced, _input_basis, _intersect, complement, contains
 from geograsp.subspace.friends import external_fixed_eigenvalues, friend, internal_eigenvalues
-from geograsp.subspace.invariants import _sstar, _vstar, max_controlled_invariant
+from geograsp.subspace.invariants import _sstar, _unmovable, _vstar, max_controlled_invariant
 from geograsp.subspace.rank import RTOL, STAB_RTOL, _as_matrix, _norm2, _orth_abs, _square
 from geograsp.threads import single_threaded
 
@@ -56,21 +56,8 @@ def unmovable_unstable(
     moves (PBH distance ≤ ``pbh_rtol`` of ``‖[A B]‖``): while any is left, no feedback
     ``A + B F`` is stable, whatever subspace it keeps invariant."""
     a = _square(A)
-    n = a.shape[0]
-    b = _as_matrix(B, "B", rows=n)
-    scale = _norm2(np.hstack([a, b])) or 1.0
-    cand = unstable(np.linalg.eigvals(a), _norm2(a), stab_rtol) if n else np.zeros(0, complex)
-    out: list[complex] = []
-    tested: dict[complex, bool] = {}  # one PBH test per distinct value (a hand's six zeros)
-    for lam in np.sort_complex(cand):
-        key = next((k for k in tested if abs(k - lam) <= 1e-9 * scale), None)
-        if key is None:
-            pbh = np.linalg.svd(np.hstack([lam * np.eye(n) - a, b]), compute_uv=False)[-1]
-            key = complex(lam)
-            tested[key] = bool(pbh <= pbh_rtol * scale)
-        if tested[key]:
-            out.append(complex(lam))
-    return np.array(out, dtype=complex)
+    b = _as_matrix(B, "B", rows=a.shape[0])
+    return _unmovable(a, b, -stab_rtol * max(_norm2(a), 1e-300), pbh_rtol)[0]
 
 
 def is_internally_stabilizable(
