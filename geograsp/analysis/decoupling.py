@@ -171,8 +171,10 @@ def vstar_test(
     ``10·rtol`` (farther decisions cannot change there): if the verdict (solvable, stable)
     changes, the test is *ambiguous* (:attr:`VstarTest.ambiguity` says how) and reports
     neither solvable nor stable, rather than a verdict that rounding could flip."""
+    # the modes no input moves do not depend on the rank tolerance: decided once
+    unmovable = ss.unmovable_unstable(lin.design.A, lin.design.B, stab_rtol)
     with ss.rank_audit() as audit:
-        vt = _vstar_once(lin, E_uc, E_ti, rtol, stab_rtol, image)
+        vt = _vstar_once(lin, E_uc, E_ti, rtol, stab_rtol, image, unmovable)
     vt = replace(vt, rank_margin=audit.decades)
     if audit.decades >= 1.0:
         # every decision is more than a decade from its threshold: at rtol/10 and 10 rtol
@@ -181,7 +183,7 @@ def vstar_test(
     runs: list[tuple[float, VstarTest | None]] = [(rtol, vt)]
     for rt in (rtol / 10, rtol * 10):
         try:
-            runs.append((rt, _vstar_once(lin, E_uc, E_ti, rt, stab_rtol, image)))
+            runs.append((rt, _vstar_once(lin, E_uc, E_ti, rt, stab_rtol, image, unmovable)))
         except NumericalError:
             runs.append((rt, None))
     verdicts = {(r.solvable, r.stable) if r is not None else None for _, r in runs}
@@ -214,6 +216,7 @@ def _vstar_once(
     rtol: float,
     stab_rtol: float,
     image: Array | None,
+    unmovable: Array,
 ) -> VstarTest:
     # in the unit-free design coordinates (LinearModel.design), where the synthesis reuses it
     dc = lin.design
@@ -230,7 +233,6 @@ def _vstar_once(
         ) from None
     got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
     scale = dc.norm_A
-    unmovable = ss.unmovable_unstable(dc.A, dc.B, stab_rtol)
     return VstarTest(
         Vstar=dc.subspace_out(V),
         Vstar_design=V,

@@ -65,13 +65,13 @@ def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
 
 
-def _not_stable(lin: LinearModel, ev: Array, norm_A: float) -> str:
+def _not_stable(ev: Array, norm_A: float, stuck: Array) -> str:
     """Why the formed closed loop is unstable: its unstable eigenvalues, and the open-loop
-    modes the inputs cannot move (PBH distance ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``);
-    ``norm_A``: the design coordinates' ``‖Â‖`` the stability margin is measured against (the
-    model's own ‖A‖ can be 1e7 times it on a grasp in micrometres)."""
-    dc = lin.design
-    stuck = ss.unmovable_unstable(dc.A, dc.B)
+    modes the inputs cannot move (``stuck``: the V* test's
+    :attr:`~geograsp.analysis.decoupling.VstarTest.unmovable`, PBH distance
+    ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``); ``norm_A``: the design coordinates' ``‖Â‖`` the
+    stability margin is measured against (the model's own ‖A‖ can be 1e7 times it on a grasp
+    in micrometres)."""
     why = (
         f"; the open-loop eigenvalue(s) {ss.format_eigs(stuck)} cannot be moved by the inputs "
         "(PBH distance ≤ 1e-8 of ‖[A B]‖): no stabilizing design"
@@ -318,7 +318,7 @@ def synthesize(
     # −6.3): the closed loop actually formed decides
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
     if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
-        raise SolverError(_not_stable(lin, true_ev, norm_A))
+        raise SolverError(_not_stable(true_ev, norm_A, a.vstar.unmovable))
     return Controller(
         "decoupled",
         route,
