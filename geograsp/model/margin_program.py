@@ -102,14 +102,15 @@ def maximize_margin(
     def result(y: Array, rho: float, steps: int, status: str) -> MarginProgram:
         return MarginProgram(y * unit, c0 + E @ (y * unit), rho, steps, status)
 
-    def admissible(y: Array) -> bool:
-        """The point meets the equalities and the normal bounds (to 1e-6 of the unit): a
-        solve that stopped 'almost solved' or a polish can miss them."""
+    def admissible(y: Array, t: Array) -> bool:
+        """The point ``y`` (forces ``t = c + E y``) meets the equalities and the normal bounds
+        (to 1e-6 of the unit): a solve that stopped 'almost solved' or a polish can miss
+        them."""
         if A_eq is not None and b_eq is not None and A_eq.shape[0]:
             miss = float(np.linalg.norm(A_eq @ y - b_eq))
             if miss > 1e-6 * max(1.0, float(np.linalg.norm(b_eq))):
                 return False
-        fn = cones.parts(c + E @ y)[0]
+        fn = cones.parts(t)[0]
         return bool(np.all(fn >= f_min - 1e-6) and np.all(fn <= f_max * (1 + 1e-9) + 1e-6))
 
     w = np.ones(T) if weights is None else weights
@@ -160,7 +161,7 @@ def maximize_margin(
         t = c + E @ y
         new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
         prev, prev_upper = best, upper
-        if new > best and admissible(y):
+        if new > best and admissible(y, t):
             best_y, best, best_dk = y, new, np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
         if steps == 1 and s < -1e-9:
             if rho0 > 0:  # y = 0 reaches rho0 > 0 and has s = 0: a numerical miss, keep it
@@ -212,8 +213,9 @@ def maximize_margin(
     steps += 1
     if str(sol.status) in ("Solved", "AlmostSolved"):
         y = np.asarray(sol.x[:ny], dtype=float)
-        rho = float(np.min(cones.margins(c + E @ y)[1][cones.contact[fr]]))
-        if rho >= target - 1e-9 and admissible(y):  # else it missed a constraint: keep the best
+        t = c + E @ y
+        rho = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
+        if rho >= target - 1e-9 and admissible(y, t):  # else it missed a constraint: keep the best
             return result(y, rho, steps, "solved")
     return result(best_y, best, steps, "solved")
 
