@@ -126,6 +126,9 @@ class Contact(_Strict):
     torsional_friction: Positive = Field(
         0.005, description="μ_t [m]: torsion limit μ_t f_n (soft finger, complete)"
     )
+    rolling_limit: Positive = Field(
+        0.01, description="ρ [m]: rolling-moment limit ρ f_n (complete; soft finger in a plane)"
+    )
 
 
 class AutoContacts(_Strict):
@@ -140,6 +143,7 @@ class AutoContacts(_Strict):
     damping: Damping = Field(0.0, description="β of B = β K [s], or a matrix")
     friction: NonNegative = Field(0.5, description="Coulomb μ (> 0 unless frictionless)")
     torsional_friction: Positive = Field(0.005, description="μ_t [m]")
+    rolling_limit: Positive = Field(0.01, description="ρ [m]")
     links: list[str] | None = Field(None, description="only these links' geometry")
     line_points: Annotated[int, Field(ge=1, le=16)] = Field(
         2, description="points along a line contact, end to end"

@@ -114,7 +114,7 @@ def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
     t[rows] = 0.0
     t[n] = fn
     t[tor] = -frac * mu_t * fn
-    out, state, _ = law.limit(t, t, np.zeros(gm.t), None)
+    out, state, _ = law.limit(t, t, None)
     assert out[n] == pytest.approx(fn)
     if frac < 1:
         assert state[0] == STICK and out[tor] == t[tor]
@@ -125,7 +125,7 @@ def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
     mu = c.friction
     for a in (0.7, 0.75):  # λ = 0.990 sticks, 1.061 slips
         t[ta], t[tb], t[tor] = a * mu * fn, 0.0, a * mu_t * fn
-        out, state, _ = law.limit(t, t, np.zeros(gm.t), None)
+        out, state, _ = law.limit(t, t, None)
         lam = a * np.sqrt(2.0)
         assert state[0] == (SLIP if lam > 1 else STICK)
         np.testing.assert_allclose(out[[ta, tor]], t[[ta, tor]] / max(lam, 1.0), rtol=1e-12)

@@ -206,13 +206,8 @@ def max_along(cones: Cones, t_o: Array, d: Array) -> tuple[float, int | None]:
     te, de = np.append(t_o, 0.0), np.append(d, 0.0)
     for j, i in enumerate(cones.contact):
         an, bn = te[cones.normal[j]], de[cones.normal[j]]
-        rows = list(cones.tangent[j])
-        scale = [1.0, 1.0]
-        if cones.torsion_scale[j] > 0:
-            rows.append(cones.torsion[j])
-            scale.append(float(cones.torsion_scale[j]))
-        av = te[rows] * scale if cones.mu[j] > 0 else np.zeros(0)
-        bv = de[rows] * scale if cones.mu[j] > 0 else np.zeros(0)
+        rows, scale = cones.friction_rows(j)
+        av, bv = te[rows] * scale, de[rows] * scale
         s = _interval_end(float(cones.mu[j]), an, bn, av, bv)
         if s < best:
             best, which = s, int(i)

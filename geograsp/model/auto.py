@@ -35,9 +35,9 @@ TILT = 0.05
 
 Array = np.ndarray
 
-Spec = tuple[str, int, Array, Array, bool, str, Any, Any, float, float | None, str, float]
+Spec = tuple[str, int, Array, Array, bool, str, Any, Any, float, float | None, str, float, float]
 """A contact before assembly: link, frame id, point [m], frame (columns x y z), normal defined,
-model, stiffness, damping, μ, coal distance [m] or None, scene field, μ_t [m]."""
+model, stiffness, damping, μ, coal distance [m] or None, scene field, μ_t [m], ρ [m]."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +131,7 @@ def automatic_contacts(
                         dauto,
                         f"contacts.auto[{go.name}]" + (f"#{j}" if k > 1 else ""),
                         a.torsional_friction,
+                        a.rolling_limit,
                     )
                 )
     if not specs:

@@ -1,19 +1,21 @@
 r"""The nonlinear plant's contact law: unilateral, with Coulomb friction on an elastic tangential
-spring and an elliptic limit on the torsion (see docs/conventions.md).
+spring and an elliptic limit on the torsion and the rolling moments (see docs/conventions.md).
 
 The trial force rows are those of the bonded spring–damper, :math:`t = t_o + K (r - s) + B\,\dot
 r`, with ``r`` the relative displacement in the contact's rows (which turn with the link) and
-``s`` the slip offsets. Then, per contact with a normal:
+``s`` the slip offsets (the anchors of the friction springs on the object). Then, per contact
+with a normal:
 
 * **separated** when the elastic normal force :math:`t_{o,n} + (K (r - s))_n \le 0`: all its rows
-  carry zero;
-* **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2} / (\mu f_n) > 1`: the
-  tangential forces and the torsion are scaled by :math:`1/\lambda` onto the limit surface;
+  carry zero, and its anchors move so that its friction springs carry nothing (contact made
+  again starts unloaded: no memory of the motion while apart);
+* **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2} /
+  (\mu f_n) > 1` (or the damper pulls the normal force to zero): the friction rows are scaled
+  onto the limit surface and the anchors move (the return mapping of elastic–plastic friction
+  with the damper on the elastic rate, :meth:`ContactLaw.limit`; it never creates energy);
 * **sticking** otherwise, the trial force unchanged.
 
-After a slip or a separation the offsets ``s`` of that contact's friction rows are moved so
-that the elastic force there equals the limited one (the return mapping of elastic–plastic
-friction: the spring's anchor moves on the object), and the next step starts from it.
+The next step starts from the moved anchors.
 """
 
 from __future__ import annotations
@@ -53,8 +55,6 @@ class ContactForces:
         return np.asarray(row_sum @ (self.rows * self.t[:, None]))
 
 
-_ZERO = np.zeros(1)
-
 STICK, SLIP, SEPARATED = 0, 1, 2
 """Contact states along a run."""
 
@@ -64,15 +64,31 @@ mapping the same pose must stick, whichever way the last bits of the force were 
 
 
 @dataclass(frozen=True)
+class _Limited:
+    """One contact with a normal: its index in the contact list, its normal row, friction rows
+    (tangents, torsion, rolling moments) and their weights in λ, μ, and the blocks of ``K`` and
+    ``B`` on ``[normal, friction rows]``."""
+
+    index: int
+    normal: int
+    rows: Array
+    weight: Array
+    mu: float
+    K: Array
+    B: Array
+
+
+@dataclass(frozen=True)
 class ContactLaw:
     """Index arrays and matrices of the contact law of a grasp (built once per plant).
 
     Attributes:
-        cones: the friction limits. t_o, K: preload and stiffness (t,), (t × t).
+        cones: the friction limits. t_o, K: preload and stiffness (t,), (t × t; block-diagonal
+            by contact, as the model builds it).
         row_contact: contact of each row. row_sum: (nc × t) 0/1 matrix summing rows by contact.
-        contact_rows: the rows of each contact. friction_of: its friction rows (tangents, and
-            the torsion in space). fric_rows, fric_owner: all friction rows of the limited
-            contacts and the index of their contact among ``cones.contact``.
+        contact_rows: the rows of each contact. friction_of: its friction rows (tangents,
+            torsion, rolling moments). limited: per contact of ``cones.contact`` its rows and
+            blocks for the return mapping.
     """
 
     cones: Cones
@@ -82,28 +98,35 @@ class ContactLaw:
     row_sum: Array
     contact_rows: tuple[Array, ...]
     friction_of: tuple[Array, ...]
-    fric_rows: Array
-    fric_owner: Array
+    limited: tuple[_Limited, ...]
 
     @staticmethod
-    def of(contacts: tuple[Contact, ...], t_o: Array, K: Array, planar: bool) -> ContactLaw:
+    def of(
+        contacts: tuple[Contact, ...], t_o: Array, K: Array, planar: bool, B: Array | None = None
+    ) -> ContactLaw:
         cones = Cones.of(contacts, planar)
         starts = np.cumsum([0] + [c.rows for c in contacts])
         nc = len(contacts)
         contact_rows = tuple(np.arange(starts[i], starts[i + 1]) for i in range(nc))
-
-        def friction_rows(i: int, c: Contact) -> Array:
-            if not c.unilateral or c.model == "frictionless":
-                return np.zeros(0, dtype=int)
-            rows = [starts[i] + j for j in c.roles.tangents]
-            if c.roles.torsion is not None and not planar:
-                rows.append(starts[i] + c.roles.torsion)
-            return np.array(rows, dtype=int)
-
-        friction_of = tuple(friction_rows(i, c) for i, c in enumerate(contacts))
-        owner = [np.full(len(friction_of[i]), j) for j, i in enumerate(cones.contact)]
+        friction_of = [np.zeros(0, dtype=int)] * nc
+        Bm = np.zeros_like(K) if B is None else B
+        limited = []
+        for j, i in enumerate(cones.contact):
+            rows, weight = cones.friction_rows(j)
+            friction_of[i] = np.array(rows, dtype=int)
+            nF = [int(cones.normal[j]), *rows]
+            limited.append(
+                _Limited(
+                    index=int(i),
+                    normal=int(cones.normal[j]),
+                    rows=friction_of[i],
+                    weight=np.array(weight),
+                    mu=float(cones.mu[j]),
+                    K=K[np.ix_(nF, nF)],
+                    B=Bm[np.ix_(nF, nF)],
+                )
+            )
         row_contact = np.repeat(np.arange(nc), [c.rows for c in contacts])
-        empty = np.zeros(0, dtype=int)
         return ContactLaw(
             cones=cones,
             t_o=t_o,
@@ -111,20 +134,29 @@ class ContactLaw:
             row_contact=row_contact,
             row_sum=(row_contact[None, :] == np.arange(nc)[:, None]).astype(float),
             contact_rows=contact_rows,
-            friction_of=friction_of,
-            fric_rows=np.concatenate([friction_of[i] for i in cones.contact]).astype(int)
-            if cones.contact.size
-            else empty,
-            fric_owner=np.concatenate(owner).astype(int) if owner else empty,
+            friction_of=tuple(friction_of),
+            limited=tuple(limited),
         )
 
     def limit(
-        self, t: Array, elastic: Array, r: Array, slip: Array | None
+        self, t: Array, elastic: Array, slip: Array | None, dt: float | None = None
     ) -> tuple[Array, Array, Array | None]:
-        """The limits of the module docstring on the trial rows ``t`` (``elastic`` their
-        elastic part, ``r`` the displacement, ``slip`` the offsets, None: zero): the limited
-        rows, the contact states and the new offsets (None when no contact slipped or
-        separated)."""
+        r"""The limits of the module docstring on the trial rows ``t`` (``elastic`` their
+        elastic part, ``slip`` the offsets, None: zero; ``dt`` [s] the time step the offsets
+        are for, None: a static step): the limited rows, the contact states and the new
+        offsets (None when no contact slipped or separated).
+
+        A slipping contact's friction rows ``F`` (tangents, torsion, rolling moments) are
+        scaled by ``α`` onto the limit surface and its anchors move by
+        :math:`\Delta s_F = (1 - α)\,C_{FF}^{-1} t_F` with :math:`C = K + B/\Delta t`, so
+        that the spring–damper pair between the anchor and the link carries exactly the limited
+        force, :math:`α t_F = t_F - C_{FF} \Delta s_F` (the damper acts on the elastic rate
+        :math:`\dot r - \dot s`). The slip then dissipates :math:`(αt_F)^T \Delta s_F =
+        α(1-α)\, t_F^T C_{FF}^{-1} t_F \ge 0`. A stiffness that couples the normal row to
+        ``F`` moves the normal force by :math:`-(1-α) c` with :math:`c = C_{nF} C_{FF}^{-1}
+        t_F`; ``α`` puts the limited force on the surface at that normal force,
+        :math:`α \|t_F\|_w = μ (t_n - (1-α) c)`. A separated contact's anchors move so that
+        its friction springs carry nothing."""
         cn = self.cones
         state = np.zeros(len(self.contact_rows), dtype=np.int8)
         fn, ft2 = cn.squared_parts(t)
@@ -133,39 +165,39 @@ class ContactLaw:
         inside = (fn_el > 0.0) & (fn > 0.0) & (ft2 <= (ON_LIMIT * cn.mu * fn) ** 2)
         if inside.all():
             return t, state, None
-        apart = fn_el <= 0.0
-        fn = np.where(apart, 0.0, np.maximum(fn, 0.0))
-        ft = np.sqrt(ft2)
-        lam = np.zeros_like(fn)
-        fr = cn.mu > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam[fr] = np.where(fn[fr] > 0, ft[fr] / (cn.mu[fr] * fn[fr]), np.inf)
-        slipping = (lam > ON_LIMIT) & ~apart
-        if not (apart.any() or slipping.any()):
-            return t, state, None
-        out = np.concatenate((t, _ZERO))
-        out[cn.normal] = fn
-        scale = np.ones_like(fn)
-        scale[slipping] = 1.0 / lam[slipping]
-        scale[apart] = 0.0
-        out[self.fric_rows] *= scale[self.fric_owner]
-        out = out[:-1]
-        for j in np.nonzero(apart)[0]:  # a separated contact carries nothing at all
-            out[self.contact_rows[cn.contact[j]]] = 0.0
-        state[cn.contact[slipping]] = SLIP
-        state[cn.contact[apart]] = SEPARATED
-        # return mapping: offsets on the friction rows of the changed contacts so that
-        # t_o + K (r − s) equals the limited force there (the normal row stays elastic)
-        changed = np.concatenate(
-            [self.friction_of[cn.contact[j]] for j in np.nonzero(slipping | apart)[0]]
-        ).astype(int)
-        new = np.zeros_like(r) if slip is None else slip.copy()
-        if changed.size:
-            rest = np.setdiff1d(np.arange(r.size), changed)
-            e_rest = r[rest] - new[rest]
-            rhs = out[changed] - self.t_o[changed] - self.K[np.ix_(changed, rest)] @ e_rest
-            new[changed] = r[changed] - np.linalg.solve(self.K[np.ix_(changed, changed)], rhs)
-        return out, state, new
+        out = t.copy()
+        new = np.zeros_like(t) if slip is None else slip.copy()
+        moved = False
+        for j in np.nonzero(~inside)[0]:
+            c = self.limited[j]
+            F = c.rows
+            if fn_el[j] <= 0.0:  # separated: no force at all, the friction springs unloaded
+                out[self.contact_rows[c.index]] = 0.0
+                state[c.index] = SEPARATED
+                if F.size:
+                    new[F] += np.linalg.solve(c.K[1:, 1:], elastic[F])
+                    moved = True
+                continue
+            N = float(t[c.normal])
+            if not F.size:  # frictionless: pressing, or nothing (no tension)
+                out[c.normal] = max(N, 0.0)
+                continue
+            C = c.K if dt is None else c.K + c.B / dt
+            tF = t[F]
+            g = np.linalg.solve(C[1:, 1:], tF)
+            cpl = float(C[0, 1:] @ g)
+            alpha = 0.0
+            if N > 0.0:
+                a = float(np.linalg.norm(c.weight * tF))
+                den = a - c.mu * cpl
+                alpha = c.mu * (N - cpl) / den if den > 0.0 else c.mu * N / a
+                alpha = min(max(alpha, 0.0), 1.0)
+            out[F] = alpha * tF
+            out[c.normal] = max(N - (1.0 - alpha) * cpl, 0.0)
+            new[F] += (1.0 - alpha) * g
+            moved = True
+            state[c.index] = SLIP
+        return out, state, new if moved else None
 
 
 __all__ = ["SEPARATED", "SLIP", "STICK", "ContactForces", "ContactLaw"]

@@ -115,6 +115,8 @@ class Contact:
         distance: signed distance found by coal for automatic contacts [m], else None.
         torsional_friction: ``μ_t`` [m]: the largest torsion about the normal is ``μ_t f_n``
             (soft-finger and complete contacts in space; see docs/conventions.md).
+        rolling_limit: ``ρ`` [m]: the largest rolling moment (about an axis normal to the
+            contact normal) is ``ρ f_n`` (complete contacts, and soft-finger ones in a plane).
     """
 
     link: str
@@ -131,6 +133,7 @@ class Contact:
     normal_defined: bool
     distance: float | None = None
     torsional_friction: float = 0.0
+    rolling_limit: float = 0.0
 
     @property
     def unilateral(self) -> bool:
@@ -149,12 +152,14 @@ class Contact:
 @dataclass(frozen=True)
 class ContactRoles:
     """Row roles of one contact: ``normal`` (index or None), ``tangents`` (indices of the
-    friction-limited force rows), ``torsion`` (index of the moment about the normal, or None;
-    in a plane the moment row is about world z, a rolling moment, and is not limited)."""
+    friction-limited force rows), ``torsion`` (index of the moment about the normal, or None)
+    and ``rolling`` (the moments about axes normal to it: a complete contact's two in space, the
+    moment about world z of a soft-finger or complete contact in a plane)."""
 
     normal: int | None
     tangents: tuple[int, ...]
     torsion: int | None
+    rolling: tuple[int, ...] = ()
 
 
 def contact_roles(D: Array, n: Array, normal_defined: bool) -> ContactRoles:
@@ -163,6 +168,7 @@ def contact_roles(D: Array, n: Array, normal_defined: bool) -> ContactRoles:
         return ContactRoles(None, (), None)
     normal = torsion = None
     tangents: list[int] = []
+    rolling: list[int] = []
     for j, row in enumerate(D):
         lin, ang = row[:3], row[3:]
         if not np.any(ang):
@@ -170,9 +176,12 @@ def contact_roles(D: Array, n: Array, normal_defined: bool) -> ContactRoles:
                 normal = j
             else:
                 tangents.append(j)
-        elif not np.any(lin) and abs(float(ang @ n)) > 0.5:
-            torsion = j
-    return ContactRoles(normal, tuple(tangents), torsion)
+        elif not np.any(lin):
+            if abs(float(ang @ n)) > 0.5:
+                torsion = j
+            else:
+                rolling.append(j)
+    return ContactRoles(normal, tuple(tangents), torsion, tuple(rolling))
 
 
 def _set_q0(robot: Robot, scene: Scene) -> Array:

@@ -28,7 +28,7 @@ from geograsp._arrays import block_diag
 from geograsp.analysis.linear import GraspDimensions, LinearModel
 from geograsp.errors import SceneError, described
 from geograsp.model.actuation import Actuation, coupled_inertia, follow, robot_actuation
-from geograsp.model.auto import Gap, automatic_contacts
+from geograsp.model.auto import Gap, Spec, automatic_contacts
 from geograsp.model.coal_distance import _distance
 from geograsp.model.cones import Cones
 from geograsp.model.geometry import (
@@ -172,9 +172,7 @@ def build_model(scene: Scene) -> GraspModel:
     oMo = pin.SE3(Ro, po)
     ogeom = object_geometry(scene)
 
-    specs: list[
-        tuple[str, int, Array, Array, bool, str, Any, Any, float, float | None, str, float]
-    ] = []
+    specs: list[Spec] = []
     gaps: list[Gap] = []
     if scene.auto is not None:
         specs, gaps = automatic_contacts(scene.auto, robot, data, ogeom, oMo)
@@ -271,6 +269,7 @@ def build_model(scene: Scene) -> GraspModel:
                 dist,
                 fld,
                 c.torsional_friction,
+                c.rolling_limit,
             )
         )
 
@@ -359,7 +358,7 @@ def _assemble(
     matrices: dict[tuple[int, int, int], tuple[Array, Array]] = {}
     contacts: list[Contact] = []
     for i, sp in enumerate(specs):
-        link, _fid, _p, _R, normal_defined, cmodel, stiff, damp, mu, cdist, fld, mu_t = sp
+        link, _fid, _p, _R, normal_defined, cmodel, stiff, damp, mu, cdist, fld, mu_t, rho = sp
         rows = len(Ds[i])  # = model_rows(cmodel, planar): planar frames lie in the plane
         key = (id(stiff), id(damp), rows)  # automatic contacts share one stiffness
         if key not in matrices:
@@ -384,6 +383,7 @@ def _assemble(
                 normal_defined=normal_defined,
                 distance=cdist,
                 torsional_friction=mu_t,
+                rolling_limit=rho,
             )
         )
     K = block_diag([c.K for c in contacts])

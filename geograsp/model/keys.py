@@ -46,6 +46,7 @@ SCENE_KEYS: dict[str, tuple[str, ...]] = {
         "damping",
         "friction",
         "torsional_friction",
+        "rolling_limit",
     ),
     "contacts": ("auto",),
     "contacts.auto": (
@@ -56,6 +57,7 @@ SCENE_KEYS: dict[str, tuple[str, ...]] = {
         "damping",
         "friction",
         "torsional_friction",
+        "rolling_limit",
         "links",
         "line_points",
         "flatness",

@@ -302,7 +302,8 @@ class _Layout:
         out.append(clarabel.NonnegativeConeT(blocks[-1][0].shape[0]))
         mu = cones.mu[fr]
         En, cn = Ee[cones.normal[fr]], ce[cones.normal[fr]]
-        if cones.planar:  # (1 − ρ) μ f_n ∓ f_t ≥ s dk: two half-planes a contact
+        if cones.planar and not (cones.rolling_scale[fr] > 0).any():
+            # (1 − ρ) μ f_n ∓ f_t ≥ s dk: two half-planes a contact
             Et, ct = Ee[cones.tangent[fr, 0]], ce[cones.tangent[fr, 0]]
             A0 = np.vstack([-(mu[:, None] * En - Et), -(mu[:, None] * En + Et)])
             dA = np.vstack([mu[:, None] * En] * 2)
@@ -312,20 +313,16 @@ class _Layout:
             dk_owner.append(np.concatenate([fr, fr]))
             add(A0, b0, dA, db)
             out.append(clarabel.NonnegativeConeT(2 * fr.size))
-        else:  # ((1 − ρ) μ f_n − s dk, f_t, μ m / μ_t) in a Lorentz cone a contact
+        else:  # ((1 − ρ) μ f_n − s dk, f_t, μ m / μ_t, μ m_r / ρ) in a Lorentz cone a contact
             src: list[int] = []
             coef: list[float] = []
             first: list[int] = []
             for j in fr:
+                fric, scale = cones.friction_rows(int(j))
                 first.append(len(src))
-                src += [int(cones.normal[j]), *cones.tangent[j].tolist()]
-                coef += [float(cones.mu[j]), 1.0, 1.0]
-                dim = 3
-                if cones.torsion_scale[j] > 0:
-                    src.append(int(cones.torsion[j]))
-                    coef.append(float(cones.torsion_scale[j]))
-                    dim = 4
-                out.append(clarabel.SecondOrderConeT(dim))
+                src += [int(cones.normal[j]), *fric]
+                coef += [float(cones.mu[j]), *scale]
+                out.append(clarabel.SecondOrderConeT(1 + len(fric)))
             k = np.asarray(coef)
             heads = np.asarray(first)
             A0 = -k[:, None] * Ee[src]

@@ -46,9 +46,9 @@ from geograsp.model.contact_law import ContactForces, ContactLaw
 from geograsp.model.geometry import GRAVITY, PLANAR_DOFS, skew
 from geograsp.model.plant_kinematics import (
     ContactKinematics,
-    _fix_hessian,
     contact_kinematics,
     fd_state_matrix,
+    geometric_stiffness,
 )
 from geograsp.threads import single_threaded
 
@@ -121,9 +121,12 @@ class GraspPlant:
         Jr, Jo = self._jacobians(i)
         return Jr - Jo
 
-    def _contacts(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
+    def _contacts(
+        self, x: Array, v: Array, slip: Array | None = None, dt: float | None = None
+    ) -> ContactForces:
         r"""The contact law of the module docstring at state ``(x, v)`` with slip offsets
-        ``slip`` (t,; None: zero), from one kinematics pass.
+        ``slip`` (t,; None: zero), from one kinematics pass (``dt`` [s]: the step the new
+        offsets are for, see :meth:`~geograsp.model.contact_law.ContactLaw.limit`).
 
         The arithmetic over contacts is compiled (:mod:`geograsp.model.plant_kernel`); a step
         where some contact slips or separates goes through the return mapping of
@@ -138,16 +141,16 @@ class GraspPlant:
         H = np.array([oMi[j].homogeneous for j in kin.joints])  # one read a joint
         J = np.asarray(self._data.J)
         cn = law.cones
-        t, elastic, r, D, P, sticking = trial_forces(
+        t, elastic, _r, D, P, sticking = trial_forces(
             H, kin.point_joint, kin.local_h, kin.robot_joint, kin.R_r0T, kin.D0r,
             law.row_contact, kin.rotations(H, self.R_o0), J, kin.mask, v, g.t_o, g.K, g.B,
             self._no_slip if slip is None else slip, cn.normal, cn.tangent, cn.torsion,
-            cn.torsion_scale, cn.mu,
+            cn.torsion_scale, cn.rolling, cn.rolling_scale, cn.mu,
         )  # fmt: skip
         if sticking:
             state, new_slip = np.zeros(len(g.contacts), dtype=np.int8), None
         else:
-            t, state, new_slip = law.limit(t, elastic, r, slip)
+            t, state, new_slip = law.limit(t, elastic, slip, dt)
         gen = generalized_force(P, D, t, law.row_contact, kin.mask, J)
         return ContactForces(t=t, generalized=gen, rows=D, state=state, slip=new_slip)
 
@@ -159,10 +162,13 @@ class GraspPlant:
         """Contact force rows ``t`` (t,) at state ``(x, v)`` [N, N·m]."""
         return self._contacts(x, v, slip).t
 
-    def contact_law(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
+    def contact_law(
+        self, x: Array, v: Array, slip: Array | None = None, dt: float | None = None
+    ) -> ContactForces:
         """The contact law at state ``(x, v)`` with slip offsets ``slip`` [m, rad] (rows;
-        None: zero): forces, contact states and the offsets after the return mapping."""
-        return self._contacts(x, v, slip)
+        None: zero): forces, contact states and the offsets after the return mapping for a
+        step of ``dt`` [s] (None: a static one)."""
+        return self._contacts(x, v, slip, dt)
 
     def _object_gravity(self, x: Array) -> Array:
         """Generalized object gravity force (object axes at its origin) [N, N·m]; needs the
@@ -203,12 +209,18 @@ class GraspPlant:
         return Q, cf.t
 
     def _generalized_force(
-        self, x: Array, v: Array, tau: Array, wrench: Array | None, slip: Array | None = None
+        self,
+        x: Array,
+        v: Array,
+        tau: Array,
+        wrench: Array | None,
+        slip: Array | None = None,
+        dt: float | None = None,
     ) -> tuple[Array, ContactForces]:
         import pinocchio as pin
 
         rm = self.grasp.robot._model
-        cf = self._contacts(x, v, slip)
+        cf = self._contacts(x, v, slip, dt)
         g_r = pin.computeGeneralizedGravity(rm, self._robot_data, x[: rm.nq])
         Q = cf.generalized.copy()
         Q[: self.nv_r] += tau - g_r
@@ -236,13 +248,19 @@ class GraspPlant:
         return acc, cf.t
 
     def step(
-        self, x: Array, v: Array, tau: Array, wrench: Array | None = None, slip: Array | None = None
+        self,
+        x: Array,
+        v: Array,
+        tau: Array,
+        wrench: Array | None = None,
+        slip: Array | None = None,
+        dt: float | None = None,
     ) -> tuple[Array, ContactForces]:
         """``(v̇, contact law)`` at state ``(x, v)`` with slip offsets ``slip``: what a
-        simulation step needs (the new offsets are in the returned law)."""
+        simulation step of ``dt`` [s] needs (the new offsets are in the returned law)."""
         import pinocchio as pin
 
-        Q, cf = self._generalized_force(x, v, tau, wrench, slip)
+        Q, cf = self._generalized_force(x, v, tau, wrench, slip, dt)
         if self.grasp.scene.robot.inertia == "identity":  # the robot's inertia overridden
             c = np.asarray(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))
             return np.linalg.solve(self.mass_matrix(x), Q - c), cf
@@ -268,46 +286,9 @@ class GraspPlant:
 
     # ------------------------------------------------------------------------------------
     def geometric_stiffness(self) -> Array:
-        """``K_geo`` ((nv_r + d) × (nv_r + d)) at the reference configuration."""
-        import pinocchio as pin
-
-        x = self.x0
-        rm = self.grasp.robot._model
-        Kg = np.zeros((self.nv, self.nv))
-        Kg[: self.nv_r, : self.nv_r] = np.asarray(
-            pin.computeGeneralizedGravityDerivatives(rm, rm.createData(), x[: rm.nq])
-        )
-        o = self.grasp.scene.object
-        if o.gravity:
-            # g_o(R) = [Rᵀ m g; c × Rᵀ m g]; body rotation δθ: ∂(Rᵀ m g)/∂δθ = [Rᵀ m g]×
-            f = self.R_o0.T @ (o.mass * GRAVITY)
-            dg = np.zeros((6, 6))
-            dg[:3, 3:] = skew(f)
-            dg[3:, 3:] = skew(o.com) @ skew(f)
-            sel = PLANAR_DOFS if self.d == 3 else list(range(6))
-            Kg[self.nv_r :, self.nv_r :] -= dg[np.ix_(sel, sel)]
-        self._kinematics(x)
-        pin.computeJointKinematicHessians(self._model, self._data)
-        k = 0
-        for i, c in enumerate(self.grasp.contacts):
-            w = c.directions.T @ self.grasp.t_o[k : k + c.rows]
-            Hr = _fix_hessian(
-                pin.getFrameKinematicHessian(
-                    self._model, self._data, self.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
-                )
-            )
-            Ho = _fix_hessian(
-                pin.getFrameKinematicHessian(
-                    self._model, self._data, self.object_frames[i], pin.LOCAL_WORLD_ALIGNED
-                )
-            )
-            Kg += np.einsum("a,aik->ik", w, Hr - Ho)
-            # the rows turn with the link: ∂(R_rel w)/∂x = −[w]× J_ω of the link
-            Jr, Jo = self._jacobians(i)
-            Jw = Jr[3:]
-            Kg -= (Jr - Jo).T @ np.vstack([skew(w[:3]) @ Jw, skew(w[3:]) @ Jw])
-            k += c.rows
-        return Kg
+        """``K_geo`` ((nv_r + d) × (nv_r + d)) at the reference configuration (the module
+        docstring's formula; :func:`geograsp.model.plant_kinematics.geometric_stiffness`)."""
+        return geometric_stiffness(self)
 
     def linearize_fd(self, eps: float = 1e-6) -> Array:
         """Central finite-difference Jacobian of ``(x, v) ↦ (v, v̇)`` at the reference state
@@ -377,7 +358,7 @@ def build_plant(gm: GraspModel) -> Any:
         _data=data,
         _robot_data=gm.robot._model.createData(),
         D0=np.concatenate([c.directions for c in gm.contacts]),
-        law=ContactLaw.of(gm.contacts, gm.t_o, gm.K, planar),
+        law=ContactLaw.of(gm.contacts, gm.t_o, gm.K, planar, gm.B),
         angular=angular,
         kin=kin,
         x0=x0,

@@ -72,15 +72,22 @@ class CoupledPlant:
         return np.asarray(self.Tpinv @ self.base.difference(x0, x1))
 
     def step(
-        self, x: Array, v: Array, u: Array, wrench: Array | None = None, slip: Array | None = None
+        self,
+        x: Array,
+        v: Array,
+        u: Array,
+        wrench: Array | None = None,
+        slip: Array | None = None,
+        dt: float | None = None,
     ) -> tuple[Array, ContactForces]:
-        """``(ξ̈, contact law)`` at ``(x, ξ̇)`` under actuator forces ``u`` (m)."""
+        """``(ξ̈, contact law)`` at ``(x, ξ̇)`` under actuator forces ``u`` (m); ``dt`` [s]
+        the step the slip offsets are for."""
         import pinocchio as pin
 
         b = self.base
         Tb = self.Tbar
         vf = Tb @ v
-        Q, cf = b._generalized_force(x, vf, np.zeros(b.nv_r), wrench, slip)
+        Q, cf = b._generalized_force(x, vf, np.zeros(b.nv_r), wrench, slip, dt)
         c = np.asarray(pin.rnea(b._model, b._data, x, vf, np.zeros(b.nv)))
         M = b.mass_matrix(x)
         Mx = Tb.T @ M @ Tb
@@ -96,8 +103,10 @@ class CoupledPlant:
     def acceleration(self, x: Array, v: Array, u: Array) -> Array:
         return self.step(x, v, u)[0]
 
-    def contact_law(self, x: Array, v: Array, slip: Array | None = None) -> ContactForces:
-        return self.base.contact_law(x, self.Tbar @ v, slip)
+    def contact_law(
+        self, x: Array, v: Array, slip: Array | None = None, dt: float | None = None
+    ) -> ContactForces:
+        return self.base.contact_law(x, self.Tbar @ v, slip, dt)
 
     def contact_forces(self, x: Array, v: Array, slip: Array | None = None) -> Array:
         return self.contact_law(x, v, slip).t

@@ -44,6 +44,8 @@ def trial_forces(
     tangent: Array,
     torsion: Array,
     torsion_scale: Array,
+    rolling: Array,
+    rolling_scale: Array,
     mu: Array,
 ) -> tuple[Array, Array, Array, Array, Array, bool]:
     r"""``(t, elastic, r, D, P, sticking)`` at one state.
@@ -55,9 +57,10 @@ def trial_forces(
     displacement ``r = D (p_r − p_o, θ)`` (``theta``: the rotation part per contact, nc × 3,
     zero for contacts without moment rows) and its rate ``ṙ``; then the trial rows
     ``elastic = t_o + K (r − slip)``, ``t = elastic + B ṙ`` and whether every limited contact
-    sticks (elastic and trial normal force positive, :math:`\|f_t\|^2 + (\mu m/\mu_t)^2 \le
-    (\mu f_n)^2` to :data:`~geograsp.model.contact_law.ON_LIMIT`). Index ``T`` in ``normal``,
-    ``tangent`` and ``torsion`` is a missing row (zero), as in
+    sticks (elastic and trial normal force positive, :math:`\|f_t\|^2 + (\mu m/\mu_t)^2 +
+    \|\mu m_r/\rho\|^2 \le (\mu f_n)^2` to :data:`~geograsp.model.contact_law.ON_LIMIT`).
+    Index ``T`` in ``normal``, ``tangent``, ``torsion`` and ``rolling`` is a missing row (zero),
+    as in
     :class:`~geograsp.model.cones.Cones`.
     """
     nc = robot_joint.shape[0]
@@ -133,6 +136,8 @@ def trial_forces(
         for k in range(tangent.shape[1]):
             ft2 += te[tangent[c, k]] ** 2
         ft2 += (te[torsion[c]] * torsion_scale[c]) ** 2
+        for k in range(rolling.shape[1]):
+            ft2 += (te[rolling[c, k]] * rolling_scale[c]) ** 2
         if not (fn_el > 0.0 and fn > 0.0 and ft2 <= (ON_LIMIT * mu[c] * fn) ** 2):
             sticking = False
     return t, elastic, r, D, P, sticking

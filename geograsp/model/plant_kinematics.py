@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from geograsp.model.geometry import GRAVITY, PLANAR_DOFS, skew
+
 if TYPE_CHECKING:
     from geograsp.model.grasp import GraspModel
 
@@ -127,9 +129,6 @@ def _fix_hessian(H: Any) -> Array:
     return H.ravel(order="C").reshape(H.shape, order="F")
 
 
-__all__ = ["ContactKinematics", "contact_kinematics", "fd_state_matrix"]
-
-
 def fd_state_matrix(plant: Any, eps: float = 1e-6) -> Array:
     """Central differences of ``(x, v) ↦ (v, v̇)`` at ``plant.x0`` with ``plant.tau_o`` for any
     plant with ``nv``, ``integrate`` and ``acceleration`` (this module's, or a coupled one)."""
@@ -146,3 +145,50 @@ def fd_state_matrix(plant: Any, eps: float = 1e-6) -> Array:
         A[n:, k] = (ap - am) / (2 * eps)
         A[n:, n + k] = (plant.acceleration(x0, e, u) - plant.acceleration(x0, -e, u)) / (2 * eps)
     return A
+
+
+def geometric_stiffness(plant: Any) -> Array:
+    """``K_geo`` ((nv_r + d) × (nv_r + d)) of a :class:`~geograsp.model.plant.GraspPlant` at
+    its reference configuration (see that module's docstring)."""
+    import pinocchio as pin
+
+    x = plant.x0
+    rm = plant.grasp.robot._model
+    Kg = np.zeros((plant.nv, plant.nv))
+    Kg[: plant.nv_r, : plant.nv_r] = np.asarray(
+        pin.computeGeneralizedGravityDerivatives(rm, rm.createData(), x[: rm.nq])
+    )
+    o = plant.grasp.scene.object
+    if o.gravity:
+        # g_o(R) = [Rᵀ m g; c × Rᵀ m g]; body rotation δθ: ∂(Rᵀ m g)/∂δθ = [Rᵀ m g]×
+        f = plant.R_o0.T @ (o.mass * GRAVITY)
+        dg = np.zeros((6, 6))
+        dg[:3, 3:] = skew(f)
+        dg[3:, 3:] = skew(o.com) @ skew(f)
+        sel = PLANAR_DOFS if plant.d == 3 else list(range(6))
+        Kg[plant.nv_r :, plant.nv_r :] -= dg[np.ix_(sel, sel)]
+    plant._kinematics(x)
+    pin.computeJointKinematicHessians(plant._model, plant._data)
+    k = 0
+    for i, c in enumerate(plant.grasp.contacts):
+        w = c.directions.T @ plant.grasp.t_o[k : k + c.rows]
+        Hr = _fix_hessian(
+            pin.getFrameKinematicHessian(
+                plant._model, plant._data, plant.robot_frames[i], pin.LOCAL_WORLD_ALIGNED
+            )
+        )
+        Ho = _fix_hessian(
+            pin.getFrameKinematicHessian(
+                plant._model, plant._data, plant.object_frames[i], pin.LOCAL_WORLD_ALIGNED
+            )
+        )
+        Kg += np.einsum("a,aik->ik", w, Hr - Ho)
+        # the rows turn with the link: ∂(R_rel w)/∂x = −[w]× J_ω of the link
+        Jr, Jo = plant._jacobians(i)
+        Jw = Jr[3:]
+        Kg -= (Jr - Jo).T @ np.vstack([skew(w[:3]) @ Jw, skew(w[3:]) @ Jw])
+        k += c.rows
+    return Kg
+
+
+__all__ = ["ContactKinematics", "contact_kinematics", "fd_state_matrix", "geometric_stiffness"]

@@ -71,6 +71,7 @@ def model_to_json(gm: GraspModel, geometric: bool = False) -> dict[str, Any]:
                 "distance": c.distance,
                 "friction": c.friction,
                 "torsional_friction": c.torsional_friction,
+                "rolling_limit": c.rolling_limit,
             }
             for c in gm.contacts
         ],

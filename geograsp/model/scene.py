@@ -31,6 +31,7 @@ from geograsp.model.scene_actuation import parse_actuation
 from geograsp.model.scene_contacts import (
     FLATNESS,
     LINE_POINTS,
+    ROLLING_LIMIT,
     TORSIONAL_FRICTION,
     TOUCH_TOLERANCE,
     _contact,
@@ -105,6 +106,7 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
             damping=damp,
             friction=friction_coefficient(an, model),
             torsional_friction=an.number("torsional_friction", TORSIONAL_FRICTION, positive=True),
+            rolling_limit=an.number("rolling_limit", ROLLING_LIMIT, positive=True),
             touch_tolerance=an.number("touch_tolerance", TOUCH_TOLERANCE, nonneg=True),
             links=tuple(links) if links else None,
             line_points=_line_points(an.get("line_points", LINE_POINTS), an.field("line_points")),

@@ -29,6 +29,10 @@ TORSIONAL_FRICTION = 0.005
 """Default torsional friction ``μ_t`` [m]: the largest torsion about the normal is ``μ_t f_n``
 (about ⅔ μ a for a circular patch of radius a: 0.005 m is a 1 cm patch at μ = 0.8)."""
 
+ROLLING_LIMIT = 0.01
+"""Default rolling limit ``ρ`` [m]: the largest rolling moment is ``ρ f_n`` (a flat patch tips
+over its edge at ``a f_n``: the same 1 cm patch as :data:`TORSIONAL_FRICTION`)."""
+
 TOUCH_TOLERANCE = 0.0005
 LINE_POINTS = 2
 """Default points along an automatic line contact (its two end points)."""
@@ -138,6 +142,7 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
     damping = _damping_value(c.get("damping", 0.0), c.field("damping"))
     friction = friction_coefficient(c, model)
     torsional = c.number("torsional_friction", TORSIONAL_FRICTION, positive=True)
+    rolling = c.number("rolling_limit", ROLLING_LIMIT, positive=True)
     rows = model_rows(model, planar)
     contact_matrices(stiffness, damping, rows, c.path)
     return ContactSpec(
@@ -151,4 +156,5 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
         damping=damping,
         friction=friction,
         torsional_friction=torsional,
+        rolling_limit=rolling,
     )

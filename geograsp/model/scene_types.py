@@ -79,6 +79,8 @@ class ContactSpec:
         friction: Coulomb coefficient μ [-].
         torsional_friction: μ_t [m], the largest torsion about the normal over the normal
             force (soft-finger and complete contacts in space).
+        rolling_limit: ρ [m], the largest rolling moment over the normal force (complete
+            contacts; soft-finger ones in a plane).
     """
 
     link: str
@@ -91,6 +93,7 @@ class ContactSpec:
     damping: Any
     friction: float
     torsional_friction: float = 0.005
+    rolling_limit: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,7 @@ class AutoContacts:
     friction: float
     links: tuple[str, ...] | None
     torsional_friction: float = 0.005
+    rolling_limit: float = 0.01
     touch_tolerance: float = 0.0005
     line_points: int = 2
     flatness: float = 1e-5

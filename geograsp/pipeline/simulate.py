@@ -319,7 +319,7 @@ def simulate_nonlinear(
         if not np.abs(dx[:nv]).max() <= DIVERGED or not np.isfinite(v).all():
             diverged_at, steps = k * dt, k - 1  # keep the samples up to the last good one
             break
-        acc, cf = pl.step(x, v, u_o + FK @ xz, w, slip)
+        acc, cf = pl.step(x, v, u_o + FK @ xz, w, slip, dt)
         t = cf.t
         if cf.slip is not None:
             slip = cf.slip  # the return mapping moved the anchors of slipping contacts
