@@ -34,6 +34,7 @@ from geograsp.analysis.report import analysis_to_json, format_analysis
 from geograsp.analysis.result import CHECK_RTOL, GraspAnalysis, SelfCheck, _verified, self_checks
 from geograsp.analysis.structure import (
     Hypothesis,
+    UnitScales,
     classify,
     hypothesis_h1,
     hypothesis_h2,
@@ -69,11 +70,14 @@ def analyze(
     sizes = sizes or [1] * lin.t
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
-    ker = kernels(lin.J, lin.G, rtol)
+    metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in)  # decisions free of units
+    ker = kernels(lin.J, lin.G, rtol, metric)
     cl = classify(lin.J, lin.G, rtol, ker)
     t1 = time.perf_counter()
     reach = None if lin.B_in is None or lin.actuators == lin.nv else lin.J_reach
-    itf = internal_forces(lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B, J_reach=reach)
+    itf = internal_forces(
+        lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B, J_reach=reach, metric=metric
+    )
     t2 = time.perf_counter()
     rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker)
     E_uc = object_motion_output(lin, rb)

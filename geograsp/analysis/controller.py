@@ -136,7 +136,11 @@ def squeeze_reach(lin: LinearModel, W: Array, P_NG: Array | None = None) -> Arra
 
 
 def reference_direction(
-    lin: LinearModel, W: Array, inward: Array, reach: Array | None = None
+    lin: LinearModel,
+    W: Array,
+    inward: Array,
+    reach: Array | None = None,
+    weights: Array | None = None,
 ) -> Array:
     r"""Unit squeeze direction in the tracked coordinates ``y = Wᵀ e_ti``: the internal force the
     joints make when each closes in proportion to how much it adds to the inward squeeze.
@@ -151,16 +155,17 @@ def reference_direction(
     joint deflection a newton, this direction 0.045 rad. It is the projection itself when one
     internal force is reachable (the paper's case), and unit-consistent (``M_h`` weighs joints
     in [kg·m²] and [kg] alike). Falls back to the projection when ``M`` is zero. ``reach``:
-    :func:`squeeze_reach` when the caller has it."""
+    :func:`squeeze_reach` when the caller has it. Unit in ``‖diag(w) W y‖`` with ``weights`` ``w``
+    (:meth:`~geograsp.model.grasp.GraspModel.row_weights`: moments over a stated length, so a
+    newton of squeeze does not depend on the length unit), else in ``‖y‖``."""
     y = W.T @ inward
     if W.shape[1]:
         C = squeeze_reach(lin, W) if reach is None else reach
         reach = C @ y
         if np.linalg.norm(reach) > 1e-12 * norm2(C) * float(np.linalg.norm(y)):
             y = reach
-    nrm = float(np.linalg.norm(y))
-    if nrm < 1e-12:  # no inward part (or no internal force at all: the empty direction)
+    if float(np.linalg.norm(y)) < 1e-12:  # no inward part (or no internal force at all)
         y = np.zeros(W.shape[1])
         y[: min(1, y.size)] = 1.0
-        return y
-    return y / nrm
+    nrm = float(np.linalg.norm(y if weights is None else weights * (W @ y)))
+    return y / nrm if nrm > 0 else y

@@ -11,7 +11,7 @@ import scipy.linalg as sla
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
 from geograsp._arrays import svd as _svd
-from geograsp.analysis.ranks import _nrm, kernels
+from geograsp.analysis.ranks import UnitScales, _nrm, kernels
 
 Array = np.ndarray
 
@@ -82,6 +82,7 @@ def internal_forces(
     ker_G: Array | None = None,
     B: Array | None = None,
     J_reach: Array | None = None,
+    metric: UnitScales | None = None,
 ) -> InternalForces:
     r"""Reachable internal forces of eq. (2)–(3) (``ker_G``: a basis of ker G when known;
     ``B``: the damping, for the rank of ``im E_ti`` when it is not proportional; ``J_reach``:
@@ -92,17 +93,55 @@ def internal_forces(
     :math:`W = (N^T K^{-1} N)^{-1}` invertible, so :math:`\mathcal{R}_{ti} = N W
     \operatorname{im}(N^T J)`: its dimension is ``rank(Nᵀ J)``, decided relative to
     ``‖J‖₂`` (never relative to the product itself, which is zero up to rounding when no
-    internal force is reachable), and ``dim R_ti ≤ dim ker G`` by construction."""
+    internal force is reachable), and ``dim R_ti ≤ dim ker G`` by construction. With a
+    ``metric`` (:class:`~geograsp.analysis.ranks.UnitScales`) the decisions are made on the
+    scaled operators (``J̃ = diag(c) J diag(q)``, forces ``f̃ = f / c``, ``K̃ = diag(c)⁻¹ K
+    diag(c)⁻¹``, ``B̃`` alike, the actuators' reach ``diag(c) J_reach diag(q_in)``), so that
+    they do not depend on the units; the bases are mapped back, ``f = c ∘ f̃``."""
     t = K.shape[0]
-    N = ker_G if ker_G is not None else kernels(J, G, rtol).G
+    N = ker_G if ker_G is not None else kernels(J, G, rtol, metric).G
     g = N.shape[1]
     P = internal_force_projector(G, K, N)
     E = P @ C_t if C_t is not None else None
     if g == 0:
         none = np.zeros((t, 0))
         return InternalForces(P, none, N.copy(), E, None, none if C_t is not None else None)
-    KiN = _spd_solve(K, N)
-    W = np.linalg.inv(N.T @ KiN)  # (Nᵀ K⁻¹ N)⁻¹
+    if metric is None:
+        W = np.linalg.inv(N.T @ _spd_solve(K, N))  # (Nᵀ K⁻¹ N)⁻¹
+        dec, R, out = _reach(N, W, J, G, K, B, J_reach, rtol, C_t is not None)
+    else:
+        c = metric.c
+        Nw = np.linalg.qr(N / c[:, None])[0]
+        Jw, Gw = metric.weigh(J, G)
+        Kw = K / c[:, None] / c[None, :]
+        Bw = None if B is None else B / c[:, None] / c[None, :]
+        Ww = np.linalg.inv(Nw.T @ _spd_solve(Kw, Nw))
+        Rw = None
+        if J_reach is not None:
+            q_in = np.ones(J_reach.shape[1]) if metric.q_in is None else metric.q_in
+            Rw = c[:, None] * J_reach * q_in[None, :]
+        dec, R, out = _reach(Nw, Ww, Jw, Gw, Kw, Bw, Rw, rtol, C_t is not None)
+        R = np.linalg.qr(c[:, None] * R)[0]
+        out = None if out is None else np.linalg.qr(c[:, None] * out)[0]
+    Q = N.T @ R  # R_ti in the coordinates of ker G
+    # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g
+    Qc = np.linalg.qr(Q, mode="complete")[0][:, dec.rank :] if dec.rank else np.eye(g)
+    return InternalForces(P, R, N @ Qc, E, dec, out)
+
+
+def _reach(
+    N: Array,
+    W: Array,
+    J: Array,
+    G: Array,
+    K: Array,
+    B: Array | None,
+    J_reach: Array | None,
+    rtol: float,
+    output: bool,
+) -> tuple[ss.RankDecision, Array, Array | None]:
+    """The rank decision of ``Nᵀ J`` (or ``Nᵀ J_reach``), an orthonormal basis of R_ti
+    (``N W im(Nᵀ J)``) and, with ``output``, of ``im E_ti``."""
     nJ = _nrm(J) if J.size else 1.0
     NJ = N.T @ J / nJ
     if J_reach is None:
@@ -113,10 +152,8 @@ def internal_forces(
     U, s, _ = _svd(NR, full_matrices=True)
     dec = ss.decide_rank(s, 1.0, rtol, "Nᵀ J (the joints' reach into ker G)")
     Q, _ = np.linalg.qr(W @ U[:, : dec.rank])
-    # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g
-    Qc = np.linalg.qr(Q, mode="complete")[0][:, dec.rank :] if dec.rank else np.eye(g)
-    out = _output_basis(N, W, NJ, J, G, K, B, rtol) if C_t is not None else None
-    return InternalForces(P, N @ Q, N @ Qc, E, dec, out)
+    out = _output_basis(N, W, NJ, J, G, K, B, rtol) if output else None
+    return dec, N @ Q, out
 
 
 def _output_basis(

@@ -90,6 +90,9 @@ class LinearModel(GraspDimensions):
             joints' springs; zero by default).
         B_in: nv × m where the m actuators act among the robot coordinates (``I`` by default:
             every coordinate actuated); ``B_tau = [0; 0; Mh⁻¹ B_in; 0]``.
+        prismatic: nv booleans, the robot coordinates that are lengths [m] (the others
+            angles [rad]); None: unknown, all taken as angles. The rank decisions use it to be
+            the same in every unit system (:class:`geograsp.analysis.ranks.UnitScales`).
 
     With an actuation (:mod:`geograsp.model.actuation`) the robot coordinates are the model
     coordinates ``ξ = [z; q_p]`` (actuators, then passive joints), ``J`` and ``Mh`` the
@@ -110,6 +113,7 @@ class LinearModel(GraspDimensions):
     K_q: Array | None = field(default=None, repr=False)
     D_q: Array | None = field(default=None, repr=False)
     B_in: Array | None = field(default=None, repr=False)
+    prismatic: Array | None = field(default=None, repr=False)
 
     @property
     def actuators(self) -> int:
@@ -197,6 +201,7 @@ class LinearModel(GraspDimensions):
         K_q: object | None = None,
         D_q: object | None = None,
         B_in: object | None = None,
+        prismatic: object | None = None,
     ) -> LinearModel:
         """Build eq. (1) from the grasp matrices (shapes checked, K symmetric positive definite);
         ``K_q``, ``D_q``, ``B_in``: the robot coordinates' own springs and dampers and where the
@@ -277,20 +282,26 @@ class LinearModel(GraspDimensions):
             )
         for a in arrays.values():
             a.setflags(write=False)
-        return cls(J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays, K_q=Kq, D_q=Dq, B_in=Bin)
+        pri = None if prismatic is None else np.asarray(prismatic, dtype=bool).reshape(nv)
+        return cls(
+            J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays, K_q=Kq, D_q=Dq, B_in=Bin,
+            prismatic=pri,
+        )  # fmt: skip
 
     def with_contacts(self, K: object, B: object) -> LinearModel:
         """The same robot, object and actuation with contact stiffness ``K`` and damping ``B``
         (the stiffness repair)."""
         return LinearModel.from_matrices(
-            self.J, self.G, K, B, self.Mh, self.Mo, self.K_geo, self.K_q, self.D_q, self.B_in
-        )
+            self.J, self.G, K, B, self.Mh, self.Mo, self.K_geo, self.K_q, self.D_q, self.B_in,
+            self.prismatic,
+        )  # fmt: skip
 
     def with_geometric(self, K_geo: object) -> LinearModel:
         """The same model with the geometric-stiffness terms ``K_geo``."""
         return LinearModel.from_matrices(
-            self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q, self.B_in
-        )
+            self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q,
+            self.B_in, self.prismatic,
+        )  # fmt: skip
 
 
 def _complement_columns(Bi: Array) -> Array:

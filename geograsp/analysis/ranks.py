@@ -3,7 +3,7 @@ and im G^T), the five-way classification they give, and the rigid-body motions o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -60,6 +60,61 @@ class Classification:
 
 
 @dataclass(frozen=True)
+class UnitScales:
+    r"""Diagonal scalings that put each operator of the grasp in one unit, so that its rank
+    decisions do not depend on the units: :math:`\tilde J = {\rm diag}(c)\, J\, {\rm
+    diag}(q)` [m] and :math:`\tilde G = {\rm diag}(o)^{-1} G\, {\rm diag}(c)` [1], with
+    ``c`` = 1 on the contact rows that are forces and ``ℓ`` on those that are moments (their
+    twists in rad become m), ``q`` = 1 on revolute robot coordinates and ``ℓ`` on prismatic
+    ones, ``o`` = 1 on object translations and ``ℓ`` on rotations; forces map as ``f̃ = f / c``
+    (the power ``f̃ᵀ δ̃ = fᵀ δ`` is kept). ``ℓ`` [m] is the grasp's own length, the RMS moment
+    arm of its force rows about the object origin (from ``G``). A change of units multiplies
+    ``J̃`` by one factor and leaves ``G̃`` as it is, so relative rank decisions, principal
+    angles and the H1 margin are the same in every unit system; on ``J`` and ``G`` as they
+    are, a soft-finger grasp (torsion rows in rad beside force rows in m) had an ambiguous rank
+    of J in km and µm, and the paper's robot (a prismatic joint) in µm. No stiffness or mass
+    enters: weighing by them spread the singular values of a grasp with stiffnesses over seven
+    decades into the ambiguity band."""
+
+    c: Array
+    q: Array
+    o: Array
+    length: float
+    q_in: Array | None = None
+
+    @staticmethod
+    def of(J: Array, G: Array, prismatic: Array | None, B_in: Array | None = None) -> UnitScales:
+        """The scalings of a model (``prismatic``: the robot coordinates that are lengths;
+        None: all taken as angles, ``q = 1``; ``B_in``: where the actuators act, for ``q_in``,
+        the scale of each actuator: that of the coordinates it drives)."""
+        d = G.shape[0]
+        n_tr = 3 if d == 6 else min(2, d)
+        moment = ~np.any(G[:n_tr] != 0, axis=0) & np.any(G[n_tr:] != 0, axis=0)
+        arms = np.sum(G[n_tr:, ~moment] ** 2, axis=0)
+        ell = float(np.sqrt(np.mean(arms))) if arms.size else 0.0
+        if not (np.isfinite(ell) and ell > 0):  # every force through the origin: no length
+            ell = 1.0
+        q = np.ones(J.shape[1]) if prismatic is None else np.where(prismatic, ell, 1.0)
+        o = np.where(np.arange(d) < n_tr, 1.0, ell)
+        q_in = None if B_in is None else np.max(np.where(B_in != 0, q[:, None], 1.0), axis=0)
+        return UnitScales(np.where(moment, ell, 1.0), q, o, ell, q_in)
+
+    def weigh(self, J: Array, G: Array) -> tuple[Array, Array]:
+        """``(J̃, G̃)``."""
+        return self.c[:, None] * J * self.q[None, :], G * self.c[None, :] / self.o[:, None]
+
+    def motions(self, V: Array, robot: bool) -> Array:
+        """Weighted robot (``robot``) or object motions back to the model's: ``q ∘ q̃``,
+        ``ũ / o``."""
+        return self.q[:, None] * V if robot else V / self.o[:, None]
+
+
+def _orth(V: Array) -> Array:
+    """An orthonormal basis of ``im V`` (V of full column rank)."""
+    return np.linalg.qr(V)[0] if V.shape[1] else V.copy()
+
+
+@dataclass(frozen=True)
 class Kernels:
     """The grasp's rank decisions, made once: one full SVD of ``J`` and one of ``G``, and the
     principal angles between ``im J`` and ``im Gᵀ``. Every dimension and basis of the analysis
@@ -77,6 +132,10 @@ class Kernels:
             ``im Gᵀ`` (threshold ``rtol``; the sines are scale-free): its rank is
             ``rank G − dim(im J ∩ im Gᵀ)``.
         shared_basis: rank G × c orthonormal coordinates, in ``im_GT``, of ``im J ∩ im Gᵀ``.
+        metric: the scalings the decisions were made in (None: ``J`` and ``G`` as they are).
+            With them, ``J``, ``JT``, ``G``, ``GT`` are orthonormal bases in the model's own
+            coordinates and every other field is of the weighted operators ``J̃``, ``G̃``
+            (:class:`UnitScales`).
     """
 
     J: Array
@@ -93,6 +152,7 @@ class Kernels:
     rank_G: ss.RankDecision
     shared: ss.RankDecision
     shared_basis: Array
+    metric: UnitScales | None = None
 
     @property
     def dim_shared(self) -> int:
@@ -108,13 +168,24 @@ def _svd_decided(M: Array, rtol: float, name: str) -> tuple[Array, Array, Array,
     return U, s, Vt, ss.decide_rank(s, float(s[0]), rtol, name)
 
 
-def kernels(J: Array, G: Array, rtol: float = ss.RTOL) -> Kernels:
-    """The grasp's rank decisions and the bases derived from them (see :class:`Kernels`).
+def kernels(J: Array, G: Array, rtol: float = ss.RTOL, metric: UnitScales | None = None) -> Kernels:
+    """The grasp's rank decisions and the bases derived from them (see :class:`Kernels`),
+    made in ``metric`` when given (:class:`EnergyMetric`: the same in every unit system).
 
     Raises:
         NumericalError: a rank of J or G, or the dimension of ``im J ∩ im Gᵀ``, is ambiguous at
             this conditioning (:func:`geograsp.subspace.decide_rank`).
     """
+    if metric is not None:
+        k = kernels(*metric.weigh(J, G), rtol)
+        return replace(
+            k,
+            J=_orth(metric.motions(k.J, robot=True)),
+            JT=_orth(metric.c[:, None] * k.JT),
+            G=_orth(metric.c[:, None] * k.G),
+            GT=_orth(metric.motions(k.GT, robot=False)),
+            metric=metric,
+        )
     UJ, sJ, VJt, dJ = _svd_decided(J, rtol, "J")
     UG, sG, VGt, dG = _svd_decided(G, rtol, "G")
     rJ, rG = dJ.rank, dG.rank
@@ -226,7 +297,16 @@ def rigid_body(
         Guc, _ = np.linalg.qr(k.im_G @ (k.shared_basis / k.sigma_G[:rG, None]))
         # J⁺ Gᵀ Γ_uc through J's own decided rank (lstsq would decide it again)
         rJ = k.rank_J.rank
-        Gqc = k.row_J @ ((k.im_J.T @ (G.T @ Guc)) / k.sigma_J[:rJ, None])
+        m = k.metric
+        GTw = G.T if m is None else m.weigh(J, G)[1].T  # G̃ᵀ
+        Gqc = k.row_J @ ((k.im_J.T @ (GTw @ Guc)) / k.sigma_J[:rJ, None])
+        if m is not None:
+            # the weighted motions back, the object part in im G (the paper's choice of the
+            # part modulo the indeterminate motions ker Gᵀ, which move no contact): with
+            # Γ_uc = (I − P_ker Gᵀ) (Γ̃_uc / o) R⁻¹ and Γ_qc = (q ∘ Γ̃_qc) R⁻¹, J Γ_qc = Gᵀ Γ_uc
+            Guc = m.motions(Guc, robot=False)
+            Guc, R = np.linalg.qr(Guc - k.GT @ (k.GT.T @ Guc))
+            Gqc = np.linalg.solve(R.T, m.motions(Gqc, robot=True).T).T
     else:
         Guc, Gqc = np.zeros((d, 0)), np.zeros((nv, 0))
     nvo = nv if nv_offset is None else nv_offset

@@ -4,8 +4,9 @@ Every reachable internal force ``e ∈ R_ti`` can be added to the preload withou
 object (``G e = 0``), and changes each contact's friction margin. Two answers:
 
 * **the optimal squeeze** ``e*``: within ``R_ti = im W``, a magnitude bound
-  :math:`\|e\| \le s` [N] and a deflection bound, the internal force that maximizes the
-  smallest relative friction margin of :math:`t_o + e`
+  :math:`\|{\rm diag}(w)\, e\| \le s` [N] (moment rows over the stated length ``ℓ`` of the
+  grasp forces, :meth:`~geograsp.model.grasp.GraspModel.row_weights`) and a deflection bound,
+  the internal force that maximizes the smallest relative friction margin of :math:`t_o + e`
   (:func:`geograsp.model.margin_program.maximize_margin`: a second-order cone program over the
   coordinates ``y`` of ``e = W y``, solved by Dinkelbach's iteration). The deflection bound,
   :math:`y^T C^{-1} y \le s^2\, y_d^T C^{-1} y_d` with ``C`` the joints' reach
@@ -51,8 +52,9 @@ class Squeeze:
         margin_relative: the smallest relative friction margin of ``t_o + e*`` (NaN without
             friction-limited contacts).
         preload_margin_relative: the same of ``t_o`` alone, for comparison.
-        magnitude: the bound ``s`` on ``‖e*‖`` [N].
-        direction: the unit internal force ``d`` (t,) of the default squeeze reference.
+        magnitude: the bound ``s`` on ``‖diag(w) e*‖`` [N] (moments over ``ℓ``).
+        direction: the internal force ``d`` (t,) of the default squeeze reference, of unit
+            ``‖diag(w) d‖``.
         max_along_reference: the largest squeeze ``σ`` [N] along ``d`` that keeps every contact
             inside its cone (``inf``: no limit; 0 when the preload is on the boundary already).
         limiting_contact: the contact that sets ``σ`` (None when unlimited).
@@ -137,11 +139,12 @@ def grasp_squeeze(
     if not gm.forces.balanced:  # no forces hold the object: no squeeze can, nor has a margin
         z = np.zeros(gm.t)
         return Squeeze(z, math.nan, math.nan, bound, z, math.nan, None, "unbalanced")
+    w = gm.row_weights()
     if not W.shape[1]:
-        return optimal_squeeze(W, gm.t_o, gm.cones(), np.zeros(gm.t), bound)
+        return optimal_squeeze(W, gm.t_o, gm.cones(), np.zeros(gm.t), bound, weights=w)
     C = squeeze_reach(lin, W, a.internal.P_NG)  # the direction and the deflection bound's
-    d = W @ reference_direction(lin, W, gm.inward(), C)
-    return optimal_squeeze(W, gm.t_o, gm.cones(), d, bound, C)
+    d = W @ reference_direction(lin, W, gm.inward(), C, w)
+    return optimal_squeeze(W, gm.t_o, gm.cones(), d, bound, C, w)
 
 
 def optimal_squeeze(
@@ -151,11 +154,13 @@ def optimal_squeeze(
     direction: Array,
     magnitude: float,
     reach: Array | None = None,
+    weights: Array | None = None,
 ) -> Squeeze:
     """The squeeze of a grasp with reachable internal forces ``im W`` (``W`` t × k orthonormal),
     preload ``t_o``, friction limits ``cones``, default direction ``direction`` (unit, t rows,
-    in ``im W``), magnitude bound ``magnitude`` [N] and, when ``reach`` (``C``, k × k) is
-    given, the deflection bound (module docstring)."""
+    in ``im W``), magnitude bound ``magnitude`` [N] on ``‖diag(w) e‖`` (``weights`` ``w``:
+    moments over a stated length; None: ``‖e‖``) and, when ``reach`` (``C``, k × k) is given,
+    the deflection bound (module docstring)."""
     fr = cones.frictional
     rel0 = cones.margins(t_o)[1][cones.contact[fr]]
     pre = float(np.min(rel0)) if rel0.size else math.nan
@@ -164,9 +169,16 @@ def optimal_squeeze(
         z = np.zeros_like(t_o)
         return Squeeze(z, pre, pre, magnitude, z, math.inf, None, "none")
     balls = [] if reach is None else [_deflection_ball(reach, W.T @ direction, magnitude)]
+    if weights is not None:
+        balls.append((weights[:, None] * W, magnitude))
     prog = (  # y = 0 (the preload alone) reaches its own margin: the first step starts there
         maximize_margin(
-            cones, t_o, W, y_max=magnitude, balls=balls, rho0=pre if math.isfinite(pre) else 0.0
+            cones,
+            t_o,
+            W,
+            y_max=magnitude if weights is None else None,
+            balls=balls,
+            rho0=pre if math.isfinite(pre) else 0.0,
         )
         if magnitude > 0
         else None

@@ -103,14 +103,16 @@ class GraspModel(GraspDimensions):
 
             K_geo = build_plant(self).geometric_stiffness()  # reduced by the actuation's T
         a = self.actuation
+        pri = self.robot.prismatic
         if a is None:
             return LinearModel.from_matrices(
-                self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo
+                self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, prismatic=pri
             )
         T = a.T
         return LinearModel.from_matrices(
             self.J @ T, self.G, self.K, self.B, coupled_inertia(self.Mh, T), self.Mo, K_geo,
             K_q=a.joint_stiffness(), D_q=a.joint_damping(), B_in=a.input_matrix,
+            prismatic=(np.abs(T[pri]) > 0).any(axis=0),  # a coordinate moves one kind of joint
         )  # fmt: skip
 
     def input_preload(self) -> Array:
@@ -131,6 +133,12 @@ class GraspModel(GraspDimensions):
     def moment_rows(self) -> Array:
         """t booleans: which contact-force rows are moments [N·m] (torsion, rolling)."""
         return np.concatenate([np.abs(c.directions[:, 3:]).sum(axis=1) > 0 for c in self.contacts])
+
+    def row_weights(self) -> Array:
+        """t weights making contact-force rows commensurate: 1 on forces, ``1/ℓ`` on moments
+        (``ℓ`` [m] the grasp forces' stated length, ``forces.length``), so that
+        ``‖diag(w) e‖`` [N] counts a moment as the force that makes it at ``ℓ``."""
+        return np.where(self.moment_rows(), 1.0 / self.forces.length, 1.0)
 
     def inward(self) -> Array:
         """t rows of unit forces pushing every contact into the object (its normal, or towards

@@ -25,6 +25,8 @@ import numpy as np
 from geograsp.errors import RobotError, described
 from geograsp.model.erd import erd_robot_names, erd_share_dir, resolve_erd
 
+Array = np.ndarray
+
 
 @dataclass(frozen=True)
 class CollisionGeometry:
@@ -117,6 +119,21 @@ class Robot:
         import pinocchio as pin
 
         return tuple(f.name for f in self._model.frames if f.type == pin.FrameType.BODY)
+
+    @cached_property
+    def prismatic(self) -> Array:
+        """nv booleans: the velocity coordinates that are lengths [m] (prismatic joints, and the
+        translations of planar, free-flyer and translation joints); the others are angles."""
+        m = self._model
+        out = np.zeros(m.nv, dtype=bool)
+        for j in m.joints[1:]:
+            name = j.shortname().removeprefix("JointModel")
+            if name.startswith(("Planar", "FreeFlyer")):
+                out[j.idx_v : j.idx_v + (2 if name.startswith("Planar") else 3)] = True
+            elif name.startswith(("Prismatic", "P", "Translation")):
+                out[j.idx_v : j.idx_v + j.nv] = True
+        out.setflags(write=False)
+        return out
 
     @cached_property
     def joint_index(self) -> dict[str, tuple[int, int, int]]:

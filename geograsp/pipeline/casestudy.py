@@ -33,8 +33,11 @@ PAPER_EIGENVALUES = np.array([-1 + 1j, -1 - 1j, -1, -1, -2, -2, -3, -3, -4, -4],
 
 
 def paper_linear_model() -> LinearModel:
-    """Eq. (1) for the case study with identity stiffness, damping and inertias."""
-    return LinearModel.from_matrices(PAPER_J, PAPER_G, np.eye(4), np.eye(4), np.eye(2), np.eye(3))
+    """Eq. (1) for the case study with identity stiffness, damping and inertias (joint 1
+    revolute, joint 2 prismatic)."""
+    return LinearModel.from_matrices(
+        PAPER_J, PAPER_G, np.eye(4), np.eye(4), np.eye(2), np.eye(3), prismatic=[False, True]
+    )
 
 
 @dataclass(frozen=True)

@@ -92,7 +92,8 @@ def inward_rows(gm: GraspModel) -> Array:
 
 
 def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
-    """``y_ref``: ``value`` [N] of internal force along the default squeeze direction
+    """``y_ref``: ``value`` [N] of internal force (moments counted over the stated length,
+    :meth:`GraspModel.row_weights`) along the default squeeze direction
     (:func:`geograsp.analysis.controller.reference_direction`), or, for a t-vector ``value``,
     that internal force itself in the tracked coordinates (``Wᵀ value``; the optimal squeeze of
     :mod:`geograsp.analysis.squeeze`)."""
@@ -106,7 +107,9 @@ def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
             f"{float(value):g} N",
             "0 or auto: this grasp has no reachable internal force to squeeze (dim R_ti = 0)",
         )
-    return float(value) * reference_direction(ctrl.linear, ctrl.W, gm.inward())
+    return float(value) * reference_direction(
+        ctrl.linear, ctrl.W, gm.inward(), weights=gm.row_weights()
+    )
 
 
 @single_threaded
