@@ -95,9 +95,9 @@ def internal_forces(
     ``‖J‖₂`` (never relative to the product itself, which is zero up to rounding when no
     internal force is reachable), and ``dim R_ti ≤ dim ker G`` by construction. With a
     ``metric`` (:class:`~geograsp.analysis.ranks.UnitScales`) the decisions are made on the
-    scaled operators (``J̃ = diag(c) J diag(q)``, forces ``f̃ = f / c``, ``K̃ = diag(c)⁻¹ K
-    diag(c)⁻¹``, ``B̃`` alike, the actuators' reach ``diag(c) J_reach diag(q_in)``), so that
-    they do not depend on the units; the bases are mapped back, ``f = c ∘ f̃``."""
+    scaled operators (``J̃ = diag(c) J diag(q)``, forces ``f̃ = f / c``, the actuators'
+    reach ``diag(c) J_reach diag(q_in)``; see :class:`_Scaled`), so that they do not depend on
+    the units; the bases are formed in the model's coordinates."""
     t = K.shape[0]
     N = ker_G if ker_G is not None else kernels(J, G, rtol, metric).G
     g = N.shape[1]
@@ -106,73 +106,76 @@ def internal_forces(
     if g == 0:
         none = np.zeros((t, 0))
         return InternalForces(P, none, N.copy(), E, None, none if C_t is not None else None)
-    if metric is None:
-        W = np.linalg.inv(N.T @ _spd_solve(K, N))  # (Nᵀ K⁻¹ N)⁻¹
-        dec, R, out = _reach(N, W, J, G, K, B, J_reach, rtol, C_t is not None)
-    else:
-        c = metric.c
-        Nw = np.linalg.qr(N / c[:, None])[0]
-        Jw, Gw = metric.weigh(J, G)
-        Kw = K / c[:, None] / c[None, :]
-        Bw = None if B is None else B / c[:, None] / c[None, :]
-        Ww = np.linalg.inv(Nw.T @ _spd_solve(Kw, Nw))
-        Rw = None
-        if J_reach is not None:
-            q_in = np.ones(J_reach.shape[1]) if metric.q_in is None else metric.q_in
-            Rw = c[:, None] * J_reach * q_in[None, :]
-        dec, R, out = _reach(Nw, Ww, Jw, Gw, Kw, Bw, Rw, rtol, C_t is not None)
-        R = np.linalg.qr(c[:, None] * R)[0]
-        out = None if out is None else np.linalg.qr(c[:, None] * out)[0]
-    Q = N.T @ R  # R_ti in the coordinates of ker G
-    # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g
-    Qc = np.linalg.qr(Q, mode="complete")[0][:, dec.rank :] if dec.rank else np.eye(g)
-    return InternalForces(P, R, N @ Qc, E, dec, out)
-
-
-def _reach(
-    N: Array,
-    W: Array,
-    J: Array,
-    G: Array,
-    K: Array,
-    B: Array | None,
-    J_reach: Array | None,
-    rtol: float,
-    output: bool,
-) -> tuple[ss.RankDecision, Array, Array | None]:
-    """The rank decision of ``Nᵀ J`` (or ``Nᵀ J_reach``), an orthonormal basis of R_ti
-    (``N W im(Nᵀ J)``) and, with ``output``, of ``im E_ti``."""
-    nJ = _nrm(J) if J.size else 1.0
-    NJ = N.T @ J / nJ
-    if J_reach is None:
-        NR = NJ
-    else:
-        nR = _nrm(J_reach) if J_reach.size else 1.0
-        NR = N.T @ J_reach / nR
+    W = np.linalg.inv(N.T @ _spd_solve(K, N))  # (Nᵀ K⁻¹ N)⁻¹
+    sc = _Scaled.of(N, J, G, metric)
+    Jd = sc.c[:, None] * J * sc.q[None, :]
+    NJ = sc.N.T @ Jd / (_nrm(Jd) if J.size else 1.0)
+    NR = NJ
+    if J_reach is not None:
+        q_in = np.ones(J_reach.shape[1]) if metric is None or metric.q_in is None else metric.q_in
+        Rd = sc.c[:, None] * J_reach * q_in[None, :]
+        NR = sc.N.T @ Rd / (_nrm(Rd) if Rd.size else 1.0)
     U, s, _ = _svd(NR, full_matrices=True)
     dec = ss.decide_rank(s, 1.0, rtol, "Nᵀ J (the joints' reach into ker G)")
-    Q, _ = np.linalg.qr(W @ U[:, : dec.rank])
-    out = _output_basis(N, W, NJ, J, G, K, B, rtol) if output else None
-    return dec, N @ Q, out
+    Q, _ = np.linalg.qr(W @ sc.up @ U[:, : dec.rank])
+    out = _output_basis(N, W, NJ, Jd, G, K, B, rtol, sc) if C_t is not None else None
+    # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g
+    Qc = np.linalg.qr(Q, mode="complete")[0][:, dec.rank :] if dec.rank else np.eye(g)
+    return InternalForces(P, N @ Q, N @ Qc, E, dec, out)
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    """Where the rank decisions of :func:`internal_forces` are made: ``N`` an orthonormal basis
+    of ker G̃ in scaled forces ``f / c`` (``N_model / c = N R``), ``up = Rᵀ`` mapping an image
+    of ``Nᵀ X̃`` back to one of ``N_modelᵀ X``, and the scalings ``c``, ``q``, ``o``
+    (:class:`~geograsp.analysis.ranks.UnitScales`; all ones without a metric). The bases
+    themselves are formed in the model's coordinates (``W`` there): in scaled ones a fuzzed
+    grasp's ``K̃`` had a condition number of 1e12 and its R_ti basis lost six digits."""
+
+    N: Array
+    up: Array
+    c: Array
+    q: Array
+    o: Array
+
+    @staticmethod
+    def of(N: Array, J: Array, G: Array, metric: UnitScales | None) -> _Scaled:
+        if metric is None:
+            t, nv, d = J.shape[0], J.shape[1], G.shape[0]
+            return _Scaled(N, np.eye(N.shape[1]), np.ones(t), np.ones(nv), np.ones(d))
+        Nd, R = np.linalg.qr(N / metric.c[:, None])
+        return _Scaled(Nd, R.T, metric.c, metric.q, metric.o)
 
 
 def _output_basis(
-    N: Array, W: Array, NJ: Array, J: Array, G: Array, K: Array, B: Array | None, rtol: float
+    N: Array,
+    W: Array,
+    NJ: Array,
+    Jd: Array,
+    G: Array,
+    K: Array,
+    B: Array | None,
+    rtol: float,
+    sc: _Scaled,
 ) -> Array:
     r""":math:`\operatorname{im}E_{ti} = N W \operatorname{im}[N^TJ,\ N^T K^{-1}B J,\
     N^T K^{-1}B G^T]` (``P_NG K Gᵀ = 0``), each block divided by the norms of its operands
     (``‖J‖``; ``‖K⁻¹B‖ ‖J‖``; ``‖K⁻¹B‖ ‖G‖``), so the rank decision mixes no units and a
     block that is zero up to rounding (``K⁻¹B = β I`` makes the last one ``β NᵀGᵀ ≈ 0``) stays
-    zero. Without ``B`` (or with ``B = β K``) it is ``R_ti``."""
+    zero; decided on the scaled operators of ``sc`` (``K̃⁻¹B̃ = diag(c) K⁻¹B diag(c)⁻¹``,
+    ``G̃ᵀ = diag(c) Gᵀ diag(o)⁻¹``; ``Jd`` the scaled ``J``). Without ``B`` (or with
+    ``B = β K``) it is ``R_ti``."""
     blocks = [NJ]
     if B is not None and np.any(B):
-        KiB = _spd_solve(K, B)
+        KiB = sc.c[:, None] * _spd_solve(K, B) / sc.c[None, :]
         beta = float(np.trace(KiB)) / KiB.shape[0]
         if np.linalg.norm(KiB - beta * np.eye(KiB.shape[0])) > 1e-12 * np.linalg.norm(KiB):
             sKB = _nrm(KiB)
-            blocks.append(N.T @ KiB @ J / (sKB * _nrm(J)))
-            blocks.append(N.T @ KiB @ G.T / (sKB * _nrm(G)))
+            GTd = sc.c[:, None] * G.T / sc.o[None, :]
+            blocks.append(sc.N.T @ KiB @ Jd / (sKB * _nrm(Jd)))
+            blocks.append(sc.N.T @ KiB @ GTd / (sKB * _nrm(GTd)))
     U, s, _ = _svd(np.hstack(blocks), full_matrices=False)
     r = ss.decide_rank(s, 1.0, rtol, "E_ti (the internal-force output)").rank
-    Q, _ = np.linalg.qr(W @ U[:, :r])
+    Q, _ = np.linalg.qr(W @ sc.up @ U[:, :r])
     return np.asarray(N @ Q)
