@@ -221,3 +221,63 @@ def test_rolling_moment_vanishes_with_the_normal_force_and_is_forgotten_apart() 
     out, state, _ = law.limit(el, el, slip)
     assert state[1] == STICK and out[n] == pytest.approx(fn0)
     assert abs(out[m0]) <= 1e-12 * fn0 * c.rolling_limit
+
+
+def _strongly_coupled() -> tuple[Any, Any, np.ndarray]:
+    """The hug with contact 0's stiffness coupling its normal to its first tangent at 0.9 of
+    the largest an SPD matrix allows (the limit surface can be left by the normal force's
+    drop during a slip)."""
+    from geograsp.model.contact_law import ContactLaw
+
+    gm, _ = _hug(False, 0.0)
+    rows = np.arange(4)  # contact 0's rows come first
+    K = gm.K.copy()
+    Kc = np.diag([3000.0, 3000.0, 8000.0, 5.0])
+    Kc[0, 2] = Kc[2, 0] = 0.9 * np.sqrt(3000.0 * 8000.0)
+    K[np.ix_(rows, rows)] = Kc
+    return gm, ContactLaw.of(gm.contacts, gm.t_o, K, False), K
+
+
+def test_a_strongly_coupled_slip_never_leaves_the_limit_surface() -> None:
+    """Tangential loads either way along the coupled axis: the limited force is on or inside
+    the surface with a pressing normal force, or zero (the slip that would unload the contact
+    separates it); never a friction force beside no normal force (it had been (8, 0, 0, 0)
+    for an elastic (20, 0, 10, 0), and λ = 1.015 for (8.1, 0, 10, 0))."""
+    gm, law, _K = _strongly_coupled()
+    c = gm.contacts[0]
+    for ftx in np.linspace(-25.0, 25.0, 51):
+        el = gm.t_o.copy()
+        el[:4] = [ftx, 0.0, 10.0, 0.0]
+        out, state, _ = law.limit(el, el, None)
+        fn, ft = law.cones.parts(out)
+        if state[0] == SEPARATED:
+            assert np.all(out[:4] == 0.0)
+        else:
+            assert fn[0] > 0 and ft[0] <= c.friction * fn[0] * (1 + 1e-12)
+
+
+def test_a_coupled_contact_pulled_apart_stays_apart() -> None:
+    """Separated by its normal force with the friction springs unloaded: at the same pose with
+    the moved anchors it is still apart and carries nothing (the anchors' move had lifted the
+    normal force back to +1.07 N, with energy stored and no work done)."""
+    gm, law = _hug(True, 0.0)
+    rows = law.contact_rows[0]
+    Kc = gm.K[np.ix_(rows, rows)]
+    c = gm.contacts[0]
+    fn0 = float(gm.t_o[rows][c.roles.normal])
+    mu, mu_t = c.friction, c.torsional_friction
+    scale = np.array([2 * mu * fn0, 2 * mu * fn0, 1.5 * fn0, 2 * mu_t * fn0]) / np.diag(Kc)
+    rng = np.random.default_rng(4)
+    apart = 0
+    for _ in range(200):
+        r = np.zeros(gm.t)
+        r[rows] = rng.standard_normal(4) * scale
+        el = gm.t_o + gm.K @ r
+        _, state, slip = law.limit(el, el, None)
+        if state[0] != SEPARATED:
+            continue
+        apart += 1
+        again = gm.t_o + gm.K @ (r - slip)
+        out2, state2, _ = law.limit(again, again, slip)
+        assert state2[0] == SEPARATED and np.all(out2[rows] == 0.0)
+    assert apart >= 20

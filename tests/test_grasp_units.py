@@ -68,6 +68,7 @@ def rescaled(lin: LinearModel, gm, ell: float, tau: float) -> LinearModel:  # ty
         D_q=None if lin.D_q is None else ell**2 / tau * iD(Dq) @ lin.D_q @ iD(Dq),
         B_in=lin.B_in,
         prismatic=lin.prismatic,
+        length=None if lin.length is None else ell * lin.length,
     )
 
 
@@ -154,7 +155,7 @@ def test_a_newton_of_squeeze_does_not_depend_on_the_length_unit(ell: float) -> N
     Dt = np.where(mom, ell**2, ell)
     out = []
     for scale, model in ((1.0, lin), (ell, rescaled(lin, gm, ell, 1.0))):
-        metric = UnitScales.of(model.J, model.G, model.prismatic)
+        metric = UnitScales.of(model.J, model.G, model.prismatic, length=model.length)
         W = internal_forces(model.J, model.G, model.K, metric=metric).basis
         w = np.where(mom, 1.0 / (gm.forces.length * scale), 1.0)
         inward = gm.inward() * np.where(mom, scale**2, scale)
@@ -163,3 +164,35 @@ def test_a_newton_of_squeeze_does_not_depend_on_the_length_unit(ell: float) -> N
         assert np.linalg.norm(w * d) == pytest.approx(1.0, rel=1e-12)
         out.append(d)
     np.testing.assert_allclose(out[1], Dt / ell * out[0], rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("arm", [0.0, 1e-17, 1e-12, 1e-6, 1e-3])
+def test_forces_through_the_object_origin_do_not_set_the_length(arm: float) -> None:
+    """A grasp whose only contact sits (almost) at the object origin: its moment arms about
+    the origin are rounding noise, and a length read from them alone (1e-16) erased the moment
+    rows of J̃ and the rotations of G̃: dims 3/3 at an arm of 1e-17, "ambiguous rank of J" at
+    1e-6. The length is the larger of G's and J's arms, and the answer is the unscaled one."""
+    from geograsp.analysis.ranks import UnitScales, classify, kernels
+
+    rng = np.random.default_rng(0)
+    J = rng.standard_normal((6, 6)) * np.array([0.3] * 3 + [1.0] * 3)[:, None]
+    p = arm * np.array([1.0, -0.5, 0.3])
+    px = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
+    G = np.block([[np.eye(3), np.zeros((3, 3))], [px, np.eye(3)]])
+    m = UnitScales.of(J, G, None)
+    assert m.length > 0.1
+    assert classify(J, G, ker=kernels(J, G, metric=m)) == classify(J, G)
+
+
+def test_an_actuator_of_a_prismatic_coordinate_has_its_scale() -> None:
+    """``q_in``: each actuator takes the scale of the coordinates it drives (ℓ for a
+    prismatic one), whatever ℓ is (zeros of ``B_in`` had counted as 1, so below ℓ = 1 every
+    actuator read 1)."""
+    from geograsp.analysis.ranks import UnitScales
+
+    J = np.ones((3, 3))
+    G = np.vstack([np.eye(3), np.zeros((3, 3))])  # three force rows on a free object
+    B_in = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])  # coordinate 1 passive
+    for ell in (0.05, 20.0):
+        m = UnitScales.of(J, G, np.array([False, False, True]), B_in, ell)
+        np.testing.assert_array_equal(m.q_in, [1.0, ell])

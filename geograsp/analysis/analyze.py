@@ -70,14 +70,15 @@ def analyze(
     sizes = sizes or [1] * lin.t
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
-    metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in)  # decisions free of units
+    metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)  # free of units
     ker = kernels(lin.J, lin.G, rtol, metric)
     cl = classify(lin.J, lin.G, rtol, ker)
     t1 = time.perf_counter()
     reach = None if lin.B_in is None or lin.actuators == lin.nv else lin.J_reach
     itf = internal_forces(
-        lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B, J_reach=reach, metric=metric
-    )
+        lin.J, lin.G, lin.K, lin.C_t, rtol, ker_G=ker.G, B=lin.B, J_reach=reach, metric=metric,
+        ker_G_scaled=ker.G_scaled,
+    )  # fmt: skip
     t2 = time.perf_counter()
     rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker)
     E_uc = object_motion_output(lin, rb)

@@ -83,9 +83,12 @@ def internal_forces(
     B: Array | None = None,
     J_reach: Array | None = None,
     metric: UnitScales | None = None,
+    ker_G_scaled: Array | None = None,
 ) -> InternalForces:
     r"""Reachable internal forces of eq. (2)–(3) (``ker_G``: a basis of ker G when known;
-    ``B``: the damping, for the rank of ``im E_ti`` when it is not proportional; ``J_reach``:
+    ``ker_G_scaled``: with a ``metric``, the basis of ker G̃ it was found as (no round trip
+    through ``ker_G``); ``B``: the damping, for the rank of ``im E_ti`` when it is not
+    proportional; ``J_reach``:
     the actuators' reach when some coordinates are passive,
     :attr:`~geograsp.analysis.linear.LinearModel.J_reach`, in place of ``J`` for R_ti).
 
@@ -107,7 +110,7 @@ def internal_forces(
         none = np.zeros((t, 0))
         return InternalForces(P, none, N.copy(), E, None, none if C_t is not None else None)
     W = np.linalg.inv(N.T @ _spd_solve(K, N))  # (Nᵀ K⁻¹ N)⁻¹
-    sc = _Scaled.of(N, J, G, metric)
+    sc = _Scaled.of(N, J, G, metric, ker_G_scaled)
     Jd = sc.c[:, None] * J * sc.q[None, :]
     NJ = sc.N.T @ Jd / (_nrm(Jd) if J.size else 1.0)
     NR = NJ
@@ -140,11 +143,16 @@ class _Scaled:
     o: Array
 
     @staticmethod
-    def of(N: Array, J: Array, G: Array, metric: UnitScales | None) -> _Scaled:
+    def of(
+        N: Array, J: Array, G: Array, metric: UnitScales | None, Nd: Array | None = None
+    ) -> _Scaled:
         if metric is None:
             t, nv, d = J.shape[0], J.shape[1], G.shape[0]
             return _Scaled(N, np.eye(N.shape[1]), np.ones(t), np.ones(nv), np.ones(d))
-        Nd, R = np.linalg.qr(N / metric.c[:, None])
+        if Nd is None:
+            Nd, R = np.linalg.qr(N / metric.c[:, None])
+        else:  # N / c lies in im Nd: its coordinates there
+            R = Nd.T @ (N / metric.c[:, None])
         return _Scaled(Nd, R.T, metric.c, metric.q, metric.o)
 
 

@@ -25,9 +25,11 @@ class Hypothesis:
 
 
 def hypothesis_h1(G: Array, tol: float = ss.RTOL, ker: Kernels | None = None) -> Hypothesis:
-    """H1, ``ker Gᵀ = 0``: margin ``σ_d(G)/σ_1(G)``; it holds exactly when the grasp's rank
-    decision of G (threshold ``tol·σ_1``, the analysis' ``rtol``) finds ``ker Gᵀ = 0``, so H1
-    and the classification's ``dim ker Gᵀ`` never disagree."""
+    """H1, ``ker Gᵀ = 0``: margin ``σ_d(G)/σ_1(G)`` of the ``G`` the rank was decided on (with
+    the analysis' kernels, ``G̃`` in one unit, :class:`~geograsp.analysis.ranks.UnitScales`:
+    the margin is then the same in every unit system); it holds exactly when that rank
+    decision (threshold ``tol·σ_1``, the analysis' ``rtol``) finds ``ker Gᵀ = 0``, so H1 and
+    the classification's ``dim ker Gᵀ`` never disagree."""
     if ker is None:
         ker = kernels(np.zeros((G.shape[1], 0)), G, tol)
     s = ker.sigma_G

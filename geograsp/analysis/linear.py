@@ -93,6 +93,9 @@ class LinearModel(GraspDimensions):
         prismatic: nv booleans, the robot coordinates that are lengths [m] (the others
             angles [rad]); None: unknown, all taken as angles. The rank decisions use it to be
             the same in every unit system (:class:`geograsp.analysis.ranks.UnitScales`).
+        length: the grasp's length ``ℓ`` [m] weighing moments against forces (a scene's
+            model states the contacts' RMS distance from the object origin); None: read off
+            ``G`` and ``J``.
 
     With an actuation (:mod:`geograsp.model.actuation`) the robot coordinates are the model
     coordinates ``ξ = [z; q_p]`` (actuators, then passive joints), ``J`` and ``Mh`` the
@@ -114,6 +117,7 @@ class LinearModel(GraspDimensions):
     D_q: Array | None = field(default=None, repr=False)
     B_in: Array | None = field(default=None, repr=False)
     prismatic: Array | None = field(default=None, repr=False)
+    length: float | None = field(default=None, repr=False)
 
     @property
     def actuators(self) -> int:
@@ -202,6 +206,7 @@ class LinearModel(GraspDimensions):
         D_q: object | None = None,
         B_in: object | None = None,
         prismatic: object | None = None,
+        length: float | None = None,
     ) -> LinearModel:
         """Build eq. (1) from the grasp matrices (shapes checked, K symmetric positive definite);
         ``K_q``, ``D_q``, ``B_in``: the robot coordinates' own springs and dampers and where the
@@ -285,7 +290,7 @@ class LinearModel(GraspDimensions):
         pri = None if prismatic is None else np.asarray(prismatic, dtype=bool).reshape(nv)
         return cls(
             J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays, K_q=Kq, D_q=Dq, B_in=Bin,
-            prismatic=pri,
+            prismatic=pri, length=length,
         )  # fmt: skip
 
     def with_contacts(self, K: object, B: object) -> LinearModel:
@@ -293,14 +298,14 @@ class LinearModel(GraspDimensions):
         (the stiffness repair)."""
         return LinearModel.from_matrices(
             self.J, self.G, K, B, self.Mh, self.Mo, self.K_geo, self.K_q, self.D_q, self.B_in,
-            self.prismatic,
+            self.prismatic, self.length,
         )  # fmt: skip
 
     def with_geometric(self, K_geo: object) -> LinearModel:
         """The same model with the geometric-stiffness terms ``K_geo``."""
         return LinearModel.from_matrices(
             self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q,
-            self.B_in, self.prismatic,
+            self.B_in, self.prismatic, self.length,
         )  # fmt: skip
 
 

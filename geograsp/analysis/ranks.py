@@ -67,8 +67,12 @@ class UnitScales:
     ``c`` = 1 on the contact rows that are forces and ``ℓ`` on those that are moments (their
     twists in rad become m), ``q`` = 1 on revolute robot coordinates and ``ℓ`` on prismatic
     ones, ``o`` = 1 on object translations and ``ℓ`` on rotations; forces map as ``f̃ = f / c``
-    (the power ``f̃ᵀ δ̃ = fᵀ δ`` is kept). ``ℓ`` [m] is the grasp's own length, the RMS moment
-    arm of its force rows about the object origin (from ``G``). A change of units multiplies
+    (the power ``f̃ᵀ δ̃ = fᵀ δ`` is kept). ``ℓ`` [m] is the grasp's own length: the model's
+    stated one (:attr:`~geograsp.analysis.linear.LinearModel.length`, the contacts' RMS
+    distance from the object origin), else the largest moment arm read off ``G`` or ``J`` (a
+    force row's about the object origin, a revolute joint's about a contact; the larger, so
+    that forces through the origin, whose arms are rounding noise, do not set it). A change of
+    units multiplies
     ``J̃`` by one factor and leaves ``G̃`` as it is, so relative rank decisions, principal
     angles and the H1 margin are the same in every unit system; on ``J`` and ``G`` as they
     are, a soft-finger grasp (torsion rows in rad beside force rows in m) had an ambiguous rank
@@ -83,20 +87,33 @@ class UnitScales:
     q_in: Array | None = None
 
     @staticmethod
-    def of(J: Array, G: Array, prismatic: Array | None, B_in: Array | None = None) -> UnitScales:
+    def of(
+        J: Array,
+        G: Array,
+        prismatic: Array | None,
+        B_in: Array | None = None,
+        length: float | None = None,
+    ) -> UnitScales:
         """The scalings of a model (``prismatic``: the robot coordinates that are lengths;
         None: all taken as angles, ``q = 1``; ``B_in``: where the actuators act, for ``q_in``,
-        the scale of each actuator: that of the coordinates it drives)."""
+        the scale of each actuator: that of the coordinates it drives; ``length``: ``ℓ`` [m]
+        when the model states it)."""
         d = G.shape[0]
         n_tr = 3 if d == 6 else min(2, d)
         moment = ~np.any(G[:n_tr] != 0, axis=0) & np.any(G[n_tr:] != 0, axis=0)
-        arms = np.sum(G[n_tr:, ~moment] ** 2, axis=0)
-        ell = float(np.sqrt(np.mean(arms))) if arms.size else 0.0
-        if not (np.isfinite(ell) and ell > 0):  # every force through the origin: no length
+        ell = length if length is not None else 0.0
+        if not (np.isfinite(ell) and ell > 0):
+            revolute = np.ones(J.shape[1], dtype=bool) if prismatic is None else ~prismatic
+            arms = [np.abs(G[n_tr:, ~moment]), np.abs(J[np.ix_(~moment, revolute)])]
+            ell = max(float(a.max(initial=0.0)) for a in arms)
+        if not (np.isfinite(ell) and ell > 0):  # no length in the grasp at all
             ell = 1.0
         q = np.ones(J.shape[1]) if prismatic is None else np.where(prismatic, ell, 1.0)
         o = np.where(np.arange(d) < n_tr, 1.0, ell)
-        q_in = None if B_in is None else np.max(np.where(B_in != 0, q[:, None], 1.0), axis=0)
+        q_in = None
+        if B_in is not None:  # an actuator's scale: that of the coordinates it drives
+            q_in = np.where(B_in != 0, q[:, None], 0.0).max(axis=0, initial=0.0)
+            q_in[q_in == 0] = 1.0
         return UnitScales(np.where(moment, ell, 1.0), q, o, ell, q_in)
 
     def weigh(self, J: Array, G: Array) -> tuple[Array, Array]:
@@ -135,7 +152,7 @@ class Kernels:
         metric: the scalings the decisions were made in (None: ``J`` and ``G`` as they are).
             With them, ``J``, ``JT``, ``G``, ``GT`` are orthonormal bases in the model's own
             coordinates and every other field is of the weighted operators ``J̃``, ``G̃``
-            (:class:`UnitScales`).
+            (:class:`UnitScales`); ``G_scaled`` is the basis of ker G̃ itself (forces ``f/c``).
     """
 
     J: Array
@@ -153,6 +170,7 @@ class Kernels:
     shared: ss.RankDecision
     shared_basis: Array
     metric: UnitScales | None = None
+    G_scaled: Array | None = None
 
     @property
     def dim_shared(self) -> int:
@@ -170,7 +188,7 @@ def _svd_decided(M: Array, rtol: float, name: str) -> tuple[Array, Array, Array,
 
 def kernels(J: Array, G: Array, rtol: float = ss.RTOL, metric: UnitScales | None = None) -> Kernels:
     """The grasp's rank decisions and the bases derived from them (see :class:`Kernels`),
-    made in ``metric`` when given (:class:`EnergyMetric`: the same in every unit system).
+    made in ``metric`` when given (:class:`UnitScales`: the same in every unit system).
 
     Raises:
         NumericalError: a rank of J or G, or the dimension of ``im J ∩ im Gᵀ``, is ambiguous at
@@ -185,6 +203,7 @@ def kernels(J: Array, G: Array, rtol: float = ss.RTOL, metric: UnitScales | None
             G=_orth(metric.c[:, None] * k.G),
             GT=_orth(metric.motions(k.GT, robot=False)),
             metric=metric,
+            G_scaled=k.G,
         )
     UJ, sJ, VJt, dJ = _svd_decided(J, rtol, "J")
     UG, sG, VGt, dG = _svd_decided(G, rtol, "G")

@@ -134,7 +134,8 @@ def grasp_squeeze(
     gm: GraspModel, lin: LinearModel, a: GraspAnalysis, bound: float = DEFAULT_BOUND
 ) -> Squeeze:
     """The squeeze of a grasp model: ``R_ti`` from its analysis, the default direction of
-    ``simulate`` (:func:`reference_direction`, the steepest joint closing), ``‖e*‖ ≤ bound``."""
+    ``simulate`` (:func:`reference_direction`, the steepest joint closing), ``‖diag(w) e*‖ ≤
+    bound`` [N] (``w``: :meth:`GraspModel.row_weights`, moments over the stated length)."""
     W = a.internal.basis
     if not gm.forces.balanced:  # no forces hold the object: no squeeze can, nor has a margin
         z = np.zeros(gm.t)

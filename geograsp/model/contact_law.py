@@ -6,7 +6,8 @@ r`, with ``r`` the relative displacement in the contact's rows (which turn with 
 ``s`` the slip offsets (the anchors of the friction springs on the object). Then, per contact
 with a normal:
 
-* **separated** when the elastic normal force :math:`t_{o,n} + (K (r - s))_n \le 0`: all its rows
+* **separated** when the elastic normal force :math:`t_{o,n} + (K (r - s))_n \le 0` (with the
+  friction springs unloaded, for a stiffness that couples them to the normal): all its rows
   carry zero, and its anchors move so that its friction springs carry nothing (contact made
   again starts unloaded: no memory of the motion while apart);
 * **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2} /
@@ -155,8 +156,11 @@ class ContactLaw:
         α(1-α)\, t_F^T C_{FF}^{-1} t_F \ge 0`. A stiffness that couples the normal row to
         ``F`` moves the normal force by :math:`-(1-α) c` with :math:`c = C_{nF} C_{FF}^{-1}
         t_F`; ``α`` puts the limited force on the surface at that normal force,
-        :math:`α \|t_F\|_w = μ (t_n - (1-α) c)`. A separated contact's anchors move so that
-        its friction springs carry nothing."""
+        :math:`α \|t_F\|_w = μ (t_n - (1-α) c)` (no root in (0, 1): the slip unloads the
+        contact, ``α = 0``). A contact is separated when its normal force with the friction
+        springs unloaded, :math:`el_n - K_{nF} K_{FF}^{-1} el_F` (the elastic one on a
+        diagonal stiffness), is not positive; its anchors then move so that its friction
+        springs carry nothing, and the same pose stays apart."""
         cn = self.cones
         state = np.zeros(len(self.contact_rows), dtype=np.int8)
         fn, ft2 = cn.squared_parts(t)
@@ -171,11 +175,14 @@ class ContactLaw:
         for j in np.nonzero(~inside)[0]:
             c = self.limited[j]
             F = c.rows
-            if fn_el[j] <= 0.0:  # separated: no force at all, the friction springs unloaded
-                out[self.contact_rows[c.index]] = 0.0
+            # the normal force with the friction springs unloaded (the elastic one on a
+            # diagonal stiffness): at or below zero the contact is apart
+            reset = np.linalg.solve(c.K[1:, 1:], elastic[F]) if F.size else F
+            if fn_el[j] - (float(c.K[0, 1:] @ reset) if F.size else 0.0) <= 0.0:
+                out[self.contact_rows[c.index]] = 0.0  # separated: no force at all
                 state[c.index] = SEPARATED
                 if F.size:
-                    new[F] += np.linalg.solve(c.K[1:, 1:], elastic[F])
+                    new[F] += reset  # the friction springs unloaded
                     moved = True
                 continue
             N = float(t[c.normal])
@@ -186,12 +193,13 @@ class ContactLaw:
             tF = t[F]
             g = np.linalg.solve(C[1:, 1:], tF)
             cpl = float(C[0, 1:] @ g)
+            # α ‖t_F‖_w = μ (N − (1 − α) cpl): a root in (0, 1) when the full slip leaves a
+            # pressing contact (N > cpl); otherwise the slip unloads it completely
+            a = float(np.linalg.norm(c.weight * tF))
+            den = a - c.mu * cpl
             alpha = 0.0
-            if N > 0.0:
-                a = float(np.linalg.norm(c.weight * tF))
-                den = a - c.mu * cpl
-                alpha = c.mu * (N - cpl) / den if den > 0.0 else c.mu * N / a
-                alpha = min(max(alpha, 0.0), 1.0)
+            if N - cpl > 0.0 and den > 0.0:
+                alpha = min(max(c.mu * (N - cpl) / den, 0.0), 1.0)
             out[F] = alpha * tF
             out[c.normal] = max(N - (1.0 - alpha) * cpl, 0.0)
             new[F] += (1.0 - alpha) * g
