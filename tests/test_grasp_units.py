@@ -100,9 +100,10 @@ def _summary(lin: LinearModel, sizes: list[int]):  # type: ignore[no-untyped-def
 def test_same_grasp_in_other_units(path: Path, ell: float, tau: float) -> None:
     """In kilometres and in micrometres too (the rank decisions are made on J and G scaled to
     one unit: on J and G as they are, the Baxter hug's soft fingers, torsion rows in rad beside
-    force rows in m, had an ambiguous rank of J in km and µm, the paper's robot in µm). The closed
-    loop is compared up to 1e5 (mm, km): beyond, the synthesis of ``panda_soft_roll`` picks
-    another design (a known limit, see the closing note of the change)."""
+    force rows in m, had an ambiguous rank of J in km and µm, the paper's robot in µm). In µm
+    ``panda_soft_roll``'s closed loop had been another (11 % away): its V*, mapped out to the
+    model's coordinates and back, moved by 5e-9 and the friend computed again on it changed by
+    2 %; the synthesis now takes V* in its own design basis."""
     gm = build_model(load_scene(path))
     lin = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
@@ -111,8 +112,6 @@ def test_same_grasp_in_other_units(path: Path, ell: float, tau: float) -> None:
     assert d2 == d1
     assert v2 == v1
     assert r2 == r1
-    if ell > 1e5:
-        return
     # eigenvalues [1/time]: ×1/τ; compared relative to the spectrum's own size
     scale = float(np.max(np.abs(ev1)))
     assert ss.spectrum_error(ev2 * tau / scale, ev1 / scale) < 1e-6

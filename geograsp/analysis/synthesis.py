@@ -194,20 +194,20 @@ def synthesize(
     """
     a = analysis if analysis is not None else analyze(lin, sizes, repair=allow_repair)
     route: str
+    vstar = False  # S is the V* test's own subspace (its design basis is taken as it is)
     if a.by_H2:
         route = "theorem1"
         S = theorem1_subspace(lin, a.rigid.Gamma_uc)
     elif a.by_Vstar:
-        route = "vstar"
-        S = a.vstar.Vstar
+        route, S, vstar = "vstar", a.vstar.Vstar, True
     elif allow_repair and a.repair is not None and a.repair.K is not None:
         lin = repaired_model(lin, a.repair.K, sizes or [1] * lin.t)
         a = analyze(lin, sizes, repair=False)
         route = "repaired"
         if a.by_H2:
             S = theorem1_subspace(lin, a.rigid.Gamma_uc)
-        elif a.by_Vstar:
-            S = a.vstar.Vstar  # the repair restores H2, but B ≠ βK: V* of the repaired model
+        elif a.by_Vstar:  # the repair restores H2, but B ≠ βK: V* of the repaired model
+            S, vstar = a.vstar.Vstar, True
         else:
             raise SolverError(
                 "decoupled internal-force control is not possible: the stiffness repair "
@@ -227,8 +227,12 @@ def synthesize(
     # the design runs in unit-free coordinates (see _design_coordinates); rank and
     # reachability are coordinate-free, so the analysis' V* test answers for S = V*
     dc = lin.design
-    A, B, Sh = dc.A, dc.B, dc.subspace(S)
-    reuse = _same_subspace(Sh, a.vstar.Vstar_design)
+    A, B = dc.A, dc.B
+    # V* itself is taken in the basis its friend was computed on: mapped out to the model's
+    # coordinates and back, a micrometre model's V* moved by 5e-9, the friend was computed
+    # again on the moved subspace and its gain changed by 2 % (another closed loop)
+    Sh = a.vstar.Vstar_design if vstar else dc.subspace(S)
+    reuse = vstar or _same_subspace(Sh, a.vstar.Vstar_design)
     if reuse:
         Sh = a.vstar.Vstar_design  # the basis the V* friend was computed on
     try:
