@@ -94,6 +94,21 @@ def _path(rng: np.random.Generator, amplitude: np.ndarray, steps: int) -> np.nda
     return out
 
 
+def _amplitudes(gm: Any, law: Any, i: int, factor: float) -> tuple[np.ndarray, float, np.ndarray]:
+    """Displacement amplitudes of contact ``i``'s rows that load its tangents and torsion to
+    ``factor`` times their limits at the preload (zero on the normal), the preload's normal
+    force [N] and the rows' diagonal stiffness."""
+    c = gm.contacts[i]
+    rows = law.contact_rows[i]
+    k = np.diag(gm.K[np.ix_(rows, rows)])
+    fn = float(gm.t_o[rows][c.roles.normal])
+    amp = np.zeros(len(rows))
+    tangents = list(c.roles.tangents)
+    amp[tangents] = factor * c.friction * fn / k[tangents]
+    amp[c.roles.torsion] = factor * c.torsional_friction * fn / k[c.roles.torsion]
+    return amp, fn, k
+
+
 @pytest.mark.parametrize("coupled", [False, True])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_slipping_with_damping_creates_no_energy(coupled: bool, seed: int) -> None:
@@ -102,16 +117,9 @@ def test_slipping_with_damping_creates_no_energy(coupled: bool, seed: int) -> No
     often, and the work done on it always covers its stored energy (1e-9 of the work's scale)."""
     gm, law = _hug(coupled, 0.01)
     c = gm.contacts[0]
-    rows = law.contact_rows[0]
-    Kc = gm.K[np.ix_(rows, rows)]
-    fn = float(gm.t_o[rows][c.roles.normal])
-    rng = np.random.default_rng(seed)
-    amp = np.zeros(4)
-    load = 2.0 * c.friction * fn
-    amp[list(c.roles.tangents)] = load / np.diag(Kc)[list(c.roles.tangents)]
-    amp[c.roles.torsion] = 2.0 * c.torsional_friction * fn / Kc[3, 3]
-    amp[c.roles.normal] = 0.3 * fn / Kc[2, 2]  # ±30 % of the preload: never apart
-    path = _path(rng, amp, 400)
+    amp, fn, k = _amplitudes(gm, law, 0, 2.0)
+    amp[c.roles.normal] = 0.3 * fn / k[c.roles.normal]  # ±30 % of the preload: never apart
+    path = _path(np.random.default_rng(seed), amp, 400)
     path[:, c.roles.normal] = np.abs(path[:, c.roles.normal])  # pressing harder only
     work, stored, states = _drive(gm, law, 0, path, diagonal=False)
     assert (states == SLIP).sum() > 50 and (states == STICK).sum() > 10
@@ -126,16 +134,10 @@ def test_separating_and_touching_again_creates_no_energy(seed: int) -> None:
     nothing once apart, the friction springs are unloaded at separation)."""
     gm, law = _hug(False, 0.01)
     c = gm.contacts[2]
-    rows = law.contact_rows[2]
-    Kc = gm.K[np.ix_(rows, rows)]
-    fn = float(gm.t_o[rows][c.roles.normal])
-    rng = np.random.default_rng(seed)
-    amp = np.zeros(4)
-    amp[list(c.roles.tangents)] = 2.0 * c.friction * fn / np.diag(Kc)[list(c.roles.tangents)]
-    amp[c.roles.torsion] = 2.0 * c.torsional_friction * fn / Kc[3, 3]
-    path = _path(rng, amp, 600)
+    amp, fn, k = _amplitudes(gm, law, 2, 2.0)
+    path = _path(np.random.default_rng(seed), amp, 600)
     tt = np.arange(1, 601) * DT
-    path[:, c.roles.normal] = -1.5 * fn / Kc[2, 2] * np.sin(2 * np.pi * 5 * tt) ** 2
+    path[:, c.roles.normal] = -1.5 * fn / k[c.roles.normal] * np.sin(2 * np.pi * 5 * tt) ** 2
     work, stored, states = _drive(gm, law, 2, path, diagonal=True)
     assert {STICK, SLIP, SEPARATED} <= set(states.tolist())
     scale = float(np.abs(np.diff(work)).sum())
