@@ -283,3 +283,83 @@ def test_a_coupled_contact_pulled_apart_stays_apart() -> None:
         out2, state2, _ = law.limit(again, again, slip)
         assert state2[0] == SEPARATED and np.all(out2[rows] == 0.0)
     assert apart >= 20
+
+
+def test_a_coupled_contact_open_by_its_unloaded_normal_does_not_stick() -> None:
+    """Coupling 0.9 of the SPD limit (μ ‖K_FF⁻¹ K_Fn‖ = 1.18 > 1): an elastic force inside the
+    cone with a positive elastic normal force but a negative one with the friction springs
+    unloaded is apart, in the all-sticking shortcut as in the return mapping. The shortcut had
+    let it stick and carry force, and a closed cycle (from apart, one step into the cone,
+    unloading along the sticking region, back while apart) then returned to the same state
+    having done −0.0014 J of work on the contact: energy from nothing, every cycle."""
+    gm, _law = _hug(False, 0.0)
+    from geograsp.model.contact_law import ContactLaw
+
+    K = gm.K.copy()
+    Kc = np.diag([3000.0, 3000.0, 8000.0, 5.0])
+    Kc[0, 2] = Kc[2, 0] = 0.9 * np.sqrt(3000.0 * 8000.0)
+    K[:4, :4] = Kc
+    law = ContactLaw.of(gm.contacts, gm.t_o, K, False)
+    mu = gm.contacts[0].friction
+
+    r = np.zeros(gm.t)
+    slip: np.ndarray | None = None
+    states: list[int] = []
+
+    def elastic() -> np.ndarray:
+        return np.asarray(gm.t_o + K @ (r - (0.0 if slip is None else slip)))
+
+    def go(p: np.ndarray) -> float:  # one step to contact 0's pose p: the work done on it
+        nonlocal slip
+        step = p - r[:4]
+        r[:4] = p
+        el = elastic()
+        out, state, new = law.limit(el, el, slip)
+        slip = new if new is not None else slip
+        states.append(int(state[0]))
+        return float(out[:4] @ step)
+
+    rA = np.linalg.solve(Kc, np.array([10.0, 0.0, -5.0, 0.0]) - gm.t_o[:4])
+    go(rA)  # apart
+    el_B = np.array([0.95 * mu, 0.0, 1.0, 0.0])  # in the cone, unloaded normal < 0
+    for cycle in range(3):
+        start = len(states)
+        work = go(r[:4] + np.linalg.solve(Kc, el_B - elastic()[:4]))  # one step into the cone
+        base = r[:4].copy()
+        for s_ in np.linspace(0, 1, 300)[1:]:  # unloading along the sticking region
+            work += go(base + np.linalg.solve(Kc, (1 - s_) * el_B + [0, 0, 1e-9, 0] - el_B))
+        base = r[:4].copy()
+        for s_ in np.linspace(0, 1, 300)[1:]:  # back to A, pulled apart first
+            p = base.copy()
+            p[2] += s_ * (rA[2] - base[2])
+            work += go(p)
+        base = r[:4].copy()
+        for s_ in np.linspace(0, 1, 300)[1:]:
+            work += go(base + s_ * (rA - base))
+        assert states[start] == SEPARATED  # the step into the cone finds it apart
+        if cycle:
+            assert work >= -1e-12
+    # at B, unloading the tangential spring (0.95 μ N) takes K_nt / K_tt of it off the normal
+    assert 1.0 - Kc[2, 0] / Kc[0, 0] * 0.95 * mu < 0
+
+
+def test_a_damped_coupled_contact_inside_its_cone_sticks() -> None:
+    """Its elastic normal force in tension, its normal force with the friction springs
+    unloaded positive, and the damper pressing it: the trial force (5, 0, 12, 0), λ = 0.52, is
+    inside the cone and is kept (the slip branch had removed its friction and reported a
+    slip)."""
+    from geograsp.model.contact_law import ContactLaw
+
+    gm, _law = _hug(False, 0.0)
+    K = gm.K.copy()
+    Kc = np.diag([3000.0, 3000.0, 8000.0, 5.0])
+    Kc[0, 2] = Kc[2, 0] = 0.9 * np.sqrt(3000.0 * 8000.0)
+    K[:4, :4] = Kc
+    law = ContactLaw.of(gm.contacts, gm.t_o, K, False, 0.01 * K)
+    el, t = gm.t_o.copy(), gm.t_o.copy()
+    el[:4] = [-1.0, 0.0, -0.1, 0.0]
+    t[:4] = [5.0, 0.0, 12.0, 0.0]
+    assert law.unloaded_normal(el)[0] > 0
+    out, state, slip = law.limit(t, el, None, DT)
+    assert state[0] == STICK and slip is None
+    np.testing.assert_array_equal(out[:4], t[:4])

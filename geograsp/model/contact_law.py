@@ -56,6 +56,8 @@ class ContactForces:
         return np.asarray(row_sum @ (self.rows * self.t[:, None]))
 
 
+_ZERO = np.zeros(1)
+
 STICK, SLIP, SEPARATED = 0, 1, 2
 """Contact states along a run."""
 
@@ -89,7 +91,10 @@ class ContactLaw:
         row_contact: contact of each row. row_sum: (nc × t) 0/1 matrix summing rows by contact.
         contact_rows: the rows of each contact. friction_of: its friction rows (tangents,
             torsion, rolling moments). limited: per contact of ``cones.contact`` its rows and
-            blocks for the return mapping.
+            blocks for the return mapping. fric_idx, schur_w: per limited contact its friction
+            rows (padded with ``t``, a zero) and ``w = K_FF⁻¹ K_Fn`` on them, for its normal
+            force with the friction springs unloaded, ``el_n − wᵀ el_F`` (``w = 0`` on a
+            stiffness that does not couple them).
     """
 
     cones: Cones
@@ -100,6 +105,8 @@ class ContactLaw:
     contact_rows: tuple[Array, ...]
     friction_of: tuple[Array, ...]
     limited: tuple[_Limited, ...]
+    fric_idx: Array
+    schur_w: Array
 
     @staticmethod
     def of(
@@ -128,6 +135,13 @@ class ContactLaw:
                 )
             )
         row_contact = np.repeat(np.arange(nc), [c.rows for c in contacts])
+        T = K.shape[0]
+        fric_idx = np.full((len(limited), 5), T, dtype=int)
+        schur_w = np.zeros((len(limited), 5))
+        for j, lc in enumerate(limited):
+            fric_idx[j, : lc.rows.size] = lc.rows
+            if lc.rows.size:
+                schur_w[j, : lc.rows.size] = np.linalg.solve(lc.K[1:, 1:], lc.K[1:, 0])
         return ContactLaw(
             cones=cones,
             t_o=t_o,
@@ -137,7 +151,16 @@ class ContactLaw:
             contact_rows=contact_rows,
             friction_of=tuple(friction_of),
             limited=tuple(limited),
+            fric_idx=fric_idx,
+            schur_w=schur_w,
         )
+
+    def unloaded_normal(self, elastic: Array) -> Array:
+        """Per limited contact its elastic normal force with the friction springs unloaded,
+        ``el_n − K_nF K_FF⁻¹ el_F`` [N] (the elastic normal force itself when the stiffness
+        does not couple them): the contact is apart when it is not positive."""
+        ep = np.concatenate((elastic, _ZERO))
+        return np.asarray(elastic[self.cones.normal] - (self.schur_w * ep[self.fric_idx]).sum(1))
 
     def limit(
         self, t: Array, elastic: Array, slip: Array | None, dt: float | None = None
@@ -159,12 +182,14 @@ class ContactLaw:
         :math:`α \|t_F\|_w = μ (t_n - (1-α) c)` (no root in (0, 1): the slip unloads the
         contact, ``α = 0``). A contact is separated when its normal force with the friction
         springs unloaded, :math:`el_n - K_{nF} K_{FF}^{-1} el_F` (the elastic one on a
-        diagonal stiffness), is not positive; its anchors then move so that its friction
-        springs carry nothing, and the same pose stays apart."""
+        diagonal stiffness), is not positive (in the all-sticking test too); its anchors then
+        move so that its friction springs carry nothing, and the same pose stays apart. A
+        pressing contact inside its cone whose elastic normal force alone is in tension
+        sticks."""
         cn = self.cones
         state = np.zeros(len(self.contact_rows), dtype=np.int8)
         fn, ft2 = cn.squared_parts(t)
-        fn_el = elastic[cn.normal]  # every limited contact has a real normal row
+        fn_el = self.unloaded_normal(elastic)  # every limited contact has a real normal row
         # the common case first: every contact pressing and inside its limit surface
         inside = (fn_el > 0.0) & (fn > 0.0) & (ft2 <= (ON_LIMIT * cn.mu * fn) ** 2)
         if inside.all():
@@ -175,27 +200,27 @@ class ContactLaw:
         for j in np.nonzero(~inside)[0]:
             c = self.limited[j]
             F = c.rows
-            # the normal force with the friction springs unloaded (the elastic one on a
-            # diagonal stiffness): at or below zero the contact is apart
-            reset = np.linalg.solve(c.K[1:, 1:], elastic[F]) if F.size else F
-            if fn_el[j] - (float(c.K[0, 1:] @ reset) if F.size else 0.0) <= 0.0:
+            if fn_el[j] <= 0.0:
                 out[self.contact_rows[c.index]] = 0.0  # separated: no force at all
                 state[c.index] = SEPARATED
-                if F.size:
-                    new[F] += reset  # the friction springs unloaded
+                if F.size:  # the friction springs unloaded
+                    new[F] += np.linalg.solve(c.K[1:, 1:], elastic[F])
                     moved = True
                 continue
             N = float(t[c.normal])
             if not F.size:  # frictionless: pressing, or nothing (no tension)
                 out[c.normal] = max(N, 0.0)
                 continue
-            C = c.K if dt is None else c.K + c.B / dt
             tF = t[F]
+            a = float(np.linalg.norm(c.weight * tF))
+            if N > 0.0 and a <= ON_LIMIT * c.mu * N:
+                continue  # pressing and inside (its elastic normal alone is not): it sticks
+            C = c.K if dt is None else c.K + c.B / dt
             g = np.linalg.solve(C[1:, 1:], tF)
             cpl = float(C[0, 1:] @ g)
-            # α ‖t_F‖_w = μ (N − (1 − α) cpl): a root in (0, 1) when the full slip leaves a
-            # pressing contact (N > cpl); otherwise the slip unloads it completely
-            a = float(np.linalg.norm(c.weight * tF))
+            # α ‖t_F‖_w = μ (N − (1 − α) cpl): outside the surface at α = 1, inside at α = 0
+            # when the full slip leaves the contact pressing (N > cpl), so a root in (0, 1);
+            # otherwise the slip unloads it completely
             den = a - c.mu * cpl
             alpha = 0.0
             if N - cpl > 0.0 and den > 0.0:

@@ -47,6 +47,8 @@ def trial_forces(
     rolling: Array,
     rolling_scale: Array,
     mu: Array,
+    fric_idx: Array,
+    schur_w: Array,
 ) -> tuple[Array, Array, Array, Array, Array, bool]:
     r"""``(t, elastic, r, D, P, sticking)`` at one state.
 
@@ -57,8 +59,10 @@ def trial_forces(
     displacement ``r = D (p_r − p_o, θ)`` (``theta``: the rotation part per contact, nc × 3,
     zero for contacts without moment rows) and its rate ``ṙ``; then the trial rows
     ``elastic = t_o + K (r − slip)``, ``t = elastic + B ṙ`` and whether every limited contact
-    sticks (elastic and trial normal force positive, :math:`\|f_t\|^2 + (\mu m/\mu_t)^2 +
-    \|\mu m_r/\rho\|^2 \le (\mu f_n)^2` to :data:`~geograsp.model.contact_law.ON_LIMIT`).
+    sticks (elastic normal force with the friction springs unloaded, ``el_n − wᵀ el_F`` over
+    ``fric_idx`` with weights ``schur_w``, and trial normal force positive,
+    :math:`\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2 \le (\mu f_n)^2` to
+    :data:`~geograsp.model.contact_law.ON_LIMIT`).
     Index ``T`` in ``normal``, ``tangent``, ``torsion`` and ``rolling`` is a missing row (zero),
     as in
     :class:`~geograsp.model.cones.Cones`.
@@ -129,9 +133,13 @@ def trial_forces(
     sticking = True
     te = np.zeros(T + 1)
     te[:T] = t
+    ee = np.zeros(T + 1)
+    ee[:T] = elastic
     for c in range(normal.shape[0]):
         fn = te[normal[c]]
         fn_el = elastic[normal[c]]  # every limited contact has a real normal row
+        for k in range(fric_idx.shape[1]):
+            fn_el -= schur_w[c, k] * ee[fric_idx[c, k]]
         ft2 = 0.0
         for k in range(tangent.shape[1]):
             ft2 += te[tangent[c, k]] ** 2
