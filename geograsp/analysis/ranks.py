@@ -126,9 +126,11 @@ class UnitScales:
         return self.q[:, None] * V if robot else V / self.o[:, None]
 
 
-def _orth(V: Array) -> Array:
-    """An orthonormal basis of ``im V`` (V of full column rank)."""
-    return np.linalg.qr(V)[0] if V.shape[1] else V.copy()
+def _scaled(d: Array, V: Array) -> Array:
+    """An orthonormal basis of ``im diag(d) V`` (``V`` orthonormal; itself when ``d = 1``)."""
+    if not V.shape[1] or np.all(d == 1.0):
+        return V.copy()
+    return np.asarray(np.linalg.qr(d[:, None] * V)[0])
 
 
 @dataclass(frozen=True)
@@ -198,10 +200,10 @@ def kernels(J: Array, G: Array, rtol: float = ss.RTOL, metric: UnitScales | None
         k = kernels(*metric.weigh(J, G), rtol)
         return replace(
             k,
-            J=_orth(metric.motions(k.J, robot=True)),
-            JT=_orth(metric.c[:, None] * k.JT),
-            G=_orth(metric.c[:, None] * k.G),
-            GT=_orth(metric.motions(k.GT, robot=False)),
+            J=_scaled(metric.q, k.J),
+            JT=_scaled(metric.c, k.JT),
+            G=_scaled(metric.c, k.G),
+            GT=_scaled(1.0 / metric.o, k.GT),
             metric=metric,
             G_scaled=k.G,
         )
