@@ -89,10 +89,10 @@ class ContactLaw:
         cones: the friction limits. t_o, K: preload and stiffness (t,), (t × t; block-diagonal
             by contact, as the model builds it).
         row_contact: contact of each row. row_sum: (nc × t) 0/1 matrix summing rows by contact.
-        contact_rows: the rows of each contact. friction_of: its friction rows (tangents,
-            torsion, rolling moments). limited: per contact of ``cones.contact`` its rows and
-            blocks for the return mapping. fric_idx, schur_w: per limited contact its friction
-            rows (padded with ``t``, a zero) and ``w = K_FF⁻¹ K_Fn`` on them, for its normal
+        contact_rows: the rows of each contact. limited: per contact of ``cones.contact``
+            its friction rows (tangents, torsion, rolling moments) and blocks for the return
+            mapping. fric_idx, fric_w, schur_w: the same friction rows as a table (padded with
+            ``t``, a zero), their weights in λ, and ``w = K_FF⁻¹ K_Fn`` on them, for the normal
             force with the friction springs unloaded, ``el_n − wᵀ el_F`` (``w = 0`` on a
             stiffness that does not couple them).
     """
@@ -103,9 +103,9 @@ class ContactLaw:
     row_contact: Array
     row_sum: Array
     contact_rows: tuple[Array, ...]
-    friction_of: tuple[Array, ...]
     limited: tuple[_Limited, ...]
     fric_idx: Array
+    fric_w: Array
     schur_w: Array
 
     @staticmethod
@@ -116,18 +116,16 @@ class ContactLaw:
         starts = np.cumsum([0] + [c.rows for c in contacts])
         nc = len(contacts)
         contact_rows = tuple(np.arange(starts[i], starts[i + 1]) for i in range(nc))
-        friction_of = [np.zeros(0, dtype=int)] * nc
         Bm = np.zeros_like(K) if B is None else B
         limited = []
         for j, i in enumerate(cones.contact):
             rows, weight = cones.friction_rows(j)
-            friction_of[i] = np.array(rows, dtype=int)
             nF = [int(cones.normal[j]), *rows]
             limited.append(
                 _Limited(
                     index=int(i),
                     normal=int(cones.normal[j]),
-                    rows=friction_of[i],
+                    rows=np.array(rows, dtype=int),
                     weight=np.array(weight),
                     mu=float(cones.mu[j]),
                     K=K[np.ix_(nF, nF)],
@@ -137,9 +135,11 @@ class ContactLaw:
         row_contact = np.repeat(np.arange(nc), [c.rows for c in contacts])
         T = K.shape[0]
         fric_idx = np.full((len(limited), 5), T, dtype=int)
+        fric_w = np.zeros((len(limited), 5))
         schur_w = np.zeros((len(limited), 5))
         for j, lc in enumerate(limited):
             fric_idx[j, : lc.rows.size] = lc.rows
+            fric_w[j, : lc.rows.size] = lc.weight
             if lc.rows.size:
                 schur_w[j, : lc.rows.size] = np.linalg.solve(lc.K[1:, 1:], lc.K[1:, 0])
         return ContactLaw(
@@ -149,9 +149,9 @@ class ContactLaw:
             row_contact=row_contact,
             row_sum=(row_contact[None, :] == np.arange(nc)[:, None]).astype(float),
             contact_rows=contact_rows,
-            friction_of=tuple(friction_of),
             limited=tuple(limited),
             fric_idx=fric_idx,
+            fric_w=fric_w,
             schur_w=schur_w,
         )
 

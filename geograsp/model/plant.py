@@ -144,8 +144,8 @@ class GraspPlant:
         t, elastic, _r, D, P, sticking = trial_forces(
             H, kin.point_joint, kin.local_h, kin.robot_joint, kin.R_r0T, kin.D0r,
             law.row_contact, kin.rotations(H, self.R_o0), J, kin.mask, v, g.t_o, g.K, g.B,
-            self._no_slip if slip is None else slip, cn.normal, cn.tangent, cn.torsion,
-            cn.torsion_scale, cn.rolling, cn.rolling_scale, cn.mu, law.fric_idx, law.schur_w,
+            self._no_slip if slip is None else slip, cn.normal, cn.mu, law.fric_idx, law.fric_w,
+            law.schur_w,
         )  # fmt: skip
         if sticking:
             state, new_slip = np.zeros(len(g.contacts), dtype=np.int8), None

@@ -41,13 +41,9 @@ def trial_forces(
     B: Array,
     slip: Array,
     normal: Array,
-    tangent: Array,
-    torsion: Array,
-    torsion_scale: Array,
-    rolling: Array,
-    rolling_scale: Array,
     mu: Array,
     fric_idx: Array,
+    fric_w: Array,
     schur_w: Array,
 ) -> tuple[Array, Array, Array, Array, Array, bool]:
     r"""``(t, elastic, r, D, P, sticking)`` at one state.
@@ -60,12 +56,11 @@ def trial_forces(
     zero for contacts without moment rows) and its rate ``ṙ``; then the trial rows
     ``elastic = t_o + K (r − slip)``, ``t = elastic + B ṙ`` and whether every limited contact
     sticks (elastic normal force with the friction springs unloaded, ``el_n − wᵀ el_F`` over
-    ``fric_idx`` with weights ``schur_w``, and trial normal force positive,
-    :math:`\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2 \le (\mu f_n)^2` to
-    :data:`~geograsp.model.contact_law.ON_LIMIT`).
-    Index ``T`` in ``normal``, ``tangent``, ``torsion`` and ``rolling`` is a missing row (zero),
-    as in
-    :class:`~geograsp.model.cones.Cones`.
+    the friction rows ``fric_idx`` with weights ``schur_w``, and trial normal force positive,
+    :math:`\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2 \le (\mu f_n)^2`, the friction
+    rows weighted by ``fric_w``, to :data:`~geograsp.model.contact_law.ON_LIMIT`). Index ``T``
+    in ``normal`` and ``fric_idx`` is a missing row (zero), as in
+    :class:`~geograsp.model.contact_law.ContactLaw`.
     """
     nc = robot_joint.shape[0]
     npt = point_joint.shape[0]
@@ -138,14 +133,10 @@ def trial_forces(
     for c in range(normal.shape[0]):
         fn = te[normal[c]]
         fn_el = elastic[normal[c]]  # every limited contact has a real normal row
+        ft2 = 0.0
         for k in range(fric_idx.shape[1]):
             fn_el -= schur_w[c, k] * ee[fric_idx[c, k]]
-        ft2 = 0.0
-        for k in range(tangent.shape[1]):
-            ft2 += te[tangent[c, k]] ** 2
-        ft2 += (te[torsion[c]] * torsion_scale[c]) ** 2
-        for k in range(rolling.shape[1]):
-            ft2 += (te[rolling[c, k]] * rolling_scale[c]) ** 2
+            ft2 += (te[fric_idx[c, k]] * fric_w[c, k]) ** 2
         if not (fn_el > 0.0 and fn > 0.0 and ft2 <= (ON_LIMIT * mu[c] * fn) ** 2):
             sticking = False
     return t, elastic, r, D, P, sticking
