@@ -111,17 +111,16 @@ def internal_forces(
         return InternalForces(P, none, N.copy(), E, None, none if C_t is not None else None)
     W = np.linalg.inv(N.T @ _spd_solve(K, N))  # (Nᵀ K⁻¹ N)⁻¹
     sc = _Scaled.of(N, J, G, metric, ker_G_scaled)
-    Jd = sc.c[:, None] * J * sc.q[None, :]
+    Jd, Gd = sc.m.weigh(J, G)
     NJ = sc.N.T @ Jd / (_nrm(Jd) if J.size else 1.0)
     NR = NJ
     if J_reach is not None:
-        q_in = np.ones(J_reach.shape[1]) if metric is None or metric.q_in is None else metric.q_in
-        Rd = sc.c[:, None] * J_reach * q_in[None, :]
+        Rd = sc.m.reach(J_reach)
         NR = sc.N.T @ Rd / (_nrm(Rd) if Rd.size else 1.0)
     U, s, _ = _svd(NR, full_matrices=True)
     dec = ss.decide_rank(s, 1.0, rtol, "Nᵀ J (the joints' reach into ker G)")
     Q, _ = np.linalg.qr(W @ sc.up @ U[:, : dec.rank])
-    out = _output_basis(N, W, NJ, Jd, G, K, B, rtol, sc) if C_t is not None else None
+    out = _output_basis(N, W, NJ, Jd, Gd, K, B, rtol, sc) if C_t is not None else None
     # ker G ∩ R_ti⊥ = {N a : (N Q)ᵀ N a = 0} = N · (im Q)⊥ in R^g
     Qc = np.linalg.qr(Q, mode="complete")[0][:, dec.rank :] if dec.rank else np.eye(g)
     return InternalForces(P, N @ Q, N @ Qc, E, dec, out)
@@ -131,29 +130,27 @@ def internal_forces(
 class _Scaled:
     """Where the rank decisions of :func:`internal_forces` are made: ``N`` an orthonormal basis
     of ker G̃ in scaled forces ``f / c`` (``N_model / c = N R``), ``up = Rᵀ`` mapping an image
-    of ``Nᵀ X̃`` back to one of ``N_modelᵀ X``, and the scalings ``c``, ``q``, ``o``
-    (:class:`~geograsp.analysis.ranks.UnitScales`; all ones without a metric). The bases
+    of ``Nᵀ X̃`` back to one of ``N_modelᵀ X``, and the scalings ``m``
+    (:class:`~geograsp.analysis.ranks.UnitScales`; none without a metric). The bases
     themselves are formed in the model's coordinates (``W`` there): in scaled ones a fuzzed
     grasp's ``K̃`` had a condition number of 1e12 and its R_ti basis lost six digits."""
 
     N: Array
     up: Array
-    c: Array
-    q: Array
-    o: Array
+    m: UnitScales
 
     @staticmethod
     def of(
         N: Array, J: Array, G: Array, metric: UnitScales | None, Nd: Array | None = None
     ) -> _Scaled:
         if metric is None:
-            t, nv, d = J.shape[0], J.shape[1], G.shape[0]
-            return _Scaled(N, np.eye(N.shape[1]), np.ones(t), np.ones(nv), np.ones(d))
+            unit = UnitScales.unit(J.shape[0], J.shape[1], G.shape[0])
+            return _Scaled(N, np.eye(N.shape[1]), unit)
         if Nd is None:
             Nd, R = np.linalg.qr(N / metric.c[:, None])
         else:  # N / c lies in im Nd: its coordinates there
             R = Nd.T @ (N / metric.c[:, None])
-        return _Scaled(Nd, R.T, metric.c, metric.q, metric.o)
+        return _Scaled(Nd, R.T, metric)
 
 
 def _output_basis(
@@ -161,7 +158,7 @@ def _output_basis(
     W: Array,
     NJ: Array,
     Jd: Array,
-    G: Array,
+    Gd: Array,
     K: Array,
     B: Array | None,
     rtol: float,
@@ -172,17 +169,17 @@ def _output_basis(
     (``‖J‖``; ``‖K⁻¹B‖ ‖J‖``; ``‖K⁻¹B‖ ‖G‖``), so the rank decision mixes no units and a
     block that is zero up to rounding (``K⁻¹B = β I`` makes the last one ``β NᵀGᵀ ≈ 0``) stays
     zero; decided on the scaled operators of ``sc`` (``K̃⁻¹B̃ = diag(c) K⁻¹B diag(c)⁻¹``,
-    ``G̃ᵀ = diag(c) Gᵀ diag(o)⁻¹``; ``Jd`` the scaled ``J``). Without ``B`` (or with
+    ``G̃ᵀ = diag(c) Gᵀ diag(o)⁻¹``; ``Jd``, ``Gd`` the scaled ``J``, ``G``). Without ``B`` (or with
     ``B = β K``) it is ``R_ti``."""
     blocks = [NJ]
     if B is not None and np.any(B):
-        KiB = sc.c[:, None] * _spd_solve(K, B) / sc.c[None, :]
+        c = sc.m.c
+        KiB = c[:, None] * _spd_solve(K, B) / c[None, :]
         beta = float(np.trace(KiB)) / KiB.shape[0]
         if np.linalg.norm(KiB - beta * np.eye(KiB.shape[0])) > 1e-12 * np.linalg.norm(KiB):
             sKB = _nrm(KiB)
-            GTd = sc.c[:, None] * G.T / sc.o[None, :]
             blocks.append(sc.N.T @ KiB @ Jd / (sKB * _nrm(Jd)))
-            blocks.append(sc.N.T @ KiB @ GTd / (sKB * _nrm(GTd)))
+            blocks.append(sc.N.T @ KiB @ Gd.T / (sKB * _nrm(Gd)))
     U, s, _ = _svd(np.hstack(blocks), full_matrices=False)
     r = ss.decide_rank(s, 1.0, rtol, "E_ti (the internal-force output)").rank
     Q, _ = np.linalg.qr(W @ sc.up @ U[:, :r])

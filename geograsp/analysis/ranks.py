@@ -72,9 +72,9 @@ class UnitScales:
     distance from the object origin), else the largest moment arm read off ``G`` or ``J`` (a
     force row's about the object origin, a revolute joint's about a contact; the larger, so
     that forces through the origin, whose arms are rounding noise, do not set it). A change of
-    units multiplies
-    ``J̃`` by one factor and leaves ``G̃`` as it is, so relative rank decisions, principal
-    angles and the H1 margin are the same in every unit system; on ``J`` and ``G`` as they
+    units multiplies ``J̃`` by one factor and leaves ``G̃`` as it is, so relative rank
+    decisions, principal angles and the H1 margin are the same in every unit system; on ``J``
+    and ``G`` as they
     are, a soft-finger grasp (torsion rows in rad beside force rows in m) had an ambiguous rank
     of J in km and µm, and the paper's robot (a prismatic joint) in µm. No stiffness or mass
     enters: weighing by them spread the singular values of a grasp with stiffnesses over seven
@@ -116,9 +116,19 @@ class UnitScales:
             q_in[q_in == 0] = 1.0
         return UnitScales(np.where(moment, ell, 1.0), q, o, ell, q_in)
 
+    @staticmethod
+    def unit(t: int, nv: int, d: int) -> UnitScales:
+        """No scaling: the operators as they are."""
+        return UnitScales(np.ones(t), np.ones(nv), np.ones(d), 1.0)
+
     def weigh(self, J: Array, G: Array) -> tuple[Array, Array]:
         """``(J̃, G̃)``."""
         return self.c[:, None] * J * self.q[None, :], G * self.c[None, :] / self.o[:, None]
+
+    def reach(self, J_reach: Array) -> Array:
+        """The actuators' reach scaled like ``J``: ``diag(c) J_reach diag(q_in)``."""
+        q_in = np.ones(J_reach.shape[1]) if self.q_in is None else self.q_in
+        return np.asarray(self.c[:, None] * J_reach * q_in[None, :])
 
     def motions(self, V: Array, robot: bool) -> Array:
         """Weighted robot (``robot``) or object motions back to the model's: ``q ∘ q̃``,
