@@ -48,13 +48,14 @@ def test_preload_is_the_squeeze() -> None:
 
 @pytest.mark.parametrize("frac", [0.2, 0.9, 1.1, 3.0])
 def test_slips_exactly_at_mu_fn(frac: float) -> None:
-    _gm, pl = _pinch()
+    gm, pl = _pinch()
     delta = frac * MU * F_N / K_T  # tangential spring load frac · μ f_n
     x = _moved(pl, 0.0, delta)
     law = pl.contact_law(x, np.zeros(pl.nv))
     for i in range(2):
         ft, fn = law.t[2 * i], law.t[2 * i + 1]
-        assert fn == pytest.approx(F_N, rel=1e-9)  # sliding along y leaves the normal alone
+        # sliding along y leaves the normal alone: the preload's (F_N to the program's 1e-8)
+        assert fn == pytest.approx(gm.t_o[2 * i + 1], rel=1e-12)
         if frac < 1:
             assert law.state[i] == STICK and abs(ft) == pytest.approx(K_T * delta, rel=1e-9)
         else:

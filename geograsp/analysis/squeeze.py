@@ -170,8 +170,8 @@ def optimal_squeeze(
         z = np.zeros_like(t_o)
         return Squeeze(z, pre, pre, magnitude, z, math.inf, None, "none")
     balls = [] if reach is None else [_deflection_ball(reach, W.T @ direction, magnitude)]
-    if weights is not None:
-        balls.append((weights[:, None] * W, magnitude))
+    if weights is not None:  # ‖diag(w) W y‖ = ‖R y‖ with diag(w) W = Q R: k rows, not t
+        balls.append((np.asarray(np.linalg.qr(weights[:, None] * W, mode="r")), magnitude))
     prog = (  # y = 0 (the preload alone) reaches its own margin: the first step starts there
         maximize_margin(
             cones,
@@ -205,7 +205,9 @@ def optimal_squeeze(
 def _deflection_ball(C: Array, y_d: Array, magnitude: float) -> tuple[Array, float]:
     """``(R, r)`` with ``‖R y‖ ≤ r`` the deflection bound ``yᵀ C⁻¹ y ≤ s² y_dᵀ C⁻¹ y_d``:
     ``R = Λ^{-1/2} Vᵀ`` from ``C = V Λ Vᵀ``, eigenvalues floored at 1e-12 of the largest (a
-    direction the joints cannot reach at all is then all but excluded)."""
+    direction the joints cannot reach at all is then all but excluded; its triangular factor,
+    half the nonzeros, left the Baxter hug's squeeze 2e-4 outside the bound: Clarabel scales a
+    cone's rows together, and they spread over five decades)."""
     lam, V = np.linalg.eigh(C)
     lam = np.maximum(lam, 1e-12 * max(float(lam.max()), 1e-300))
     R = V.T / np.sqrt(lam)[:, None]

@@ -103,13 +103,15 @@ def maximize_margin(
         return MarginProgram(y * unit, c0 + E @ (y * unit), rho, steps, status)
 
     def admissible(y: Array, t: Array) -> bool:
-        """The point ``y`` (forces ``t = c + E y``) meets the equalities and the normal bounds
-        (to 1e-6 of the unit): a solve that stopped 'almost solved' or a polish can miss
-        them."""
+        """The point ``y`` (forces ``t = c + E y``) meets the equalities, the balls (to 1e-6
+        of their radius) and the normal bounds (to 1e-6 of the unit): a solve that stopped
+        'almost solved' or a polish can miss them."""
         if A_eq is not None and b_eq is not None and A_eq.shape[0]:
             miss = float(np.linalg.norm(A_eq @ y - b_eq))
             if miss > 1e-6 * max(1.0, float(np.linalg.norm(b_eq))):
                 return False
+        if any(np.linalg.norm(R @ y) > r * (1 + 1e-6) for R, r in ball):
+            return False
         fn = cones.parts(t)[0]
         return bool(np.all(fn >= f_min - 1e-6) and np.all(fn <= f_max * (1 + 1e-9) + 1e-6))
 
@@ -201,15 +203,16 @@ def maximize_margin(
         return result(best_y, best, steps, "solved")
     # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
     target = best - 1e-7 * max(abs(best), 1e-3)
+    # is the step program with s fixed at 0 (s free in a sliver [0, ~1e-7] was a degenerate
+    # direction for the interior-point method: 20-28 iterations, and on the Baxter hug's
+    # squeeze a divergence to the 200-iteration limit); one that has not converged in 50
+    # iterations will not, and the best step's forces are kept
     data, b = lay.at(target, best_dk)
-    A = np.vstack([lay.dense(data), -np.eye(1, nx, ny)])  # s ≥ 0
-    b = np.append(b, 0.0)
-    cone = [*lay.cones, clarabel.NonnegativeConeT(1)]
-    Pp = np.zeros((nx, nx))
-    Pp[:ny, :ny] = 2.0 * EwE
-    qp = np.zeros(nx)
-    qp[:ny] = 2.0 * Ewc
-    sol = clarabel.DefaultSolver(_csc(np.triu(Pp)), qp, _csc(A), b, cone, settings).solve()
+    A = lay.dense(data)[:, :ny]
+    settings.max_iter = 50
+    sol = clarabel.DefaultSolver(
+        _csc(np.triu(2.0 * EwE)), 2.0 * Ewc, _csc(A), b, lay.cones, settings
+    ).solve()
     steps += 1
     if str(sol.status) in ("Solved", "AlmostSolved"):
         y = np.asarray(sol.x[:ny], dtype=float)
