@@ -76,6 +76,20 @@ def test_non_proportional_damping_takes_the_vstar_route() -> None:
     assert ctrl.route == "vstar" and ctrl.check()
 
 
+def test_an_ambiguous_vstar_verdict_is_reported_not_refused() -> None:
+    """Fuzz seed 129 (the Panda's link1 complete and link2 frictionless): the V* test's rank
+    decisions give a different verdict at rtol/10, rtol and 10 rtol, so it is withheld as
+    ambiguous; the analysis is returned (it refused the whole grasp because the V* computed at
+    the fragile decision is invariant only to 5e-5) and agrees with the oracle elsewhere."""
+    data, path = fuzz_analysis.random_scene(129)
+    lin, a = _analyze(data, path)
+    assert a.vstar.ambiguity is not None and "ambiguous" in a.vstar.ambiguity
+    assert not a.by_Vstar
+    assert all(c.ok for c in a.checks)
+    assert not any(c.name.startswith("V* friend") for c in a.checks)
+    assert fuzz_analysis.oracle_violations(lin, a) == []
+
+
 def test_h1_and_the_kernel_of_g_transpose_are_one_decision() -> None:
     """H1 holds exactly when dim ker Gᵀ = 0, whatever the margin (one rank per operator)."""
     for seed in range(40):

@@ -91,7 +91,7 @@ def self_checks(
       (relative residuals), orthonormal bases;
     * ``dim R_ti + dim unreachable = dim ker G``; ``dim Γ_uc ≤ rank J``; ``ker Jᵀ ∩ ker G`` no
       larger than either kernel; H1 ⇔ ``dim ker Gᵀ = 0``;
-    * the V* friend keeps V* invariant.
+    * the V* friend keeps V* invariant (unless the V* verdict is withheld as ambiguous).
     """
     cl = a.classification
     rank_J = lin.nv - cl.dim_ker_J
@@ -117,7 +117,13 @@ def self_checks(
             0 <= cl.dim_ker_JT_cap_ker_G <= min(cl.dim_ker_JT, cl.dim_ker_G),
         ),
         ident("H1 ⇔ dim ker Gᵀ = 0", a.H1.holds == (cl.dim_ker_GT == 0)),
-        SelfCheck("V* friend: invariance residual", a.vstar.friend.invariance_residual, tol),
+    ) + (
+        # an ambiguous V* verdict claims no V* (neither solvable nor stable, and says why): the
+        # subspace computed at a rank decision near its threshold need not be invariant to
+        # 1e-7, and failing on it refused the whole analysis (a fuzzed Panda grasp: 5e-5)
+        (SelfCheck("V* friend: invariance residual", a.vstar.friend.invariance_residual, tol),)
+        if a.vstar.ambiguity is None
+        else ()
     )
 
 
