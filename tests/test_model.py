@@ -287,7 +287,7 @@ def test_fast_helpers_agree_with_the_library_ones() -> None:
         frames_from_normals,
         object_geometry,
     )
-    from geograsp.model.margin_program import _csc
+    from geograsp.model.margin_layout import csc as _csc
 
     sc = load_scene(ROOT / "urdf" / "scenes" / "allegro_cylinder.yaml")
     gm = build_model(sc)

@@ -186,3 +186,29 @@ def test_a_grasp_with_nothing_to_squeeze_refuses_a_squeeze(tmp_path: Path) -> No
     for ref in (0.0, "auto"):
         run = run_scene(gm, "decoupled", "nonlinear", reference=ref, duration=0.1)
         assert run.simulation.y_ref.size == 0
+
+
+def test_a_step_just_outside_a_ball_is_scaled_into_it_not_dropped() -> None:
+    """Fuzz seed 130 (no squeeze puts every contact inside its cone): the first step landed
+    1.3e-6 of its radius outside the deflection ball, was dropped, and the least-violating
+    squeeze fell back to none at all (-22.044, the preload's own margin, against -22.024).
+    Scaled into the ball, the step is kept: the squeeze improves on the preload, within the
+    bounds (magnitude, deflection, internal)."""
+    import fuzz_analysis
+
+    from geograsp.model import parse_scene
+
+    data, path = fuzz_analysis.random_scene(130)
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    sq = grasp_squeeze(gm, lin, a)
+    assert sq.status == "infeasible"
+    assert sq.margin_relative > sq.preload_margin_relative + 1e-4 * abs(sq.preload_margin_relative)
+    W = a.internal.basis
+    assert np.linalg.norm(gm.row_weights() * sq.reference) <= 1.0 + 1e-9
+    assert sq.residual(gm.G) < 1e-12
+    C = squeeze_reach(lin, W)
+    Ci = np.linalg.pinv(C)
+    y, yd = W.T @ sq.reference, W.T @ sq.direction
+    assert y @ Ci @ y <= (yd @ Ci @ yd) * (1 + 1e-5)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from geograsp.model.cones import Cones
+from geograsp.model.margin_layout import Layout, csc
 
 Array = np.ndarray
 
@@ -70,11 +71,12 @@ def maximize_margin(
     ``max_steps=1``, whether any forces lie inside the cones, one solve). Among the maximizers
     it takes the one of smallest :math:`\|{\rm diag}(w)\, t\|` (``weights``: 1 on force rows,
     one over a stated length on moment rows): a last solve minimizes it with the margin held to
-    within 1e-7 of the best.
+    within 1e-7 of the best (accepted when its margin is within 1e-6 of the best: the solver's
+    accuracy).
 
     The steps share one Clarabel solver: they differ only in the values of ``A`` and ``b``
-    (:class:`_Layout`), so each later step updates them in place instead of setting the
-    solver up again (equilibration, symbolic factorization).
+    (:class:`~geograsp.model.margin_layout.Layout`), so each later step updates them in
+    place instead of setting the solver up again (equilibration, symbolic factorization).
     """
     import clarabel
 
@@ -115,6 +117,18 @@ def maximize_margin(
         fn = cones.parts(t)[0]
         return bool(np.all(fn >= f_min - 1e-6) and np.all(fn <= f_max * (1 + 1e-9) + 1e-6))
 
+    homogeneous = b_eq is None or not np.any(b_eq)
+
+    def into_balls(y: Array) -> Array:
+        """``y`` scaled towards 0 (inside every ball) when a solve left it just outside one
+        (Clarabel's 1e-8 on scaled data came to 1.3e-6 of a deflection ball's radius); only
+        where the scaling keeps the equalities (``b_eq = 0``): the normal bounds hold on the
+        segment when they hold at both ends, which :func:`admissible` checks."""
+        if not ball or not homogeneous:
+            return y
+        out = max(float(np.linalg.norm(R @ y)) / r if r > 0 else 0.0 for R, r in ball)
+        return y / out if 1.0 < out <= 1.0 + 1e-4 else y
+
     w = np.ones(T) if weights is None else weights
     nx = ny + 1  # y, then s
     Ew = w[:, None] * E
@@ -141,14 +155,14 @@ def maximize_margin(
     dk = np.maximum(cones.mu * np.maximum(fn0, f_min), dk_floor)
     best_dk = dk
     settings = _settings()
-    lay = _Layout.of(cones, fr, Ee, ce, ny, A_eq, b_eq, f_min, f_max, ball)
+    lay = Layout.of(cones, fr, Ee, ce, ny, A_eq, b_eq, f_min, f_max, ball)
     solver: Any = None
     infeasible, upper = False, np.inf
     while steps < max_steps:
         data, b = lay.at(level, dk)
         if solver is None:
             solver = clarabel.DefaultSolver(
-                _csc(np.triu(P)), q, lay.matrix(data), b, lay.cones, settings
+                csc(np.triu(P)), q, lay.matrix(data), b, lay.cones, settings
             )
         else:
             solver.update(A=data, b=b)
@@ -158,7 +172,7 @@ def maximize_margin(
             if steps == 1 and best_y is None:
                 return result(np.full(ny, np.nan), np.nan, steps, "infeasible")
             break  # keep the best solved step (or y = 0 and its rho0)
-        y = np.asarray(sol.x[:ny], dtype=float)
+        y = into_balls(np.asarray(sol.x[:ny], dtype=float))
         s = float(sol.x[ny])
         t = c + E @ y
         new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
@@ -178,7 +192,7 @@ def maximize_margin(
                 break  # a Dinkelbach step from the best point gained nothing
             elif steps > 1 and best == prev and upper == prev_upper:
                 break  # a probe that moved neither bound would only repeat
-            if upper - best <= 1e-4 * max(abs(best), 1e-3):
+            if np.isfinite(best) and upper - best <= 1e-4 * max(abs(best), 1e-3):
                 break
             # Dinkelbach from the best point; but a contact near f_n = 0 that carries a
             # tangential force can put it at -1e12, where the step program is ill-posed: more
@@ -211,14 +225,17 @@ def maximize_margin(
     A = lay.dense(data)[:, :ny]
     settings.max_iter = 50
     sol = clarabel.DefaultSolver(
-        _csc(np.triu(2.0 * EwE)), 2.0 * Ewc, _csc(A), b, lay.cones, settings
+        csc(np.triu(2.0 * EwE)), 2.0 * Ewc, csc(A), b, lay.cones, settings
     ).solve()
     steps += 1
     if str(sol.status) in ("Solved", "AlmostSolved"):
-        y = np.asarray(sol.x[:ny], dtype=float)
+        y = into_balls(np.asarray(sol.x[:ny], dtype=float))
         t = c + E @ y
         rho = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
-        if rho >= target - 1e-9 and admissible(y, t):  # else it missed a constraint: keep the best
+        # accepted within 1e-6 of the best margin (the solver's own accuracy: at 1e-9 below
+        # the target a quarter of the polishes were dropped, and which ones varied with
+        # rounding), else it missed a constraint: keep the best step
+        if rho >= best - 1e-6 * max(abs(best), 1e-3) and admissible(y, t):
             return result(y, rho, steps, "solved")
     return result(best_y, best, steps, "solved")
 
@@ -232,169 +249,6 @@ def _settings() -> Any:
     settings.verbose = False
     settings.presolve_enable = False
     return settings
-
-
-@dataclass(frozen=True)
-class _Layout:
-    """The step programs of one :func:`maximize_margin` call in Clarabel's form
-    ``A x + s = b``, ``s`` in ``cones`` (``x = [y, s]``; rows of ``t`` are ``ce + Ee y``, with a
-    zero row appended for missing rows): contact ``j``'s margin ``N_j − ρ D_j`` is at least
-    ``s · dk[j]`` (the generalized Dinkelbach step of Crouzeix, Ferland and Schaible,
-    superlinear where the plain one is linear).
-
-    ``A`` is affine in ``ρ`` and in the per-contact scales ``dk`` (column ``ny`` of the rows
-    ``dk_rows``, contact ``dk_owner``), ``b`` affine in ``ρ``; both are kept as the values of
-    one fixed sparsity pattern (CSC order), so a step is two vector operations.
-    """
-
-    data0: Array
-    ddata: Array
-    b0: Array
-    db: Array
-    dk_slots: Array
-    dk_owner: Array
-    shape: tuple[int, int]
-    indices: Array
-    indptr: Array
-    mask: Array
-    cones: list[Any]
-
-    @staticmethod
-    def of(
-        cones: Cones,
-        fr: Array,
-        Ee: Array,
-        ce: Array,
-        ny: int,
-        A_eq: Array | None,
-        b_eq: Array | None,
-        f_min: float,
-        f_max: float,
-        balls: list[tuple[Array, float]],
-    ) -> _Layout:
-        import clarabel
-
-        blocks: list[tuple[Array, Array, Array, Array]] = []  # (A0 on y, dA on y, b0, db)
-        out: list[Any] = []
-        dk_rows: list[Array] = []
-        dk_owner: list[Array] = []
-        m = 0
-
-        def add(A0: Array, b0: Array, dA: Array | None = None, db: Array | None = None) -> None:
-            nonlocal m
-            blocks.append(
-                (
-                    A0,
-                    np.zeros_like(A0) if dA is None else dA,
-                    b0,
-                    np.zeros_like(b0) if db is None else db,
-                )
-            )
-            m += A0.shape[0]
-
-        if A_eq is not None and A_eq.shape[0]:
-            assert b_eq is not None
-            add(A_eq, np.asarray(b_eq, dtype=float))
-            out.append(clarabel.ZeroConeT(A_eq.shape[0]))
-        # normal bounds: f_n ≥ f_min → −f_n + s = −f_min (s ≥ 0); f_n ≤ f_max
-        En, cn = Ee[cones.normal], ce[cones.normal]
-        if np.isfinite(f_max):
-            add(np.vstack([-En, En]), np.concatenate([cn - f_min, f_max - cn]))
-        else:
-            add(-En, cn - f_min)
-        out.append(clarabel.NonnegativeConeT(blocks[-1][0].shape[0]))
-        mu = cones.mu[fr]
-        En, cn = Ee[cones.normal[fr]], ce[cones.normal[fr]]
-        if cones.planar and not (cones.rolling_scale[fr] > 0).any():
-            # (1 − ρ) μ f_n ∓ f_t ≥ s dk: two half-planes a contact
-            Et, ct = Ee[cones.tangent[fr, 0]], ce[cones.tangent[fr, 0]]
-            A0 = np.vstack([-(mu[:, None] * En - Et), -(mu[:, None] * En + Et)])
-            dA = np.vstack([mu[:, None] * En] * 2)
-            b0 = np.concatenate([mu * cn - ct, mu * cn + ct])
-            db = np.concatenate([-mu * cn] * 2)
-            dk_rows.append(m + np.arange(2 * fr.size))
-            dk_owner.append(np.concatenate([fr, fr]))
-            add(A0, b0, dA, db)
-            out.append(clarabel.NonnegativeConeT(2 * fr.size))
-        else:  # ((1 − ρ) μ f_n − s dk, f_t, μ m / μ_t, μ m_r / ρ) in a Lorentz cone a contact
-            src: list[int] = []
-            coef: list[float] = []
-            first: list[int] = []
-            for j in fr:
-                fric, scale = cones.friction_rows(int(j))
-                first.append(len(src))
-                src += [int(cones.normal[j]), *fric]
-                coef += [float(cones.mu[j]), *scale]
-                out.append(clarabel.SecondOrderConeT(1 + len(fric)))
-            k = np.asarray(coef)
-            heads = np.asarray(first)
-            A0 = -k[:, None] * Ee[src]
-            b0 = k * ce[src]
-            dA = np.zeros_like(A0)
-            db = np.zeros_like(b0)
-            dA[heads] = mu[:, None] * En
-            db[heads] = -mu * cn
-            dk_rows.append(m + heads)
-            dk_owner.append(fr)
-            add(A0, b0, dA, db)
-        for R, r in balls:  # (r, R y) in the Lorentz cone
-            add(np.vstack([np.zeros((1, ny)), -R]), np.concatenate([[r], np.zeros(R.shape[0])]))
-            out.append(clarabel.SecondOrderConeT(R.shape[0] + 1))
-        A0 = np.zeros((m, ny + 1))
-        dA = np.zeros((m, ny + 1))
-        A0[:, :ny] = np.vstack([blk[0] for blk in blocks])
-        dA[:, :ny] = np.vstack([blk[1] for blk in blocks])
-        rows = np.concatenate(dk_rows)
-        A0[rows, ny] = 1.0  # a placeholder: the pattern holds every dk entry
-        mask = (A0 != 0) | (dA != 0)
-        mt = mask.T
-        indices = np.nonzero(mt)[1]
-        indptr = np.concatenate([[0], np.cumsum(mt.sum(axis=1))])
-        slot = np.full(mask.shape, -1)
-        slot.T[mt] = np.arange(int(mt.sum()))
-        A0[rows, ny] = 0.0
-        return _Layout(
-            data0=A0.T[mt],
-            ddata=dA.T[mt],
-            b0=np.concatenate([blk[2] for blk in blocks]),
-            db=np.concatenate([blk[3] for blk in blocks]),
-            dk_slots=slot[rows, ny],
-            dk_owner=np.concatenate(dk_owner),
-            shape=(m, ny + 1),
-            indices=indices,
-            indptr=indptr,
-            mask=mask,
-            cones=out,
-        )
-
-    def at(self, rho: float, dk: Array) -> tuple[Array, Array]:
-        """``(values of A, b)`` of the step at ``rho`` with scales ``dk``."""
-        data = self.data0 + rho * self.ddata
-        data[self.dk_slots] = dk[self.dk_owner]
-        return data, self.b0 + rho * self.db
-
-    def matrix(self, data: Array) -> Any:
-        """``A`` with values ``data`` as a scipy CSC matrix (explicit zeros kept: the pattern
-        is the same for every step)."""
-        import scipy.sparse as sp
-
-        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
-
-    def dense(self, data: Array) -> Array:
-        """``A`` with values ``data`` as a dense array."""
-        A = np.zeros(self.shape)
-        A.T[self.mask.T] = data
-        return A
-
-
-def _csc(M: Array) -> Any:
-    """``M`` as a scipy CSC matrix, built from its nonzeros column by column."""
-    import scipy.sparse as sp
-
-    nz = M.T != 0
-    rows = np.nonzero(nz)[1]
-    indptr = np.concatenate([[0], np.cumsum(nz.sum(axis=1))])
-    return sp.csc_matrix((M.T[nz], rows, indptr), shape=M.shape)
 
 
 __all__ = ["MarginProgram", "maximize_margin"]

@@ -24,7 +24,8 @@ import numpy as np
 
 from geograsp.model.cones import Cones
 from geograsp.model.geometry import Contact
-from geograsp.model.margin_program import _csc, maximize_margin
+from geograsp.model.margin_layout import csc
+from geograsp.model.margin_program import maximize_margin
 
 Array = np.ndarray
 
@@ -188,9 +189,9 @@ def _smallest_balance(
         cone.append(clarabel.NonnegativeConeT(k))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    P = _csc(np.diag(2.0 * weights**2))
+    P = csc(np.diag(2.0 * weights**2))
     sol = clarabel.DefaultSolver(
-        P, np.zeros(T), _csc(np.vstack(A)), np.concatenate(b), cone, settings
+        P, np.zeros(T), csc(np.vstack(A)), np.concatenate(b), cone, settings
     ).solve()
     if str(sol.status) not in ("Solved", "AlmostSolved"):
         return None
