@@ -197,3 +197,40 @@ def test_a_vstar_verdict_rounding_could_flip_is_flagged() -> None:
             ctrl = synthesize(lin, a, allow_repair=True, sizes=sizes)
             assert ctrl.route in ("repaired", "vstar")
             assert ctrl.invariance_residual < 1e-6
+
+
+def test_an_ill_conditioned_reachable_subspace_is_reported() -> None:
+    """Fuzz seed 4 (a Panda grasp, stiffnesses over eight decades): the V* test finds it
+    solvable, but its R_V* is invariant under A + B F₀ only to ~1e-5 (a mode of it reached at
+    1e-8 of ‖[A B]‖). The analysis reports that residual (recomputed here from the friend), the
+    text report warns, and a synthesis that fails on it says why (the loop's gain multiplies
+    the error) instead of only 'not stable'. The shipped scenes' residuals stay below 1e-10."""
+    from geograsp.analysis.decoupling import REACH_RTOL
+    from geograsp.analysis.report import analysis_to_json, format_analysis
+    from geograsp.analysis.synthesis import synthesize
+    from geograsp.errors import SolverError
+
+    def residual(lin, a) -> float:  # type: ignore[no-untyped-def]
+        dc, fr = lin.design, a.vstar.friend
+        if fr.R.shape[1] in (0, lin.n):
+            return 0.0
+        R = np.linalg.qr(fr.R)[0]
+        AR = (dc.A + dc.B @ fr.F) @ R
+        return float(np.linalg.norm(AR - R @ (R.T @ AR), 2) / np.linalg.norm(dc.A, 2))
+
+    data, path = fuzz_analysis.random_scene(4)
+    lin, a = _analyze(data, path)
+    assert a.by_Vstar and not a.by_H2
+    assert a.vstar.reachable_residual > REACH_RTOL
+    assert a.vstar.reachable_residual == pytest.approx(residual(lin, a), rel=1e-6)
+    assert analysis_to_json(a)["decoupling"]["vstar_reachable_residual"] > REACH_RTOL
+    assert "R_V* is invariant only to" in format_analysis(a)
+    try:
+        ctrl = synthesize(lin, a)
+    except SolverError as e:
+        assert "invariant only to" in str(e) and "times the plant's" in str(e)
+    else:  # rounding elsewhere may let it through: then the loop it formed must hold
+        assert ctrl.check()
+    for p in sorted((ROOT / "urdf/scenes").glob("*.yaml")):
+        lin, a = _analyze(yaml.safe_load(p.read_text()), p)
+        assert a.vstar.reachable_residual <= 1e-10, p.stem

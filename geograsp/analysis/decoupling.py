@@ -108,6 +108,18 @@ class VstarTest:
     """Eigenvalues of A not stable with the margin that no input moves
     (:func:`geograsp.subspace.unmovable_unstable`, design coordinates): no feedback stabilizes
     the grasp while one is left (a soft-contact gripper under gravity: +40 to +53 s⁻¹)."""
+    reachable_residual: float = 0.0
+    r"""How invariant the computed R_V* is: :math:`\|(I - P_R)(A + B F_0) R\|_2 / \|A\|_2` in
+    the design coordinates (0 in exact arithmetic; below 3e-13 on the shipped scenes). Above
+    :data:`REACH_RTOL` its rank decisions are ill-conditioned (grasps whose stiffnesses span
+    many decades: R_V* computed to 1e-5, a mode of it reached only at 1e-8 of ‖[A B]‖), and a
+    loop designed on it may not be stable: the synthesis' check of the loop it forms decides,
+    and its message names this residual."""
+
+
+REACH_RTOL: float = 1e-7
+"""Invariance residual of R_V* above which the report warns that a loop designed on it may not
+be stable (the analysis' self-check tolerance)."""
 
 
 def output_reachable_rank(
@@ -233,6 +245,11 @@ def _vstar_once(
         ) from None
     got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
     scale = dc.norm_A
+    reach = 0.0
+    if 0 < fr.R.shape[1] < lin.n:
+        Ro = ss.basis(fr.R)
+        AR = (dc.A + dc.B @ fr.F) @ Ro
+        reach = float(norm2(AR - Ro @ (Ro.T @ AR)) / (scale or 1.0))
     return VstarTest(
         Vstar=dc.subspace_out(V),
         Vstar_design=V,
@@ -247,4 +264,5 @@ def _vstar_once(
         and not unmovable.size,
         friend=fr,
         unmovable=unmovable,
+        reachable_residual=reach,
     )

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from geograsp._text import format_spectrum, percent
-from geograsp.analysis.decoupling import FRAGILE_DECADES
+from geograsp.analysis.decoupling import FRAGILE_DECADES, REACH_RTOL
 from geograsp.analysis.result import GraspAnalysis
 
 Array = np.ndarray
@@ -84,6 +84,7 @@ def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
             "vstar_rank_margin_decades": (
                 None if math.isinf(a.vstar.rank_margin) else float(a.vstar.rank_margin)
             ),
+            "vstar_reachable_residual": float(a.vstar.reachable_residual),
         },
         "stiffness_repair": rep,
         "timings": a.timings,
@@ -140,6 +141,14 @@ def format_analysis(a: GraspAnalysis) -> str:
                 "threshold: rounding may change this verdict"
             ]
             if a.vstar.ambiguity is None and a.vstar.rank_margin < FRAGILE_DECADES
+            else []
+        ),
+        *(
+            [
+                f"  R_V* is invariant only to {a.vstar.reachable_residual:.1g} (ill-conditioned "
+                "rank decisions): a loop designed on it may not be stable"
+            ]
+            if a.vstar.ambiguity is None and a.vstar.reachable_residual > REACH_RTOL
             else []
         ),
         *(

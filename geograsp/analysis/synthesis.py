@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from geograsp import subspace as ss
+from geograsp._arrays import norm2
 from geograsp.analysis.analyze import GraspAnalysis, analyze, repaired_model
 from geograsp.analysis.baseline import baseline
 from geograsp.analysis.controller import (
@@ -52,7 +53,11 @@ from geograsp.analysis.controller import (
     invariance_residual,
     reference_direction,
 )
-from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
+from geograsp.analysis.decoupling import (
+    REACH_RTOL,
+    output_reachable_rank,
+    theorem1_subspace,
+)
 from geograsp.analysis.linear import LinearModel
 from geograsp.errors import GeograspError, InputError, SolverError, described
 from geograsp.threads import single_threaded
@@ -65,19 +70,29 @@ def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
 
 
-def _not_stable(ev: Array, norm_A: float, stuck: Array) -> str:
+def _not_stable(
+    ev: Array, norm_A: float, stuck: Array, reach: float = 0.0, gain: float = 0.0
+) -> str:
     """Why the formed closed loop is unstable: its unstable eigenvalues, and the open-loop
     modes the inputs cannot move (``stuck``: the V* test's
     :attr:`~geograsp.analysis.decoupling.VstarTest.unmovable`, PBH distance
     ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``); ``norm_A``: the design coordinates' ``‖Â‖`` the
     stability margin is measured against (the model's own ‖A‖ can be 1e7 times it on a grasp
-    in micrometres)."""
+    in micrometres); ``reach``: the invariance residual of the R_S the loop was designed on
+    (named above :data:`~geograsp.analysis.decoupling.REACH_RTOL`, with ``gain``, the outer
+    loop's ``‖U G Rᵀ‖ ‖B‖ / ‖A‖``, which multiplies it)."""
     why = (
         f"; the open-loop eigenvalue(s) {ss.format_eigs(stuck)} cannot be moved by the inputs "
         "(PBH distance ≤ 1e-8 of ‖[A B]‖): no stabilizing design"
         if stuck.size
         else ""
     )
+    if reach > REACH_RTOL:
+        why += (
+            f"; the subspace R_S it was designed on is invariant only to {reach:.1g} on this "
+            f"grasp (ill-conditioned rank decisions), and the internal-force loop's gain, "
+            f"{gain:.2g} times the plant's, multiplies that error"
+        )
     return (
         f"synthesis: the closed loop is not stable (spectral abscissa {float(ev.real.max()):.4g} "
         f"s⁻¹; eigenvalues {ss.format_eigs(ss.unstable(ev, norm_A))} not left of "
@@ -322,7 +337,11 @@ def synthesize(
     # −6.3): the closed loop actually formed decides
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
     if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
-        raise SolverError(_not_stable(true_ev, norm_A, a.vstar.unmovable))
+        Ro = ss.basis(R)
+        AR = (A + B @ F0) @ Ro
+        reach = norm2(AR - Ro @ (Ro.T @ AR)) / norm_A if 0 < nR < lin.n else 0.0
+        gain = norm2(U @ Gaug[:, :nR]) * norm2(B) / norm_A
+        raise SolverError(_not_stable(true_ev, norm_A, a.vstar.unmovable, reach, gain))
     return Controller(
         "decoupled",
         route,
