@@ -779,6 +779,11 @@ def test_failure_causes_group_by_measured_numbers_and_keep_names() -> None:
     assert a == b == "lqr: margin # at # on link2 of # contacts [#]"
     long = failure_cause("model: " + "word " * 60)
     assert len(long) <= 162 and long.endswith("word …")
+    # complex eigenvalues are numbers too, and a list of them one (the summary had printed
+    # 'the eigenvalue(s) #, #-#.351e-07j, #+#.351e-07j, …')
+    c = failure_cause("the eigenvalue(s) 1.2e-07, -3.4-5.351e-07j, -3.4+5.351e-07j cannot move")
+    d = failure_cause("the eigenvalue(s) -2-1j, 0.5+2.5j cannot move")
+    assert c == d == "the eigenvalue(s) #, … cannot move"
 
 
 def test_object_dimensions_belong_to_the_shape_and_default_only_from_the_same_shape(

@@ -48,7 +48,9 @@ class Squeeze:
     """The squeeze of a grasp (module docstring).
 
     Attributes:
-        reference: ``e*`` [N, N·m] (t,): the internal force of the optimal squeeze, in R_ti.
+        reference: ``e*`` [N, N·m] (t,): the internal force of the optimal squeeze, in R_ti
+            (zero when none within the bounds improves on the preload's margin by more than
+            1e-6 of it).
         margin_relative: the smallest relative friction margin of ``t_o + e*`` (NaN without
             friction-limited contacts).
         preload_margin_relative: the same of ``t_o`` alone, for comparison.
@@ -107,15 +109,18 @@ class Squeeze:
         )
         if not math.isfinite(self.margin_relative):
             return f"squeeze: no friction-limited contacts; {lim}"
-        before, after = percent(self.preload_margin_relative), percent(self.margin_relative)
-        if before == after:  # the program's 1e-7 tolerance can read as a drop of 1e-7
+        pre, best = self.preload_margin_relative, self.margin_relative
+        if not np.any(self.reference):  # no squeeze improves on the preload (optimal_squeeze)
             return (
                 f"squeeze: none within {self.magnitude:.4g} N improves on the preload's smallest "
-                f"friction margin, {after}; {lim}"
+                f"friction margin, {percent(pre)}; {lim}"
             )
+        digits = 1  # enough decimals to show the gain (91.10% to 91.15%, not 91.1% to 91.1%)
+        while digits < 4 and percent(pre, digits) == percent(best, digits):
+            digits += 1
         return (
             f"squeeze: best within {self.magnitude:.4g} N raises the smallest friction margin "
-            f"from {before} to {after}; {lim}"
+            f"from {percent(pre, digits)} to {percent(best, digits)}; {lim}"
         )
 
     def residual(self, G: Array) -> float:
@@ -198,6 +203,12 @@ def optimal_squeeze(
             e, rho = options[k], float(rels[k].min())
         status = "infeasible" if prog is not None and prog.status == "infeasible" else "unbounded"
         return Squeeze(e, rho, pre, magnitude, direction, sigma, which, status)
+    if not prog.rho > pre + 1e-6 * max(abs(pre), 1e-3):
+        # no gain beyond the program's tolerance: the preload alone is the optimum (the
+        # adaptive gripper's program returned a 2e-7 N squeeze 1e-7 below the preload's margin,
+        # which --reference auto then tracked)
+        z = np.zeros_like(t_o)
+        return Squeeze(z, pre, pre, magnitude, direction, sigma, which, "solved")
     e = W @ prog.y
     return Squeeze(e, prog.rho, pre, magnitude, direction, sigma, which, "solved")
 

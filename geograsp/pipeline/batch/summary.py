@@ -82,7 +82,10 @@ def failure_cause(error: str) -> str:
 
     head = error.split(": got ")[0]
     head = re.sub(r"\[[^\]]*\]", "[#]", head)
-    head = re.sub(r"(?<![\w.])(?<!Theorem )-?\d+(\.\d+)?(e[-+]?\d+)?(?!\w)", "#", head)
+    real = r"(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?"
+    number = rf"-?{real}(?:[-+]{real}j)?"  # a complex eigenvalue is one number
+    head = re.sub(rf"(?<![\w.])(?<!Theorem ){number}(?![\w.])", "#", head)
+    head = re.sub(r"#(?:, #)+", "#, …", head)  # a list of numbers (eigenvalues) is one
     if len(head) > 160:
         head = head[:160].rsplit(" ", 1)[0] + " …"
     return head
