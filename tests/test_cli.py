@@ -48,6 +48,18 @@ def test_negative_lists_need_no_equals_sign(capsys: pytest.CaptureFixture[str]) 
     assert "eigenvalues" in err and "for the internal-force loop" in err
 
 
+def test_a_negative_number_in_exponent_form_is_a_value(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``--reference -1e-1`` is the squeeze -0.1 N (argparse reads only plain ``-1`` and
+    ``-0.5`` as numbers; this one said 'expected one argument')."""
+    import json
+
+    assert main(["simulate", PLANAR, "--reference", "-1e-1", "--duration", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["reference"] == pytest.approx([-0.1])
+
+
 def test_help_shows_defaults(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
         main(["simulate", "--help"])

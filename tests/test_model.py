@@ -410,7 +410,8 @@ _DROP = object()
         (
             "contacts.0.link",
             "link9",
-            r"contacts\[0\].link: got 'link9', expected a link of the robot: .*link1",
+            r"contacts\[0\].link: got 'link9', expected a link of the robot "
+            r"\(did you mean 'link2'\?\): .*link1",
         ),
         (
             "robot.q0",

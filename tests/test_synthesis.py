@@ -390,3 +390,22 @@ def test_the_analysis_says_when_no_feedback_can_stabilize() -> None:
     assert len(doc["unmovable_eigenvalues"]) == a.vstar.unmovable.size
     _, _, ok = _gripper(1.0)
     assert ok.vstar.unmovable.size == 0 and ok.solvable
+
+
+def test_an_object_the_contacts_do_not_hold_is_named_as_such() -> None:
+    """Two Panda contacts that cannot hold the cylinder (no forces balance its weight: ker Gᵀ
+    ≠ 0, H1 fails): the synthesis says the object moves freely in the directions no contact
+    resists, instead of listing two dozen eigenvalues of ±1e-7 'no input moves'."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/panda_embrace.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"] = data["contacts"][:1]
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    assert not a.H1.holds and a.classification.dim_ker_GT > 0 and not gm.forces.balanced
+    with pytest.raises(SolverError, match=r"the object moves freely in \d+ direction\(s\)"):
+        synthesize(lin, a)

@@ -113,8 +113,10 @@ def _repair_decouples(lin: LinearModel, a: GraspAnalysis, sizes: list[int] | Non
     return True
 
 
-def _why_not(a: GraspAnalysis) -> str:
-    """Why neither route decouples: the failed hypotheses of Theorem 1 and the V* verdict."""
+def _why_not(a: GraspAnalysis, norm_A: float = 0.0) -> str:
+    """Why neither route decouples: the failed hypotheses of Theorem 1 and the V* verdict;
+    ``norm_A``: ``‖Â‖`` of the design coordinates, against which unmovable eigenvalues are
+    told to be zero (the free motions of an object too few contacts hold)."""
     failed = [
         n
         for n, h in (
@@ -129,6 +131,14 @@ def _why_not(a: GraspAnalysis) -> str:
         vstar = a.vstar.ambiguity
     elif not a.vstar.solvable:
         vstar = "E_ti R_V* ≠ im E_ti (V* test)"
+    elif a.vstar.unmovable.size and not a.H1.holds and _all_zero(a.vstar.unmovable, norm_A):
+        # an object the contacts do not hold: its free motions (ker Gᵀ) are double
+        # integrators, eigenvalues 0 up to rounding (a list of ±1e-7 said nothing)
+        vstar = (
+            f"the object moves freely in {a.classification.dim_ker_GT} direction(s) no contact "
+            "resists (ker Gᵀ): eigenvalues 0 that no input moves, so no feedback stabilizes "
+            "the grasp"
+        )
     elif a.vstar.unmovable.size:
         vstar = (
             f"the eigenvalue(s) {ss.format_eigs(a.vstar.unmovable)} cannot be moved by the "
@@ -138,6 +148,11 @@ def _why_not(a: GraspAnalysis) -> str:
         vstar = "the fixed internal eigenvalues of V* are unstable (V* test)"
     verb = "fails" if len(failed) == 1 else "fail"
     return f"{' and '.join(failed)} {verb} (Theorem 1) and {vstar}"
+
+
+def _all_zero(ev: Array, norm_A: float) -> bool:
+    """Every eigenvalue is 0 up to rounding: ``|λ| ≤ 1e-6 ‖Â‖`` (``norm_A`` 0: never)."""
+    return bool(norm_A > 0 and np.all(np.abs(ev) <= 1e-6 * norm_A))
 
 
 def _split_poles(
@@ -226,7 +241,7 @@ def synthesize(
         else:
             raise SolverError(
                 "decoupled internal-force control is not possible: the stiffness repair "
-                f"restores H2 but {_why_not(a)}"
+                f"restores H2 but {_why_not(a, lin.design.norm_A)}"
             )
     else:
         hint = (
@@ -234,7 +249,8 @@ def synthesize(
             if not allow_repair and _repair_decouples(lin, a, sizes)
             else ""
         )
-        raise SolverError(f"decoupled internal-force control is not possible: {_why_not(a)}{hint}")
+        why = _why_not(a, lin.design.norm_A)
+        raise SolverError(f"decoupled internal-force control is not possible: {why}{hint}")
     E_ti = a.internal.E_ti
     assert E_ti is not None
     W = _tracked_basis(a)

@@ -213,7 +213,11 @@ def _link_frame(robot: Robot, link: str, fld: str) -> int:
         not model.existFrame(link)
         or model.frames[model.getFrameId(link)].type != pin.FrameType.BODY
     ):
-        raise SceneError(fld, link, f"a link of the robot: {', '.join(robot.link_names)}")
+        import difflib
+
+        near = difflib.get_close_matches(link, list(robot.link_names), n=1)
+        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        raise SceneError(fld, link, f"a link of the robot{hint}: {', '.join(robot.link_names)}")
     return int(model.getFrameId(link))
 
 

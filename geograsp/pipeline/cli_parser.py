@@ -267,12 +267,23 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-_LIST_FLAGS = ("--poles", "--wrench", "--observer-poles")
+_LIST_FLAGS = (
+    "--poles",
+    "--wrench",
+    "--observer-poles",
+    "--reference",
+    "--estimate-error",
+    "--duration",
+    "--time",
+)
+"""Flags whose value may start with ``-``: lists, and numbers argparse does not read as one
+(``-1e-1``: only plain ``-1`` and ``-0.5`` are)."""
 
 
 def _joined_lists(argv: list[str]) -> list[str]:
-    """``--poles -1,-2`` as ``--poles=-1,-2``: argparse takes a value starting with ``-`` for a
-    flag unless it is one plain number."""
+    """``--poles -1,-2`` as ``--poles=-1,-2`` and ``--reference -1e-1`` as
+    ``--reference=-1e-1``: argparse takes a value starting with ``-`` for a flag unless it is one
+    plain number."""
     out: list[str] = []
     i = 0
     while i < len(argv):

@@ -2,8 +2,9 @@
 # embrace of panda_embrace.yaml, the elbow starts open and closes until the arm it moves (the
 # forearm, wrist or hand) touches it;
 # contacts are found automatically from the arm's capsules (5 mm). Grasps the decoupled
-# controller cannot serve (H1 and H2 fail and V*'s fixed modes are unstable: 40 of the 200 on
-# 2026-12-21), or with too few contacts, are rows with status 'failed'.
+# controller cannot serve are rows with status 'failed': 40 of the 200 (2026-12-25), each with
+# one or two contacts that cannot hold the cylinder (no forces balance its weight, H1 fails, and
+# its free motions are modes no input moves).
 description: Panda whole-arm embraces of cylinders
 base: ../scenes/panda_embrace.yaml
 count: 200
