@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geograsp.pipeline.run import run_scene
+from geograsp.pipeline.run import format_run, run_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted((ROOT / "urdf" / "scenes").glob("*.yaml"))
@@ -71,3 +71,19 @@ def test_arm_grasp_baseline_rolls_the_object_out_the_decoupling_holds_it() -> No
     k = int(np.searchsorted(s.time, mb.first_loss.time)) + 1  # up to the first slip
     assert s.object_displacement[:k, 1].max() > 5 * md.object_rotation_max
     assert np.linalg.norm(s.e_uc[:k], axis=1).max() > 10 * md.e_uc_max
+
+
+def test_the_margin_at_the_end_and_where_the_smallest_was() -> None:
+    """The optimal squeeze on the Allegro grasp (``--reference auto``, nonlinear, 1 s): the
+    smallest margin over the run is at the start (the preload's), the one at the end is the
+    squeeze's, at least the minimum and near what ``analyze`` predicts at rest; the report names
+    the link of the smallest, the contact's own."""
+    run = run_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml", "decoupled", "nonlinear",
+                    reference="auto", duration=1.0)  # fmt: skip
+    m = run.simulation.metrics
+    assert m.friction_margin_final_relative >= m.friction_margin_min_relative
+    assert run.squeeze is not None
+    assert abs(m.friction_margin_final_relative - run.squeeze.margin_relative) < 0.05
+    assert m.friction_margin_min_contact is not None
+    assert m.friction_margin_min_link == run.model.contacts[m.friction_margin_min_contact].link
+    assert f"at {m.friction_margin_min_link}" in format_run(run).splitlines()[0]

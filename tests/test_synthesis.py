@@ -409,3 +409,20 @@ def test_an_object_the_contacts_do_not_hold_is_named_as_such() -> None:
     assert not a.H1.holds and a.classification.dim_ker_GT > 0 and not gm.forces.balanced
     with pytest.raises(SolverError, match=r"the object moves freely in \d+ direction\(s\)"):
         synthesize(lin, a)
+
+
+def test_a_route_the_verdicts_do_not_suggest_says_why() -> None:
+    """The Baxter hug with the geometric-stiffness terms (as simulate designs for the nonlinear
+    plant): H2 holds, yet Theorem 1's subspace is not controlled invariant, and the synthesis
+    takes V*: the controller's note (text and JSON ``route_note``) says so; on the model
+    without those terms the route is Theorem 1's and there is no note."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes/baxter_hug.yaml"))
+    for geometric in (True, False):
+        lin = gm.linearize(geometric=geometric)
+        a = analyze(lin, [c.rows for c in gm.contacts])
+        assert a.by_H2
+        c = synthesize(lin, a)
+        if geometric:
+            assert c.route == "vstar" and c.note is not None and "H2 holds" in c.note
+        else:
+            assert c.route == "theorem1" and c.note is None

@@ -36,6 +36,9 @@ class Controller:
         invariance_residual: ``‖(I − P_S)(A + B_τ F) S‖ / ‖A‖`` (None for the baseline).
         rank_condition: ``E_ti R_S = im E_ti`` (None for the baseline).
         spectrum_error: largest relative miss of a requested eigenvalue.
+        note: why the route differs from what the analysis' verdicts suggest (None when it
+            does not): Theorem 1's subspace is not controlled invariant on a model with the
+            geometric-stiffness terms, where H2 (a condition on K and G alone) still holds.
     """
 
     kind: str
@@ -53,6 +56,7 @@ class Controller:
     invariance_residual: float | None
     rank_condition: bool | None
     spectrum_error: float
+    note: str | None = None
 
     def augmented(self) -> tuple[Array, Array]:
         """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""

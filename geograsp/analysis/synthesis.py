@@ -225,6 +225,7 @@ def synthesize(
     a = analysis if analysis is not None else analyze(lin, sizes, repair=allow_repair)
     route: str
     vstar = False  # S is the V* test's own subspace (its design basis is taken as it is)
+    note: str | None = None
     if a.by_H2:
         route = "theorem1"
         S = theorem1_subspace(lin, a.rigid.Gamma_uc)
@@ -273,6 +274,10 @@ def synthesize(
             raise
         # Theorem 1's subspace is invariant on the paper's model; the geometric stiffness of
         # a large preload can break that, while V* (which contains it when it holds) stays
+        note = (
+            "H2 holds, but Theorem 1's subspace is not controlled invariant once the model's "
+            "geometric-stiffness terms, which H2 does not see, are in A: V* decouples it"
+        )
         route, S = "vstar", a.vstar.Vstar
         Sh = a.vstar.Vstar_design
         reuse = True
@@ -374,6 +379,7 @@ def synthesize(
         resid,
         rank_ok,
         err,
+        note,
     )
 
 

@@ -44,8 +44,11 @@ class Metrics:
         outcome: one of :data:`OUTCOMES`. first_loss: where it stopped being held (None:
             held). friction_margin_min [N], friction_margin_min_relative: the smallest friction
             margin over contacts and time (``μ f_n (1 − λ)``, and over ``μ f_n``; see
-            :mod:`geograsp.model.cones`), with its contact and time. On the linear plant, whose
-            contacts cannot let go, the outcome says where its forces leave the cones.
+            :mod:`geograsp.model.cones`), with its contact, link and time;
+            friction_margin_final_relative: the smallest over contacts at the end of the run
+            (what a squeeze held at rest keeps, which the minimum over time, including the
+            start, cannot show). On the linear plant, whose contacts cannot let go, the
+            outcome says where its forces leave the cones.
         object_translation_max [m], object_rotation_max [rad]: the object's largest
             displacement from its reference pose (all of it, not only the part along Γ_uc).
         estimation_error_max, estimation_error_final [m]: with an observer, the largest and the
@@ -67,6 +70,8 @@ class Metrics:
     friction_margin_min_relative: float = float("nan")
     friction_margin_min_contact: int | None = None
     friction_margin_min_time: float | None = None
+    friction_margin_min_link: str | None = None
+    friction_margin_final_relative: float = float("nan")
     object_translation_max: float = 0.0
     object_rotation_max: float = 0.0
     estimation_error_max: float | None = None
@@ -151,6 +156,10 @@ def _metrics(
                 friction_margin_min_relative=float(rel[km, im]),
                 friction_margin_min_contact=im,
                 friction_margin_min_time=float(time[km]),
+                friction_margin_min_link=links[im] if im < len(links) else None,
+                friction_margin_final_relative=float(np.nanmin(rel[-1]))
+                if np.isfinite(rel[-1]).any()
+                else float("nan"),
             )
         extra.update(
             object_translation_max=float(np.max(hold.translation)),

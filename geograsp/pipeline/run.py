@@ -7,11 +7,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from geograsp._text import finite_or_none, percent
+from geograsp._text import percent
 from geograsp.analysis.analyze import GraspAnalysis, analyze
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.observer import Observer
@@ -168,72 +167,6 @@ def _estimation(
     return Estimation(obs, object_position_error(lin.d, lin.nv, lin.n, error), noise, seed)
 
 
-def controller_to_json(c: Controller) -> dict[str, Any]:
-    """The ``controller`` document of ``geograsp simulate --json``."""
-    dec = c.kind == "decoupled"
-    return {
-        "kind": c.kind,
-        "route": c.route,
-        "F": c.F.tolist() if dec else None,
-        "U": c.U.tolist() if dec and c.U is not None else None,
-        "K_z": c.K_z.tolist(),
-        "closed_loop_eigenvalues": [[float(z.real), float(z.imag)] for z in c.eigenvalues],
-        "fixed_eigenvalues": [[float(z.real), float(z.imag)] for z in c.fixed],
-        "spectral_abscissa": c.spectral_abscissa(),
-        "invariance_residual": c.invariance_residual if dec else None,
-        "rank_condition": c.rank_condition,
-        "spectrum_error": c.spectrum_error,
-        "gain_norm": float(np.linalg.norm(c.F, 2)),
-    }
-
-
-def run_to_json(run: Run) -> dict[str, Any]:
-    """``geograsp simulate --json``."""
-    m = run.simulation.metrics
-    return {
-        "scene": str(run.model.scene.path) if run.model.scene.path else None,
-        "plant": run.simulation.plant,
-        "controller": controller_to_json(run.controller),
-        "reference": run.simulation.y_ref.tolist(),
-        "squeeze": run.reference,
-        "squeeze_mode": "value" if run.squeeze is None else "auto",
-        "wrench": None if run.wrench is None else run.wrench.tolist(),
-        "metrics": {
-            "e_ti_final_norm": finite_or_none(m.e_ti_final_norm),
-            "tracking_error": finite_or_none(m.tracking_error),
-            "settling_time": finite_or_none(m.settling_time),
-            "e_uc_max": finite_or_none(m.e_uc_max),
-            "e_uc_final": finite_or_none(m.e_uc_final),
-            "tau_peak": finite_or_none(m.tau_peak),
-            "diverged_at": m.diverged_at,
-            "outcome": m.outcome,
-            "first_loss": None
-            if m.first_loss is None
-            else {
-                "contact": m.first_loss.contact,
-                "link": m.first_loss.link,
-                "time": m.first_loss.time,
-                "state": m.first_loss.state,
-            },
-            "friction_margin_min": finite_or_none(m.friction_margin_min),
-            "friction_margin_min_relative": finite_or_none(m.friction_margin_min_relative),
-            "friction_margin_min_contact": m.friction_margin_min_contact,
-            "friction_margin_min_time": m.friction_margin_min_time,
-            "object_translation_max": finite_or_none(m.object_translation_max),
-            "object_rotation_max": finite_or_none(m.object_rotation_max),
-            "estimation_error_max": _maybe(m.estimation_error_max),
-            "estimation_error_final": _maybe(m.estimation_error_final),
-            "estimation_rotation_error_max": _maybe(m.estimation_rotation_error_max),
-            "estimation_joint_error_max": _maybe(m.estimation_joint_error_max),
-        },
-        "observer": None if run.observer is None else run.observer.to_json(),
-    }
-
-
-def _maybe(x: float | None) -> float | None:
-    return None if x is None else finite_or_none(x)
-
-
 @contextmanager
 def _as_flag(field: str, flag: str) -> Iterator[None]:
     """A mistake the library names by its argument (``poles``) named by the command line's
@@ -256,7 +189,8 @@ def format_run(run: Run) -> str:
             f" (--repair not applied: route {c.route} decouples with the grasp's own stiffness)"
             if run.repair_asked and c.kind == "decoupled" and c.route != "repaired"
             else ""
-        ),
+        )
+        + (f"; {c.note}" if c.note else ""),
         f"  closed loop: spectral abscissa {c.spectral_abscissa():.4g} s⁻¹, ‖F‖ = "
         f"{np.linalg.norm(c.F, 2):.4g}"
         + (
@@ -371,11 +305,13 @@ def _outcome_line(run: Run) -> str:
             f"at t = {m.first_loss.time:.4g} s"
         )
     )
+    at = f" at {m.friction_margin_min_link}" if m.friction_margin_min_link else ""
     margin = (
         ""
         if not math.isfinite(m.friction_margin_min_relative)
         else f"; smallest friction margin {percent(m.friction_margin_min_relative)} of μ f_n "
-        f"({_newtons(m.friction_margin_min)})"
+        f"({_newtons(m.friction_margin_min)}){at}, t = {m.friction_margin_min_time:.4g} s, "
+        f"{percent(m.friction_margin_final_relative)} at the end"
     )
     linear = (
         " (the linear model's contacts cannot let go: this says where its forces leave the "
@@ -387,6 +323,7 @@ def _outcome_line(run: Run) -> str:
 
 
 from geograsp.pipeline.figures import E_UC_ZERO, comparison_figure  # noqa: E402
+from geograsp.pipeline.run_json import controller_to_json, run_to_json  # noqa: E402
 
 __all__ = [
     "E_UC_ZERO",
