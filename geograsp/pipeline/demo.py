@@ -99,13 +99,17 @@ def _verdict(kind: str, plant: str, run: object) -> str:
     if m.diverged_at is not None:
         return f"{kind} on the {plant} plant: left the grasp at t = {m.diverged_at:.3g} s"
     reached = "reached" if m.tracking_error <= 0.02 else "not reached"
+    whole = (  # all of the object's displacement, the contacts' deflection included
+        f"whole displacement up to {m.object_translation_max:.2g} m and "
+        f"{m.object_rotation_max:.2g} rad"
+    )
     moved = (
-        "no rigid-body motion along Γ_uc"
+        f"no rigid-body motion along Γ_uc (max ‖e_uc‖ = {m.e_uc_max:.1e}; {whole})"
         if m.e_uc_max < 1e-9
-        else f"the object moves by up to {m.e_uc_max:.2g} m or rad along Γ_uc"
+        else f"the object moves along Γ_uc (max ‖e_uc‖ = {m.e_uc_max:.2g}, metres and radians "
+        f"in one norm; {whole})"
     )
     return (
         f"{kind} on the {plant} plant: squeeze of {run.reference:g} N {reached} (relative error "
         f"{m.tracking_error:.1e}); {moved}"
-        + (f" (max ‖e_uc‖ = {m.e_uc_max:.1e})" if m.e_uc_max < 1e-9 else "")
     )
