@@ -784,6 +784,8 @@ def test_failure_causes_group_by_measured_numbers_and_keep_names() -> None:
     c = failure_cause("the eigenvalue(s) 1.2e-07, -3.4-5.351e-07j, -3.4+5.351e-07j cannot move")
     d = failure_cause("the eigenvalue(s) -2-1j, 0.5+2.5j cannot move")
     assert c == d == "the eigenvalue(s) #, … cannot move"
+    # a number before a full stop is masked whole, the stop kept
+    assert failure_cause("margin 1e-07. then 0.5. more") == "margin #. then #. more"
 
 
 def test_object_dimensions_belong_to_the_shape_and_default_only_from_the_same_shape(

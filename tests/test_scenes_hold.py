@@ -86,4 +86,5 @@ def test_the_margin_at_the_end_and_where_the_smallest_was() -> None:
     assert abs(m.friction_margin_final_relative - run.squeeze.margin_relative) < 0.05
     assert m.friction_margin_min_contact is not None
     assert m.friction_margin_min_link == run.model.contacts[m.friction_margin_min_contact].link
-    assert f"at {m.friction_margin_min_link}" in format_run(run).splitlines()[0]
+    first = format_run(run).splitlines()[0]
+    assert f"at {m.friction_margin_min_link}" in first and "smallest in newtons" in first

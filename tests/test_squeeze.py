@@ -212,3 +212,31 @@ def test_a_step_just_outside_a_ball_is_scaled_into_it_not_dropped() -> None:
     Ci = np.linalg.pinv(C)
     y, yd = W.T @ sq.reference, W.T @ sq.direction
     assert y @ Ci @ y <= (yd @ Ci @ yd) * (1 + 1e-5)
+
+
+def test_a_zero_radius_ball_admits_its_centre() -> None:
+    """``y_max = 0``: the only forces are ``c`` itself, a solved program at the preload's own
+    margin (a 1e-6-relative ball test refused the solver's y ≈ 5e-9 and reported it
+    infeasible)."""
+    from geograsp.model.margin_program import maximize_margin
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
+    lin = gm.linearize()
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    cones = gm.cones()
+    pre = float(np.min(cones.margins(gm.t_o)[1][cones.contact[cones.frictional]]))
+    prog = maximize_margin(cones, gm.t_o, a.internal.basis, y_max=0.0)
+    assert prog.status == "solved"
+    assert prog.rho == pytest.approx(pre, abs=1e-6)
+    assert np.linalg.norm(prog.y) <= 1e-6
+
+
+def test_a_gain_below_the_printed_digits_is_not_printed_as_none() -> None:
+    """A squeeze raising the margin by less than 4-decimal percents says by how much, not
+    'from 10.0000% to 10.0000%'."""
+    from geograsp.analysis.squeeze import Squeeze
+
+    e = np.array([1e-3, 0.0])
+    sq = Squeeze(e, 0.10000015, 0.1, 1.0, e, math.inf, None, "solved")
+    line = sq.summary()
+    assert "10.0000% to 10.0000%" not in line and "percentage points" in line

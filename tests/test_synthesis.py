@@ -426,3 +426,19 @@ def test_a_route_the_verdicts_do_not_suggest_says_why() -> None:
             assert c.route == "vstar" and c.note is not None and "H2 holds" in c.note
         else:
             assert c.route == "theorem1" and c.note is None
+
+
+def test_an_unstable_loop_message_lists_the_unstable_eigenvalues() -> None:
+    """When the loop the gains form is stable but the structure's predicted spectrum is not,
+    the refusal lists the predicted unstable eigenvalues (a fuzzed grasp's message listed none
+    beside a negative spectral abscissa)."""
+    from geograsp.analysis.refusals import not_stable, unstable_loop
+
+    ev = np.array([-3.0, 2.5 + 0j])
+    true_ev = np.array([-3.0, -1.0 + 0j])
+    bad = unstable_loop(ev, true_ev, 10.0)
+    assert bad is ev
+    msg = not_stable(bad, 10.0, np.zeros(0, dtype=complex))
+    assert "spectral abscissa 2.5" in msg and "eigenvalues 2.5 not left" in msg
+    # the formed loop unstable: it is the one listed, whatever the structure predicts
+    assert unstable_loop(true_ev, ev, 10.0) is ev

@@ -118,9 +118,14 @@ class Squeeze:
         digits = 1  # enough decimals to show the gain (91.10% to 91.15%, not 91.1% to 91.1%)
         while digits < 4 and percent(pre, digits) == percent(best, digits):
             digits += 1
+        gain = (
+            f"from {percent(pre, digits)} to {percent(best, digits)}"
+            if percent(pre, digits) != percent(best, digits)
+            else f"by {100.0 * (best - pre):.1g} percentage points, from {percent(pre)}"
+        )
         return (
             f"squeeze: best within {self.magnitude:.4g} N raises the smallest friction margin "
-            f"from {percent(pre, digits)} to {percent(best, digits)}; {lim}"
+            f"{gain}; {lim}"
         )
 
     def residual(self, G: Array) -> float:

@@ -54,11 +54,11 @@ from geograsp.analysis.controller import (
     reference_direction,
 )
 from geograsp.analysis.decoupling import (
-    REACH_RTOL,
     output_reachable_rank,
     theorem1_subspace,
 )
 from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.refusals import not_stable, unstable_loop, why_not
 from geograsp.errors import GeograspError, InputError, SolverError, described
 from geograsp.threads import single_threaded
 
@@ -68,36 +68,6 @@ Array = np.ndarray
 def _same_subspace(S: Array, V: Array, tol: float = 1e-9) -> bool:
     """``S = V`` for orthonormal bases of equal dimension (``‖S − V Vᵀ S‖_F ≤ tol``)."""
     return S.shape == V.shape and bool(np.linalg.norm(S - V @ (V.T @ S)) <= tol)
-
-
-def _not_stable(
-    ev: Array, norm_A: float, stuck: Array, reach: float = 0.0, gain: float = 0.0
-) -> str:
-    """Why the formed closed loop is unstable: its unstable eigenvalues, and the open-loop
-    modes the inputs cannot move (``stuck``: the V* test's
-    :attr:`~geograsp.analysis.decoupling.VstarTest.unmovable`, PBH distance
-    ``σ_min([λI − A, B]) ≤ 1e-8 ‖[A B]‖``); ``norm_A``: the design coordinates' ``‖Â‖`` the
-    stability margin is measured against (the model's own ‖A‖ can be 1e7 times it on a grasp
-    in micrometres); ``reach``: the invariance residual of the R_S the loop was designed on
-    (named above :data:`~geograsp.analysis.decoupling.REACH_RTOL`, with ``gain``, the outer
-    loop's ``‖U G Rᵀ‖ ‖B‖ / ‖A‖``, which multiplies it)."""
-    why = (
-        f"; the open-loop eigenvalue(s) {ss.format_eigs(stuck)} cannot be moved by the inputs "
-        "(PBH distance ≤ 1e-8 of ‖[A B]‖): no stabilizing design"
-        if stuck.size
-        else ""
-    )
-    if reach > REACH_RTOL:
-        why += (
-            f"; the subspace R_S it was designed on is invariant only to {reach:.1g} on this "
-            f"grasp (ill-conditioned rank decisions), and the internal-force loop's gain, "
-            f"{gain:.2g} times the plant's, multiplies that error"
-        )
-    return (
-        f"synthesis: the closed loop is not stable (spectral abscissa {float(ev.real.max()):.4g} "
-        f"s⁻¹; eigenvalues {ss.format_eigs(ss.unstable(ev, norm_A))} not left of "
-        f"-{ss.STAB_RTOL:g} ‖Â‖){why}"
-    )
 
 
 def _repair_decouples(lin: LinearModel, a: GraspAnalysis, sizes: list[int] | None) -> bool:
@@ -111,48 +81,6 @@ def _repair_decouples(lin: LinearModel, a: GraspAnalysis, sizes: list[int] | Non
     except GeograspError:
         return False
     return True
-
-
-def _why_not(a: GraspAnalysis, norm_A: float = 0.0) -> str:
-    """Why neither route decouples: the failed hypotheses of Theorem 1 and the V* verdict;
-    ``norm_A``: ``‖Â‖`` of the design coordinates, against which unmovable eigenvalues are
-    told to be zero (the free motions of an object too few contacts hold)."""
-    failed = [
-        n
-        for n, h in (
-            ("H1", a.H1),
-            ("H2", a.H2),
-            ("proportional damping", a.damping),
-            ("full actuation", a.actuated),
-        )
-        if not h.holds
-    ]
-    if a.vstar.ambiguity is not None:
-        vstar = a.vstar.ambiguity
-    elif not a.vstar.solvable:
-        vstar = "E_ti R_V* ≠ im E_ti (V* test)"
-    elif a.vstar.unmovable.size and not a.H1.holds and _all_zero(a.vstar.unmovable, norm_A):
-        # an object the contacts do not hold: its free motions (ker Gᵀ) are double
-        # integrators, eigenvalues 0 up to rounding (a list of ±1e-7 said nothing)
-        vstar = (
-            f"the object moves freely in {a.classification.dim_ker_GT} direction(s) no contact "
-            "resists (ker Gᵀ): eigenvalues 0 that no input moves, so no feedback stabilizes "
-            "the grasp"
-        )
-    elif a.vstar.unmovable.size:
-        vstar = (
-            f"the eigenvalue(s) {ss.format_eigs(a.vstar.unmovable)} cannot be moved by the "
-            "inputs (PBH test): no feedback stabilizes the grasp"
-        )
-    else:
-        vstar = "the fixed internal eigenvalues of V* are unstable (V* test)"
-    verb = "fails" if len(failed) == 1 else "fail"
-    return f"{' and '.join(failed)} {verb} (Theorem 1) and {vstar}"
-
-
-def _all_zero(ev: Array, norm_A: float) -> bool:
-    """Every eigenvalue is 0 up to rounding: ``|λ| ≤ 1e-6 ‖Â‖`` (``norm_A`` 0: never)."""
-    return bool(norm_A > 0 and np.all(np.abs(ev) <= 1e-6 * norm_A))
 
 
 def _split_poles(
@@ -242,7 +170,7 @@ def synthesize(
         else:
             raise SolverError(
                 "decoupled internal-force control is not possible: the stiffness repair "
-                f"restores H2 but {_why_not(a, lin.design.norm_A)}"
+                f"restores H2 but {why_not(a, lin.design.norm_A)}"
             )
     else:
         hint = (
@@ -250,7 +178,7 @@ def synthesize(
             if not allow_repair and _repair_decouples(lin, a, sizes)
             else ""
         )
-        why = _why_not(a, lin.design.norm_A)
+        why = why_not(a, lin.design.norm_A)
         raise SolverError(f"decoupled internal-force control is not possible: {why}{hint}")
     E_ti = a.internal.E_ti
     assert E_ti is not None
@@ -277,6 +205,9 @@ def synthesize(
         note = (
             "H2 holds, but Theorem 1's subspace is not controlled invariant once the model's "
             "geometric-stiffness terms, which H2 does not see, are in A: V* decouples it"
+            if np.any(lin.K_geo)
+            else "H2 holds, but Theorem 1's subspace is not controlled invariant on this model "
+            "to the tolerance: V* decouples it"
         )
         route, S = "vstar", a.vstar.Vstar
         Sh = a.vstar.Vstar_design
@@ -362,7 +293,8 @@ def synthesize(
         AR = (A + B @ F0) @ Ro
         reach = norm2(AR - Ro @ (Ro.T @ AR)) / norm_A if 0 < nR < lin.n else 0.0
         gain = norm2(U @ Gaug[:, :nR]) * norm2(B) / norm_A
-        raise SolverError(_not_stable(true_ev, norm_A, a.vstar.unmovable, reach, gain))
+        bad = unstable_loop(ev, true_ev, norm_A)
+        raise SolverError(not_stable(bad, norm_A, a.vstar.unmovable, reach, gain))
     return Controller(
         "decoupled",
         route,

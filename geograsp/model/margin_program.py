@@ -106,13 +106,15 @@ def maximize_margin(
 
     def admissible(y: Array, t: Array) -> bool:
         """The point ``y`` (forces ``t = c + E y``) meets the equalities, the balls (to 1e-6
-        of their radius) and the normal bounds (to 1e-6 of the unit): a solve that stopped
+        of their radius and 1e-8) and the normal bounds (to 1e-6 of the unit): a solve that stopped
         'almost solved' or a polish can miss them."""
         if A_eq is not None and b_eq is not None and A_eq.shape[0]:
             miss = float(np.linalg.norm(A_eq @ y - b_eq))
             if miss > 1e-6 * max(1.0, float(np.linalg.norm(b_eq))):
                 return False
-        if any(np.linalg.norm(R @ y) > r * (1 + 1e-6) for R, r in ball):
+        # (1e-8 absolute: the solver's own feasibility on these unit-scaled data, so that a
+        # ball of radius 0 admits its centre as solved)
+        if any(np.linalg.norm(R @ y) > r * (1 + 1e-6) + 1e-8 for R, r in ball):
             return False
         fn = cones.parts(t)[0]
         return bool(np.all(fn >= f_min - 1e-6) and np.all(fn <= f_max * (1 + 1e-9) + 1e-6))

@@ -44,7 +44,8 @@ class Metrics:
         outcome: one of :data:`OUTCOMES`. first_loss: where it stopped being held (None:
             held). friction_margin_min [N], friction_margin_min_relative: the smallest friction
             margin over contacts and time (``μ f_n (1 − λ)``, and over ``μ f_n``; see
-            :mod:`geograsp.model.cones`), with its contact, link and time;
+            :mod:`geograsp.model.cones`), with the contact, link and time of the smallest
+            relative one (the smallest in newtons may be at another contact);
             friction_margin_final_relative: the smallest over contacts at the end of the run
             (what a squeeze held at rest keeps, which the minimum over time, including the
             start, cannot show). On the linear plant, whose contacts cannot let go, the

@@ -306,12 +306,13 @@ def _outcome_line(run: Run) -> str:
         )
     )
     at = f" at {m.friction_margin_min_link}" if m.friction_margin_min_link else ""
-    margin = (
+    margin = (  # the link and time are the relative margin's; the newtons may be another's
         ""
         if not math.isfinite(m.friction_margin_min_relative)
-        else f"; smallest friction margin {percent(m.friction_margin_min_relative)} of μ f_n "
-        f"({_newtons(m.friction_margin_min)}){at}, t = {m.friction_margin_min_time:.4g} s, "
-        f"{percent(m.friction_margin_final_relative)} at the end"
+        else f"; smallest friction margin {percent(m.friction_margin_min_relative)} of μ f_n"
+        f"{at}, t = {m.friction_margin_min_time:.4g} s, "
+        f"{percent(m.friction_margin_final_relative)} at the end (smallest in newtons "
+        f"{_newtons(m.friction_margin_min)})"
     )
     linear = (
         " (the linear model's contacts cannot let go: this says where its forces leave the "

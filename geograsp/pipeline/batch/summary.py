@@ -82,9 +82,10 @@ def failure_cause(error: str) -> str:
 
     head = error.split(": got ")[0]
     head = re.sub(r"\[[^\]]*\]", "[#]", head)
-    real = r"(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?"
+    real = r"(?:\d+(?:\.\d+)?|\.\d+)(?:e[-+]?\d+)?"
     number = rf"-?{real}(?:[-+]{real}j)?"  # a complex eigenvalue is one number
-    head = re.sub(rf"(?<![\w.])(?<!Theorem ){number}(?![\w.])", "#", head)
+    # not inside a name (link_1.0, H1) and not cut before more digits; a full stop may follow
+    head = re.sub(rf"(?<![\w.])(?<!Theorem ){number}(?!\w)(?!\.\d)", "#", head)
     head = re.sub(r"#(?:, #)+", "#, …", head)  # a list of numbers (eigenvalues) is one
     if len(head) > 160:
         head = head[:160].rsplit(" ", 1)[0] + " …"
