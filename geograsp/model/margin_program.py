@@ -81,6 +81,8 @@ def maximize_margin(
     import clarabel
 
     T, ny = E.shape
+    if A_eq is not None and b_eq is None:  # A_eq y = 0
+        b_eq = np.zeros(A_eq.shape[0])
     fr = np.nonzero(cones.frictional)[0]
     if fr.size == 0:
         return MarginProgram(np.zeros(ny), c.copy(), np.nan, 0, "unbounded")
