@@ -106,11 +106,7 @@ def _loop_eigenvalues(lin: LinearModel, F: Array, K_z: Array, T: Array) -> Array
 
 def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
     """``‖(I − P_S)(A + B_τ F) S‖₂ / ‖A‖₂`` (S orthonormalized): 0 when F keeps S invariant."""
-    if S.shape[1] in (0, S.shape[0]):
-        return 0.0  # the zero subspace and the whole space are invariant under every map
-    So = ss.basis(S)
-    AS = (lin.A + lin.B_tau @ F) @ So
-    return float(norm2(AS - So @ (So.T @ AS)) / lin.norm_A)
+    return ss.invariance_residual(lin.A + lin.B_tau @ F, S, lin.norm_A)
 
 
 def _tracked_basis(a: GraspAnalysis) -> Array:

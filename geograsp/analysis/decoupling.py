@@ -245,11 +245,6 @@ def _vstar_once(
         ) from None
     got, target, gap = output_reachable_rank(E_ti * dc.D[None, :], fr.R, rtol, image=image)
     scale = dc.norm_A
-    reach = 0.0
-    if 0 < fr.R.shape[1] < lin.n:
-        Ro = ss.basis(fr.R)
-        AR = (dc.A + dc.B @ fr.F) @ Ro
-        reach = float(norm2(AR - Ro @ (Ro.T @ AR)) / (scale or 1.0))
     return VstarTest(
         Vstar=dc.subspace_out(V),
         Vstar_design=V,
@@ -264,5 +259,5 @@ def _vstar_once(
         and not unmovable.size,
         friend=fr,
         unmovable=unmovable,
-        reachable_residual=reach,
+        reachable_residual=ss.invariance_residual(dc.A + dc.B @ fr.F, fr.R, scale),
     )

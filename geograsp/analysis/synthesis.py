@@ -53,10 +53,7 @@ from geograsp.analysis.controller import (
     invariance_residual,
     reference_direction,
 )
-from geograsp.analysis.decoupling import (
-    output_reachable_rank,
-    theorem1_subspace,
-)
+from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.refusals import not_stable, unstable_loop, why_not
 from geograsp.errors import GeograspError, InputError, SolverError, described
@@ -289,9 +286,7 @@ def synthesize(
     # −6.3): the closed loop actually formed decides
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
     if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
-        Ro = ss.basis(R)
-        AR = (A + B @ F0) @ Ro
-        reach = norm2(AR - Ro @ (Ro.T @ AR)) / norm_A if 0 < nR < lin.n else 0.0
+        reach = ss.invariance_residual(A + B @ F0, R, norm_A)
         gain = norm2(U @ Gaug[:, :nR]) * norm2(B) / norm_A
         bad = unstable_loop(ev, true_ev, norm_A)
         raise SolverError(not_stable(bad, norm_A, a.vstar.unmovable, reach, gain))

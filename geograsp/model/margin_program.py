@@ -219,12 +219,12 @@ def maximize_margin(
         return result(best_y, best, steps, "infeasible")
     if not polish:
         return result(best_y, best, steps, "solved")
-    # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it)
-    target = best - 1e-7 * max(abs(best), 1e-3)
-    # is the step program with s fixed at 0 (s free in a sliver [0, ~1e-7] was a degenerate
+    # polish: the smallest weighted forces that keep the margin found (to 1e-7 of it). It is
+    # the step program with s fixed at 0 (s free in a sliver [0, ~1e-7] was a degenerate
     # direction for the interior-point method: 20-28 iterations, and on the Baxter hug's
     # squeeze a divergence to the 200-iteration limit); one that has not converged in 50
     # iterations will not, and the best step's forces are kept
+    target = best - 1e-7 * max(abs(best), 1e-3)
     data, b = lay.at(target, best_dk)
     A = lay.dense(data)[:, :ny]
     settings.max_iter = 50

@@ -152,6 +152,17 @@ def basis(V: object, rtol: float = RTOL) -> Array:
     return _basis(V, "V", rtol=rtol)
 
 
+def invariance_residual(M: Array, V: Array, scale: float) -> float:
+    """``‖(I − P_V) M V‖₂ / scale`` (``V`` orthonormalized by :func:`basis`; ``scale`` 0 reads
+    as 1): how far ``im V`` is from ``M``-invariant, 0 for the zero subspace and the whole
+    space (invariant under every map)."""
+    if V.shape[1] in (0, V.shape[0]):
+        return 0.0
+    v = basis(V)
+    MV = M @ v
+    return float(_norm2(MV - v @ (v.T @ MV)) / (scale or 1.0))
+
+
 def canonical_basis(V: object, rtol: float = RTOL) -> Array:
     """The orthonormal basis of ``im V`` nearest the coordinate axes, a function of the subspace
     alone: Gram–Schmidt of the columns of ``P_V = V Vᵀ`` in the order a column-pivoted QR picks

@@ -13,7 +13,15 @@ import numpy as np
 
 from geograsp._arrays import svd as _svd
 from geograsp.errors import InputError, described
-from geograsp.subspace.algebra import _Balanced, _intersect, _off, _qr_basis, _span, complement
+from geograsp.subspace.algebra import (
+    _Balanced,
+    _intersect,
+    _off,
+    _qr_basis,
+    _span,
+    complement,
+    invariance_residual,
+)
 from geograsp.subspace.invariants import _controllable_split, _require_controlled_invariant, _rv
 from geograsp.subspace.placement import place, spectrum_error
 from geograsp.subspace.rank import (
@@ -177,11 +185,8 @@ def friend(
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
-    resid = 0.0
     Acl = A_ + B_ @ F
-    if 0 < v.shape[1] < n:
-        AV = Acl @ v
-        resid = _norm2(AV - v @ (v.T @ AV)) / (_norm2(A_) or 1.0)
+    resid = invariance_residual(Acl, v, _norm2(A_))
     err, closed = 0.0, np.zeros(0, dtype=complex)
     if assign and n:
         # the error of the closed loop actually returned, not of the blocks it was built from
