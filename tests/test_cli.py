@@ -58,6 +58,11 @@ def test_a_negative_number_in_exponent_form_is_a_value(
     assert main(["simulate", PLANAR, "--reference", "-1e-1", "--duration", "0.2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["reference"] == pytest.approx([-0.1])
+    # an abbreviation argparse accepts is read alike (``--ref -1e-1`` said 'expected one
+    # argument')
+    assert main(["simulate", PLANAR, "--ref", "-1e-1", "--dur", "2e-1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["reference"] == pytest.approx([-0.1])
 
 
 def test_help_shows_defaults(capsys: pytest.CaptureFixture[str]) -> None:

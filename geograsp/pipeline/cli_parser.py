@@ -283,12 +283,14 @@ _LIST_FLAGS = (
 def _joined_lists(argv: list[str]) -> list[str]:
     """``--poles -1,-2`` as ``--poles=-1,-2`` and ``--reference -1e-1`` as
     ``--reference=-1e-1``: argparse takes a value starting with ``-`` for a flag unless it is one
-    plain number."""
+    plain number. An abbreviation argparse accepts (``--ref -1e-1``) is joined alike and left
+    to argparse to resolve (or to refuse as ambiguous)."""
     out: list[str] = []
     i = 0
     while i < len(argv):
         a = argv[i]
-        if a in _LIST_FLAGS and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+        flag = a.startswith("--") and len(a) > 2 and any(f.startswith(a) for f in _LIST_FLAGS)
+        if flag and i + 1 < len(argv) and argv[i + 1].startswith("-"):
             nxt = argv[i + 1]
             if nxt[1:2].isdigit() or nxt[1:2] == ".":
                 out.append(f"{a}={nxt}")
