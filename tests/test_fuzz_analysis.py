@@ -77,10 +77,11 @@ def test_non_proportional_damping_takes_the_vstar_route() -> None:
 
 
 def test_an_ambiguous_vstar_verdict_is_reported_not_refused() -> None:
-    """Fuzz seed 129 (the Panda's link1 complete and link2 frictionless): the V* test's rank
-    decisions give a different verdict at rtol/10, rtol and 10 rtol, so it is withheld as
-    ambiguous; the analysis is returned (it refused the whole grasp because the V* computed at
-    the fragile decision is invariant only to 5e-5) and agrees with the oracle elsewhere."""
+    """Fuzz seed 129 (the Panda's link1 complete and link2 frictionless): the V* computed at a
+    rank decision a fraction of a decade from its threshold is controlled invariant only to
+    5e-5, so its verdict is withheld as ambiguous (the verdicts at rtol/10, rtol and 10 rtol
+    had differed through R_V*, until R_V* was made invariant); the analysis is returned (it
+    refused the whole grasp on the friend's check) and agrees with the oracle elsewhere."""
     data, path = fuzz_analysis.random_scene(129)
     lin, a = _analyze(data, path)
     assert a.vstar.ambiguity is not None and "ambiguous" in a.vstar.ambiguity
@@ -200,11 +201,13 @@ def test_a_vstar_verdict_rounding_could_flip_is_flagged() -> None:
 
 
 def test_an_ill_conditioned_reachable_subspace_is_reported() -> None:
-    """Fuzz seed 4 (a Panda grasp, stiffnesses over eight decades): the V* test finds it
-    solvable, but its R_V* is invariant under A + B F₀ only to ~1e-5 (a mode of it reached at
-    1e-8 of ‖[A B]‖). The analysis reports that residual (recomputed here from the friend), the
-    text report warns, and a synthesis that fails on it says why (the loop's gain multiplies
-    the error) instead of only 'not stable'. The shipped scenes' residuals stay below 1e-10."""
+    """Fuzz seed 124 (stiffnesses over many decades): the V* test finds it solvable, but its
+    R_V* is invariant under A + B F₀ only to ~5e-5, and the PBH split of V*'s modes cannot
+    replace it (a reached and an unreached mode coincide). The analysis reports that residual
+    (recomputed here from the friend), the text report warns, and a synthesis that fails on it
+    says why (the loop's gain multiplies the error) instead of only 'not stable'. Seed 4 had
+    such a residual (1.6e-5) and a refused synthesis until the PBH split: now its R_V* is
+    invariant and its loop holds. The shipped scenes' residuals stay below 1e-10."""
     from geograsp.analysis.decoupling import REACH_RTOL
     from geograsp.analysis.report import analysis_to_json, format_analysis
     from geograsp.analysis.synthesis import synthesize
@@ -219,6 +222,10 @@ def test_an_ill_conditioned_reachable_subspace_is_reported() -> None:
         return float(np.linalg.norm(AR - R @ (R.T @ AR), 2) / np.linalg.norm(dc.A, 2))
 
     data, path = fuzz_analysis.random_scene(4)
+    lin, a = _analyze(data, path)
+    assert a.by_Vstar and a.vstar.reachable_residual <= 1e-10
+    assert synthesize(lin, a).check()
+    data, path = fuzz_analysis.random_scene(124)
     lin, a = _analyze(data, path)
     assert a.by_Vstar and not a.by_H2
     assert a.vstar.reachable_residual > REACH_RTOL

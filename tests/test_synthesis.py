@@ -442,3 +442,64 @@ def test_an_unstable_loop_message_lists_the_unstable_eigenvalues() -> None:
     assert "spectral abscissa 2.5" in msg and "eigenvalues 2.5 not left" in msg
     # the formed loop unstable: it is the one listed, whatever the structure predicts
     assert unstable_loop(true_ev, ev, 10.0) is ev
+
+
+def _paper_with_doubled_stiff_contact() -> dict:  # type: ignore[type-arg]
+    """The paper's planar grasp with the link-1 contact doubled and contacts stiffness 1605
+    and 0.252 N/m (damping 0.0047 and 0.42 N·s/m): H2 fails (B ≠ βK), the V* route; inside
+    the 7-dimensional V* one input reaches modes from −208 to −0.05 s⁻¹, so the staircase's
+    Krylov directions shrink over four decades (a fuzzed grasp, seed 7)."""
+    import yaml
+
+    data = yaml.safe_load(PAPER.read_text())
+    c1 = {"link": "link1", "point": [0.0, 2.0, 0.0], "model": "hard_finger", "axes": "world"}
+    c2 = {"link": "link2", "point": [2.0, 2.0, 0.0], "model": "hard_finger", "axes": "world"}
+    stiff = {"stiffness": 1605.038750163788, "damping": 0.004738289262714034}
+    soft = {"stiffness": 0.2519592339657155, "damping": 0.41750370725703795}
+    data["contacts"] = [c1 | stiff, c2 | soft, c1 | stiff]
+    return data
+
+
+def test_an_ill_conditioned_reachable_subspace_is_invariant_and_decouples() -> None:
+    """R_V* is the reachable subspace of the pair restricted to V* (under the friend F₀), so it
+    is invariant and holds the modes the inputs reach: derived here from plain PBH tests on
+    that restricted pair. The staircase alone had left a 4-dimensional R_V* (the modes are one
+    real and three conjugate pairs) invariant only to 9e-5, and the loop designed on it was
+    unstable (+0.233 s⁻¹); now every mode clearly reached (PBH distance above 10 rtol) is in
+    R_V*, none clearly unreached (below rtol/10), and the synthesis gives a stable loop that
+    keeps V* invariant."""
+    from geograsp.model import parse_scene
+
+    gm = build_model(parse_scene(_paper_with_doubled_stiff_contact(), PAPER))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    a = analyze(lin, sizes)
+    assert not a.by_H2 and a.by_Vstar
+    vt, dc = a.vstar, lin.design
+    V, fr = vt.Vstar_design, vt.friend
+    M = dc.A + dc.B @ fr.F
+    assert vt.reachable_residual <= 1e-10
+    # the restricted pair and its PBH distances, relative to ‖[A_V B_V]‖
+    AV = V.T @ M @ V
+    BV = V.T @ (dc.B @ fr.U)
+    BV = np.linalg.qr(BV)[0]
+    scale = np.linalg.norm(np.hstack([AV, BV]), 2)
+    k = AV.shape[0]
+    modes = np.linalg.eigvals(AV)
+    pbh = [
+        np.linalg.svd(np.hstack([AV - z * np.eye(k), BV]), compute_uv=False)[-1] / scale
+        for z in modes
+    ]
+    R = V.T @ fr.R  # R_V* in V's coordinates (R_V* ⊆ V*)
+    on_R = np.linalg.eigvals(R.T @ AV @ R)
+    for z, d in zip(modes, pbh, strict=True):
+        near = float(np.min(np.abs(on_R - z))) <= 1e-6 * scale if on_R.size else False
+        if d > 10 * ss.RTOL:
+            assert near, (z, d)
+        elif d < ss.RTOL / 10:
+            assert not near, (z, d)
+    assert np.linalg.norm(BV - R @ (R.T @ BV)) <= 1e-8  # the inputs act inside R_V*
+    c = synthesize(lin, a)
+    assert c.route == "vstar" and c.check(1e-9)
+    A_cl, _ = c.augmented()
+    assert np.max(np.linalg.eigvals(A_cl).real) < 0

@@ -112,7 +112,8 @@ class VstarTest:
     r"""How invariant the computed R_V* is: :math:`\|(I - P_R)(A + B F_0) R\|_2 / \|A\|_2` in
     the design coordinates (0 in exact arithmetic; below 3e-13 on the shipped scenes). Above
     :data:`REACH_RTOL` its rank decisions are ill-conditioned (grasps whose stiffnesses span
-    many decades: R_V* computed to 1e-5, a mode of it reached only at 1e-8 of ‖[A B]‖), and a
+    many decades, where the PBH split of V*'s modes cannot replace the staircase's R_V*: a
+    reached and an unreached mode coincide), and a
     loop designed on it may not be stable: the synthesis' check of the loop it forms decides,
     and its message names this residual."""
 
@@ -188,6 +189,19 @@ def vstar_test(
     with ss.rank_audit() as audit:
         vt = _vstar_once(lin, E_uc, E_ti, rtol, stab_rtol, image, unmovable)
     vt = replace(vt, rank_margin=audit.decades)
+    if audit.decades < FRAGILE_DECADES and vt.friend.invariance_residual > REACH_RTOL:
+        # the V* a fragile decision gave is not controlled invariant (to the analysis' check):
+        # no verdict rests on it (a fuzzed Panda grasp: 5e-5 at 0.3 decades)
+        return replace(
+            vt,
+            solvable=False,
+            stable=False,
+            ambiguity=(
+                f"the V* test is numerically ambiguous on this grasp (the V* its rank "
+                f"decisions give, {audit.decades:.1f} decades from their threshold, is "
+                f"controlled invariant only to {vt.friend.invariance_residual:.1g})"
+            ),
+        )
     if audit.decades >= 1.0:
         # every decision is more than a decade from its threshold: at rtol/10 and 10 rtol
         # the iterations take the same path and give the same verdict

@@ -22,7 +22,12 @@ from geograsp.subspace.algebra import (
     complement,
     invariance_residual,
 )
-from geograsp.subspace.invariants import _controllable_split, _require_controlled_invariant, _rv
+from geograsp.subspace.invariants import (
+    _controllable_split,
+    _require_controlled_invariant,
+    _rv,
+    _rv_spectral,
+)
 from geograsp.subspace.placement import place, spectrum_error
 from geograsp.subspace.rank import (
     RTOL,
@@ -278,6 +283,12 @@ def _friend_core(
     else:
         Nn = _kernel_abs(_off(v, bn) if k else bn, rtol * float(sb[0]))
         Usel = _span(row @ (row.T @ (Nn / c[:, None])), rtol) if Nn.shape[1] else Nn
+    if 0 < R.shape[1] < k and Usel.shape[1] and invariance_residual(Acl, R, sa) > rtol:
+        # the staircase's R is not invariant under the friend: its rank decisions sat at their
+        # threshold; the PBH split of the modes of V, where it is determined, replaces it
+        Rs = _rv_spectral(Acl / sa, _span(b @ Usel, rtol), v, rtol)
+        if Rs is not None and invariance_residual(Acl, Rs, sa) < invariance_residual(Acl, R, sa):
+            R = Rs
     r = R.shape[1]
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:

@@ -6,6 +6,7 @@ Part of :mod:`geograsp.subspace` (see its docstring for the conventions)."""
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as sla
 
 from geograsp._arrays import svd as _svd
 from geograsp.errors import InputError, described
@@ -23,6 +24,7 @@ from geograsp.subspace.algebra import (
 from geograsp.subspace.rank import (
     RTOL,
     _as_matrix,
+    _audit,
     _kernel_abs,
     _norm2,
     _normalized,
@@ -163,6 +165,49 @@ def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
     if v.shape[1] == a.shape[0]:  # R_X: the reachable subspace
         return _reachable(a, b, rtol) if b.shape[1] else v[:, :0]
     return _intersect(v, _sstar(a, v, b, rtol), rtol)
+
+
+def _rv_spectral(acl: Array, bsel: Array, v: Array, rtol: float) -> Array | None:
+    r""":math:`\mathcal{R}_\mathcal{V}` as the invariant subspace of ``acl`` (``‖acl‖₂ = 1``, a
+    friend's closed loop) restricted to ``V`` for the eigenvalues the inputs ``bsel``
+    (orthonormal, ``im bsel = im B ∩ V``) reach: those whose PBH distance
+    ``σ_min([A_V − λI, B_V])`` exceeds ``rtol``, taken from an ordered real Schur form. The
+    staircase of :func:`_reachable` decides one rank a step on vectors that shrink like the
+    powers of ``acl`` where the spectrum spans decades with few inputs; a decision at its
+    threshold there leaves a subspace that is not invariant (dimension 4 of a 7-dimensional
+    V* whose modes come as one real and three conjugate pairs: invariant only to 9e-5), while
+    the PBH test at each mode decides on that mode alone (Hautus: every mode reached is
+    ``R_V = V``). None where the split is not determined by the spectrum (a reached and an
+    unreached mode coincide: an eigenvalue can be partly reachable) or where the inputs do not
+    lie in the subspace found (to 1e-6)."""
+    k = v.shape[1]
+    av = v.T @ acl @ v
+    bv = v.T @ bsel
+    ev = np.linalg.eigvals(av)
+    scale = _norm2(np.hstack([av, bv])) or 1.0
+    eye = np.eye(k)
+    pbh = np.array([float(_svd(np.hstack([av - z * eye, bv]), compute_uv=False)[-1]) for z in ev])
+    _audit(pbh / scale, rtol)  # these decisions count in the verdict's rank margin
+    reach = pbh / scale > rtol
+    if reach.all():  # Hautus: every mode reached, whatever their multiplicities
+        return v
+    if not reach.any():
+        return None  # inputs act inside V, yet reach no mode: undecidable here
+    # the split is determined by the spectrum only when no reached mode is also an unreached
+    # one (within one set, repeated modes are split alike)
+    if float(np.min(np.abs(ev[reach][:, None] - ev[~reach][None, :]))) <= 1e-6 * scale:
+        return None
+
+    def chosen(re: float, im: float) -> bool:
+        return bool(reach[int(np.argmin(np.abs(ev - complex(re, im))))])
+
+    _, Q, sdim = sla.schur(av, output="real", sort=chosen)
+    if sdim != int(reach.sum()):
+        return None  # a conjugate pair split by rounding
+    q = Q[:, :sdim]
+    if _norm2(bv - q @ (q.T @ bv)) > 1e-6:
+        return None
+    return v @ q
 
 
 def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-7) -> None:
