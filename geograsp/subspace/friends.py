@@ -283,7 +283,7 @@ def _friend_core(
     else:
         Nn = _kernel_abs(_off(v, bn) if k else bn, rtol * float(sb[0]))
         Usel = _span(row @ (row.T @ (Nn / c[:, None])), rtol) if Nn.shape[1] else Nn
-    if 0 < R.shape[1] < k and Usel.shape[1] and invariance_residual(Acl, R, sa) > rtol:
+    if 0 < R.shape[1] < k and Usel.shape[1] and _leaves(Acl, R) > rtol * sa:
         # the staircase's R is not invariant under the friend: its rank decisions sat at their
         # threshold; the PBH split of the modes of V, where it is determined, replaces it
         Rs = _rv_spectral(Acl / sa, _span(b @ Usel, rtol), v, rtol)
@@ -338,6 +338,13 @@ def _friend_core(
         external_fixed=ext_fixed,
         targets=np.concatenate([p_int, p_ext]),
     )
+
+
+def _leaves(M: Array, R: Array) -> float:
+    """``‖(I − R Rᵀ) M R‖_F`` for orthonormal ``R``: an upper bound of the invariance residual's
+    2-norm, without its SVDs (on every friend's path)."""
+    MR = M @ R
+    return float(np.linalg.norm(MR - R @ (R.T @ MR)))
 
 
 def _assign_block(
