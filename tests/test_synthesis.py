@@ -499,6 +499,9 @@ def test_an_ill_conditioned_reachable_subspace_is_invariant_and_decouples() -> N
         elif d < ss.RTOL / 10:
             assert not near, (z, d)
     assert np.linalg.norm(BV - R @ (R.T @ BV)) <= 1e-8  # the inputs act inside R_V*
+    # the public R_V is the same subspace
+    Rc = ss.controllability_subspace(dc.A, dc.B, V)
+    assert ss.subspace_distance(Rc, fr.R) <= 1e-8
     c = synthesize(lin, a)
     assert c.route == "vstar" and c.check(1e-9)
     A_cl, _ = c.augmented()

@@ -146,19 +146,18 @@ def is_controlled_invariant(A: object, B: object, V: object, rtol: float = 1e-7)
 def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
     r""":math:`\mathcal{R}_\mathcal{V}`: the reachable subspace on a controlled invariant
     :math:`\mathcal{V}`, computed as :math:`\mathcal{V} \cap \mathcal{S}^*(A, \mathcal{V},
-    \operatorname{im}B)` (Basile–Marro Th. 4.1-6). Equals
-    :math:`\langle A+BF \mid \operatorname{im}B \cap \mathcal{V}\rangle` for every friend F.
+    \operatorname{im}B)` (Basile–Marro Th. 4.1-6), and, where that subspace is not invariant
+    under the least-squares friend (rank decisions at their threshold), from the PBH test at
+    each mode of V (:func:`_rv_spectral`): the ``R`` of :func:`~geograsp.subspace.friend`.
+    Equals :math:`\langle A+BF \mid \operatorname{im}B \cap \mathcal{V}\rangle` for every
+    friend F.
 
     Raises:
         InputError: if ``V`` is not an ``(A, im B)``-controlled invariant.
     """
-    A_ = _square(A)
-    n = A_.shape[0]
-    bal = _Balanced(A_)
-    b = _input_basis(bal.mat_in(_as_matrix(B, "B", rows=n)), rtol)
-    v = bal.sub_in(_as_matrix(V, "V", rows=n), rtol)
-    _require_controlled_invariant(bal.a, b, v)
-    return bal.sub_out(_rv(bal.a, b, v, rtol), rtol)
+    from geograsp.subspace.friends import friend  # friends builds on this module
+
+    return friend(A, B, V, rtol=rtol, assign=False).R
 
 
 def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
