@@ -65,12 +65,12 @@ from geograsp.subspace.algebra import (
 )
 from geograsp.subspace.friends import (
     Friend,
+    controllability_subspace,
     external_fixed_eigenvalues,
     friend,
     internal_eigenvalues,
 )
 from geograsp.subspace.invariants import (
-    controllability_subspace,
     input_selection,
     is_controlled_invariant,
     max_controlled_invariant,

@@ -216,6 +216,22 @@ def friend(
     )
 
 
+@single_threaded
+def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r""":math:`\mathcal{R}_\mathcal{V}`: the reachable subspace on a controlled invariant
+    :math:`\mathcal{V}`, computed as :math:`\mathcal{V} \cap \mathcal{S}^*(A, \mathcal{V},
+    \operatorname{im}B)` (Basile–Marro Th. 4.1-6), and, where that subspace is not invariant
+    under the least-squares friend (rank decisions at their threshold), from the PBH test at
+    each mode of V (:func:`_rv_spectral`): the ``R`` of :func:`~geograsp.subspace.friend`.
+    Equals :math:`\langle A+BF \mid \operatorname{im}B \cap \mathcal{V}\rangle` for every
+    friend F.
+
+    Raises:
+        InputError: if ``V`` is not an ``(A, im B)``-controlled invariant.
+    """
+    return friend(A, B, V, rtol=rtol, assign=False).R
+
+
 @dataclass(frozen=True)
 class _FriendCore:
     F: Array

@@ -142,24 +142,6 @@ def is_controlled_invariant(A: object, B: object, V: object, rtol: float = 1e-7)
     return contains(subspace_sum(v, b), a @ v, rtol) if v.shape[1] else True
 
 
-@single_threaded
-def controllability_subspace(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
-    r""":math:`\mathcal{R}_\mathcal{V}`: the reachable subspace on a controlled invariant
-    :math:`\mathcal{V}`, computed as :math:`\mathcal{V} \cap \mathcal{S}^*(A, \mathcal{V},
-    \operatorname{im}B)` (Basile–Marro Th. 4.1-6), and, where that subspace is not invariant
-    under the least-squares friend (rank decisions at their threshold), from the PBH test at
-    each mode of V (:func:`_rv_spectral`): the ``R`` of :func:`~geograsp.subspace.friend`.
-    Equals :math:`\langle A+BF \mid \operatorname{im}B \cap \mathcal{V}\rangle` for every
-    friend F.
-
-    Raises:
-        InputError: if ``V`` is not an ``(A, im B)``-controlled invariant.
-    """
-    from geograsp.subspace.friends import friend  # friends builds on this module
-
-    return friend(A, B, V, rtol=rtol, assign=False).R
-
-
 def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
     if v.shape[1] == a.shape[0]:  # R_X: the reachable subspace
         return _reachable(a, b, rtol) if b.shape[1] else v[:, :0]
