@@ -595,3 +595,42 @@ def test_svd_falls_back_when_the_divide_and_conquer_driver_returns_nan(
     monkeypatch.setattr(np.linalg, "svd", diverges)
     with pytest.raises(np.linalg.LinAlgError):
         svd(np.full((3, 3), np.nan))
+
+
+def test_the_pbh_split_of_a_reachable_subspace_is_right_or_withheld() -> None:
+    """The PBH split behind R_V (:func:`geograsp.subspace.invariants._rv_spectral`) on pairs
+    built with a known reachable subspace ``T[:, :nc]``: unreachable modes 1e-6 to 1e-3 from a
+    reachable one, Jordan couplings, a mildly non-orthogonal basis, one input. It returns that
+    subspace (projector distance ≤ 1e-5) or None (the staircase's answer is kept), never
+    another one: without the eigenvalue-uncertainty guard 12 in 3000 such pairs counted a mode
+    no input reaches (true PBH distance 1e-16) as reached, its computed eigenvalue being
+    1.4e-9 off (an independent review's construction; seeded)."""
+    from geograsp.subspace.invariants import _rv_spectral
+
+    right = 0
+    for seed in range(600):
+        rng = np.random.default_rng(seed)
+        nc, nu = int(rng.integers(1, 4)), int(rng.integers(1, 4))
+        n = nc + nu
+        lc = rng.uniform(-1, 1, nc) * 10 ** rng.uniform(-3, 0, nc)
+        lu = lc[rng.integers(nc)] + 10 ** rng.uniform(-5.9, -3) * rng.choice([-1, 1]) + np.zeros(nu)
+        if nu > 1 and rng.random() < 0.5:
+            lu = lu + np.cumsum(rng.uniform(2e-6, 1e-4, nu))
+        M = np.zeros((n, n))
+        M[:nc, :nc] = np.diag(lc) + np.triu(rng.standard_normal((nc, nc)), 1) * 0.3
+        M[nc:, nc:] = np.diag(lu) + np.diag(np.ones(nu - 1), 1) * rng.uniform(0, 1)
+        M[:nc, nc:] = rng.standard_normal((nc, nu)) * 10 ** rng.uniform(-2, 0)
+        b = np.vstack([rng.uniform(0.5, 1, (nc, 1)), np.zeros((nu, 1))])
+        Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+        T = Q * 10 ** rng.uniform(-0.5, 0.5, n)[None, :]
+        A = T @ M @ np.linalg.inv(T)
+        A /= np.linalg.norm(A, 2)
+        B = np.linalg.qr(T @ b)[0]
+        R, _ = _rv_spectral(A, B, np.eye(n), ss.RTOL)
+        if R is None:
+            continue
+        assert R.shape[1] == nc, seed
+        Rt = np.linalg.qr(T[:, :nc])[0]
+        assert np.linalg.norm(R @ R.T - Rt @ Rt.T, 2) <= 1e-5, seed
+        right += 1
+    assert right >= 100  # it does decide a good share (881 of 3000 over the same family)

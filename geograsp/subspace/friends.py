@@ -32,6 +32,7 @@ from geograsp.subspace.placement import place, spectrum_error
 from geograsp.subspace.rank import (
     RTOL,
     _as_matrix,
+    _audit,
     _column_normalized,
     _kernel_abs,
     _norm2,
@@ -302,9 +303,10 @@ def _friend_core(
     if 0 < R.shape[1] < k and Usel.shape[1] and _leaves(Acl, R) > rtol * sa:
         # the staircase's R is not invariant under the friend: its rank decisions sat at their
         # threshold; the PBH split of the modes of V, where it is determined, replaces it
-        Rs = _rv_spectral(Acl / sa, _span(b @ Usel, rtol), v, rtol)
+        Rs, pbh = _rv_spectral(Acl / sa, _span(b @ Usel, rtol), v, rtol)
         if Rs is not None and invariance_residual(Acl, Rs, sa) < invariance_residual(Acl, R, sa):
             R = Rs
+            _audit(pbh, rtol)  # its decisions count in the verdict's rank margin
     r = R.shape[1]
     req_int = np.asarray(internal, dtype=complex).ravel() if internal is not None else None
     if req_int is not None and req_int.size != r:

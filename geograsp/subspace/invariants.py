@@ -24,7 +24,6 @@ from geograsp.subspace.algebra import (
 from geograsp.subspace.rank import (
     RTOL,
     _as_matrix,
-    _audit,
     _kernel_abs,
     _norm2,
     _normalized,
@@ -148,47 +147,64 @@ def _rv(a: Array, b: Array, v: Array, rtol: float) -> Array:
     return _intersect(v, _sstar(a, v, b, rtol), rtol)
 
 
-def _rv_spectral(acl: Array, bsel: Array, v: Array, rtol: float) -> Array | None:
+def _rv_spectral(acl: Array, bsel: Array, v: Array, rtol: float) -> tuple[Array | None, Array]:
     r""":math:`\mathcal{R}_\mathcal{V}` as the invariant subspace of ``acl`` (``‖acl‖₂ = 1``, a
     friend's closed loop) restricted to ``V`` for the eigenvalues the inputs ``bsel``
     (orthonormal, ``im bsel = im B ∩ V``) reach: those whose PBH distance
-    ``σ_min([A_V − λI, B_V])`` exceeds ``rtol``, taken from an ordered real Schur form. The
-    staircase of :func:`_reachable` decides one rank a step on vectors that shrink like the
+    ``σ_min([A_V − λI, B_V])`` exceeds ``rtol`` (relative to ``‖[A_V B_V]‖``), taken from an
+    ordered real Schur form; with the relative PBH distances (for the caller's rank audit).
+
+    The staircase of :func:`_reachable` decides one rank a step on vectors that shrink like the
     powers of ``acl`` where the spectrum spans decades with few inputs; a decision at its
     threshold there leaves a subspace that is not invariant (dimension 4 of a 7-dimensional
     V* whose modes come as one real and three conjugate pairs: invariant only to 9e-5), while
     the PBH test at each mode decides on that mode alone (Hautus: every mode reached is
-    ``R_V = V``). None where the split is not determined by the spectrum (a reached and an
-    unreached mode coincide: an eigenvalue can be partly reachable) or where the inputs do not
-    lie in the subspace found (to 1e-6)."""
+    ``R_V = V``). The subspace is None where the split is not determined: a PBH distance
+    within ten times its eigenvalue's own uncertainty (``κ eps ‖A_V‖``, ``κ`` the eigenvalue's
+    condition number) of the threshold (the PBH distance is 1-Lipschitz in λ: at a computed
+    eigenvalue off by 1e-9, a mode no input reaches showed 1.4e-9), a reached and an unreached
+    mode that coincide (an eigenvalue can be partly reachable), a Schur reordering LAPACK
+    cannot do, or inputs that do not lie in the subspace found (to 1e-6)."""
     k = v.shape[1]
     av = v.T @ acl @ v
     bv = v.T @ bsel
-    ev = np.linalg.eigvals(av)
+    ev, vl, vr = sla.eig(av, left=True, right=True)
     scale = _norm2(np.hstack([av, bv])) or 1.0
     eye = np.eye(k)
-    pbh = np.array([float(_svd(np.hstack([av - z * eye, bv]), compute_uv=False)[-1]) for z in ev])
-    _audit(pbh / scale, rtol)  # these decisions count in the verdict's rank margin
-    reach = pbh / scale > rtol
+    pbh = (
+        np.array([float(_svd(np.hstack([av - z * eye, bv]), compute_uv=False)[-1]) for z in ev])
+        / scale
+    )
+    # first-order uncertainty of each computed eigenvalue: κ eps ‖A_V‖ (κ = 1/|y*x|, unit x, y)
+    cos = np.abs(np.sum(np.conj(vl) * vr, axis=0)) / (
+        np.linalg.norm(vl, axis=0) * np.linalg.norm(vr, axis=0)
+    )
+    unsure = np.finfo(float).eps * _norm2(av) / np.maximum(cos, 1e-300) / scale
+    if np.any(np.abs(pbh - rtol) <= 10.0 * unsure):
+        return None, pbh
+    reach = pbh > rtol
     if reach.all():  # Hautus: every mode reached, whatever their multiplicities
-        return v
+        return v, pbh
     if not reach.any():
-        return None  # inputs act inside V, yet reach no mode: undecidable here
+        return None, pbh  # inputs act inside V, yet reach no mode: undecidable here
     # the split is determined by the spectrum only when no reached mode is also an unreached
     # one (within one set, repeated modes are split alike)
     if float(np.min(np.abs(ev[reach][:, None] - ev[~reach][None, :]))) <= 1e-6 * scale:
-        return None
+        return None, pbh
 
     def chosen(re: float, im: float) -> bool:
         return bool(reach[int(np.argmin(np.abs(ev - complex(re, im))))])
 
-    _, Q, sdim = sla.schur(av, output="real", sort=chosen)
+    try:
+        _, Q, sdim = sla.schur(av, output="real", sort=chosen)
+    except np.linalg.LinAlgError:  # "could not be separated" / "do not satisfy sort condition"
+        return None, pbh
     if sdim != int(reach.sum()):
-        return None  # a conjugate pair split by rounding
+        return None, pbh  # a conjugate pair split by rounding
     q = Q[:, :sdim]
     if _norm2(bv - q @ (q.T @ bv)) > 1e-6:
-        return None
-    return v @ q
+        return None, pbh
+    return v @ q, pbh
 
 
 def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-7) -> None:
