@@ -506,3 +506,16 @@ def test_an_ill_conditioned_reachable_subspace_is_invariant_and_decouples() -> N
     assert c.route == "vstar" and c.check(1e-9)
     A_cl, _ = c.augmented()
     assert np.max(np.linalg.eigvals(A_cl).real) < 0
+
+
+def test_a_controller_that_decouples_only_approximately_says_so() -> None:
+    """Above Controller.check's 1e-8 the run's controller line says the decoupling holds only
+    to the residual it prints (fuzzed grasps whose modes the inputs reach at 1e-8 of ‖[A B]‖
+    gave 4e-6, printed beside the others without a word); the paper's 1e-15 says nothing."""
+    from dataclasses import replace
+
+    run = run_scene(str(PAPER), "decoupled", "linear", duration=0.2)
+    assert "holds only to that level" not in format_run(run)
+    leaky = replace(run, controller=replace(run.controller, invariance_residual=4.1e-6))
+    line = next(s for s in format_run(leaky).splitlines() if "invariance residual" in s)
+    assert "4.10e-06 (above 1e-8: the decoupling holds only to that level" in line

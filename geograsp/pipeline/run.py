@@ -195,6 +195,13 @@ def format_run(run: Run) -> str:
         f"{np.linalg.norm(c.F, 2):.4g}"
         + (
             f", invariance residual {c.invariance_residual:.2e}"
+            + (
+                # Controller.check's tolerance: beyond it the object's stillness is only
+                # as good as this residual (fuzzed grasps with modes reached at 1e-8: 4e-6)
+                " (above 1e-8: the decoupling holds only to that level on this grasp)"
+                if c.invariance_residual > 1e-8
+                else ""
+            )
             if c.invariance_residual is not None
             else ""
         ),
