@@ -113,9 +113,9 @@ class VstarTest:
     the design coordinates (0 in exact arithmetic; below 3e-13 on the shipped scenes). Above
     :data:`REACH_RTOL` its rank decisions are ill-conditioned (grasps whose stiffnesses span
     many decades, where the PBH split of V*'s modes cannot replace the staircase's R_V*: a
-    reached and an unreached mode coincide), and a
-    loop designed on it may not be stable: the synthesis' check of the loop it forms decides,
-    and its message names this residual."""
+    reached and an unreached mode coincide, or a decision lies within its eigenvalue's own
+    uncertainty of the threshold), and a loop designed on it may not be stable: the synthesis'
+    check of the loop it forms decides, and its message names this residual."""
 
 
 REACH_RTOL: float = 1e-7
