@@ -155,14 +155,19 @@ class Cones:
         shape = (*t.shape[:-1], self.n_contacts)
         absolute = np.full(shape, np.nan)
         relative = np.full(shape, np.nan)
+        a, rel = self.margins_of(fn, ft)
+        absolute[..., self.contact] = a
+        relative[..., self.contact] = rel
+        return absolute, relative
+
+    def margins_of(self, fn: Array, ft: Array) -> tuple[Array, Array]:
+        """:meth:`margins` of the limited contacts (in their order) from their :meth:`parts`
+        (for callers that already have them)."""
         fr = self.mu > 0
         a = np.where(fr, self.mu * fn - ft, fn)
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where(fn > 0, np.where(fr, a / (self.mu * fn), 1.0), 0.0)
-        rel = np.where((fn <= 0) & (ft > 0), -1.0, rel)
-        absolute[..., self.contact] = a
-        relative[..., self.contact] = rel
-        return absolute, relative
+        return a, np.where((fn <= 0) & (ft > 0), -1.0, rel)
 
 
 __all__ = ["Cones"]

@@ -106,10 +106,10 @@ def maximize_margin(
     def result(y: Array, rho: float, steps: int, status: str) -> MarginProgram:
         return MarginProgram(y * unit, c0 + E @ (y * unit), rho, steps, status)
 
-    def admissible(y: Array, t: Array) -> bool:
-        """The point ``y`` (forces ``t = c + E y``) meets the equalities, the balls (to 1e-6
-        of their radius and 1e-8) and the normal bounds (to 1e-6 of the unit): a solve that stopped
-        'almost solved' or a polish can miss them."""
+    def admissible(y: Array, fn: Array) -> bool:
+        """The point ``y`` (``fn``: the normal forces of ``t = c + E y``) meets the equalities,
+        the balls (to 1e-6 of their radius and 1e-8) and the normal bounds (to 1e-6 of the
+        unit): a solve that stopped 'almost solved' or a polish can miss them."""
         if A_eq is not None and b_eq is not None and A_eq.shape[0]:
             miss = float(np.linalg.norm(A_eq @ y - b_eq))
             if miss > 1e-6 * max(1.0, float(np.linalg.norm(b_eq))):
@@ -118,7 +118,6 @@ def maximize_margin(
         # ball of radius 0 admits its centre as solved)
         if any(np.linalg.norm(R @ y) > r * (1 + 1e-6) + 1e-8 for R, r in ball):
             return False
-        fn = cones.parts(t)[0]
         return bool(np.all(fn >= f_min - 1e-6) and np.all(fn <= f_max * (1 + 1e-9) + 1e-6))
 
     homogeneous = b_eq is None or not np.any(b_eq)
@@ -179,10 +178,11 @@ def maximize_margin(
         y = into_balls(np.asarray(sol.x[:ny], dtype=float))
         s = float(sol.x[ny])
         t = c + E @ y
-        new = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
+        fn, ft = cones.parts(t)  # once a step: the margin, the bounds and the next scales
+        new = float(np.min(cones.margins_of(fn, ft)[1][fr]))
         prev, prev_upper = best, upper
-        if new > best and admissible(y, t):
-            best_y, best, best_dk = y, new, np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
+        if new > best and admissible(y, fn):
+            best_y, best, best_dk = y, new, np.maximum(cones.mu * fn, dk_floor)
         if steps == 1 and s < -1e-9:
             if rho0 > 0:  # y = 0 reaches rho0 > 0 and has s = 0: a numerical miss, keep it
                 break
@@ -212,7 +212,7 @@ def maximize_margin(
         if level == best:
             dk = best_dk
         else:
-            dk = np.maximum(cones.mu * cones.parts(t)[0], dk_floor)
+            dk = np.maximum(cones.mu * fn, dk_floor)
     if best_y is None:  # no step (max_steps 0) or none admissible
         return result(np.full(ny, np.nan), np.nan, steps, "infeasible")
     if infeasible:
@@ -235,11 +235,12 @@ def maximize_margin(
     if str(sol.status) in ("Solved", "AlmostSolved"):
         y = into_balls(np.asarray(sol.x[:ny], dtype=float))
         t = c + E @ y
-        rho = float(np.min(cones.margins(t)[1][cones.contact[fr]]))
+        fn, ft = cones.parts(t)
+        rho = float(np.min(cones.margins_of(fn, ft)[1][fr]))
         # accepted within 1e-6 of the best margin (the solver's own accuracy: at 1e-9 below
         # the target a quarter of the polishes were dropped, and which ones varied with
         # rounding), else it missed a constraint: keep the best step
-        if rho >= best - 1e-6 * max(abs(best), 1e-3) and admissible(y, t):
+        if rho >= best - 1e-6 * max(abs(best), 1e-3) and admissible(y, fn):
             return result(y, rho, steps, "solved")
     return result(best_y, best, steps, "solved")
 
