@@ -80,3 +80,53 @@ def test_no_arm_family_contact_is_deeper_than_its_shapes_allow() -> None:
         gen._close_joints(data, spec, spec.base)
         gm = build_model(parse_scene(data, spec.base))
         assert min(c.distance for c in gm.contacts) > -0.18, gid
+
+
+def test_a_concave_mesh_link_is_measured_as_its_convex_hull() -> None:
+    """The UR5's collision meshes (concave links): points just inside each link's convex hull
+    are inside (signed distance ≤ 0, its depth the nearest hull facet's, from the hull's plane
+    equations by scipy), and points 1 cm outside a facet are 1 cm away to 1e-6. coal's own
+    convex representation of the raw mesh (every vertex and triangle; the pip coal has no
+    qhull) had put such inside points up to 0.44 m outside the upper arm."""
+    from scipy.spatial import ConvexHull
+
+    from geograsp.model.robot import load_robot
+
+    cm = load_robot(name="ur5", collision=True).collision
+    sphere, request = coal.Sphere(1e-9), coal.DistanceRequest()
+    checked = 0
+    for go in cm.geometryObjects:
+        if not isinstance(go.geometry, coal.Convex):
+            continue
+        pts = np.asarray(go.geometry.points(), dtype=float)
+        hull = ConvexHull(pts)
+        centre = pts.mean(axis=0)
+        rng = np.random.default_rng(0)
+        for i in rng.choice(len(pts), size=min(40, len(pts)), replace=False):
+            inside = pts[i] + 0.02 * (centre - pts[i])
+            depth = -float(np.max(hull.equations[:, :3] @ inside + hull.equations[:, 3]))
+            result = coal.DistanceResult()
+            d = coal.distance(
+                go.geometry,
+                coal.Transform3s(),
+                sphere,
+                coal.Transform3s(np.eye(3), inside),
+                request,
+                result,
+            )
+            assert d <= 1e-9 and d == pytest.approx(-depth, abs=1e-6)
+        for eq, simplex in zip(hull.equations[:10], hull.simplices[:10], strict=True):
+            face = pts[simplex].mean(axis=0)  # a facet's centroid, 1 cm out along its normal
+            out = face + 0.01 * eq[:3]
+            result = coal.DistanceResult()
+            d = coal.distance(
+                go.geometry,
+                coal.Transform3s(),
+                sphere,
+                coal.Transform3s(np.eye(3), out),
+                request,
+                result,
+            )
+            assert d == pytest.approx(0.01, abs=1e-6)
+        checked += 1
+    assert checked >= 5  # the UR5's links are meshes

@@ -218,8 +218,7 @@ def _load_cached(
 
         for go in cmodel.geometryObjects:
             if isinstance(go.geometry, coal.BVHModelBase):
-                go.geometry.buildConvexRepresentation(False)
-                go.geometry = go.geometry.convex
+                go.geometry = _convex_hull(go.geometry)
     return Robot(
         urdf=Path(urdf),
         package_dirs=tuple(Path(p) for p in pkgs),
@@ -229,10 +228,39 @@ def _load_cached(
     )
 
 
+def _convex_hull(mesh: Any) -> Any:
+    """A collision mesh (coal BVH model) as the ``coal.Convex`` of its convex hull.
+
+    The pip build of coal has no qhull (``coal.WITH_QHULL`` is False), and its
+    ``buildConvexRepresentation`` keeps every mesh vertex and triangle: coal's support search
+    walks that surface's neighbours and stops at a local maximum where the mesh is not convex,
+    so points inside a UR5 upper arm measured up to 0.44 m outside it (and a Solo12 pose
+    symmetric left-right gave 1.9 and 8.2 mm). The hull comes from scipy's qhull instead; a mesh
+    qhull cannot span (flat, or fewer than four points) keeps coal's representation."""
+    import coal
+    from scipy.spatial import ConvexHull, QhullError
+
+    pts = np.asarray(mesh.vertices(), dtype=float).reshape(-1, 3)
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        mesh.buildConvexRepresentation(False)
+        return mesh.convex
+    keep = hull.vertices
+    index = np.full(len(pts), -1)
+    index[keep] = np.arange(len(keep))
+    vertices = coal.StdVec_Vec3s()
+    vertices.extend([pts[i].copy() for i in keep])
+    triangles = coal.StdVec_Triangle()
+    triangles.extend([coal.Triangle(*(int(k) for k in index[t])) for t in hull.simplices])
+    return coal.Convex(vertices, triangles)
+
+
 def load_robot(urdf: Path | None = None, name: str | None = None, collision: bool = False) -> Robot:
     """Load a robot from a URDF path or an example-robot-data name (cached per process).
 
-    Collision meshes are converted to convex representations (signed distances, ~30× faster).
+    Collision meshes are replaced by their convex hulls (:func:`_convex_hull`: signed distances,
+    ~30× faster than the meshes).
 
     Raises:
         RobotError: missing file, unknown name, or a URDF Pinocchio cannot parse.
