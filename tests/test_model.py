@@ -537,3 +537,31 @@ def test_random_sticking_grasps_plant_jacobian_is_the_geometric_A(grasp_id: int)
     scale = np.abs(A_fd).max()
     assert np.abs(plant.acceleration(plant.x0, z, plant.tau_o)).max() < 1e-8 * scale
     assert np.abs(gm.linearize(geometric=True).A - A_fd).max() < 1e-6 * scale
+
+
+def test_a_hand_placed_point_off_the_object_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    """A contact touches both bodies: with the paper's box moved 1 m (or written in
+    millimetres on its metre robot), the hand-placed points still lie on the links but not on
+    the object, and the scene is refused naming the point and its distance from the object's
+    surface (it was analysed as a grasp). The shipped scenes' points are within 3.4 mm."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    base = yaml.safe_load(path.read_text())
+    moved = json.loads(json.dumps(base))
+    moved["object"]["pose"]["position"][1] += 1.0
+    with pytest.raises(SceneError, match=r"contacts\[0\]\.point: .*object's surface \(it is 0\.8"):
+        build_model(parse_scene(moved, path))
+    mm = json.loads(json.dumps(base))
+    mm["object"]["pose"]["position"] = [1000.0, 2000.0, 0.0]
+    mm["object"]["shape"]["size"] = [2000.0, 400.0, 200.0]
+    with pytest.raises(SceneError, match=r"contacts\[0\]\.point: .*object's surface"):
+        build_model(parse_scene(mm, path))
+    bad = ROOT / "urdf/scenes/_moved_object.yaml"
+    try:
+        bad.write_text(yaml.safe_dump(moved))
+        assert main(["analyze", str(bad)]) == 2
+    finally:
+        bad.unlink()
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

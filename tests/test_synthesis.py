@@ -333,7 +333,7 @@ def test_the_repair_hint_only_where_the_repair_decouples() -> None:
         "robot": {"urdf": str(ROOT / "urdf/planar_squeeze.urdf")},
         "object": {
             "mass": 1,
-            "shape": {"type": "sphere", "radius": 0.1},
+            "shape": {"type": "sphere", "radius": 1.0},  # the contacts lie on it
             "pose": {"position": [1, 2, 0]},
         },
     }

@@ -248,10 +248,13 @@ def _geom_placement(robot: Robot, data: Any, gid: int) -> Any:
     return data.oMi[g.joint] * g.placement
 
 
-def _point_distance(shape: Any, M: Any, p: Array) -> float:
+def _point_distance(
+    shape: Any, M: Any, p: Array, fld: str = "contacts.point", what: str = "its link"
+) -> float:
     """Signed distance [m] from the point ``p`` (world) to a shape placed at ``M``: the distance
     of a 0.1 mm sphere at ``p`` plus its radius (only the distance is read, so witness-point
-    degeneracies of a probe lying on a face do not matter)."""
+    degeneracies of a probe lying on a face do not matter); ``fld`` and ``what`` name the
+    point and the shape when coal cannot measure it."""
     import coal
     import pinocchio as pin
 
@@ -261,9 +264,9 @@ def _point_distance(shape: Any, M: Any, p: Array) -> float:
         return probe(shape, M) + r
     except SceneError:
         raise SceneError(
-            "contacts.point",
-            np.asarray(p).tolist(),
-            "a point coal can measure against its link (non-finite distance)",
+            fld,
+            np.round(np.asarray(p, dtype=float), 6).tolist(),
+            f"a point coal can measure against {what} (non-finite distance: deep inside it?)",
         ) from None
 
 
@@ -277,3 +280,49 @@ def spatial_inertia(mass: float, com: Array, I_c: Array) -> Array:
     M[3:, :3] = mass * S
     M[3:, 3:] = I_c - mass * S @ S
     return M
+
+
+def check_point_on_bodies(
+    robot: Robot,
+    data: Any,
+    fid: int,
+    link: str,
+    p: Array,
+    ogeom: Any,
+    oMo: Any,
+    tol: float,
+    fld: str,
+) -> None:
+    """A hand-placed contact point ``p`` (world) [m] touches both bodies: within ``tol`` [m] of
+    the collision geometry of ``link`` (frame ``fid``) and, when the object has a shape ``ogeom``
+    (placement ``oMo``), of the object's surface. A point off the object (a wrong frame, the
+    object moved, millimetres on a metre robot) was analysed as if it held the object.
+
+    Raises:
+        SceneError: naming ``{fld}.point``, the point and how far it is.
+    """
+    geoms = _link_geoms(robot, fid)
+    if geoms:
+        dmin = min(
+            abs(
+                _point_distance(
+                    robot.geometries[g].geometry, _geom_placement(robot, data, g), p, f"{fld}.point"
+                )
+            )
+            for g in geoms
+        )
+        if dmin > tol:
+            raise SceneError(
+                f"{fld}.point",
+                p.tolist(),
+                f"a point within {tol} m of link '{link}' collision geometry "
+                f"(it is {dmin:.4f} m away)",
+            )
+    if ogeom is not None:
+        dobj = abs(_point_distance(ogeom, oMo, p, f"{fld}.point", "the object's surface"))
+        if dobj > tol:
+            raise SceneError(
+                f"{fld}.point",
+                np.round(p, 6).tolist(),
+                f"a point within {tol} m of the object's surface (it is {dobj:.4f} m away)",
+            )

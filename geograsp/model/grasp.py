@@ -40,8 +40,8 @@ from geograsp.model.geometry import (
     _geom_placement,
     _link_frame,
     _link_geoms,
-    _point_distance,
     _set_q0,
+    check_point_on_bodies,
     frame_from_normal,
     object_geometry,
     row_directions,
@@ -244,25 +244,9 @@ def build_model(scene: Scene) -> GraspModel:
                 nw = c.normal if c.frame == "world" else oMf.rotation @ c.normal
                 R = frame_from_normal(nw, planar)
                 normal_defined = True
-            geoms = _link_geoms(robot, fid)
-            if geoms:
-                dmin = min(
-                    abs(
-                        _point_distance(
-                            robot.geometries[g].geometry,
-                            _geom_placement(robot, data, g),
-                            p,
-                        )
-                    )
-                    for g in geoms
-                )
-                if dmin > scene.point_tolerance:
-                    raise SceneError(
-                        f"{fld}.point",
-                        p.tolist(),
-                        f"a point within {scene.point_tolerance} m of link "
-                        f"'{c.link}' collision geometry (it is {dmin:.4f} m away)",
-                    )
+            check_point_on_bodies(
+                robot, data, fid, c.link, p, ogeom, oMo, scene.point_tolerance, fld
+            )
         specs.append(
             (
                 c.link,
