@@ -565,3 +565,21 @@ def test_a_hand_placed_point_off_the_object_is_refused(capsys: pytest.CaptureFix
         bad.unlink()
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_a_quaternion_must_be_a_unit_one_up_to_rounding() -> None:
+    """[0.7071, 0, 0, 0.7071] (norm 0.99999) is the 90° turn about z, normalized; a mistyped
+    [0.7071, 0, 0, 0.8] (norm 1.068) is refused naming the field and its norm (it was
+    normalized into another orientation without a word)."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    base = yaml.safe_load(path.read_text())
+    ok = json.loads(json.dumps(base))
+    ok["object"]["pose"] = {"position": [1.0, 2.0, 0.0], "quaternion": [0, 0, 0.7071, 0.7071]}
+    R = parse_scene(ok, path).object.rotation
+    assert np.allclose(R, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-4)
+    bad = json.loads(json.dumps(base))
+    bad["object"]["pose"]["quaternion"] = [0.7071, 0, 0, 0.8]
+    with pytest.raises(SceneError, match=r"object\.pose\.quaternion: .*unit quaternion.*1\.068"):
+        parse_scene(bad, path)

@@ -240,3 +240,15 @@ def test_a_gain_below_the_printed_digits_is_not_printed_as_none() -> None:
     sq = Squeeze(e, 0.10000015, 0.1, 1.0, e, math.inf, None, "solved")
     line = sq.summary()
     assert "10.0000% to 10.0000%" not in line and "percentage points" in line
+
+
+def test_a_preload_outside_a_cone_is_said_so_not_up_to_0_n() -> None:
+    """Where the preload is outside a cone already (negative margin, σ = 0), the summary says so
+    and names the contact (a UR5 trial read "keeps every contact in its cone up to 0 N")."""
+    from geograsp.analysis.squeeze import Squeeze
+
+    z = np.zeros(3)
+    out = Squeeze(z, -0.5, -0.5, 1.0, np.ones(3), 0.0, 1, "infeasible").summary(["a", "arm"])
+    assert "the preload is already outside arm's friction cone" in out and "up to 0 N" not in out
+    edge = Squeeze(z, 0.0, 0.0, 1.0, np.ones(3), 0.0, 1, "solved").summary(["a", "arm"])
+    assert "up to 0 N (arm limits it)" in edge  # on the boundary: no squeeze keeps it inside

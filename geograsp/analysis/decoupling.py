@@ -198,8 +198,8 @@ def vstar_test(
             stable=False,
             ambiguity=(
                 f"the V* test is numerically ambiguous on this grasp (the V* its rank "
-                f"decisions give, {audit.decades:.1f} decades from their threshold, is "
-                f"controlled invariant only to {vt.friend.invariance_residual:.1g})"
+                f"decisions give, {_from_threshold(audit.decades)}, is controlled invariant "
+                f"only to {vt.friend.invariance_residual:.1g})"
             ),
         )
     if audit.decades >= 1.0:
@@ -233,6 +233,13 @@ def vstar_test(
         stable=False,
         ambiguity=f"the V* test is numerically ambiguous on this grasp ({why})",
     )
+
+
+def _from_threshold(decades: float) -> str:
+    """How near a rank decision came to its threshold, in words ("0.0 decades" read oddly)."""
+    if decades < 0.05:
+        return "at their threshold"
+    return f"{decades:.1f} decades from their threshold"
 
 
 def _vstar_once(

@@ -96,17 +96,25 @@ class Squeeze:
             return "squeeze: no internal force is reachable"
         if self.status == "unbalanced":
             return "squeeze: none holds the object (no contact forces balance its wrench)"
-        lim = (
-            "no limit along the default direction"
-            if not math.isfinite(self.max_along_reference)
-            else f"the default direction keeps every contact in its cone up to "
-            f"{self.max_along_reference:.4g} N"
-            + (
-                f" ({links[self.limiting_contact]} limits it)"
-                if links is not None and self.limiting_contact is not None
-                else ""
-            )
+        at = (
+            f" ({links[self.limiting_contact]} limits it)"
+            if links is not None and self.limiting_contact is not None
+            else ""
         )
+        if not math.isfinite(self.max_along_reference):
+            lim = "no limit along the default direction"
+        elif self.max_along_reference > 0 or not self.preload_margin_relative < 0:
+            lim = (
+                f"the default direction keeps every contact in its cone up to "
+                f"{self.max_along_reference:.4g} N{at}"
+            )
+        else:  # "up to 0 N" read oddly where the preload is outside a cone already
+            whose = (
+                f"{links[self.limiting_contact]}'s"
+                if links is not None and self.limiting_contact is not None
+                else "a"
+            )
+            lim = f"the preload is already outside {whose} friction cone"
         if not math.isfinite(self.margin_relative):
             return f"squeeze: no friction-limited contacts; {lim}"
         pre, best = self.preload_margin_relative, self.margin_relative

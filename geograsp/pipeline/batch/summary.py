@@ -62,8 +62,8 @@ class Summary:
             med, top = self.penetration
             lines.insert(
                 1,
-                f"robot geometry inside the object (penetration_max): median {med * 1e3:.2f} "
-                f"mm, deepest {top * 1e3:.2f} mm",
+                f"robot geometry inside the object (penetration_max of the ok grasps): median "
+                f"{med * 1e3:.2f} mm, deepest {top * 1e3:.2f} mm",
             )
         if self.outcomes:
             told = ", ".join(f"{n} {k}" for k, n in self.outcomes.items())
