@@ -519,3 +519,28 @@ def test_a_controller_that_decouples_only_approximately_says_so() -> None:
     leaky = replace(run, controller=replace(run.controller, invariance_residual=4.1e-6))
     line = next(s for s in format_run(leaky).splitlines() if "invariance residual" in s)
     assert "4.10e-06 (above 1e-8: the decoupling holds only to that level" in line
+
+
+def test_a_refusal_for_the_nonlinear_plant_names_the_model_it_was_designed_on() -> None:
+    """The nonlinear plant's design reads eq. (1) with the preload's geometric-stiffness terms,
+    analyze and the linear plant the model without them: a refusal for the nonlinear plant says
+    so (a UR5 trial read "by V* yes" in analyze and "not possible" from simulate)."""
+    from geograsp.model import parse_scene
+
+    data: dict[str, object] = {
+        "robot": {"urdf": str(ROOT / "urdf/planar_squeeze.urdf")},
+        "object": {
+            "mass": 1,
+            "shape": {"type": "sphere", "radius": 1.0},
+            "pose": {"position": [1, 2, 0]},
+        },
+        "contacts": [
+            {"link": k, "point": p, "axes": "world", "model": "hard_finger", "stiffness": 1.0}
+            for k, p in (("link1", [0.0, 2.0, 0.0]), ("link2", [2.0, 2.0, 0.0]))
+        ],
+    }
+    gm = build_model(parse_scene(data, PAPER))
+    for plant, said in (("nonlinear", True), ("linear", False)):
+        with pytest.raises(SolverError) as e:
+            run_scene(gm, "decoupled", plant, duration=0.1)
+        assert ("geometric-stiffness terms" in str(e.value)) == said

@@ -17,7 +17,7 @@ from geograsp.analysis.observer import Observer
 from geograsp.analysis.sensors import Sensors
 from geograsp.analysis.squeeze import Squeeze, grasp_squeeze
 from geograsp.analysis.synthesis import Controller, baseline, synthesize
-from geograsp.errors import InputError, described
+from geograsp.errors import InputError, SolverError, described
 from geograsp.model import GraspModel, build_model, load_scene
 from geograsp.model.fields import MAGNITUDES, in_magnitude
 from geograsp.pipeline.estimation import Estimation
@@ -101,7 +101,18 @@ def run_scene(
     a = analyze(lin, sizes, repair=True)
     if controller == "decoupled":
         with _as_flag("poles", "--poles"):
-            ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
+            try:
+                ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
+            except SolverError as e:
+                if not geo:
+                    raise
+                # analyze (and the linear plant) read the model without these terms, and can
+                # say "by V* yes" of a grasp this design refuses
+                raise type(e)(
+                    f"{e} (on the model with the geometric-stiffness terms of the preload, which "
+                    "the design for the nonlinear plant uses; analyze and the linear plant use the "
+                    "model without them)"
+                ) from None
     else:
         if poles is not None:
             raise InputError(
