@@ -94,6 +94,14 @@ def test_a_concave_mesh_link_is_measured_as_its_convex_hull() -> None:
 
     cm = load_robot(name="ur5", collision=True).collision
     sphere, request = coal.Sphere(1e-9), coal.DistanceRequest()
+
+    def measured(shape: object, p: np.ndarray) -> float:
+        """coal's signed distance from the point ``p`` to ``shape`` at the origin [m]."""
+        at = coal.Transform3s(np.eye(3), p)
+        return float(
+            coal.distance(shape, coal.Transform3s(), sphere, at, request, coal.DistanceResult())
+        )
+
     checked = 0
     for go in cm.geometryObjects:
         if not isinstance(go.geometry, coal.Convex):
@@ -105,28 +113,10 @@ def test_a_concave_mesh_link_is_measured_as_its_convex_hull() -> None:
         for i in rng.choice(len(pts), size=min(40, len(pts)), replace=False):
             inside = pts[i] + 0.02 * (centre - pts[i])
             depth = -float(np.max(hull.equations[:, :3] @ inside + hull.equations[:, 3]))
-            result = coal.DistanceResult()
-            d = coal.distance(
-                go.geometry,
-                coal.Transform3s(),
-                sphere,
-                coal.Transform3s(np.eye(3), inside),
-                request,
-                result,
-            )
+            d = measured(go.geometry, inside)
             assert d <= 1e-9 and d == pytest.approx(-depth, abs=1e-6)
         for eq, simplex in zip(hull.equations[:10], hull.simplices[:10], strict=True):
             face = pts[simplex].mean(axis=0)  # a facet's centroid, 1 cm out along its normal
-            out = face + 0.01 * eq[:3]
-            result = coal.DistanceResult()
-            d = coal.distance(
-                go.geometry,
-                coal.Transform3s(),
-                sphere,
-                coal.Transform3s(np.eye(3), out),
-                request,
-                result,
-            )
-            assert d == pytest.approx(0.01, abs=1e-6)
+            assert measured(go.geometry, face + 0.01 * eq[:3]) == pytest.approx(0.01, abs=1e-6)
         checked += 1
     assert checked >= 5  # the UR5's links are meshes
