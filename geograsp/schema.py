@@ -201,8 +201,8 @@ class Scene(_Strict):
     )
     point_tolerance: Positive = Field(
         0.005,
-        description="how far a given point may be from its link, and a nearest link from the "
-        "object [m]",
+        description="how far a given point may be from its link and from the object's surface, "
+        "and a nearest link from the object [m]",
     )
     sensors: SensorSet | Sensors = Field(
         "full", description="the default sensor set of simulate (a name or {set, noise})"

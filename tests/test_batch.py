@@ -811,3 +811,32 @@ def test_object_dimensions_belong_to_the_shape_and_default_only_from_the_same_sh
     pose = {"position": {"center": [0.05, 0.0, 0.0], "half_width": [-0.002, 0.0, 0.0]}}
     with pytest.raises(InputError, match=r"^pose\.position\.half_width: got .*3 numbers ≥ 0"):
         load_spec(_allegro_spec(tmp_path, pose=pose))
+
+
+def test_a_base_pose_given_by_quaternion_is_kept(tmp_path: Path) -> None:
+    """A base scene whose object pose is a quaternion (the Allegro cylinder turned 90° about x):
+    a spec that spreads only the position keeps that orientation (it was replaced by rpy
+    [0, 0, 0]: the object turned silently), the drawn rpy columns read its roll π/2, and an rpy
+    rule without a centre spreads around it."""
+    import yaml
+
+    from geograsp.pipeline.batch.generate import generate
+
+    base = yaml.safe_load((ROOT / "urdf/scenes/allegro_cylinder.yaml").read_text())
+    q = [float(np.sin(np.pi / 4)), 0.0, 0.0, float(np.cos(np.pi / 4))]
+    base["object"]["pose"] = {"position": base["object"]["pose"]["position"], "quaternion": q}
+    base["robot"]["name"] = base["robot"].get("name", "allegro_right_hand")
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    spec_text = (
+        "base: base.yaml\ncount: 2\nseed: 7\npose:\n  position: {half_width: [0.001, 0, 0]}\n"
+    )
+    (tmp_path / "spec.yaml").write_text(spec_text)
+    data, params = generate(load_spec(tmp_path / "spec.yaml"), 0)
+    assert data["object"]["pose"]["quaternion"] == q and "rpy" not in data["object"]["pose"]
+    assert params["rpy_x"] == pytest.approx(np.pi / 2) and params["rpy_z"] == pytest.approx(0.0)
+    (tmp_path / "spec.yaml").write_text(spec_text + "  rpy: {half_width: [0, 0, 0.1]}\n")
+    data, params = generate(load_spec(tmp_path / "spec.yaml"), 0)
+    assert "quaternion" not in data["object"]["pose"]
+    roll, pitch, yaw = data["object"]["pose"]["rpy"]
+    assert roll == pytest.approx(np.pi / 2) and pitch == pytest.approx(0.0, abs=1e-12)
+    assert 0 < abs(yaw) <= 0.1

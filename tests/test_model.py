@@ -557,6 +557,12 @@ def test_a_hand_placed_point_off_the_object_is_refused(capsys: pytest.CaptureFix
     mm["object"]["shape"]["size"] = [2000.0, 400.0, 200.0]
     with pytest.raises(SceneError, match=r"contacts\[0\]\.point: .*object's surface"):
         build_model(parse_scene(mm, path))
+    pressed = json.loads(json.dumps(base))
+    pressed["object"]["pose"]["position"][0] -= 0.008  # link 1's point 8 mm inside the box
+    with pytest.raises(SceneError, match=r"\(it is 0\.0080 m inside the object; a contact"):
+        build_model(parse_scene(pressed, path))
+    pressed["point_tolerance"] = 0.01
+    build_model(parse_scene(pressed, path))  # a larger tolerance admits it
     bad = ROOT / "urdf/scenes/_moved_object.yaml"
     try:
         bad.write_text(yaml.safe_dump(moved))
@@ -568,7 +574,8 @@ def test_a_hand_placed_point_off_the_object_is_refused(capsys: pytest.CaptureFix
 
 
 def test_a_quaternion_must_be_a_unit_one_up_to_rounding() -> None:
-    """[0.7071, 0, 0, 0.7071] (norm 0.99999) is the 90° turn about z, normalized; a mistyped
+    """[0, 0, 0.7071, 0.7071] and [0, 0, 0.71, 0.71] (norms 0.99999, 1.004) are the 90° turn about
+    z, normalized; a mistyped
     [0.7071, 0, 0, 0.8] (norm 1.068) is refused naming the field and its norm (it was
     normalized into another orientation without a word)."""
     import yaml
@@ -579,6 +586,8 @@ def test_a_quaternion_must_be_a_unit_one_up_to_rounding() -> None:
     ok["object"]["pose"] = {"position": [1.0, 2.0, 0.0], "quaternion": [0, 0, 0.7071, 0.7071]}
     R = parse_scene(ok, path).object.rotation
     assert np.allclose(R, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-4)
+    ok["object"]["pose"]["quaternion"] = [0, 0, 0.71, 0.71]  # two decimals: norm 1.004
+    assert np.allclose(parse_scene(ok, path).object.rotation, R, atol=1e-4)
     bad = json.loads(json.dumps(base))
     bad["object"]["pose"]["quaternion"] = [0.7071, 0, 0, 0.8]
     with pytest.raises(SceneError, match=r"object\.pose\.quaternion: .*unit quaternion.*1\.068"):

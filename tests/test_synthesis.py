@@ -522,9 +522,10 @@ def test_a_controller_that_decouples_only_approximately_says_so() -> None:
 
 
 def test_a_refusal_for_the_nonlinear_plant_names_the_model_it_was_designed_on() -> None:
-    """The nonlinear plant's design reads eq. (1) with the preload's geometric-stiffness terms,
-    analyze and the linear plant the model without them: a refusal for the nonlinear plant says
-    so (a UR5 trial read "by V* yes" in analyze and "not possible" from simulate)."""
+    """The nonlinear plant's design reads eq. (1) with the preload's geometric-stiffness terms
+    (any plant's with --geometric), analyze by default the model without them: a refusal
+    designed on that model says so (a UR5 trial read "by V* yes" in analyze and "not possible"
+    from simulate)."""
     from geograsp.model import parse_scene
 
     data: dict[str, object] = {
@@ -540,7 +541,11 @@ def test_a_refusal_for_the_nonlinear_plant_names_the_model_it_was_designed_on() 
         ],
     }
     gm = build_model(parse_scene(data, PAPER))
-    for plant, said in (("nonlinear", True), ("linear", False)):
+    for plant, geometric, said in (
+        ("nonlinear", None, True),
+        ("linear", None, False),
+        ("linear", True, True),
+    ):
         with pytest.raises(SolverError) as e:
-            run_scene(gm, "decoupled", plant, duration=0.1)
+            run_scene(gm, "decoupled", plant, duration=0.1, geometric=geometric)
         assert ("geometric-stiffness terms" in str(e.value)) == said

@@ -314,15 +314,17 @@ def check_point_on_bodies(
         if dmin > tol:
             raise SceneError(
                 f"{fld}.point",
-                p.tolist(),
+                np.round(p, 6).tolist(),
                 f"a point within {tol} m of link '{link}' collision geometry "
                 f"(it is {dmin:.4f} m away)",
             )
     if ogeom is not None:
-        dobj = abs(_point_distance(ogeom, oMo, p, f"{fld}.point", "the object's surface"))
-        if dobj > tol:
+        dobj = _point_distance(ogeom, oMo, p, f"{fld}.point", "the object's surface")
+        if abs(dobj) > tol:
+            where = f"{dobj:.4f} m away" if dobj > 0 else f"{-dobj:.4f} m inside the object"
             raise SceneError(
                 f"{fld}.point",
                 np.round(p, 6).tolist(),
-                f"a point within {tol} m of the object's surface (it is {dobj:.4f} m away)",
+                f"a point within point_tolerance = {tol} m of the object's surface (it is "
+                f"{where}; a contact pressed in deeper needs a larger point_tolerance)",
             )

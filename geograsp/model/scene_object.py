@@ -22,13 +22,13 @@ def _rotation(node: _Node) -> np.ndarray:
     if node.has("quaternion"):
         q = node.vector("quaternion", 4)  # x y z w
         nq = np.linalg.norm(q)
-        if abs(nq - 1.0) > 1e-3:
-            # rounded unit quaternions ([0.7071, 0, 0, 0.7071]) are normalized; a norm of 1.07
-            # is a mistyped component, and normalizing it turned the object without a word
+        if abs(nq - 1.0) > 1e-2:
+            # rounded unit quaternions ([0, 0, 0.71, 0.71]: norm 1.004) are normalized; a norm of
+            # 1.07 is a mistyped component, and normalizing it turned the object without a word
             raise SceneError(
                 node.field("quaternion"),
                 q.tolist(),
-                f"a unit quaternion [x, y, z, w] (its norm is {nq:.4g}; within 1e-3 of 1 it is "
+                f"a unit quaternion [x, y, z, w] (its norm is {nq:.4g}; within 1e-2 of 1 it is "
                 "normalized)",
             )
         x, y, z, w = q / nq

@@ -106,12 +106,11 @@ def run_scene(
             except SolverError as e:
                 if not geo:
                     raise
-                # analyze (and the linear plant) read the model without these terms, and can
-                # say "by V* yes" of a grasp this design refuses
+                # analyze reads the model without these terms by default, and can say "by V*
+                # yes" of a grasp this design (the nonlinear plant's default) refuses
                 raise type(e)(
-                    f"{e} (on the model with the geometric-stiffness terms of the preload, which "
-                    "the design for the nonlinear plant uses; analyze and the linear plant use the "
-                    "model without them)"
+                    f"{e} (designed on the model with the preload's geometric-stiffness terms; "
+                    "analyze reads the model without them unless given --geometric)"
                 ) from None
     else:
         if poles is not None:

@@ -17,6 +17,17 @@ from geograsp.pipeline.batch.spec import BatchSpec, _check_closing_joints, _rang
 Array = np.ndarray
 
 
+def _rpy_of_quaternion(q: Any) -> list[float]:
+    """Roll, pitch, yaw [rad] of the quaternion ``[x, y, z, w]`` in the scene's convention
+    ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(np.asarray(q, dtype=float))
+    r20 = 2 * (x * z - y * w)
+    roll = math.atan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
+    pitch = -math.asin(max(-1.0, min(1.0, r20)))
+    yaw = math.atan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+    return [roll, pitch, yaw]
+
+
 def _draw(rng: np.random.Generator, lohi: tuple[float, float]) -> float:
     lo, hi = lohi
     return float(lo if hi == lo else rng.uniform(lo, hi))
@@ -64,17 +75,23 @@ def generate(spec: BatchSpec, grasp_id: int) -> tuple[dict[str, Any], dict[str, 
             obj[key] = _draw(rng, _range(spec.object[key], f"object.{key}"))
             params[key] = obj[key]
     pose = obj.setdefault("pose", {})
+    # a base pose given by quaternion is the rpy rule's default centre, and is kept as it is
+    # when no rule turns it (it was replaced by rpy [0, 0, 0]: the object turned silently)
+    base = dict(pose)
+    if "quaternion" in pose and "rpy" not in pose:
+        base["rpy"] = _rpy_of_quaternion(pose["quaternion"])
     for key in ("position", "rpy"):
         rule = spec.pose.get(key)
         center = np.array(
-            rule.get("center", pose.get(key, [0.0, 0.0, 0.0]))
+            rule.get("center", base.get(key, [0.0, 0.0, 0.0]))
             if rule
-            else pose.get(key, [0.0, 0.0, 0.0]),
+            else base.get(key, [0.0, 0.0, 0.0]),
             dtype=float,
         )
         half = np.array(rule.get("half_width", [0.0, 0.0, 0.0]) if rule else [0.0] * 3, dtype=float)
         value = center + half * rng.uniform(-1.0, 1.0, 3)
-        pose[key] = value.tolist()
+        if key == "position" or rule or "quaternion" not in pose:
+            pose[key] = value.tolist()
         for a, v in zip("xyz", value, strict=True):
             params[f"{'pos' if key == 'position' else 'rpy'}_{a}"] = float(v)
     if "quaternion" in pose and "rpy" in pose:
