@@ -280,5 +280,5 @@ def _vstar_once(
         and not unmovable.size,
         friend=fr,
         unmovable=unmovable,
-        reachable_residual=ss.invariance_residual(dc.A + dc.B @ fr.F, fr.R, scale),
+        reachable_residual=ss.invariance_residual(fr.A_cl, fr.R, scale),
     )

@@ -240,7 +240,7 @@ def synthesize(
     ew, ev_ = np.linalg.eigh(W.T @ KiW)
     M = (ev_ / np.sqrt(ew)[None, :]).T @ (KiW.T @ W)  # (WᵀK⁻¹W)^(-1/2) WᵀK⁻¹W
     T = M @ (W.T @ E_ti) * dc.D[None, :]
-    A_R = R.T @ (A + B @ F0) @ R
+    A_R = R.T @ fr.A_cl @ R  # A + B F0, as the friend formed it
     B_R = R.T @ B @ U
     omega = ss.time_scale(A_R)  # the augmented matrix's nonzero eigenvalues are those of A_R
     t_scale = (float(np.linalg.norm(T, 2)) or 1.0) / omega
@@ -286,7 +286,7 @@ def synthesize(
     # −6.3): the closed loop actually formed decides
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
     if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
-        reach = ss.invariance_residual(A + B @ F0, R, norm_A)
+        reach = ss.invariance_residual(fr.A_cl, R, norm_A)
         gain = norm2(U @ Gaug[:, :nR]) * norm2(B) / norm_A
         bad = unstable_loop(ev, true_ev, norm_A)
         raise SolverError(not_stable(bad, norm_A, a.vstar.unmovable, reach, gain))
