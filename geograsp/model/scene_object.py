@@ -14,6 +14,18 @@ from geograsp.model.scene_types import ObjectSpec
 Array = np.ndarray
 
 
+def quaternion_matrix(q: Array) -> Array:
+    """The rotation matrix of the quaternion ``q = [x, y, z, w]`` (normalized first)."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
 def _rotation(node: _Node) -> np.ndarray:
     if node.has("rpy") and node.has("quaternion"):
         raise SceneError(
@@ -31,14 +43,7 @@ def _rotation(node: _Node) -> np.ndarray:
                 f"a unit quaternion [x, y, z, w] (its norm is {nq:.4g}; within 1e-2 of 1 it is "
                 "normalized)",
             )
-        x, y, z, w = q / nq
-        return np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-            ]
-        )
+        return quaternion_matrix(q)
     if node.has("rpy"):
         r, p, y = node.vector("rpy", 3)
         cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)

@@ -20,11 +20,12 @@ Array = np.ndarray
 def _rpy_of_quaternion(q: Any) -> list[float]:
     """Roll, pitch, yaw [rad] of the quaternion ``[x, y, z, w]`` in the scene's convention
     ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(np.asarray(q, dtype=float))
-    r20 = 2 * (x * z - y * w)
-    roll = math.atan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
-    pitch = -math.asin(max(-1.0, min(1.0, r20)))
-    yaw = math.atan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+    from geograsp.model.scene_object import quaternion_matrix
+
+    R = quaternion_matrix(np.asarray(q, dtype=float))
+    roll = math.atan2(R[2, 1], R[2, 2])
+    pitch = -math.asin(max(-1.0, min(1.0, float(R[2, 0]))))
+    yaw = math.atan2(R[1, 0], R[0, 0])
     return [roll, pitch, yaw]
 
 
