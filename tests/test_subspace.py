@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from geograsp import subspace as ss
 from geograsp.errors import GeograspWarning, InputError, SolverError
 from geograsp.subspace.algebra import _balance
+from geograsp.subspace.care import _care, _care_sda
 from geograsp.subspace.placement import _real_block
-from geograsp.subspace.riccati import _care, _care_sda
 
 # ------------------------------------------------------------------------------------------
 # random systems
@@ -492,6 +492,38 @@ def test_lqr_default_margin_backs_off_to_what_the_pair_can_meet() -> None:
         ss.lqr(A, B, margin=0.5)
     with pytest.raises(SolverError, match=r"not stabilizable.*eigenvalue\(s\) 0\.3 cannot"):
         ss.lqr(np.diag([0.3, -10.0]), B)
+
+
+def test_lqr_meets_a_margin_below_its_list_when_the_list_fails() -> None:
+    """Three fast oscillators (10³–5·10³ s⁻¹) and a slow mode at −0.1 that the input reaches
+    through 1e-8, in rotated coordinates: the Riccati equation for margin 20 has no accurate
+    stabilizing solution (the slow mode must be dragged past −20 through that input), so the
+    list [20] failed and the pair was called not stabilizable. A stabilizing design with a
+    smaller margin exists (hand-derived: below 0.1 the slow mode needs no feedback); the search
+    goes on below the list and meets one, with every eigenvalue left of it. With 5e-9 no
+    margin down to the stability threshold 2e-8 ‖A‖ = 0.5 is met: the error says so."""
+    w = np.array([1e3, 2e3, 5e3])
+    n = 2 * w.size + 1
+    A0 = np.zeros((n, n))
+    for i, wi in enumerate(w):
+        A0[2 * i, 2 * i + 1] = 1.0
+        A0[2 * i + 1, 2 * i] = -(wi**2)
+        A0[2 * i + 1, 2 * i + 1] = -0.02 * wi
+    A0[-1, -1] = -0.1
+    Q = np.linalg.qr(np.random.default_rng(0).normal(size=(n, n)))[0]
+    for eps in (1e-8, 5e-9):
+        B0 = np.zeros((n, 1))
+        B0[1::2, 0] = 1.0
+        B0[-1, 0] = eps
+        A, B = Q @ A0 @ Q.T, Q @ B0
+        if eps == 1e-8:
+            reg = ss.lqr(A, B, margin=[20.0], omega=2000.0, balance=False)
+            assert 0.5 < reg.margin < 20.0
+            ev = np.linalg.eigvals(A + B @ reg.G)
+            assert np.all(ev.real < -reg.margin)
+        else:
+            with pytest.raises(SolverError, match=r"nor with any margin down to 0\.5"):
+                ss.lqr(A, B, margin=[20.0], omega=2000.0, balance=False)
 
 
 def test_lqr_margin_follows_the_time_unit() -> None:

@@ -12,7 +12,7 @@ import pytest
 from geograsp import subspace as ss
 from geograsp.analysis import theorem1_subspace
 from geograsp.analysis.analyze import analyze
-from geograsp.analysis.synthesis import baseline, invariance_residual, synthesize
+from geograsp.analysis.synthesis import augmented_loop, baseline, invariance_residual, synthesize
 from geograsp.errors import InputError, SolverError
 from geograsp.model import build_model, load_scene
 from geograsp.pipeline.casestudy import PAPER_F
@@ -313,6 +313,35 @@ def test_a_margin_bounded_by_practically_fixed_modes_is_still_met(scale: float) 
     fixed, _ = _unmovable(lin.A, lin.B_tau, -60.0)
     assert fixed.size and np.all(fixed.real < 0)
     assert ctrl.spectral_abscissa() >= float(fixed.real.max()) - 1e-6 * abs(fixed.real.max())
+
+
+@pytest.mark.parametrize("seed", [5, 48, 110])
+def test_fuzzed_grasps_whose_lqr_failed_get_a_stable_decoupling_design(seed: int) -> None:
+    """Fuzzed grasps (``tests/fuzz_analysis.py``: stiffnesses over eight decades) whose
+    synthesis said "lqr: the pair is not stabilizable" although V* decouples them. Two causes:
+    the friend pre-placed the eigenvalues on R_S with an LQR that took its last margin
+    whatever the gain (6.6e11 on seed 5, ‖A_R‖ 3.8e11 against ‖Â‖ 1.5e6), which the outer loop
+    then re-places anyway; and the outer loop's margin list ended above the margins the pair
+    can meet (seed 5: 2e-3 ω failed, 1e-4 ω works). Now the design is stable with the margin
+    and commands every reachable internal force. Seeds 5 and 110 need gains 2.5e7 times the
+    plant's own (slow modes the inputs barely reach), so their decoupling holds to the
+    rounding of those gains (6e-8 and 7e-7, which ``simulate`` reports), seed 48 exactly."""
+    import fuzz_analysis
+
+    from geograsp.model import parse_scene
+
+    data, path = fuzz_analysis.random_scene(seed)
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    a = analyze(lin, sizes, repair=True)
+    ctrl = synthesize(lin, a, allow_repair=True, sizes=sizes)
+    assert ctrl.route == "vstar" and ctrl.rank_condition
+    assert ss.is_stable(ctrl.eigenvalues, lin.design.norm_A)
+    assert ss.is_stable(
+        np.linalg.eigvals(augmented_loop(lin.A, lin.B_tau, ctrl.F, ctrl.K_z, ctrl.T)[0]), lin.norm_A
+    )
+    assert ctrl.invariance_residual is not None and ctrl.invariance_residual < 1e-6
 
 
 def test_an_unstable_mode_no_input_moves_is_named() -> None:

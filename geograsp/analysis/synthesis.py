@@ -31,8 +31,11 @@ Without a pole list, each block (the augmented loop on R_S, the assignable part 
 LQR gain weighted by the block's own scales with a stability margin
 (:func:`geograsp.subspace.lqr_gain`): a Butterworth pattern through few inputs needed gains
 1e2–1e5 times larger on the shipped scenes. The internal-force loop's margin is the largest of
-:data:`MARGINS` whose gain stays within :data:`GAIN_BUDGET` of the plant's own. The achieved
-spectrum is reported.
+:data:`MARGINS` whose gain stays within :data:`GAIN_BUDGET` of the plant's own; where none can be
+met, the largest margin below them that the pair meets (:func:`geograsp.subspace.lqr`). The loop
+is designed on ``A_R = Rᵀ(A + B F₀)R`` of the friend that places only X/S (the minimum-norm one
+on R_S): eigenvalues placed on R_S first would only be placed again, and an LQR there with
+gains of 1e11 had left no margin the outer loop could meet. The achieved spectrum is reported.
 """
 
 from __future__ import annotations
@@ -227,8 +230,12 @@ def synthesize(
         )
     n_ext = probe.external_assigned.size
     p_in, p_ext = _split_poles(poles, R.shape[1] + r, n_ext)
-    # friend: external eigenvalues of X/S (internal ones are re-placed by the outer loop)
-    fr = ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False) if n_ext else probe
+    # friend: external eigenvalues of X/S only (the outer loop places those of R_S)
+    fr = (
+        ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False, place_internal=False)
+        if n_ext
+        else probe
+    )
     F0 = fr.F
     # outer loop on R_S × R^r through B U; the tracked output normalized and measured in the
     # loop's own time scale ω (z_design = ω/‖T‖ z), so the units of the internal forces and of

@@ -42,7 +42,7 @@ Modules (each name is re-exported here; import from ``geograsp.subspace``):
 * ``algebra``: balancing, bases, complements, sums, intersections, images, projectors;
 * ``invariants``: reachable subspaces, V*, S*, R_V, input selection;
 * ``schur`` and ``placement``: eigenvalue assignment (:func:`place`);
-* ``riccati``: Riccati equations and :func:`lqr`;
+* ``care`` and ``riccati``: Riccati equations (doubling, Schur) and :func:`lqr`;
 * ``friends``: :func:`friend` and :class:`Friend`;
 * ``zeros``: invariant zeros, stabilizability, disturbance decoupling;
 * ``observers``: the unobservable subspace, detectability, Kalman and Luenberger observers.

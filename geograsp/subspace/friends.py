@@ -138,6 +138,7 @@ def friend(
     assign: bool = True,
     method: str = "place",
     lqr_balance: bool = True,
+    place_internal: bool = True,
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
@@ -164,6 +165,9 @@ def friend(
         lqr_balance: with ``method="lqr"``, balance each block before weighting it
             (:func:`lqr`'s ``balance``); False for unit-free coordinates, where the design then
             depends on the subspaces alone, not on the bases the friend picks for them.
+        place_internal: when False, the eigenvalues on :math:`\mathcal{R}_\mathcal{V}` stay
+            where ``F_0`` puts them and only ``external`` is placed (a caller that places
+            them itself, as the synthesis' outer loop does).
         assign: when False, return the least-squares friend ``F_0`` without placing any
             eigenvalue: enough for the fixed eigenvalues and ``R_V``, which do not depend on
             the friend, at a fraction of the cost.
@@ -188,6 +192,7 @@ def friend(
         assign,
         method == "lqr",
         lqr_balance,
+        place_internal,
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
@@ -257,6 +262,7 @@ def _friend_core(
     assign: bool,
     lqr: bool,
     lqr_balance: bool = True,
+    place_internal: bool = True,
 ) -> _FriendCore:
     """:func:`friend` in (balanced) coordinates where the rank decisions are well posed;
     ``sa = ‖a‖₂``."""
@@ -312,10 +318,12 @@ def _friend_core(
     if req_int is not None and req_int.size != r:
         raise InputError("internal", described(f"{req_int.size} eigenvalues"), f"{r} (dim R_V)")
     p_int = np.zeros(0, dtype=complex)
-    if r and assign:
+    if r and assign and place_internal:
         Gr, p_int = _assign_block(R.T @ Acl @ R, R.T @ b @ Usel, req_int, lqr, lqr_balance)
         F = F + Usel @ Gr @ R.T
         Acl = a + b @ F
+    elif r and assign:  # left where the least-squares friend puts them
+        p_int = _sorted_eigs(R.T @ Acl @ R)
     # quotient V / R_V
     W = _intersect(v, complement(R) if r else np.eye(n), rtol) if k > r else np.zeros((n, 0))
     int_fixed = _sorted_eigs(W.T @ Acl @ W)

@@ -26,6 +26,7 @@ import scipy.linalg as sla
 
 from geograsp.errors import InputError, SolverError, described
 from geograsp.subspace.algebra import _balance
+from geograsp.subspace.care import _care, _care_sda
 from geograsp.subspace.placement import place
 from geograsp.subspace.rank import (
     RTOL,
@@ -36,7 +37,6 @@ from geograsp.subspace.rank import (
     _sorted,
     _square,
 )
-from geograsp.subspace.riccati import _care, _care_sda
 from geograsp.subspace.zeros import is_stable
 from geograsp.threads import single_threaded
 
