@@ -73,8 +73,9 @@ def run_scene(
     ``reference``: the squeeze [N] along the default direction (signed), or ``"auto"``: the
     optimal squeeze of :mod:`geograsp.analysis.squeeze` (largest smallest friction margin within
     1 N). ``geometric`` (default: True for the nonlinear plant, False for the linear one) designs
-    on eq. (1) with the geometric-stiffness terms: on the Allegro grasp a design on the paper's
-    simplified model is unstable on the real dynamics (spectral abscissa +21 s⁻¹).
+    on eq. (1) with the geometric-stiffness terms, the plant's exact Jacobian at the preload: a
+    design on the paper's simplified model has another spectrum there (its abscissa moves from
+    −6.4 to −2.5 s⁻¹ on ``panda_soft_roll``).
 
     ``sensors`` (default: the scene's ``sensors``, else ``full``): with a set other than
     ``full`` the controller acts on a Kalman filter's estimate (or, with ``observer_poles``, a

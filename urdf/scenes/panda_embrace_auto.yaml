@@ -3,6 +3,8 @@
 # in which most contacts are on inner links. The configuration and object position were found by
 # minimizing the link-object distances (1 mm interpenetration) on panda_collision's capsules.
 # Contacts are found automatically: every capsule or sphere of the arm within 5 mm of the
+# cylinder gets a contact at its coal witness point, normal from the link into the object, and
+# a link lying along the cylinder gets one at each end of the line it touches (link 2: two).
 description: Panda whole-arm embrace of a cylinder, contacts found automatically
 robot:
   name: panda_collision
@@ -15,6 +17,5 @@ object:
   mass: 0.5
   gravity: true
 squeeze: 2.0
-# cylinder gets one contact at its coal witness point, normal from the link into the object.
 contacts:
   auto: {threshold: 0.005, model: hard_finger, stiffness: [2000.0, 2000.0, 5000.0], damping: 0.01, friction: 0.6}
