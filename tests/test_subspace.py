@@ -666,3 +666,29 @@ def test_the_pbh_split_of_a_reachable_subspace_is_right_or_withheld() -> None:
         assert np.linalg.norm(R @ R.T - Rt @ Rt.T, 2) <= 1e-5, seed
         right += 1
     assert right >= 100  # it does decide a good share (881 of 3000 over the same family)
+
+
+def test_whole_space_bases_skip_the_rank_decision_with_the_same_answers() -> None:
+    """A nonsingular diagonal basis is the whole space without an SVD (the V* test of a grasp
+    with no coordinated rigid-body motion): V* in it is the identity, as the iteration gives
+    for the same space written as a rotated basis; a diagonal with a zero entry, or any
+    off-diagonal entry, is not taken as whole. Eigenvalues handed to ``unmovable_unstable``
+    give what it computes itself."""
+    from geograsp.subspace.algebra import _is_whole
+
+    rng = np.random.default_rng(3)
+    n = 6
+    A = rng.normal(size=(n, n))
+    B = rng.normal(size=(n, 2))
+    Q = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    whole = ss.max_controlled_invariant(A, B, np.diag(rng.uniform(0.1, 10.0, n)))
+    np.testing.assert_array_equal(whole, np.eye(n))
+    assert ss.subspace_distance(ss.max_controlled_invariant(A, B, Q), np.eye(n)) < 1e-12
+    assert _is_whole(np.eye(n)) and not _is_whole(np.diag([1.0, 0.0, 1.0]))
+    assert not _is_whole(np.eye(n) + np.eye(n, k=1)) and not _is_whole(np.eye(n)[:, :3])
+    A2 = np.diag([0.0, 0.5, -1.0, -2.0])
+    B2 = np.array([[0.0], [0.0], [1.0], [1.0]])
+    own = ss.unmovable_unstable(A2, B2)
+    given = ss.unmovable_unstable(A2, B2, eigenvalues=np.linalg.eigvals(A2))
+    np.testing.assert_array_equal(np.sort_complex(own), np.sort_complex(given))
+    assert own.size == 2  # 0 and 0.5: unstable with the margin and not reached

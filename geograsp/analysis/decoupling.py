@@ -185,7 +185,8 @@ def vstar_test(
     changes, the test is *ambiguous* (:attr:`VstarTest.ambiguity` says how) and reports
     neither solvable nor stable, rather than a verdict that rounding could flip."""
     # the modes no input moves do not depend on the rank tolerance: decided once
-    unmovable = ss.unmovable_unstable(lin.design.A, lin.design.B, stab_rtol)
+    dc = lin.design
+    unmovable = ss.unmovable_unstable(dc.A, dc.B, stab_rtol, eigenvalues=dc.eigenvalues)
     with ss.rank_audit() as audit:
         vt = _vstar_once(lin, E_uc, E_ti, rtol, stab_rtol, image, unmovable)
     vt = replace(vt, rank_margin=audit.decades)

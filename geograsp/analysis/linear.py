@@ -350,6 +350,12 @@ class DesignCoordinates:
         """``‖Â‖₂`` (computed once: the V* test and the synthesis both need it)."""
         return float(norm2(self.A))
 
+    @cached_property
+    def eigenvalues(self) -> Array:
+        """``eig(Â)`` (computed once: the V* test's PBH tests, and the synthesis' time scale
+        where the loop it designs on is ``Â`` itself)."""
+        return np.linalg.eigvals(self.A)
+
     def subspace(self, V: Array) -> Array:
         """Orthonormal basis (design coordinates) of the subspace with basis ``V``."""
         return _orth(V / self.D[:, None])

@@ -249,7 +249,10 @@ def synthesize(
     T = M @ (W.T @ E_ti) * dc.D[None, :]
     A_R = R.T @ fr.A_cl @ R  # A + B F0, as the friend formed it
     B_R = R.T @ B @ U
-    omega = ss.time_scale(A_R)  # the augmented matrix's nonzero eigenvalues are those of A_R
+    # the augmented matrix's nonzero eigenvalues are those of A_R, which is Â itself where S is
+    # the whole space and the friend zero (the power grasps): their eigenvalues are known
+    same = A_R.shape == A.shape and np.array_equal(A_R, A)
+    omega = ss.time_scale(A_R, dc.eigenvalues if same else None)
     t_scale = (float(np.linalg.norm(T, 2)) or 1.0) / omega
     C_R = (T / t_scale) @ R
     nR = R.shape[1]

@@ -62,6 +62,8 @@ class _Balanced:
         original coordinates): mapped, columns normalized, then one rank decision."""
         if V.shape[1] == 0:
             return V
+        if _is_whole(V):  # D⁻¹ keeps a nonsingular diagonal one: no rank to decide
+            return np.eye(V.shape[0])
         if self.unit and _is_orthonormal(V):
             return V
         return _span(V / self.D[:, None], rtol)
@@ -124,6 +126,17 @@ def _input_basis(B: Array, rtol: float) -> Array:
 
 
 _ORTHONORMAL_TOL = 1e-13
+
+
+def _is_whole(v: Array) -> bool:
+    """``V`` is a nonsingular diagonal matrix (the identity, typically): a basis of the whole
+    space, known without a rank decision (an SVD of the identity cost 0.3 ms at n = 52 on every
+    V* test of a grasp with no coordinated rigid-body motion)."""
+    n, k = v.shape
+    if n != k or n == 0:
+        return False
+    d = np.diagonal(v)
+    return bool(np.all(d != 0) and np.count_nonzero(v) == n)
 
 
 def _is_orthonormal(v: Array) -> bool:

@@ -16,6 +16,7 @@ from geograsp.subspace.algebra import (
     _input_basis,
     _intersect,
     _inverse_image,
+    _is_whole,
     _off,
     complement,
     contains,
@@ -82,6 +83,8 @@ def max_controlled_invariant(A: object, B: object, K: object, rtol: float = RTOL
     n = A_.shape[0]
     B_ = _as_matrix(B, "B", rows=n)
     K_ = _as_matrix(K, "K", rows=n)
+    if _is_whole(K_):
+        return np.eye(n)  # K is the whole space, which is invariant: no balancing either
     bal = _Balanced(A_)
     k = bal.sub_in(K_, rtol)
     if k.shape[1] == n:
@@ -254,7 +257,9 @@ def _controllable_split(
     return rc, complement(rc) if rc.shape[1] < a.shape[0] else np.zeros((a.shape[0], 0))
 
 
-def _unmovable(a: Array, b: Array, below: float, rtol: float = 1e-7) -> tuple[Array, Array]:
+def _unmovable(
+    a: Array, b: Array, below: float, rtol: float = 1e-7, ev: Array | None = None
+) -> tuple[Array, Array]:
     """Eigenvalues ``λ`` of ``a`` with ``Re λ ≥ below`` that no input moves to ``rtol``: the PBH
     distance ``σ_min([a − λI, b]) / ‖[a b]‖₂ ≤ rtol``, and those distances. The LQR margin
     search bounds its margin by them, and names them, where the Krylov rank decision of
@@ -263,7 +268,8 @@ def _unmovable(a: Array, b: Array, below: float, rtol: float = 1e-7) -> tuple[Ar
     one reachable only through a 1e8 gain look alike there, while the PBH test at the mode
     itself separates them (the adaptive gripper on soft contacts: two modes at +40.5 s⁻¹ with
     distances 1e-15)."""
-    ev = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
+    if ev is None:  # ``ev``: the eigenvalues of ``a`` when the caller has them
+        ev = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
     scale = _norm2(np.hstack([a, b])) or 1.0
     lam, dist = [], []
     tested: dict[complex, float] = {}  # one PBH test per distinct value (a hand's six zeros)

@@ -284,15 +284,19 @@ def lqr_gain(
     return lqr(A, B, margin, omega, balance=balance).G
 
 
-def time_scale(M: Array) -> float:
+def time_scale(M: Array, eigenvalues: Array | None = None) -> float:
     """RMS modulus of the nonzero eigenvalues of ``M`` (``‖M‖``, or 1, when all vanish).
 
     "Nonzero" is relative to the largest modulus (``> 1e-6 max |λ|``), so rounding-level
     eigenvalues of integrators and rigid modes do not dilute the mean; all of them vanish when
     the largest is below ``1e-6 ‖M‖_F`` (a chain of integrators: its computed eigenvalues are
-    rounding, 3e-15 s⁻¹ for a double integrator of norm 1.3, not a time scale)."""
+    rounding, 3e-15 s⁻¹ for a double integrator of norm 1.3, not a time scale).
+    ``eigenvalues``: those of ``M`` when the caller has them."""
     n = M.shape[0]
-    ev = np.linalg.eigvals(M) if n else np.zeros(0)
+    if eigenvalues is not None:
+        ev = np.asarray(eigenvalues)
+    else:
+        ev = np.linalg.eigvals(M) if n else np.zeros(0)
     mods = np.abs(ev)
     top = float(mods.max()) if mods.size else 0.0
     nz = mods[mods > 1e-6 * top] if top > 0 else mods[:0]

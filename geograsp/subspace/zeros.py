@@ -50,14 +50,20 @@ r"""An eigenvalue ``λ`` the inputs cannot move: :math:`\sigma_{min}([\lambda I 
 
 
 def unmovable_unstable(
-    A: object, B: object, stab_rtol: float = STAB_RTOL, pbh_rtol: float = PBH_RTOL
+    A: object,
+    B: object,
+    stab_rtol: float = STAB_RTOL,
+    pbh_rtol: float = PBH_RTOL,
+    eigenvalues: Array | None = None,
 ) -> Array:
     """The eigenvalues of ``A`` not stable with the margin (:func:`unstable`) that no input
     moves (PBH distance ≤ ``pbh_rtol`` of ``‖[A B]‖``): while any is left, no feedback
-    ``A + B F`` is stable, whatever subspace it keeps invariant."""
+    ``A + B F`` is stable, whatever subspace it keeps invariant. ``eigenvalues``: those of
+    ``A`` when the caller has them (computed here otherwise)."""
     a = _square(A)
     b = _as_matrix(B, "B", rows=a.shape[0])
-    return _unmovable(a, b, -stab_rtol * max(_norm2(a), 1e-300), pbh_rtol)[0]
+    ev = None if eigenvalues is None else np.asarray(eigenvalues, dtype=complex).ravel()
+    return _unmovable(a, b, -stab_rtol * max(_norm2(a), 1e-300), pbh_rtol, ev)[0]
 
 
 def is_internally_stabilizable(
