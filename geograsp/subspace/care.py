@@ -48,18 +48,20 @@ def _care_sda(
     E = eye + 2 * gamma * Wi.T
     Gk = 2 * gamma * Wi.T @ AmiG.T
     Hk = 2 * gamma * Wi @ Q @ Ami
-    getrf, getri = sla.lapack.get_lapack_funcs(("getrf", "getri"), (Hk,))
+    getrf, getrs = sla.lapack.get_lapack_funcs(("getrf", "getrs"), (Hk,))
     for _ in range(maxit):
-        # explicit (I + GH)⁻¹ from getrf/getri and two products: half the cost of an LU solve
-        # with 2n right-hand sides at these sizes (the residual check below guards accuracy;
-        # a singular or non-finite step shows in the step size)
+        # (I + GH)⁻¹ [E, G] by one LU solve with 2n right-hand sides: as fast as the explicit
+        # inverse and two products up to n ≈ 50, 25–30 % faster from the 69 states of the
+        # 20-joint hand's loop on (getri is slow at these sizes), and backward stable (the
+        # residual check below guards accuracy; a singular or non-finite step shows in the
+        # step size)
         lu, piv, info = getrf(eye + Gk @ Hk)
         if info != 0:
             return None
-        Mi, info = getri(lu, piv)
+        MEG, info = getrs(lu, piv, np.hstack([E, Gk]))
         if info != 0:
             return None
-        ME = Mi @ E
+        ME, MG = MEG[:, :n], MEG[:, n:]
         dH = E.T @ (Hk @ ME)
         Hk = Hk + dH
         # ‖dH‖_F² and ‖H‖_F² as dot products (one BLAS call each, a fifth of an absolute sum)
@@ -72,7 +74,7 @@ def _care_sda(
         # at 1e-10; a slower tail only fails that check and falls back to the Schur method)
         if step2 <= 1e-14 * float(np.vdot(Hk, Hk)):
             break
-        Gk = Gk + E @ (Mi @ Gk) @ E.T
+        Gk = Gk + E @ MG @ E.T
         E = E @ ME
     else:
         return None
