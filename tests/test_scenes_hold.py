@@ -40,7 +40,7 @@ def test_every_shipped_scene_holds_its_default_run(scene: str) -> None:
 
 def test_fingertip_grasp_baseline_moves_the_object_the_decoupling_does_not() -> None:
     """Palm and fingertips (Γ_uc ≠ 0, route vstar), 1 s of the default squeeze on the nonlinear
-    plant: both hold, the baseline's e_uc is over 30× the decoupled one's (measured 55×), and the
+    plant: both hold, the baseline's e_uc is over 30× the decoupled one's (measured 65×), and the
     baseline turns the object more."""
     scene = ROOT / "urdf/scenes/allegro_fingertips.yaml"
     dec = run_scene(scene, "decoupled", "nonlinear", duration=1.0)
@@ -55,7 +55,7 @@ def test_fingertip_grasp_baseline_moves_the_object_the_decoupling_does_not() -> 
 def test_arm_grasp_baseline_rolls_the_object_out_the_decoupling_holds_it() -> None:
     """The Panda's soft roll (three arm contacts, Γ_uc ≠ 0, route vstar), 1.5 s of the default
     squeeze on the nonlinear plant. The decoupled run holds with every friction margin above
-    10 % (measured 35 %) and turns the roll less than 3° (measured 1.0°, the contacts deforming
+    10 % (measured 36 %) and turns the roll less than 3° (measured 1.0°, the contacts deforming
     under the squeeze). The baseline rolls it along Γ_uc until a contact slips (measured at
     0.48 s): before that it has turned it over 5× the decoupled run's largest turn (measured
     25°, 24×) with an e_uc over 10× the decoupled run's largest (measured 0.42 against 0.014)."""

@@ -500,8 +500,9 @@ def test_lqr_meets_a_margin_below_its_list_when_the_list_fails() -> None:
     stabilizing solution (the slow mode must be dragged past −20 through that input), so the
     list [20] failed and the pair was called not stabilizable. A stabilizing design with a
     smaller margin exists (hand-derived: below 0.1 the slow mode needs no feedback); the search
-    goes on below the list and meets one, with every eigenvalue left of it. With 5e-9 no
-    margin down to the stability threshold 2e-8 ‖A‖ = 0.5 is met: the error says so."""
+    goes on below the list and meets one within the gain budget, every eigenvalue left of it.
+    With 5e-9 none of the margins tried down to the stability threshold 2e-8 ‖A‖ = 0.5 is met,
+    and the error says which were tried. Margins must be finite and non-negative."""
     w = np.array([1e3, 2e3, 5e3])
     n = 2 * w.size + 1
     A0 = np.zeros((n, n))
@@ -522,8 +523,26 @@ def test_lqr_meets_a_margin_below_its_list_when_the_list_fails() -> None:
             ev = np.linalg.eigvals(A + B @ reg.G)
             assert np.all(ev.real < -reg.margin)
         else:
-            with pytest.raises(SolverError, match=r"nor with any margin down to 0\.5"):
+            with pytest.raises(SolverError, match=r"a decade apart down to 0\.5"):
                 ss.lqr(A, B, margin=[20.0], omega=2000.0, balance=False)
+    for bad in (np.inf, np.nan, -1.0):
+        with pytest.raises(InputError, match="finite margins"):
+            ss.lqr(A0, B0, margin=[bad])
+    # a failed margin at or below the threshold: no search, no claim about smaller margins
+    with pytest.raises(SolverError) as e:
+        ss.lqr(np.diag([1.0, -2.0]), np.array([[0.0], [1.0]]), margin=[1e-9])
+    assert "down to" not in str(e.value)
+
+
+def test_time_scale_of_rounding_and_of_badly_scaled_eigenvalues() -> None:
+    """A double integrator's computed eigenvalues are rounding (no time scale: ‖M‖ is taken),
+    as are a rotated triple chain's (6e-7 at norm 1); an oscillator of 1e6 s⁻¹ written with
+    ‖M‖ = 1e12 keeps its frequency (1e6, hand-derived), though it is below 1e-6 ‖M‖ too."""
+    assert ss.time_scale(np.array([[-7e-18, 1.34], [1e-18, 5e-18]])) == pytest.approx(1.34)
+    Q = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0]
+    assert ss.time_scale(Q @ np.diag([1.0, 1.0], 1) @ Q.T) == pytest.approx(1.0)
+    w = 1e6
+    assert ss.time_scale(np.array([[0.0, 1.0], [-(w**2), -1e4]])) == pytest.approx(w, rel=1e-9)
 
 
 def test_lqr_margin_follows_the_time_unit() -> None:

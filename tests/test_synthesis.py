@@ -321,11 +321,10 @@ def test_fuzzed_grasps_whose_lqr_failed_get_a_stable_decoupling_design(seed: int
     synthesis said "lqr: the pair is not stabilizable" although V* decouples them. Two causes:
     the friend pre-placed the eigenvalues on R_S with an LQR that took its last margin
     whatever the gain (6.6e11 on seed 5, ‖A_R‖ 3.8e11 against ‖Â‖ 1.5e6), which the outer loop
-    then re-places anyway; and the outer loop's margin list ended above the margins the pair
-    can meet (seed 5: 2e-3 ω failed, 1e-4 ω works). Now the design is stable with the margin
-    and commands every reachable internal force. Seeds 5 and 110 need gains 2.5e7 times the
-    plant's own (slow modes the inputs barely reach), so their decoupling holds to the
-    rounding of those gains (6e-8 and 7e-7, which ``simulate`` reports), seed 48 exactly."""
+    then re-places anyway: a pre-placement over the gain budget is now left out; and the outer
+    loop's margin list ended above the margins the pair can meet (seed 48): the search goes
+    on below it, within the budget. Now the design is stable with the margin, commands every
+    reachable internal force and keeps V* invariant to 1e-8 (measured: 2e-12, 0, 6e-11)."""
     import fuzz_analysis
 
     from geograsp.model import parse_scene
@@ -341,7 +340,7 @@ def test_fuzzed_grasps_whose_lqr_failed_get_a_stable_decoupling_design(seed: int
     assert ss.is_stable(
         np.linalg.eigvals(augmented_loop(lin.A, lin.B_tau, ctrl.F, ctrl.K_z, ctrl.T)[0]), lin.norm_A
     )
-    assert ctrl.invariance_residual is not None and ctrl.invariance_residual < 1e-6
+    assert ctrl.invariance_residual is not None and ctrl.invariance_residual < 1e-8
 
 
 def test_an_unstable_mode_no_input_moves_is_named() -> None:

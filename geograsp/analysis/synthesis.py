@@ -40,6 +40,8 @@ gains of 1e11 had left no margin the outer loop could meet. The achieved spectru
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from geograsp import subspace as ss
@@ -57,7 +59,7 @@ from geograsp.analysis.controller import (
     reference_direction,
 )
 from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
-from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.linear import DesignCoordinates, LinearModel
 from geograsp.analysis.refusals import not_stable, unstable_loop, why_not
 from geograsp.errors import GeograspError, InputError, SolverError, described
 from geograsp.threads import single_threaded
@@ -118,6 +120,64 @@ def _within_budget(gain: Array, B: Array, norm_A: float) -> bool:
     if np.linalg.norm(gain) * np.linalg.norm(B) <= bound:
         return True
     return float(np.linalg.norm(gain, 2) * np.linalg.norm(B, 2)) <= bound
+
+
+@dataclass(frozen=True)
+class _Outer:
+    """The internal-force loop's design on ``R_S × R^r``: its gain ``G`` (inputs ``B U``, then
+    the integrators), the eigenvalues placed and the time scale of the integrator states."""
+
+    G: Array
+    placed: Array
+    p_in: Array
+    t_scale: float
+
+
+def _outer_loop(
+    fr: ss.Friend,
+    R: Array,
+    U: Array,
+    T: Array,
+    dc: DesignCoordinates,
+    p_in: Array | None,
+    margin: float | None,
+) -> _Outer:
+    """The outer loop on ``R_S × R^r`` through ``B U`` (design coordinates), on the loop
+    ``A_R = Rᵀ(A + B F₀)R`` the friend ``fr`` leaves: the tracked output normalized and measured
+    in the loop's own time scale ω (``z_design = ω/‖T‖ z``), so that the units of the internal
+    forces and of time drop out of the integrator's weights; the LQR default of
+    :func:`synthesize` or the eigenvalues ``p_in`` placed.
+
+    Raises:
+        SolverError: no LQR design (the error names what blocks it).
+    """
+    A, B = dc.A, dc.B
+    r = T.shape[0]
+    A_R = R.T @ fr.A_cl @ R  # A + B F0, as the friend formed it
+    B_R = R.T @ B @ U
+    # the augmented matrix's nonzero eigenvalues are those of A_R, which is Â itself where S is
+    # the whole space and the friend zero (the power grasps): their eigenvalues are known
+    same = A_R.shape == A.shape and np.array_equal(A_R, A)
+    omega = ss.time_scale(A_R, dc.eigenvalues if same else None)
+    t_scale = (float(np.linalg.norm(T, 2)) or 1.0) / omega
+    C_R = (T / t_scale) @ R
+    nR = R.shape[1]
+    A_aug = np.block([[A_R, np.zeros((nR, r))], [-C_R, np.zeros((r, r))]])
+    B_aug = np.vstack([B_R, np.zeros((r, U.shape[1]))])
+    if p_in is None:
+        margins = (margin,) if margin is not None else MARGINS
+        reg = ss.lqr(
+            A_aug,
+            B_aug,
+            margin=[m * omega for m in margins],
+            omega=omega,
+            # the outer loop's own gain: F0 (the friend's) does not depend on the margin
+            accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, dc.norm_A),
+            balance=False,  # unit-free coordinates: Q = I, the same for any basis of R_S
+        )
+        return _Outer(reg.G, reg.eigenvalues, reg.eigenvalues, t_scale)
+    G = ss.place(A_aug, B_aug, p_in)
+    return _Outer(G, _sorted(np.linalg.eigvals(A_aug + B_aug @ G)), p_in, t_scale)
 
 
 @single_threaded
@@ -230,16 +290,6 @@ def synthesize(
         )
     n_ext = probe.external_assigned.size
     p_in, p_ext = _split_poles(poles, R.shape[1] + r, n_ext)
-    # friend: external eigenvalues of X/S only (the outer loop places those of R_S)
-    fr = (
-        ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False, place_internal=False)
-        if n_ext
-        else probe
-    )
-    F0 = fr.F
-    # outer loop on R_S × R^r through B U; the tracked output normalized and measured in the
-    # loop's own time scale ω (z_design = ω/‖T‖ z), so the units of the internal forces and of
-    # time drop out of the integrator's weights
     # the tracked coordinates y = Wᵀ e_ti re-expressed in a basis of im W orthonormal in the
     # compliance metric K⁻¹ (y_c = M y): W is orthonormal in t, whose force and moment rows
     # have different units; K⁻¹ makes the integrator's weights unit-free
@@ -247,34 +297,28 @@ def synthesize(
     ew, ev_ = np.linalg.eigh(W.T @ KiW)
     M = (ev_ / np.sqrt(ew)[None, :]).T @ (KiW.T @ W)  # (WᵀK⁻¹W)^(-1/2) WᵀK⁻¹W
     T = M @ (W.T @ E_ti) * dc.D[None, :]
-    A_R = R.T @ fr.A_cl @ R  # A + B F0, as the friend formed it
-    B_R = R.T @ B @ U
-    # the augmented matrix's nonzero eigenvalues are those of A_R, which is Â itself where S is
-    # the whole space and the friend zero (the power grasps): their eigenvalues are known
-    same = A_R.shape == A.shape and np.array_equal(A_R, A)
-    omega = ss.time_scale(A_R, dc.eigenvalues if same else None)
-    t_scale = (float(np.linalg.norm(T, 2)) or 1.0) / omega
-    C_R = (T / t_scale) @ R
-    nR = R.shape[1]
-    A_aug = np.block([[A_R, np.zeros((nR, r))], [-C_R, np.zeros((r, r))]])
-    B_aug = np.vstack([B_R, np.zeros((r, U.shape[1]))])
-    norm_A = dc.norm_A
-    if p_in is None:
-        margins = (margin,) if margin is not None else MARGINS
-        reg = ss.lqr(
-            A_aug,
-            B_aug,
-            margin=[m * omega for m in margins],
-            omega=omega,
-            # the outer loop's own gain: F0 (the friend's) does not depend on the margin
-            accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, norm_A),
-            balance=False,  # unit-free coordinates: Q = I, the same for any basis of R_S
+    # friend: external eigenvalues of X/S, and those of R_S by an LQR within the gain budget
+    # (the outer loop places them again); where the loop left without it cannot be met, the
+    # friend's LQR whatever its gain (a fuzzed grasp needed it)
+    fr = (
+        ss.friend(
+            A, B, Sh, external=p_ext, method="lqr", lqr_balance=False,
+            internal_budget=ss.LQR_GAIN_BUDGET,
         )
-        Gaug, placed = reg.G, reg.eigenvalues
-        p_in = placed
-    else:
-        Gaug = ss.place(A_aug, B_aug, p_in)
-        placed = _sorted(np.linalg.eigvals(A_aug + B_aug @ Gaug))
+        if n_ext
+        else probe
+    )  # fmt: skip
+    try:
+        outer = _outer_loop(fr, R, U, T, dc, p_in, margin)
+    except SolverError:
+        full = ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False) if n_ext else fr
+        if full is fr or np.array_equal(full.F, fr.F):
+            raise
+        fr, outer = full, _outer_loop(full, R, U, T, dc, p_in, margin)
+    F0, nR, t_scale, Gaug, placed, p_in = (
+        fr.F, R.shape[1], outer.t_scale, outer.G, outer.placed, outer.p_in
+    )  # fmt: skip
+    norm_A = dc.norm_A
     F_h = F0 + U @ (Gaug[:, :nR] @ R.T)
     # R_S × R^r is invariant under the augmented loop (feedback acts through B U, im B U ⊆ R_S):
     # its spectrum is the placed one plus that of A + B F on X / R_S

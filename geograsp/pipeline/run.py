@@ -75,7 +75,7 @@ def run_scene(
     1 N). ``geometric`` (default: True for the nonlinear plant, False for the linear one) designs
     on eq. (1) with the geometric-stiffness terms, the plant's exact Jacobian at the preload: a
     design on the paper's simplified model has another spectrum there (its abscissa moves from
-    −6.4 to −2.5 s⁻¹ on ``panda_soft_roll``).
+    −6.4 to −2.7 s⁻¹ on ``panda_soft_roll``).
 
     ``sensors`` (default: the scene's ``sensors``, else ``full``): with a set other than
     ``full`` the controller acts on a Kalman filter's estimate (or, with ``observer_poles``, a

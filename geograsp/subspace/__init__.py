@@ -66,9 +66,7 @@ from geograsp.subspace.algebra import (
 from geograsp.subspace.friends import (
     Friend,
     controllability_subspace,
-    external_fixed_eigenvalues,
     friend,
-    internal_eigenvalues,
 )
 from geograsp.subspace.invariants import (
     input_selection,
@@ -116,6 +114,8 @@ from geograsp.subspace.riccati import (
 from geograsp.subspace.zeros import (
     DecouplingTest,
     disturbance_decoupling,
+    external_fixed_eigenvalues,
+    internal_eigenvalues,
     invariant_zeros,
     is_externally_stabilizable,
     is_internally_stabilizable,

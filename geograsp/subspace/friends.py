@@ -138,7 +138,7 @@ def friend(
     assign: bool = True,
     method: str = "place",
     lqr_balance: bool = True,
-    place_internal: bool = True,
+    internal_budget: float | None = None,
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
@@ -165,9 +165,12 @@ def friend(
         lqr_balance: with ``method="lqr"``, balance each block before weighting it
             (:func:`lqr`'s ``balance``); False for unit-free coordinates, where the design then
             depends on the subspaces alone, not on the bases the friend picks for them.
-        place_internal: when False, the eigenvalues on :math:`\mathcal{R}_\mathcal{V}` stay
-            where ``F_0`` puts them and only ``external`` is placed (a caller that places
-            them itself, as the synthesis' outer loop does).
+        internal_budget: with ``method="lqr"`` and no ``internal`` list, the LQR gain on
+            :math:`\mathcal{R}_\mathcal{V}` is applied only when ``‖G‖₂ ‖B_R‖₂ ≤ budget
+            ‖A_R‖₂`` (its block's own scales); else those eigenvalues stay where ``F_0`` puts
+            them (a caller that places them again, as the synthesis' outer loop does: an LQR
+            that took its last margin whatever the gain, 6.6e11 on a fuzzed grasp, left it
+            no margin it could meet). None: always applied.
         assign: when False, return the least-squares friend ``F_0`` without placing any
             eigenvalue: enough for the fixed eigenvalues and ``R_V``, which do not depend on
             the friend, at a fraction of the cost.
@@ -192,7 +195,7 @@ def friend(
         assign,
         method == "lqr",
         lqr_balance,
-        place_internal,
+        internal_budget,
     )
     F = core.F / bal.D[None, :]
     v = bal.sub_out(core.V, rtol)
@@ -262,7 +265,7 @@ def _friend_core(
     assign: bool,
     lqr: bool,
     lqr_balance: bool = True,
-    place_internal: bool = True,
+    internal_budget: float | None = None,
 ) -> _FriendCore:
     """:func:`friend` in (balanced) coordinates where the rank decisions are well posed;
     ``sa = ‖a‖₂``."""
@@ -318,12 +321,19 @@ def _friend_core(
     if req_int is not None and req_int.size != r:
         raise InputError("internal", described(f"{req_int.size} eigenvalues"), f"{r} (dim R_V)")
     p_int = np.zeros(0, dtype=complex)
-    if r and assign and place_internal:
-        Gr, p_int = _assign_block(R.T @ Acl @ R, R.T @ b @ Usel, req_int, lqr, lqr_balance)
-        F = F + Usel @ Gr @ R.T
-        Acl = a + b @ F
-    elif r and assign:  # left where the least-squares friend puts them
-        p_int = _sorted_eigs(R.T @ Acl @ R)
+    if r and assign:
+        A_R, B_R = R.T @ Acl @ R, R.T @ b @ Usel
+        Gr, p_int = _assign_block(A_R, B_R, req_int, lqr, lqr_balance)
+        if (
+            req_int is None
+            and lqr
+            and internal_budget is not None
+            and _norm2(Gr) * _norm2(B_R) > internal_budget * _norm2(A_R)
+        ):
+            p_int = _sorted_eigs(A_R)  # over budget: left where the least-squares friend puts them
+        else:
+            F = F + Usel @ Gr @ R.T
+            Acl = a + b @ F
     # quotient V / R_V
     W = _intersect(v, complement(R) if r else np.eye(n), rtol) if k > r else np.zeros((n, 0))
     int_fixed = _sorted_eigs(W.T @ Acl @ W)
@@ -383,14 +393,3 @@ def _assign_block(
         return G, _sorted_eigs(A + B @ G)
     p = requested if requested is not None else _default_poles(A)
     return place(A, B, p), p
-
-
-def internal_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
-    r"""Fixed internal eigenvalues of a controlled invariant: the spectrum of :math:`A+BF` on
-    :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}` (independent of the friend F)."""
-    return friend(A, B, V, rtol=rtol, assign=False).internal_fixed
-
-
-def external_fixed_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
-    r"""Eigenvalues on :math:`\mathcal{X}/\mathcal{V}` that no friend can move."""
-    return friend(A, B, V, rtol=rtol, assign=False).external_fixed

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from geograsp.errors import SolverError
+from geograsp.errors import InputError, SolverError, described
 from geograsp.subspace.algebra import _balance
 from geograsp.subspace.care import _care, _care_sda
 from geograsp.subspace.invariants import _controllable_split, _unmovable
@@ -97,6 +97,10 @@ def lqr(
     a = _square(A)
     n = a.shape[0]
     b = _as_matrix(B, "B", rows=n)
+    given = [] if margin is None else [margin] if isinstance(margin, (int, float)) else margin
+    bad = [m for m in given if not (np.isfinite(m) and m >= 0)]
+    if bad:
+        raise InputError("margin", described(f"{bad[0]}"), "finite margins ≥ 0 [1/s]")
     if n == 0:
         return Regulator(np.zeros((b.shape[1], 0)), np.zeros(0, dtype=complex), 0.0)
     om = time_scale(a) if omega is None else float(omega)
@@ -154,13 +158,17 @@ def lqr(
             try:
                 alpha, Gb, ev = _first_in_budget(solve, ok, alphas)
             except SolverError as e:
-                # below the list: the largest margin the pair can meet, by decades down to the
-                # stability threshold, then bisected (a spectrum over seven decades, its slow
-                # modes barely reachable, met 1e-4 ω where 2e-3 ω failed)
+                # below the list: a margin the pair can meet within the budget, by decades down
+                # to the stability threshold, then bisected (a spectrum over seven decades, its
+                # slow modes barely reachable, met 1e-4 ω where 2e-3 ω failed)
                 floor = 2 * STAB_RTOL * _norm2(ab0)  # the margin a stable verdict needs
-                got = _largest_margin(solve, min(alphas), floor)
+                got = _largest_margin(solve, ok, min(alphas), floor)
                 if got is None:
-                    why = f"{e}, nor with any margin down to {floor:.3g}"
+                    why = (
+                        f"{e}, nor at the smaller margins tried, a decade apart down to {floor:.3g}"
+                        if min(alphas) > floor
+                        else str(e)
+                    )
                     raise SolverError(f"{why}; {reach}" if reach else why) from None
                 alpha, Gb, ev = got
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
@@ -203,30 +211,53 @@ def _first_in_budget(
 
 
 def _largest_margin(
-    solve: Callable[[float], tuple[Array, Array]], failed: float, floor: float, halvings: int = 3
+    solve: Callable[[float], tuple[Array, Array]],
+    ok: Callable[[Array], bool],
+    failed: float,
+    floor: float,
+    halvings: int = 3,
 ) -> tuple[float, Array, Array] | None:
-    """The largest margin below ``failed`` (one whose Riccati equation failed) that ``solve``
-    meets: decades down to ``floor``, then ``halvings`` geometric bisections between the first
-    success and the failure above it (a factor 10^(1/8) ≈ 1.33 apart); None when none above
-    ``floor`` is met."""
-    hi, got = failed, None
+    """A margin below ``failed`` (the smallest listed one, whose Riccati equation failed):
+    margins a decade apart down to ``floor``, the floor itself last. The first that ``solve``
+    meets with a gain ``ok`` accepts is raised by ``halvings`` geometric bisections towards
+    the margin above it (failed, or over budget), a factor 10^(1/8) ≈ 1.33 apart; where no
+    met margin is accepted, the one of smallest gain (‖G‖_F) is taken (the largest margin
+    met had given 1e15 gains and a spectrum off by 65 % on a fuzzed grasp, where a margin
+    200 times smaller met the budget). None when none from ``floor`` up is met."""
+    if not failed > floor:
+        return None
+    tries = []
     alpha = failed / 10
     while alpha > floor:
+        tries.append(alpha)
+        alpha /= 10
+    tries.append(floor)
+    hi = failed
+    met: list[tuple[float, Array, Array]] = []
+    for alpha in tries:
         try:
-            got = (alpha, *solve(alpha))
-            break
+            Gb, ev = solve(alpha)
         except SolverError:
-            hi, alpha = alpha, alpha / 10
-    if got is None:
-        return None
-    lo = got[0]
-    for _ in range(halvings):
-        mid = float(np.sqrt(lo * hi))
-        try:
-            got, lo = (mid, *solve(mid)), mid
-        except SolverError:
-            hi = mid
-    return got
+            hi = alpha
+            continue
+        if not ok(Gb):
+            met.append((alpha, Gb, ev))
+            hi = alpha
+            continue
+        lo, got = alpha, (alpha, Gb, ev)
+        for _ in range(halvings):
+            mid = float(np.sqrt(lo * hi))
+            try:
+                G2, e2 = solve(mid)
+            except SolverError:
+                hi = mid
+                continue
+            if ok(G2):
+                lo, got = mid, (mid, G2, e2)
+            else:
+                hi = mid
+        return got
+    return min(met, key=lambda m: float(np.linalg.norm(m[1]))) if met else None
 
 
 def _in_budget(Gb: Array, ab: Array, nb: float) -> bool:
@@ -288,9 +319,12 @@ def time_scale(M: Array, eigenvalues: Array | None = None) -> float:
     """RMS modulus of the nonzero eigenvalues of ``M`` (``‖M‖``, or 1, when all vanish).
 
     "Nonzero" is relative to the largest modulus (``> 1e-6 max |λ|``), so rounding-level
-    eigenvalues of integrators and rigid modes do not dilute the mean; all of them vanish when
-    the largest is below ``1e-6 ‖M‖_F`` (a chain of integrators: its computed eigenvalues are
-    rounding, 3e-15 s⁻¹ for a double integrator of norm 1.3, not a time scale).
+    eigenvalues of integrators and rigid modes do not dilute the mean. Where even the largest
+    is below ``1e-6 ‖M‖_F``, the eigenvalues are either rounding (a double integrator's were
+    3e-15 s⁻¹ at norm 1.3: no time scale) or genuine in badly scaled coordinates (an
+    oscillator of 1e6 s⁻¹ has ``‖M‖ = 1e12``); each is then kept only when it exceeds ten
+    times its own uncertainty, ``eps ‖M‖_F / s_i`` with ``s_i`` its condition
+    (``|y_iᴴ x_i|`` of unit left and right eigenvectors: near 0 for a defective one).
     ``eigenvalues``: those of ``M`` when the caller has them."""
     n = M.shape[0]
     if eigenvalues is not None:
@@ -300,8 +334,17 @@ def time_scale(M: Array, eigenvalues: Array | None = None) -> float:
     mods = np.abs(ev)
     top = float(mods.max()) if mods.size else 0.0
     nz = mods[mods > 1e-6 * top] if top > 0 else mods[:0]
-    if nz.size and top > 1e-6 * float(np.linalg.norm(M)):  # Frobenius: ≥ ‖M‖₂, microseconds
+    nm = float(np.linalg.norm(M))
+    if nz.size and top > 1e-6 * nm:
         return float(np.sqrt(np.mean(nz**2)))
+    if nz.size:
+        lam, yl, xr = sla.eig(M, left=True, right=True)
+        s = np.abs(np.sum(yl.conj() * xr, axis=0)) / (
+            np.linalg.norm(yl, axis=0) * np.linalg.norm(xr, axis=0)
+        )
+        real = np.abs(lam) > 10 * np.finfo(float).eps * nm / np.maximum(s, 1e-300)
+        if np.any(real):
+            return float(np.sqrt(np.mean(np.abs(lam[real]) ** 2)))
     return _norm2(M) or 1.0
 
 

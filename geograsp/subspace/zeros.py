@@ -10,7 +10,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from geograsp.subspace.algebra import _Balanced, _input_basis, _intersect, complement, contains
-from geograsp.subspace.friends import external_fixed_eigenvalues, friend, internal_eigenvalues
+from geograsp.subspace.friends import friend
 from geograsp.subspace.invariants import _sstar, _unmovable, _vstar, max_controlled_invariant
 from geograsp.subspace.rank import RTOL, STAB_RTOL, _as_matrix, _norm2, _orth_abs, _square
 from geograsp.threads import single_threaded
@@ -37,6 +37,17 @@ def unstable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> Array:
     :func:`is_stable` false."""
     e = np.asarray(eigs, dtype=complex)
     return e[~(e.real < -stab_rtol * max(scale, 1e-300))]
+
+
+def internal_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r"""Fixed internal eigenvalues of a controlled invariant: the spectrum of :math:`A+BF` on
+    :math:`\mathcal{V}/\mathcal{R}_\mathcal{V}` (independent of the friend F)."""
+    return friend(A, B, V, rtol=rtol, assign=False).internal_fixed
+
+
+def external_fixed_eigenvalues(A: object, B: object, V: object, rtol: float = RTOL) -> Array:
+    r"""Eigenvalues on :math:`\mathcal{X}/\mathcal{V}` that no friend can move."""
+    return friend(A, B, V, rtol=rtol, assign=False).external_fixed
 
 
 def is_stable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> bool:
