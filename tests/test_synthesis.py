@@ -403,6 +403,27 @@ def test_the_reported_spectrum_is_the_formed_loops(scene: str) -> None:
     assert abs(float(formed.real.max()) - c.spectral_abscissa()) <= 1e-6 * lin.norm_A
 
 
+@pytest.mark.parametrize("seed", [9, 479])
+def test_a_fuzzed_design_reports_the_spectrum_of_the_loop_it_forms(seed: int) -> None:
+    """Fuzzed grasps whose R_S is invariant only roughly (ill-conditioned rank decisions): the
+    spectrum from the loop's structure (placed on R_S × R^r, plus X/R_S) assumes R_S exactly
+    invariant and was off the formed loop's by 11 and 7 times max |λ| in the spectrum error
+    (seed 479 reported an abscissa of −1.95 s⁻¹ for a loop at −0.31). The design reports the
+    formed loop's spectrum, and it is stable with the margin."""
+    import fuzz_analysis
+
+    from geograsp.model import parse_scene
+
+    data, path = fuzz_analysis.random_scene(seed)
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    c = synthesize(lin, analyze(lin, sizes, repair=True), allow_repair=True, sizes=sizes)
+    formed = np.linalg.eigvals(augmented_loop(lin.A, lin.B_tau, c.F, c.K_z, c.T)[0])
+    assert ss.spectrum_error(c.eigenvalues, formed) < 1e-9
+    assert ss.is_stable(c.eigenvalues, lin.design.norm_A)
+
+
 def test_the_analysis_says_when_no_feedback_can_stabilize() -> None:
     """The soft-contact gripper's modes at +40.5 and +40.7 s⁻¹ that no input moves (PBH) make
     every design unstable: the V* verdict says so (it had said "by V* yes", and the synthesis

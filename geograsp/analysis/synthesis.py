@@ -337,7 +337,9 @@ def synthesize(
     # the spectrum above follows from the loop's structure; the gains must also give it: a
     # mode the inputs reach only at round-off (a PBH distance of 1e-17) can be counted
     # reachable, "placed", and left unstable (+162 s⁻¹ on a soft-contact gripper reported as
-    # −6.3): the closed loop actually formed decides
+    # −6.3): the closed loop actually formed decides, and its spectrum is the one reported
+    # (on 20 of 358 fuzzed designs the structure's, which assumes R_S exactly invariant, was
+    # more than 10 % of max |λ| off it; on the shipped scenes they agree to 1e-12)
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
     if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
         reach = ss.invariance_residual(fr.A_cl, R, norm_A)
@@ -355,7 +357,7 @@ def synthesize(
         ss.orth(dc.input_out(U)),
         S,
         dc.subspace_out(R),
-        ev,
+        true_ev,  # the formed loop's: the structure's differs where R_S is invariant only roughly
         _sorted(fixed),
         resid,
         rank_ok,
