@@ -453,7 +453,8 @@ def test_fixed_eigenvalues_do_not_depend_on_the_friend(
 @pytest.mark.parametrize("seed", range(6))
 def test_riccati_solvers_agree_with_scipy(seed: int) -> None:
     """The doubling algorithm and the ordered-Schur method give scipy's stabilizing solution,
-    and report the closed loop's spectrum."""
+    and report the closed loop's spectrum (certified stable by the Lyapunov inequality of the
+    solution, its eigenvalues computed on demand)."""
     import scipy.linalg as sla
 
     rng = np.random.default_rng(100 + seed)
@@ -467,7 +468,8 @@ def test_riccati_solvers_agree_with_scipy(seed: int) -> None:
     omega = float(np.sqrt(np.mean(np.abs(np.linalg.eigvals(A)) ** 2)))
     for got in (_care_sda(A, G, Q, omega), _care(A, B, Q, R)):
         assert got is not None
-        X, ev = got
+        X, closed = got
+        ev = closed.eigenvalues()
         np.testing.assert_allclose(X, P, rtol=1e-7, atol=1e-9 * np.linalg.norm(P))
         # eigenvalues of A − G X move with rounding in proportion to ‖G X‖
         tol = 1e-8 * max(1.0, float(np.linalg.norm(G @ X, 2)))
@@ -711,3 +713,20 @@ def test_whole_space_bases_skip_the_rank_decision_with_the_same_answers() -> Non
     given = ss.unmovable_unstable(A2, B2, eigenvalues=np.linalg.eigvals(A2))
     np.testing.assert_array_equal(np.sort_complex(own), np.sort_complex(given))
     assert own.size == 2  # 0 and 0.5: unstable with the margin and not reached
+
+
+def test_riccati_acceptance_certifies_stability_and_rejects_the_anti_stabilizing_solution() -> None:
+    """``AᵀX + XA − XGX + Q = 0`` for A = diag(1, −2), G = Q = I has, per axis, the roots
+    ``x = a ± √(a² + 1)`` (hand-derived). The stabilizing one (X ≻ 0) is accepted by the
+    Lyapunov certificate, with no eigenvalue computed, and its closed loop's eigenvalues are
+    ``−√(a² + 1)``; the anti-stabilizing one solves the equation exactly too but gives an
+    unstable loop, and is refused."""
+    from geograsp.subspace.care import _riccati_accept
+
+    a = np.array([1.0, -2.0])
+    A, G, Q = np.diag(a), np.eye(2), np.eye(2)
+    root = np.sqrt(a**2 + 1.0)
+    got = _riccati_accept(A, G, Q, np.diag(a + root), 1.0)
+    assert got is not None and got[1].known is None
+    np.testing.assert_allclose(np.sort(got[1].eigenvalues().real), np.sort(-root), rtol=1e-14)
+    assert _riccati_accept(A, G, Q, np.diag(a - root), 1.0) is None

@@ -40,7 +40,8 @@ gains of 1e11 had left no margin the outer loop could meet. The achieved spectru
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -125,12 +126,24 @@ def _within_budget(gain: Array, B: Array, norm_A: float) -> bool:
 @dataclass(frozen=True)
 class _Outer:
     """The internal-force loop's design on ``R_S × R^r``: its gain ``G`` (inputs ``B U``, then
-    the integrators), the eigenvalues placed and the time scale of the integrator states."""
+    the integrators), the eigenvalues requested (None: the LQR default), the time scale of the
+    integrator states, and the augmented closed loop whose spectrum :attr:`placed` is (computed
+    on first use: where R_S is the whole space the formed loop's is the one needed)."""
 
     G: Array
-    placed: Array
-    p_in: Array
+    p_in: Array | None
     t_scale: float
+    closed: Array = field(repr=False)
+    """The augmented closed loop (LQR: shifted by its margin)."""
+    shift: float = 0.0
+    reg: ss.Regulator | None = field(default=None, repr=False)
+
+    @cached_property
+    def placed(self) -> Array:
+        """Eigenvalues of the augmented closed loop (sorted)."""
+        if self.reg is not None:
+            return self.reg.eigenvalues
+        return _sorted(np.linalg.eigvals(self.closed) - self.shift)
 
 
 def _outer_loop(
@@ -175,9 +188,9 @@ def _outer_loop(
             accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, dc.norm_A),
             balance=False,  # unit-free coordinates: Q = I, the same for any basis of R_S
         )
-        return _Outer(reg.G, reg.eigenvalues, reg.eigenvalues, t_scale)
+        return _Outer(reg.G, None, t_scale, reg.closed.A, reg.margin, reg)
     G = ss.place(A_aug, B_aug, p_in)
-    return _Outer(G, _sorted(np.linalg.eigvals(A_aug + B_aug @ G)), p_in, t_scale)
+    return _Outer(G, p_in, t_scale, A_aug + B_aug @ G)
 
 
 @single_threaded
@@ -315,32 +328,31 @@ def synthesize(
         if full is fr or np.array_equal(full.F, fr.F):
             raise
         fr, outer = full, _outer_loop(full, R, U, T, dc, p_in, margin)
-    F0, nR, t_scale, Gaug, placed, p_in = (
-        fr.F, R.shape[1], outer.t_scale, outer.G, outer.placed, outer.p_in
-    )  # fmt: skip
+    F0, nR, t_scale, Gaug = fr.F, R.shape[1], outer.t_scale, outer.G
     norm_A = dc.norm_A
     F_h = F0 + U @ (Gaug[:, :nR] @ R.T)
-    # R_S × R^r is invariant under the augmented loop (feedback acts through B U, im B U ⊆ R_S):
-    # its spectrum is the placed one plus that of A + B F on X / R_S
-    if nR < lin.n:
-        Zq = ss.complement(R)
-        ev = _sorted(np.concatenate([placed, np.linalg.eigvals(Zq.T @ (A + B @ F_h) @ Zq)]))
-    else:
-        ev = placed
     # back to the model's coordinates: x = D x̂, τ = τ̂ / c (c the input column norms), and the
     # integrator of W^T e_ti instead of its normalized copy
     F = dc.gain_out(F_h)
     K_z = dc.input_out(U @ Gaug[:, nR:]) @ M / t_scale
     resid = invariance_residual(lin, F, S)
-    err = max(ss.spectrum_error(placed, p_in), fr.spectrum_error)
+    miss = ss.spectrum_error(outer.placed, outer.p_in) if outer.p_in is not None else 0.0
+    err = max(miss, fr.spectrum_error)
     fixed = np.concatenate([fr.internal_fixed, fr.external_fixed])
-    # the spectrum above follows from the loop's structure; the gains must also give it: a
-    # mode the inputs reach only at round-off (a PBH distance of 1e-17) can be counted
-    # reachable, "placed", and left unstable (+162 s⁻¹ on a soft-contact gripper reported as
-    # −6.3): the closed loop actually formed decides, and its spectrum is the one reported
-    # (on 20 of 358 fuzzed designs the structure's, which assumes R_S exactly invariant, was
-    # more than 10 % of max |λ| off it; on the shipped scenes they agree to 1e-12)
+    # the closed loop actually formed decides, and its spectrum is the one reported: the
+    # structure's below (R_S × R^r invariant under the augmented loop, since feedback acts
+    # through B U and im B U ⊆ R_S: the placed spectrum plus that of A + B F on X / R_S) assumes
+    # R_S exactly invariant, and was more than 10 % of max |λ| off the formed loop's on 20 of
+    # 358 fuzzed designs (on the shipped scenes they agree to 1e-12); a mode the inputs reach
+    # only at round-off (a PBH distance of 1e-17) can be counted reachable, "placed", and left
+    # unstable (+162 s⁻¹ on a soft-contact gripper reported as −6.3)
     true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
+    if nR < lin.n:
+        Zq = ss.complement(R)
+        comp = np.linalg.eigvals(Zq.T @ (A + B @ F_h) @ Zq)
+        ev = _sorted(np.concatenate([outer.placed, comp]))
+    else:  # the augmented loop is the whole loop, in other coordinates: one spectrum
+        ev = true_ev
     if not (ss.is_stable(ev, norm_A) and ss.is_stable(true_ev, norm_A)):
         reach = ss.invariance_residual(fr.A_cl, R, norm_A)
         gain = norm2(U @ Gaug[:, :nR]) * norm2(B) / norm_A

@@ -7,6 +7,8 @@ Part of :mod:`geograsp.subspace` (see its docstring for the conventions)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.linalg as sla
 
@@ -15,7 +17,7 @@ Array = np.ndarray
 
 def _care_sda(
     A: Array, G: Array, Q: Array, gamma: float, maxit: int = 40
-) -> tuple[Array, Array] | None:
+) -> tuple[Array, Closed] | None:
     r"""Stabilizing solution of ``AᵀX + XA − XGX + Q = 0`` (``G, Q ⪰ 0``) by the
     structure-preserving doubling algorithm (Chu, Fan, Lin 2005) on n × n matrices.
 
@@ -31,7 +33,7 @@ def _care_sda(
     steps on the shipped grasps, about 3 times faster than the ordered Schur form of the
     2n × 2n Hamiltonian. ``gamma`` [1/s]: the Cayley shift (:func:`lqr` uses 0.3 ω).
 
-    Returns ``(X, eig(A − G X))``, or ``None`` (use the Schur method) when a step is
+    Returns ``(X, A − G X)`` (:class:`Closed`), or ``None`` (use the Schur method) when a step is
     ill-conditioned, it does not converge, the residual is not small or the closed loop is not
     stable.
     """
@@ -99,10 +101,10 @@ def _inverse(M: Array, rcond_min: float) -> Array | None:
     return np.asarray(inv) if info == 0 and np.all(np.isfinite(inv)) else None
 
 
-def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
+def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Closed] | None:
     """Stabilizing solution of ``AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0`` by the Schur method (Laub):
     the stable invariant subspace of the Hamiltonian from one ordered real Schur form, several
-    times cheaper than scipy's QZ-based solver on these sizes. Returns ``(P, eig(A − B R⁻¹BᵀP))``,
+    times cheaper than scipy's QZ-based solver on these sizes. Returns ``(P, A − B R⁻¹BᵀP)``,
     or ``None`` (use scipy) when the stable subspace has the wrong dimension, the residual is not
     small or the regulator is not stabilizing."""
     n = A.shape[0]
@@ -125,12 +127,32 @@ def _care(A: Array, B: Array, Q: Array, R: Array) -> tuple[Array, Array] | None:
     return _riccati_accept(A, G, Q, (P + P.T) / 2, 1.0 / rcond)
 
 
+@dataclass(frozen=True)
+class Closed:
+    """A closed-loop matrix whose stability is established, and its eigenvalues on demand
+    (``known`` when they were computed to establish it)."""
+
+    A: Array
+    known: Array | None = None
+
+    def eigenvalues(self) -> Array:
+        """``eig(A)`` (unsorted)."""
+        return self.known if self.known is not None else np.linalg.eigvals(self.A)
+
+
 def _riccati_accept(
     A: Array, G: Array, Q: Array, X: Array, kappa: float
-) -> tuple[Array, Array] | None:
-    """``(X, eig(A − G X))`` when ``X`` solves ``AᵀX + XA − XGX + Q = 0`` to the accuracy the
-    problem allows (``max(1e-10, 100 eps κ)`` relative, ``κ`` a condition estimate) and the
-    closed loop is stable; else None."""
+) -> tuple[Array, Closed] | None:
+    r"""``(X, A − G X)`` when ``X`` solves ``AᵀX + XA − XGX + Q = 0`` to the accuracy the problem
+    allows (``max(1e-10, 100 eps κ)`` relative, ``κ`` a condition estimate) and the closed loop
+    is stable; else None.
+
+    Stability is certified, where it can be, by the Lyapunov inequality the solution gives:
+    :math:`A_{cl}^T X + X A_{cl} = -(Q + XGX) \prec 0` with :math:`X \succ 0` (two Cholesky
+    factorizations, the computed left side shifted by a bound of its own rounding, about a
+    tenth of an eigenvalue computation at n = 69); the eigenvalues are then left to callers
+    that need them. Elsewhere (``Q`` only semidefinite, as a filter's may be) the eigenvalues
+    decide."""
     if not np.all(np.isfinite(X)):
         return None
     AtX = A.T @ X
@@ -139,7 +161,18 @@ def _riccati_accept(
     scale = np.linalg.norm(AtX, 1) + np.linalg.norm(Q, 1) + 1e-300
     if np.linalg.norm(res, 1) > max(1e-10, 100 * np.finfo(float).eps * kappa) * scale:
         return None
-    ev = np.linalg.eigvals(A - GX)
-    if not np.all(ev.real < 0):
-        return None
-    return np.asarray(X), ev
+    Acl = A - GX
+    L = Acl.T @ X
+    S = -(L + L.T)
+    n = A.shape[0]
+    # rounding of the product: ~ n eps ‖A_cl‖ ‖X‖ (Frobenius bounds), taken off S's spectrum
+    slack = 10 * n * np.finfo(float).eps * float(np.linalg.norm(Acl) * np.linalg.norm(X))
+    try:
+        np.linalg.cholesky(X)
+        np.linalg.cholesky(S - slack * np.eye(n))
+    except np.linalg.LinAlgError:
+        ev = np.linalg.eigvals(Acl)
+        if not np.all(ev.real < 0):
+            return None
+        return np.asarray(X), Closed(Acl, ev)
+    return np.asarray(X), Closed(Acl)

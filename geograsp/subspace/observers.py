@@ -26,7 +26,7 @@ import scipy.linalg as sla
 
 from geograsp.errors import InputError, SolverError, described
 from geograsp.subspace.algebra import _balance
-from geograsp.subspace.care import _care, _care_sda
+from geograsp.subspace.care import Closed, _care, _care_sda
 from geograsp.subspace.placement import place
 from geograsp.subspace.rank import (
     RTOL,
@@ -238,13 +238,14 @@ def kalman(A: object, C: object, Q: object, R: object) -> Estimator:
             P = sla.solve_continuous_are(a.T, c.T, q, r)
         except (np.linalg.LinAlgError, ValueError) as e:
             raise SolverError(f"kalman: no stabilizing filter Riccati solution ({e})") from None
-        ev = np.linalg.eigvals(a - P @ Gm)
+        acl = a - P @ Gm
+        ev = np.linalg.eigvals(acl)
         if not np.all(ev.real < 0):
             raise SolverError("kalman: the filter Riccati solution is not stabilizing")
-        sol = ((P + P.T) / 2, ev)
-    P, ev = sol
+        sol = ((P + P.T) / 2, Closed(acl, ev))
+    P, closed = sol
     L = P @ CtRi
-    return Estimator(L, _sorted(np.asarray(ev)), "kalman", P)
+    return Estimator(L, _sorted(np.asarray(closed.eigenvalues())), "kalman", P)
 
 
 def _check_densities(v: Array, size: int, name: str, positive: bool) -> None:

@@ -7,14 +7,15 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
 
 from geograsp.errors import InputError, SolverError, described
 from geograsp.subspace.algebra import _balance
-from geograsp.subspace.care import _care, _care_sda
+from geograsp.subspace.care import Closed, _care, _care_sda
 from geograsp.subspace.invariants import _controllable_split, _unmovable
 from geograsp.subspace.placement import butterworth
 from geograsp.subspace.rank import (
@@ -36,13 +37,20 @@ class Regulator:
     """An LQR design ``u = G x`` and the spectrum of ``A + B G`` it achieved (sorted).
 
     Attributes:
-        G: m × n gain. eigenvalues: closed-loop eigenvalues (each ``Re λ < −margin``).
-        margin: the stability margin it was designed for [1/s].
+        G: m × n gain. margin: the stability margin it was designed for [1/s].
+        closed: the shifted closed loop it was solved for, ``A + B G + margin·I`` in the
+            solver's coordinates, stable (certified).
     """
 
     G: Array
-    eigenvalues: Array
     margin: float
+    closed: Closed = field(repr=False)
+
+    @cached_property
+    def eigenvalues(self) -> Array:
+        """Closed-loop eigenvalues, each ``Re λ < −margin`` (sorted; computed on first use:
+        the synthesis reads the spectrum of the loop it forms instead)."""
+        return _sorted(self.closed.eigenvalues() - self.margin)
 
 
 LQR_MARGINS = (0.1, 0.03, 0.01, 0.003, 0.001)
@@ -102,7 +110,7 @@ def lqr(
     if bad:
         raise InputError("margin", described(f"{bad[0]}"), "finite margins ≥ 0 [1/s]")
     if n == 0:
-        return Regulator(np.zeros((b.shape[1], 0)), np.zeros(0, dtype=complex), 0.0)
+        return Regulator(np.zeros((b.shape[1], 0)), 0.0, Closed(np.zeros((0, 0))))
     om = time_scale(a) if omega is None else float(omega)
     # solve in the balanced coordinates x = D x_b, where the weight is the identity: the
     # same problem as Q = D⁻² in the original ones, but a well-conditioned Hamiltonian
@@ -112,7 +120,7 @@ def lqr(
     nb = _norm2(bn)
     rho = (nb / om) ** 2 or 1.0
 
-    def solve(alpha: float) -> tuple[Array, Array]:
+    def solve(alpha: float) -> tuple[Array, Closed]:
         return _lqr_balanced(ab0 + alpha * np.eye(n), bn, rho, om + alpha, alpha)
 
     def ok(Gb: Array) -> bool:
@@ -172,7 +180,7 @@ def lqr(
                     raise SolverError(f"{why}; {reach}" if reach else why) from None
                 alpha, Gb, ev = got
     # u = Gb x_b = Gb D⁻¹ x; eig(A + B G) = eig of the shifted closed loop, minus the shift
-    return Regulator(np.asarray(Gb / d[None, :]), _sorted(ev - alpha), alpha)
+    return Regulator(np.asarray(Gb / d[None, :]), alpha, ev)
 
 
 def _margin_limit(ab: Array, bn: Array) -> tuple[float, Array]:
@@ -190,11 +198,11 @@ def _margin_limit(ab: Array, bn: Array) -> tuple[float, Array]:
 
 
 def _first_in_budget(
-    solve: Callable[[float], tuple[Array, Array]],
+    solve: Callable[[float], tuple[Array, Closed]],
     ok: Callable[[Array], bool],
     alphas: Sequence[float],
     strict: bool = False,
-) -> tuple[float, Array, Array]:
+) -> tuple[float, Array, Closed]:
     """The first margin of ``alphas`` (descending) whose gain ``ok`` accepts, else the last
     (taken whatever its gain). A margin whose Riccati equation fails counts as not accepted
     (``strict``: raises at once); at the last one the failure is raised."""
@@ -211,12 +219,12 @@ def _first_in_budget(
 
 
 def _largest_margin(
-    solve: Callable[[float], tuple[Array, Array]],
+    solve: Callable[[float], tuple[Array, Closed]],
     ok: Callable[[Array], bool],
     failed: float,
     floor: float,
     halvings: int = 3,
-) -> tuple[float, Array, Array] | None:
+) -> tuple[float, Array, Closed] | None:
     """A margin below ``failed`` (the smallest listed one, whose Riccati equation failed):
     margins a decade apart down to ``floor``, the floor itself last. The first that ``solve``
     meets with a gain ``ok`` accepts is raised by ``halvings`` geometric bisections towards
@@ -233,7 +241,7 @@ def _largest_margin(
         alpha /= 10
     tries.append(floor)
     hi = failed
-    met: list[tuple[float, Array, Array]] = []
+    met: list[tuple[float, Array, Closed]] = []
     for alpha in tries:
         try:
             Gb, ev = solve(alpha)
@@ -271,9 +279,9 @@ def _in_budget(Gb: Array, ab: Array, nb: float) -> bool:
 
 def _lqr_balanced(
     ab: Array, bn: Array, rho: float, scale: float, alpha: float
-) -> tuple[Array, Array]:
-    """The LQR gain ``G_b`` of the shifted balanced problem (``Q = I``, ``R = ρ I``) and the
-    spectrum of ``ab + bn G_b``: doubling, else the Schur method, else scipy."""
+) -> tuple[Array, Closed]:
+    """The LQR gain ``G_b`` of the shifted balanced problem (``Q = I``, ``R = ρ I``) and its
+    closed loop ``ab + bn G_b`` (stable): doubling, else the Schur method, else scipy."""
     n = ab.shape[0]
     R = rho * np.eye(bn.shape[1])
     Q = np.eye(n)
@@ -288,7 +296,8 @@ def _lqr_balanced(
         if got is None:
             try:
                 P = sla.solve_continuous_are(ab, bn, Q, R)
-                ev = np.linalg.eigvals(ab - bn @ (bn.T @ P) / rho)
+                acl = ab - bn @ (bn.T @ P) / rho
+                ev = np.linalg.eigvals(acl)
             except (np.linalg.LinAlgError, ValueError) as e:
                 raise SolverError(
                     f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
@@ -298,9 +307,9 @@ def _lqr_balanced(
                     f"lqr: the pair is not stabilizable with margin {alpha:.3g} (the Riccati "
                     "solution does not stabilize it)"
                 )
-        else:
-            P, ev = got
-    return -(bn.T @ P) / rho, ev
+            return -(bn.T @ P) / rho, Closed(acl, ev)
+        P, closed = got
+    return -(bn.T @ P) / rho, closed
 
 
 @single_threaded
