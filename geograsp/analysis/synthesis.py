@@ -32,10 +32,11 @@ LQR gain weighted by the block's own scales with a stability margin
 (:func:`geograsp.subspace.lqr_gain`): a Butterworth pattern through few inputs needed gains
 1e2–1e5 times larger on the shipped scenes. The internal-force loop's margin is the largest of
 :data:`MARGINS` whose gain stays within :data:`GAIN_BUDGET` of the plant's own; where none can be
-met, the largest margin below them that the pair meets (:func:`geograsp.subspace.lqr`). The loop
-is designed on ``A_R = Rᵀ(A + B F₀)R`` of the friend that places only X/S (the minimum-norm one
-on R_S): eigenvalues placed on R_S first would only be placed again, and an LQR there with
-gains of 1e11 had left no margin the outer loop could meet. The achieved spectrum is reported.
+met, a margin below them that the pair meets within the budget (:func:`geograsp.subspace.lqr`).
+The loop is designed on ``A_R = Rᵀ(A + B F₀)R`` of a friend that places X/S and, by an LQR
+within the gain budget, R_S (the outer loop places R_S again); an LQR there over the budget is
+left out (gains of 1e11 had left no margin the outer loop could meet) unless the outer loop then
+fails. The reported spectrum is that of the closed loop the gains form.
 """
 
 from __future__ import annotations
@@ -133,17 +134,14 @@ class _Outer:
     G: Array
     p_in: Array | None
     t_scale: float
-    closed: Array = field(repr=False)
-    """The augmented closed loop (LQR: shifted by its margin)."""
+    closed: ss.Closed = field(repr=False)
     shift: float = 0.0
-    reg: ss.Regulator | None = field(default=None, repr=False)
+    """``closed`` is the augmented loop shifted by this (the LQR's margin)."""
 
     @cached_property
     def placed(self) -> Array:
         """Eigenvalues of the augmented closed loop (sorted)."""
-        if self.reg is not None:
-            return self.reg.eigenvalues
-        return _sorted(np.linalg.eigvals(self.closed) - self.shift)
+        return _sorted(self.closed.eigenvalues() - self.shift)
 
 
 def _outer_loop(
@@ -188,9 +186,9 @@ def _outer_loop(
             accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, dc.norm_A),
             balance=False,  # unit-free coordinates: Q = I, the same for any basis of R_S
         )
-        return _Outer(reg.G, None, t_scale, reg.closed.A, reg.margin, reg)
+        return _Outer(reg.G, None, t_scale, reg.closed, reg.margin)
     G = ss.place(A_aug, B_aug, p_in)
-    return _Outer(G, p_in, t_scale, A_aug + B_aug @ G)
+    return _Outer(G, p_in, t_scale, ss.Closed(A_aug + B_aug @ G))
 
 
 @single_threaded
@@ -310,22 +308,23 @@ def synthesize(
     ew, ev_ = np.linalg.eigh(W.T @ KiW)
     M = (ev_ / np.sqrt(ew)[None, :]).T @ (KiW.T @ W)  # (WᵀK⁻¹W)^(-1/2) WᵀK⁻¹W
     T = M @ (W.T @ E_ti) * dc.D[None, :]
+
     # friend: external eigenvalues of X/S, and those of R_S by an LQR within the gain budget
     # (the outer loop places them again); where the loop left without it cannot be met, the
-    # friend's LQR whatever its gain (a fuzzed grasp needed it)
-    fr = (
-        ss.friend(
-            A, B, Sh, external=p_ext, method="lqr", lqr_balance=False,
-            internal_budget=ss.LQR_GAIN_BUDGET,
+    # friend's LQR whatever its gain
+    def placing(budget: float | None) -> ss.Friend:
+        return ss.friend(
+            A, B, Sh, external=p_ext, method="lqr", lqr_balance=False, internal_budget=budget
         )
-        if n_ext
-        else probe
-    )  # fmt: skip
+
+    fr = placing(ss.LQR_GAIN_BUDGET) if n_ext else probe
     try:
         outer = _outer_loop(fr, R, U, T, dc, p_in, margin)
     except SolverError:
-        full = ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False) if n_ext else fr
-        if full is fr or np.array_equal(full.F, fr.F):
+        if not n_ext:
+            raise
+        full = placing(None)
+        if np.array_equal(full.F, fr.F):  # nothing was left out: the same loop
             raise
         fr, outer = full, _outer_loop(full, R, U, T, dc, p_in, margin)
     F0, nR, t_scale, Gaug = fr.F, R.shape[1], outer.t_scale, outer.G

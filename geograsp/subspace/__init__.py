@@ -63,6 +63,7 @@ from geograsp.subspace.algebra import (
     subspace_distance,
     subspace_sum,
 )
+from geograsp.subspace.care import Closed
 from geograsp.subspace.friends import (
     Friend,
     controllability_subspace,
@@ -134,6 +135,7 @@ __all__ = [
     "RTOL",
     "STAB_RTOL",
     "WEAK_INPUT_RTOL",
+    "Closed",
     "DecouplingTest",
     "Estimator",
     "Friend",
