@@ -96,24 +96,21 @@ class Squeeze:
             return "squeeze: no internal force is reachable"
         if self.status == "unbalanced":
             return "squeeze: none holds the object (no contact forces balance its wrench)"
-        at = (
-            f" ({links[self.limiting_contact]} limits it)"
+        limiting = (
+            links[self.limiting_contact]
             if links is not None and self.limiting_contact is not None
-            else ""
+            else None
         )
         if not math.isfinite(self.max_along_reference):
             lim = "no limit along the default direction"
         elif self.max_along_reference > 0 or not self.preload_margin_relative < 0:
+            at = f" ({limiting} limits it)" if limiting is not None else ""
             lim = (
                 f"the default direction keeps every contact in its cone up to "
                 f"{self.max_along_reference:.4g} N{at}"
             )
         else:  # "up to 0 N" read oddly where the preload is outside a cone already
-            whose = (
-                f"{links[self.limiting_contact]}'s"
-                if links is not None and self.limiting_contact is not None
-                else "a"
-            )
+            whose = f"{limiting}'s" if limiting is not None else "a"
             lim = f"the preload is already outside {whose} friction cone"
         if not math.isfinite(self.margin_relative):
             return f"squeeze: no friction-limited contacts; {lim}"
