@@ -130,8 +130,10 @@ def oracle_violations(lin: Any, a: Any) -> list[str]:
         res = np.linalg.norm(J @ Gq - G.T @ Gu, 2) / max(nJ, nG)
         if res > 1e-7:
             bad.append(f"‖J Γ_qc − Gᵀ Γ_uc‖ = {res:.2e}")
-        if a.rigid.Gamma_i.shape[1] and np.linalg.norm(a.rigid.Gamma_i.T @ Gu) > 1e-7:
-            bad.append("Γ_uc not orthogonal to ker Gᵀ")
+        # the object part modulo ker Gᵀ, chosen Mo-orthogonal to it (the same in any units)
+        Gi = a.rigid.Gamma_i
+        if Gi.shape[1] and np.linalg.norm(Gi.T @ lin.Mo @ Gu) > 1e-7 * np.linalg.norm(lin.Mo, 2):
+            bad.append("Γ_uc not Mo-orthogonal to ker Gᵀ")
     return bad
 
 

@@ -195,3 +195,85 @@ def test_an_actuator_of_a_prismatic_coordinate_has_its_scale() -> None:
     for ell in (0.05, 20.0):
         m = UnitScales.of(J, G, np.array([False, False, True]), B_in, ell)
         np.testing.assert_array_equal(m.q_in, [1.0, ell])
+
+
+def _verdicts(lin: LinearModel, sizes: list[int]):  # type: ignore[no-untyped-def]
+    a = analyze(lin, sizes, repair=False)
+    cl = a.classification
+    dims = (cl.dim_ker_J, cl.dim_ker_JT, cl.dim_ker_G, cl.dim_ker_GT, a.internal.dim)
+    return dims, (a.H1.holds, a.H2.holds, a.damping.holds, a.by_H2, a.by_Vstar), a
+
+
+@pytest.mark.parametrize("seed", [22, 26, 92, 125])
+def test_fuzzed_grasp_verdicts_do_not_depend_on_the_length_unit(seed: int) -> None:
+    """Fuzzed grasps (``tests/fuzz_analysis.py``) in millimetres keep their dimensions and
+    verdicts. Seeds 22 and 26 fail H1 (``ker Gᵀ ≠ 0``): Γ_uc, defined only modulo ``ker Gᵀ``,
+    had been taken Euclidean-orthogonal to it, which mixes metres and radians, and H2 held in
+    metres (residual 1e-16) and failed in millimetres (0.5); it is now ``Mo``-orthogonal (the
+    kinetic-energy metric), checked here too. Seeds 92 and 125 have soft fingers whose torsion
+    damping alone is not proportional: ``‖B − βK‖_F`` weighed torsion entries 1e-6 of force
+    entries in millimetres, and proportional damping (so Theorem 1) held there, not in
+    metres."""
+    from fuzz_analysis import random_scene
+
+    from geograsp.model.scene import parse_scene
+
+    data, path = random_scene(seed)
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    d1, v1, a1 = _verdicts(lin, sizes)
+    d2, v2, _ = _verdicts(rescaled(lin, gm, 1e3, 1.0), sizes)
+    assert d2 == d1
+    assert v2 == v1
+    Gi, Gu = a1.rigid.Gamma_i, a1.rigid.Gamma_uc
+    if Gi.shape[1] and Gu.shape[1]:
+        assert np.linalg.norm(Gi.T @ lin.Mo @ Gu) <= 1e-12 * np.linalg.norm(lin.Mo, 2)
+
+
+def test_tracked_coordinates_are_a_projection_free_of_units() -> None:
+    """``Y = (WᵀK⁻¹W)⁻¹WᵀK⁻¹`` projects onto ``im W`` orthogonally in the compliance metric:
+    ``Y W = I``, and under a change of units (forces ``D_t``, displacements ``D_c``, with
+    ``D_t D_c`` one factor on every row: work) the projector ``W Y`` maps covariantly,
+    ``P' = D_t P D_t⁻¹``; the Euclidean one ``W Wᵀ`` does not (derived here on a random SPD
+    stiffness and a 3-dimensional subspace of 8 rows, seeded)."""
+    from geograsp.analysis.controller import tracked_map
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(8, 8))
+    K = X @ X.T + 8 * np.eye(8)
+    W = np.linalg.qr(rng.normal(size=(8, 3)))[0]
+    Y = tracked_map(K, W)
+    assert np.allclose(Y @ W, np.eye(3), atol=1e-12)
+    ell = 1e3
+    Dt = np.where(np.arange(8) % 4 == 3, ell**2, ell)  # every fourth row a moment
+    Dc = ell**2 / Dt
+    K2 = Dt[:, None] * K / Dc[None, :]
+    W2 = np.linalg.qr(Dt[:, None] * W)[0]
+    P, P2 = W @ Y, W2 @ tracked_map(K2, W2)
+    mapped = Dt[:, None] * P / Dt[None, :]
+    assert np.linalg.norm(P2 - mapped) <= 1e-9 * np.linalg.norm(mapped)
+    euclid = Dt[:, None] * (W @ W.T) / Dt[None, :]
+    assert np.linalg.norm(W2 @ W2.T - euclid) > 1e-2 * np.linalg.norm(euclid)
+
+
+@pytest.mark.parametrize("seed", [81, 204, 228])
+def test_fuzzed_grasp_design_does_not_depend_on_the_length_unit(seed: int) -> None:
+    """Fuzzed grasps whose damping is not proportional, so that their internal forces leave
+    the reachable ones while the object moves, get the same closed loop in millimetres
+    (spectrum relative 1e-6; measured 4e-13–2e-9). The integrator had weighed the tracked
+    coordinates by the Euclidean projection ``Wᵀ e_ti``: abscissas −1.55 against −236 s⁻¹
+    (81), −34.8 against −1.39 (228), and no design at all in millimetres (204); they are now
+    the compliance-metric projection (:func:`~geograsp.analysis.controller.tracked_map`)."""
+    from fuzz_analysis import random_scene
+
+    from geograsp.model.scene import parse_scene
+
+    data, path = random_scene(seed)
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    _, _, _, ev1 = _summary(lin, sizes)
+    _, _, _, ev2 = _summary(rescaled(lin, gm, 1e3, 1.0), sizes)
+    scale = float(np.max(np.abs(ev1)))
+    assert ss.spectrum_error(ev2 / scale, ev1 / scale) < 1e-6

@@ -80,12 +80,12 @@ def analyze(
         ker_G_scaled=ker.G_scaled,
     )  # fmt: skip
     t2 = time.perf_counter()
-    rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker)
+    rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker, Mo=lin.Mo)
     E_uc = object_motion_output(lin, rb)
     t3 = time.perf_counter()
     h1 = hypothesis_h1(lin.G, rtol, ker)
     h2 = hypothesis_h2(lin.G, lin.K, lin.Mo, rb.Gamma_uc)
-    damp = proportional_damping(lin.K, lin.B)
+    damp = proportional_damping(lin.K, lin.B, c=metric.c)
     actuated = Hypothesis(lin.fully_actuated, float(lin.actuators), float(lin.nv))
     t4 = time.perf_counter()
     assert itf.E_ti is not None

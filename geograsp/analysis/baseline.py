@@ -8,7 +8,12 @@ import numpy as np
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
 from geograsp.analysis.analyze import GraspAnalysis, analyze
-from geograsp.analysis.controller import Controller, _loop_eigenvalues, _tracked_basis
+from geograsp.analysis.controller import (
+    Controller,
+    _loop_eigenvalues,
+    _tracked_basis,
+    tracked_map,
+)
 from geograsp.analysis.linear import LinearModel
 from geograsp.errors import SolverError
 from geograsp.threads import single_threaded
@@ -45,7 +50,7 @@ def baseline(
     F = np.zeros((Bi.shape[1], lin.n))
     F[:, sl["dq"]] = -kp * Bi.T
     F[:, sl["qdot"]] = -kd * Bi.T
-    T = W.T @ E_ti
+    T = tracked_map(lin.K, W) @ E_ti
     # the force loop through Jᵀ, normalized by its DC gain so that every tracked coordinate has
     # loop gain k (for the paper's one-dimensional case this is a positive rescaling)
     A_pd = lin.A + lin.B_tau @ F

@@ -4,6 +4,7 @@ loop spectrum, and what checks it (the invariance residual)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -28,7 +29,8 @@ class Controller:
         linear: the linear model the controller was designed on (the repaired one for route
             ``repaired``).
         F: m × n state gain. K_z: m × r integral gain. T: r × n tracked-output matrix.
-        W: t × r orthonormal basis of the tracked internal forces (``y = Wᵀ e_ti``).
+        W: t × r orthonormal basis of the tracked internal forces; their coordinates are
+            ``y = Y_W e_ti`` (:attr:`tracked`: ``Wᵀ e`` for ``e`` in ``im W``).
         U: m × k input selection (None for the baseline). S, R_S: bases of the decoupling
             subspace and its reachable subspace (None for the baseline).
         eigenvalues: spectrum of the augmented closed loop ``[[A + B F, B K_z], [−T, 0]]``.
@@ -57,6 +59,12 @@ class Controller:
     rank_condition: bool | None
     spectrum_error: float
     note: str | None = None
+
+    @cached_property
+    def tracked(self) -> Array:
+        """``Y_W`` (r × t): the tracked coordinates ``y = Y_W e`` of an internal force ``e``
+        (:func:`tracked_map`)."""
+        return tracked_map(self.linear.K, self.W)
 
     def augmented(self) -> tuple[Array, Array]:
         """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
@@ -111,6 +119,21 @@ def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
 
 def _tracked_basis(a: GraspAnalysis) -> Array:
     return a.internal.basis
+
+
+def tracked_map(K: Array, W: Array) -> Array:
+    r"""``Y_W = (Wᵀ K⁻¹ W)⁻¹ Wᵀ K⁻¹`` (r × t): the coordinates, in the basis ``W``, of an internal
+    force's projection onto ``im W`` orthogonal in the compliance metric ``K⁻¹``, so
+    ``Y_W W = I`` (``Y_W e = Wᵀ e`` for ``e`` in ``im W``). An internal force has parts outside the
+    reachable ones only through damping that is not proportional (``P_NG B J q̇``) or passive
+    joints; the Euclidean projection ``Wᵀ e`` weighs those parts by the units of force and
+    moment rows, the compliance metric (energy, the same factor on every row under a change
+    of units) does not: a fuzzed hand grasp's design in millimetres had its integrator
+    weights 1.7 % off the one in metres, and its closed loop another."""
+    if not W.shape[1]:
+        return np.zeros((0, W.shape[0]))
+    KiW = np.linalg.solve(K, W)
+    return np.asarray(np.linalg.solve(W.T @ KiW, KiW.T))
 
 
 def _sorted(ev: Array) -> Array:

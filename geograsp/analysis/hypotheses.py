@@ -10,7 +10,15 @@ import numpy as np
 from geograsp import subspace as ss
 from geograsp._arrays import norm2
 from geograsp.analysis.linear import LinearModel
-from geograsp.analysis.ranks import H_TOL, Kernels, RigidBody, _nrm, kernels
+from geograsp.analysis.ranks import (
+    H_TOL,
+    Kernels,
+    RigidBody,
+    UnitScales,
+    _nrm,
+    kernels,
+    rigid_body,
+)
 
 Array = np.ndarray
 
@@ -78,17 +86,39 @@ def hypothesis_h2(G: Array, K: Array, Mo: Array, Gamma_uc: Array, tol: float = H
     return Hypothesis(holds=res <= tol, value=res, tol=tol)
 
 
-def proportional_damping(K: Array, B: Array, tol: float = H_TOL) -> Hypothesis:
+def proportional_damping(
+    K: Array, B: Array, tol: float = H_TOL, c: Array | None = None
+) -> Hypothesis:
     """Theorem 1's damping assumption ``B = β K`` with one ``β`` for the whole grasp: residual
     ``‖B − βK‖_F / ‖B‖_F ≤ tol`` with the best ``β = ⟨B, K⟩ / ⟨K, K⟩`` (0 for ``B = 0``).
     Per-contact ratios that differ break the section-7 construction (its subspace is then not
-    controlled invariant); the V* route does not need the assumption."""
+    controlled invariant); the V* route does not need the assumption.
+
+    ``c``: the contact rows' unit scales (:class:`~geograsp.analysis.ranks.UnitScales`, ``ℓ``
+    [m] on moment rows): the residual is then measured on ``diag(c)⁻¹ K diag(c)⁻¹`` and the
+    same of ``B``, the same in every unit system. As they are, torsion entries [N·m/rad]
+    weigh 1e-6 of force entries [N/m] in millimetres: a soft-finger hug whose torsion damping
+    alone was not proportional held the hypothesis in millimetres (2e-8) and failed it in
+    metres (1e-2)."""
+    if c is not None:
+        w = 1.0 / np.outer(c, c)
+        K, B = K * w, B * w
     nb = float(np.linalg.norm(B))
     if nb == 0.0:
         return Hypothesis(True, 0.0, tol)
     beta = float(np.vdot(B, K) / max(float(np.vdot(K, K)), 1e-300))
     res = float(np.linalg.norm(B - beta * K) / nb)
     return Hypothesis(holds=res <= tol, value=res, tol=tol)
+
+
+def grasp_rigid_body(lin: LinearModel, rtol: float = ss.RTOL) -> RigidBody:
+    """The rigid-body motions of ``lin`` as :func:`~geograsp.analysis.analyze.analyze` decides
+    them: ranks in the grasp's unit scales (:class:`~geograsp.analysis.ranks.UnitScales`) and
+    the object part ``Mo``-orthogonal to ``ker Gᵀ``, so the same in every unit system (the
+    simulations measure ``e_uc`` with it)."""
+    metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)
+    ker = kernels(lin.J, lin.G, rtol, metric)
+    return rigid_body(lin.J, lin.G, rtol=rtol, ker=ker, Mo=lin.Mo)
 
 
 def object_motion_output(lin: LinearModel, rb: RigidBody) -> Array:

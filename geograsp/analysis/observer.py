@@ -163,7 +163,7 @@ def observer_loop(ctrl: Controller, obs: Observer, A_plant: Array | None = None)
     M[:n, n + r :] = B @ ctrl.F
     Bv = np.zeros((N, C.shape[0]))
     if obs.sensors.measures_forces:
-        WtP = ctrl.W.T @ internal_force_projector(lin.G, lin.K)
+        WtP = ctrl.tracked @ internal_force_projector(lin.G, lin.K)
         M[n : n + r, :n] = -WtP @ C[obs.sensors.force_rows]
         Bv[n : n + r, obs.sensors.force_rows] = -WtP
     else:

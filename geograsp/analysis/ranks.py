@@ -305,6 +305,7 @@ def rigid_body(
     nv_offset: int | None = None,
     rtol: float = ss.RTOL,
     ker: Kernels | None = None,
+    Mo: Array | None = None,
 ) -> RigidBody:
     r"""Rigid-body motions of eq. (4) and the rigid-body output ``E_uc`` of eq. (5).
 
@@ -315,6 +316,14 @@ def rigid_body(
     :math:`\Gamma_{uc} = \operatorname{orth}(U_G \Sigma^{-1} b)` and
     :math:`\Gamma_{qc} = J^+ G^T \Gamma_{uc}`. So ``dim Γ_uc = dim(im J ∩ im Gᵀ) ≤ rank J`` and
     ``dim Γ = dim ker J + dim ker Gᵀ + dim Γ_uc`` hold by construction.
+
+    Where ``ker Gᵀ ≠ 0`` (H1 fails) the object part is defined only modulo the indeterminate
+    motions ``ker Gᵀ``, which move no contact. With ``Mo`` (the object's inertia) the
+    representative is the one ``Mo``-orthogonal to them (doing no kinetic-energy work
+    against them), the same subspace in every unit system; without it, the Euclidean one in
+    ``im G`` (the paper's choice, the same for ``Mo = I``). The Euclidean choice mixes metres
+    and radians: a planar grasp of one two-row contact had H2 hold in metres (residual 1e-16)
+    and fail in millimetres (0.5).
 
     ``nv_offset`` (the robot's nv) sets the state layout for ``E_uc``; by default ``J``'s width.
     ``ker``: the grasp's kernels when already computed.
@@ -336,8 +345,11 @@ def rigid_body(
             # part modulo the indeterminate motions ker Gᵀ, which move no contact): with
             # Γ_uc = (I − P_ker Gᵀ) (Γ̃_uc / o) R⁻¹ and Γ_qc = (q ∘ Γ̃_qc) R⁻¹, J Γ_qc = Gᵀ Γ_uc
             Guc = m.motions(Guc, robot=False)
-            Guc, R = np.linalg.qr(Guc - k.GT @ (k.GT.T @ Guc))
+            Guc, R = np.linalg.qr(_off_indeterminate(Guc, k.GT, Mo))
             Gqc = np.linalg.solve(R.T, m.motions(Gqc, robot=True).T).T
+        elif Mo is not None and k.GT.shape[1]:
+            Guc, R = np.linalg.qr(_off_indeterminate(Guc, k.GT, Mo))
+            Gqc = np.linalg.solve(R.T, Gqc.T).T
     else:
         Guc, Gqc = np.zeros((d, 0)), np.zeros((nv, 0))
     nvo = nv if nv_offset is None else nv_offset
@@ -345,3 +357,15 @@ def rigid_body(
     E = np.zeros((d, n))
     E[:, nvo : nvo + d] = Guc @ Guc.T
     return RigidBody(Gamma_r=k.J, Gamma_qc=Gqc, Gamma_uc=Guc, Gamma_i=k.GT, E_uc=E)
+
+
+def _off_indeterminate(V: Array, GT: Array, Mo: Array | None) -> Array:
+    """``V`` less its part along ``ker Gᵀ`` (``GT`` orthonormal): the ``Mo``-orthogonal
+    projection ``V − Γ_i (Γ_iᵀ Mo Γ_i)⁻¹ Γ_iᵀ Mo V`` (the Euclidean one without ``Mo``);
+    ``J Γ_qc = Gᵀ Γ_uc`` is untouched, since ``Gᵀ Γ_i = 0``."""
+    if not GT.shape[1]:
+        return V
+    if Mo is None:
+        return V - GT @ (GT.T @ V)
+    MG = Mo @ GT
+    return V - GT @ np.linalg.solve(GT.T @ MG, MG.T @ V)

@@ -9,8 +9,9 @@ relative to the operand's largest singular value).
   :math:`\ker G` along :math:`\operatorname{im}(K G^T)`), :math:`E_{ti} = P_{NG} C_t`.
 * Rigid-body motions (eq. 4): :math:`\Gamma = \ker[J\ -G^T]`; the object part of the coordinated
   motions is :math:`\operatorname{im}\Gamma_{uc} = (G^T)^{-1}(\operatorname{im}J) \ominus
-  \ker G^T`, which does not depend on the basis of :math:`\Gamma`; :math:`E_{uc}` (eq. 5) is
-  the orthogonal projector onto it acting on :math:`\delta u`.
+  \ker G^T`, the complement taken in the kinetic-energy metric ``Mo`` (Euclidean for
+  ``Mo = I``, the paper's), which does not depend on the basis of :math:`\Gamma` nor on the
+  units; :math:`E_{uc}` (eq. 5) is the projector onto it acting on :math:`\delta u`.
 * H1: :math:`\ker G^T = 0`; margin ``σ_d(G)/σ_1(G)``.
 * H2: :math:`\ker\Gamma_{uc}^T` is :math:`M_o^{-1} G K G^T`-invariant; residual
   :math:`\|(I-P_N) L N\|_2/\|L\|_2` with ``N`` an orthonormal basis of :math:`\ker\Gamma_{uc}^T`.
@@ -24,6 +25,7 @@ from __future__ import annotations
 from geograsp.analysis.forces import InternalForces, internal_force_projector, internal_forces
 from geograsp.analysis.hypotheses import (
     Hypothesis,
+    grasp_rigid_body,
     hypothesis_h1,
     hypothesis_h2,
     object_metric_complement,
@@ -50,6 +52,7 @@ __all__ = [
     "RigidBody",
     "UnitScales",
     "classify",
+    "grasp_rigid_body",
     "hypothesis_h1",
     "hypothesis_h2",
     "internal_force_projector",

@@ -59,6 +59,7 @@ from geograsp.analysis.controller import (
     check_stable_poles,
     invariance_residual,
     reference_direction,
+    tracked_map,
 )
 from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
 from geograsp.analysis.linear import DesignCoordinates, LinearModel
@@ -307,7 +308,8 @@ def synthesize(
     KiW = np.linalg.solve(lin.K, W)
     ew, ev_ = np.linalg.eigh(W.T @ KiW)
     M = (ev_ / np.sqrt(ew)[None, :]).T @ (KiW.T @ W)  # (WᵀK⁻¹W)^(-1/2) WᵀK⁻¹W
-    T = M @ (W.T @ E_ti) * dc.D[None, :]
+    Y_ti = tracked_map(lin.K, W) @ E_ti  # y = Y_W e_ti: K⁻¹-orthogonal, unit-free
+    T = M @ Y_ti * dc.D[None, :]
 
     # friend: external eigenvalues of X/S, and those of R_S by an LQR within the gain budget
     # (the outer loop places them again); where the loop left without it cannot be met, the
@@ -345,7 +347,7 @@ def synthesize(
     # 358 fuzzed designs (on the shipped scenes they agree to 1e-12); a mode the inputs reach
     # only at round-off (a PBH distance of 1e-17) can be counted reachable, "placed", and left
     # unstable (+162 s⁻¹ on a soft-contact gripper reported as −6.3)
-    true_ev = _loop_eigenvalues(lin, F, K_z, W.T @ E_ti)
+    true_ev = _loop_eigenvalues(lin, F, K_z, Y_ti)
     if nR < lin.n:
         Zq = ss.complement(R)
         comp = np.linalg.eigvals(Zq.T @ (A + B @ F_h) @ Zq)
@@ -363,7 +365,7 @@ def synthesize(
         lin,
         F,
         K_z,
-        W.T @ E_ti,
+        Y_ti,
         W,
         ss.orth(dc.input_out(U)),
         S,

@@ -95,12 +95,12 @@ def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
     """``y_ref``: ``value`` [N] of internal force (moments counted over the stated length,
     :meth:`GraspModel.row_weights`) along the default squeeze direction
     (:func:`geograsp.analysis.controller.reference_direction`), or, for a t-vector ``value``,
-    that internal force itself in the tracked coordinates (``Wᵀ value``; the optimal squeeze of
-    :mod:`geograsp.analysis.squeeze`)."""
+    that internal force itself in the tracked coordinates (``Y value``: ``Wᵀ value`` in ``im W``;
+    the optimal squeeze of :mod:`geograsp.analysis.squeeze`)."""
     from geograsp.analysis.synthesis import reference_direction
 
     if np.ndim(value):
-        return np.asarray(ctrl.W.T @ np.asarray(value, dtype=float))
+        return np.asarray(ctrl.tracked @ np.asarray(value, dtype=float))
     if not ctrl.W.shape[1] and float(value) != 0:
         raise InputError(
             "--reference",
@@ -168,12 +168,12 @@ def simulate_linear(
     x, z = X[:, :n], X[:, n : n + r]
     xh = X[:, n + r :] if estimation is not None else x
     from geograsp.analysis.structure import (
+        grasp_rigid_body,
         internal_force_projector,
         object_motion_output,
-        rigid_body,
     )
 
-    rb = rigid_body(lin.J, lin.G)
+    rb = grasp_rigid_body(lin)
     E_uc = object_motion_output(lin, rb)
     P = internal_force_projector(lin.G, lin.K)
     t_rows = x @ lin.C_t.T
@@ -255,9 +255,9 @@ def simulate_nonlinear(
     once a configuration deviation passes :data:`DIVERGED` (or stops being finite) the run ends
     there, and ``metrics.diverged_at`` says when."""
     from geograsp.analysis.structure import (
+        grasp_rigid_body,
         internal_force_projector,
         object_motion_output,
-        rigid_body,
     )
     from geograsp.model.plant import build_plant
 
@@ -278,8 +278,8 @@ def simulate_nonlinear(
         Jcl = observer_loop(ctrl, obs, lin_g.A).A
     step_inv = dt * np.linalg.inv(np.eye(Jcl.shape[0]) - dt * Jcl)  # dt (I − dt J)⁻¹
     P = internal_force_projector(lin.G, lin.K)
-    WtP = ctrl.W.T @ P
-    rb = rigid_body(lin.J, lin.G)
+    WtP = ctrl.tracked @ P
+    rb = grasp_rigid_body(lin)
     E_uc = object_motion_output(lin, rb)
     steps = round(duration / dt)
     nq_r = gm.robot._model.nq
@@ -357,7 +357,7 @@ def simulate_nonlinear(
     disp = _object_displacement(pl.x0[nq_r:], xs[:, nq_r:], gm.d == 3)
     hold = _holding(gm, ts, states, disp)
     e_ti = (ts - gm.t_o[None, :]) @ P.T
-    y = e_ti @ ctrl.W
+    y = e_ti @ ctrl.tracked.T
     xhat = xhs[: steps + 1] if estimation is not None else dxs
     dtau = xhat @ ctrl.F.T + zs @ ctrl.K_z.T
     e_uc = dxs @ E_uc.T
