@@ -471,3 +471,30 @@ def test_a_stiffness_that_overflows_the_model_is_one_clear_error() -> None:
     G = np.array([[1.0, -1.0]])
     with pytest.raises(InputError, match=r"^linear model: got non-finite A.*max \|K\| 1e\+308"):
         LinearModel.from_matrices(J, G, 1e308 * np.eye(2), np.eye(2), np.eye(2), np.eye(1))
+
+
+@pytest.mark.parametrize("metric", [False, True])
+def test_coordinated_motions_modulo_indeterminate_ones_are_mo_orthogonal(metric: bool) -> None:
+    """Where ``ker Gᵀ ≠ 0`` the object part Γ_uc is taken ``Mo``-orthogonal to it (a random
+    SPD inertia, ``dim ker Gᵀ = 2``, seeded), with and without the unit scales: ``J Γ_qc =
+    Gᵀ Γ_uc`` still holds, ``Γ_iᵀ Mo Γ_uc = 0``, and both give one subspace, which is the
+    Mo-orthogonal projection of the Euclidean (paper's) one along ``ker Gᵀ``."""
+    from geograsp.analysis.ranks import UnitScales, kernels, rigid_body
+
+    rng = np.random.default_rng(7)
+    d, t = 6, 8
+    G = rng.normal(size=(4, t))
+    G = np.vstack([G, rng.normal(size=(2, 4)) @ G])  # rank 4: dim ker Gᵀ = 2
+    J = np.hstack([G.T[:, :3] @ rng.normal(size=(3, 3)), rng.normal(size=(t, 2))])
+    X = rng.normal(size=(d, d))
+    Mo = X @ X.T + d * np.eye(d)
+    ker = kernels(J, G, metric=UnitScales.of(J, G, None) if metric else None)
+    rb = rigid_body(J, G, ker=ker, Mo=Mo)
+    paper = rigid_body(J, G)
+    Gi, Gu = rb.Gamma_i, rb.Gamma_uc
+    assert Gi.shape[1] == 2 and Gu.shape[1] == paper.Gamma_uc.shape[1] > 0
+    assert np.linalg.norm(J @ rb.Gamma_qc - G.T @ Gu) < 1e-12 * np.linalg.norm(G)
+    assert np.linalg.norm(Gi.T @ Mo @ Gu) < 1e-12 * np.linalg.norm(Mo)
+    P = paper.Gamma_uc
+    moved = P - Gi @ np.linalg.solve(Gi.T @ Mo @ Gi, Gi.T @ Mo @ P)
+    assert ss.subspace_distance(Gu, np.linalg.qr(moved)[0]) < 1e-12

@@ -204,13 +204,14 @@ def _verdicts(lin: LinearModel, sizes: list[int]):  # type: ignore[no-untyped-de
     return dims, (a.H1.holds, a.H2.holds, a.damping.holds, a.by_H2, a.by_Vstar), a
 
 
-@pytest.mark.parametrize("seed", [22, 26, 92, 125])
+@pytest.mark.parametrize("seed", [22, 29, 92, 125])
 def test_fuzzed_grasp_verdicts_do_not_depend_on_the_length_unit(seed: int) -> None:
     """Fuzzed grasps (``tests/fuzz_analysis.py``) in millimetres keep their dimensions and
-    verdicts. Seeds 22 and 26 fail H1 (``ker Gᵀ ≠ 0``): Γ_uc, defined only modulo ``ker Gᵀ``,
-    had been taken Euclidean-orthogonal to it, which mixes metres and radians, and H2 held in
-    metres (residual 1e-16) and failed in millimetres (0.5); it is now ``Mo``-orthogonal (the
-    kinetic-energy metric), checked here too. Seeds 92 and 125 have soft fingers whose torsion
+    verdicts. Seeds 22 and 29 (planar, one contact) fail H1 (``ker Gᵀ ≠ 0``): Γ_uc, defined
+    only modulo ``ker Gᵀ``, had been taken Euclidean-orthogonal to it, which mixes metres and
+    radians, and H2 held in metres (residual 1e-16) and failed in millimetres (0.5); it is now
+    ``Mo``-orthogonal (the kinetic-energy metric), checked here in millimetres, where ``Mo =
+    diag(1, 1, 1e6)`` (in metres it is I). Seeds 92 and 125 have soft fingers whose torsion
     damping alone is not proportional: ``‖B − βK‖_F`` weighed torsion entries 1e-6 of force
     entries in millimetres, and proportional damping (so Theorem 1) held there, not in
     metres."""
@@ -222,13 +223,14 @@ def test_fuzzed_grasp_verdicts_do_not_depend_on_the_length_unit(seed: int) -> No
     gm = build_model(parse_scene(data, path))
     lin = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
-    d1, v1, a1 = _verdicts(lin, sizes)
-    d2, v2, _ = _verdicts(rescaled(lin, gm, 1e3, 1.0), sizes)
+    mm = rescaled(lin, gm, 1e3, 1.0)
+    d1, v1, _ = _verdicts(lin, sizes)
+    d2, v2, a2 = _verdicts(mm, sizes)
     assert d2 == d1
     assert v2 == v1
-    Gi, Gu = a1.rigid.Gamma_i, a1.rigid.Gamma_uc
+    Gi, Gu = a2.rigid.Gamma_i, a2.rigid.Gamma_uc
     if Gi.shape[1] and Gu.shape[1]:
-        assert np.linalg.norm(Gi.T @ lin.Mo @ Gu) <= 1e-12 * np.linalg.norm(lin.Mo, 2)
+        assert np.linalg.norm(Gi.T @ mm.Mo @ Gu) <= 1e-12 * np.linalg.norm(mm.Mo, 2)
 
 
 def test_tracked_coordinates_are_a_projection_free_of_units() -> None:
@@ -260,8 +262,8 @@ def test_tracked_coordinates_are_a_projection_free_of_units() -> None:
 @pytest.mark.parametrize("seed", [81, 204, 228])
 def test_fuzzed_grasp_design_does_not_depend_on_the_length_unit(seed: int) -> None:
     """Fuzzed grasps whose damping is not proportional, so that their internal forces leave
-    the reachable ones while the object moves, get the same closed loop in millimetres
-    (spectrum relative 1e-6; measured 4e-13–2e-9). The integrator had weighed the tracked
+    the reachable ones while the grasp moves, get the same closed loop in millimetres
+    (spectrum relative 1e-6; measured 4e-13–5e-9). The integrator had weighed the tracked
     coordinates by the Euclidean projection ``Wᵀ e_ti``: abscissas −1.55 against −236 s⁻¹
     (81), −34.8 against −1.39 (228), and no design at all in millimetres (204); they are now
     the compliance-metric projection (:func:`~geograsp.analysis.controller.tracked_map`)."""

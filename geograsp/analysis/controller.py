@@ -66,6 +66,16 @@ class Controller:
         (:func:`tracked_map`)."""
         return tracked_map(self.linear.K, self.W)
 
+    @cached_property
+    def tracked_metric(self) -> Array:
+        """``L`` (r × r, upper triangular) with ``LᵀL = WᵀK⁻¹W``: ``‖L y‖ = ‖W y‖_{K⁻¹}``, the
+        size of tracked coordinates ``y`` as an internal force in the compliance metric, the
+        same in any units (``‖y‖`` is not: ``W`` is orthonormal in rows of N and N·m)."""
+        if not self.W.shape[1]:
+            return np.zeros((0, 0))
+        S = self.W.T @ np.linalg.solve(self.linear.K, self.W)
+        return np.asarray(np.linalg.cholesky(0.5 * (S + S.T)).T)
+
     def augmented(self) -> tuple[Array, Array]:
         """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
         return augmented_loop(self.linear.A, self.linear.B_tau, self.F, self.K_z, self.T)
@@ -125,8 +135,9 @@ def tracked_map(K: Array, W: Array) -> Array:
     r"""``Y_W = (Wᵀ K⁻¹ W)⁻¹ Wᵀ K⁻¹`` (r × t): the coordinates, in the basis ``W``, of an internal
     force's projection onto ``im W`` orthogonal in the compliance metric ``K⁻¹``, so
     ``Y_W W = I`` (``Y_W e = Wᵀ e`` for ``e`` in ``im W``). An internal force has parts outside the
-    reachable ones only through damping that is not proportional (``P_NG B J q̇``) or passive
-    joints; the Euclidean projection ``Wᵀ e`` weighs those parts by the units of force and
+    reachable ones only while the grasp moves, through damping that is not proportional
+    (``P_NG B (J q̇ − Gᵀ u̇)``), or with passive joints; the Euclidean projection ``Wᵀ e``
+    weighs those parts by the units of force and
     moment rows, the compliance metric (energy, the same factor on every row under a change
     of units) does not: a fuzzed hand grasp's design in millimetres had its integrator
     weights 1.7 % off the one in metres, and its closed loop another."""
@@ -165,7 +176,7 @@ def reference_direction(
     reach: Array | None = None,
     weights: Array | None = None,
 ) -> Array:
-    r"""Unit squeeze direction in the tracked coordinates ``y = Wᵀ e_ti``: the internal force the
+    r"""Unit squeeze direction in the tracked coordinates ``y = Y_W e_ti``: the internal force the
     joints make when each closes in proportion to how much it adds to the inward squeeze.
 
     With :math:`M = W^T P_{NG} K J` (tracked internal force per joint deflection, [N/rad] or

@@ -5,7 +5,7 @@ eigenvalues a user gives, and the closed loop it makes with a controller.
 Observer :math:`\dot{\hat x} = A\hat x + B_\tau\tau' + L(y - C\hat x)`, controller
 :math:`\tau' = F\hat x + K_z z` acting on the estimate. The integrators of the tracked internal
 forces use the measured contact forces when the sensor set has them
-(:math:`\dot z = y_{ref} - W^T P_{NG}\,y_t`, as the full-state controller on the nonlinear
+(:math:`\dot z = y_{ref} - Y_W P_{NG}\,y_t`, as the full-state controller on the nonlinear
 plant), else the estimate (:math:`\dot z = y_{ref} - T\hat x`). With the estimation error
 :math:`\varepsilon = x - \hat x` the loop is block-triangular,
 

@@ -310,7 +310,8 @@ def rigid_body(
     r"""Rigid-body motions of eq. (4) and the rigid-body output ``E_uc`` of eq. (5).
 
     The object part of the coordinated motions is :math:`\operatorname{im}\Gamma_{uc} =
-    \{\delta u \in \operatorname{im} G : G^T\delta u \in \operatorname{im} J\}`: with
+    \{\delta u \in \operatorname{im} G : G^T\delta u \in \operatorname{im} J\}` (modulo
+    ``ker Gᵀ``, see below): with
     :math:`G = U_G \Sigma V_G^T` (rank part) and ``b`` a basis of the vectors of ``im Gᵀ`` that
     lie in ``im J`` (principal angles with zero sine, :class:`Kernels`),
     :math:`\Gamma_{uc} = \operatorname{orth}(U_G \Sigma^{-1} b)` and
@@ -341,9 +342,10 @@ def rigid_body(
         GTw = G.T if m is None else m.weigh(J, G)[1].T  # G̃ᵀ
         Gqc = k.row_J @ ((k.im_J.T @ (GTw @ Guc)) / k.sigma_J[:rJ, None])
         if m is not None:
-            # the weighted motions back, the object part in im G (the paper's choice of the
-            # part modulo the indeterminate motions ker Gᵀ, which move no contact): with
-            # Γ_uc = (I − P_ker Gᵀ) (Γ̃_uc / o) R⁻¹ and Γ_qc = (q ∘ Γ̃_qc) R⁻¹, J Γ_qc = Gᵀ Γ_uc
+            # the weighted motions back, the object part taken modulo the indeterminate motions
+            # ker Gᵀ (which move no contact) Mo-orthogonal to them: with Γ_uc = (I − Π)
+            # (Γ̃_uc / o) R⁻¹ (Π the projection onto ker Gᵀ) and Γ_qc = (q ∘ Γ̃_qc) R⁻¹,
+            # J Γ_qc = Gᵀ Γ_uc
             Guc = m.motions(Guc, robot=False)
             Guc, R = np.linalg.qr(_off_indeterminate(Guc, k.GT, Mo))
             Gqc = np.linalg.solve(R.T, m.motions(Gqc, robot=True).T).T

@@ -13,7 +13,8 @@ Decoupled controller (sections 6–8). A decoupling subspace :math:`\mathcal{S} 
 A friend ``F₀`` keeps :math:`\mathcal{S}` invariant and places the assignable eigenvalues on
 :math:`\mathcal{X}/\mathcal{S}`; ``U`` selects :math:`\operatorname{im}B_\tau \cap \mathcal{S}`.
 The internal-force loop integrates the error of the tracked coordinates
-:math:`y = W^T e_{ti}` (``W`` an orthonormal basis of :math:`\mathcal{R}_{ti}`):
+:math:`y = Y_W e_{ti}` (``W`` an orthonormal basis of :math:`\mathcal{R}_{ti}`, ``Y_W`` the
+projection onto it orthogonal in the compliance metric :math:`K^{-1}`, ``Wᵀ`` on it):
 :math:`\dot z = y_{ref} - y`, and acts only through :math:`B_\tau U`:
 
 .. math:: \tau' = (F_0 + U G)\,x + U K_z z .
@@ -302,13 +303,13 @@ def synthesize(
         )
     n_ext = probe.external_assigned.size
     p_in, p_ext = _split_poles(poles, R.shape[1] + r, n_ext)
-    # the tracked coordinates y = Wᵀ e_ti re-expressed in a basis of im W orthonormal in the
+    # the tracked coordinates y = Y_W e_ti re-expressed in a basis of im W orthonormal in the
     # compliance metric K⁻¹ (y_c = M y): W is orthonormal in t, whose force and moment rows
     # have different units; K⁻¹ makes the integrator's weights unit-free
     KiW = np.linalg.solve(lin.K, W)
     ew, ev_ = np.linalg.eigh(W.T @ KiW)
     M = (ev_ / np.sqrt(ew)[None, :]).T @ (KiW.T @ W)  # (WᵀK⁻¹W)^(-1/2) WᵀK⁻¹W
-    Y_ti = tracked_map(lin.K, W) @ E_ti  # y = Y_W e_ti: K⁻¹-orthogonal, unit-free
+    Y_ti = tracked_map(lin.K, W) @ E_ti  # y = Y_W e_ti (a K⁻¹-orthogonal projection)
     T = M @ Y_ti * dc.D[None, :]
 
     # friend: external eigenvalues of X/S, and those of R_S by an LQR within the gain budget
@@ -333,7 +334,7 @@ def synthesize(
     norm_A = dc.norm_A
     F_h = F0 + U @ (Gaug[:, :nR] @ R.T)
     # back to the model's coordinates: x = D x̂, τ = τ̂ / c (c the input column norms), and the
-    # integrator of W^T e_ti instead of its normalized copy
+    # integrator of Y_W e_ti instead of its normalized copy
     F = dc.gain_out(F_h)
     K_z = dc.input_out(U @ Gaug[:, nR:]) @ M / t_scale
     resid = invariance_residual(lin, F, S)

@@ -34,7 +34,9 @@ class Metrics:
     """Figures of a simulation.
 
     Attributes:
-        e_ti_final_norm: ``‖e_ti(T)‖`` [N]. tracking_error: ``‖y(T) − y_ref‖ / ‖y_ref‖``.
+        e_ti_final_norm: ``‖e_ti(T)‖`` [N]. tracking_error: ``‖y(T) − y_ref‖ / ‖y_ref‖``,
+            both measured as the internal forces ``W y`` in the compliance metric ``K⁻¹``
+            (:attr:`~geograsp.analysis.controller.Controller.tracked_metric`; no unit).
         settling_time: last time ``‖y − y_ref‖ > 2 % ‖y_ref‖`` [s] (NaN if never settled).
         e_uc_max, e_uc_final: max and final ``‖e_uc‖`` (object leakage, [m, rad]).
         tau_peak: peak ``|τ − τ_o|`` over joints and time [N·m].
@@ -128,9 +130,13 @@ def _metrics(
     diverged_at: float | None = None,
     hold: _Holding | None = None,
     links: tuple[str, ...] = (),
+    weight: Array | None = None,
 ) -> Metrics:
-    ref = float(np.linalg.norm(y_ref)) or 1.0
-    err = np.linalg.norm(y - y_ref[None, :], axis=1) / ref
+    # ``weight`` L (r × r, LᵀL = WᵀK⁻¹W): errors measured as ‖W (y − y_ref)‖ in the compliance
+    # metric, so that the relative error does not depend on the units of force and moment rows
+    L = np.eye(y_ref.size) if weight is None else weight
+    ref = float(np.linalg.norm(L @ y_ref)) or 1.0
+    err = np.linalg.norm((y - y_ref[None, :]) @ L.T, axis=1) / ref
     out = np.nonzero(err > 0.02)[0]
     if out.size == 0:
         settle = 0.0

@@ -3,8 +3,8 @@ r"""Simulation of a controller on the linear model (eq. 1) or on the nonlinear p
 * Linear plant: the augmented closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref + B_w w`` is
   discretized exactly (zero-order hold, one block matrix exponential) and stepped.
 * Nonlinear plant (:mod:`geograsp.model.plant`): the controller acts on the measured state
-  deviation ``δx = [x ⊖ x_o, v]`` and on the measured contact forces,
-  ``ż = y_ref − Wᵀ P_NG (t − t_o)``; torques ``τ = τ_o + F δx + K_z z``. Integration is
+  deviation ``δx = [x ⊖ x_o, v]`` and contact forces, ``ż = y_ref − Y_W P_NG (t − t_o)``
+  (``Y_W``: ``Controller.tracked``); torques ``τ = τ_o + F δx + K_z z``. Integration is
   linearly implicit Euler with the closed loop's exact Jacobian at the equilibrium (the
   geometric-stiffness linearization) frozen: ``Δ = dt (I − dt J)⁻¹ f``, stable on stiff contacts
   at 1 kHz, one dynamics evaluation per step.
@@ -178,7 +178,7 @@ def simulate_linear(
     P = internal_force_projector(lin.G, lin.K)
     t_rows = x @ lin.C_t.T
     e_ti = t_rows @ P.T
-    y = x @ ctrl.T.T
+    y, Lw = x @ ctrl.T.T, ctrl.tracked_metric
     dtau = xh @ ctrl.F.T + z @ ctrl.K_z.T
     sl = lin.slices()
     time = np.arange(steps + 1) * dt
@@ -187,7 +187,7 @@ def simulate_linear(
     disp = np.stack([np.linalg.norm(lin_part, axis=1), np.linalg.norm(ang_part, axis=1)], 1)
     ts_all = gm.t_o[None, :] + t_rows
     hold = _holding(gm, ts_all, None, disp)
-    metrics = _metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, diverged_at, hold, _links(gm))
+    metrics = _metrics(time, y, y_ref, e_ti, x @ E_uc.T, dtau, diverged_at, hold, _links(gm), Lw)
     est, err = (xh, x - xh) if estimation is not None else (np.zeros((0, 0)),) * 2
     return Simulation(
         plant="linear",
@@ -301,7 +301,7 @@ def simulate_nonlinear(
     u_o = gm.input_preload()
     n = 2 * nv
     xz = np.zeros(n + r)  # [dx; z], or [x̂; z] with an observer
-    z_ref = y_ref + WtP @ gm.t_o  # ż = y_ref − WᵀP (t − t_o) = z_ref − WᵀP t
+    z_ref = y_ref + WtP @ gm.t_o  # ż = y_ref − Y_W P (t − t_o) = z_ref − Y_W P t
     f = np.zeros(Jcl.shape[0])
     if estimation is not None:
         assert obs is not None
@@ -357,11 +357,11 @@ def simulate_nonlinear(
     disp = _object_displacement(pl.x0[nq_r:], xs[:, nq_r:], gm.d == 3)
     hold = _holding(gm, ts, states, disp)
     e_ti = (ts - gm.t_o[None, :]) @ P.T
-    y = e_ti @ ctrl.tracked.T
+    y, Lw = e_ti @ ctrl.tracked.T, ctrl.tracked_metric
     xhat = xhs[: steps + 1] if estimation is not None else dxs
     dtau = xhat @ ctrl.F.T + zs @ ctrl.K_z.T
     e_uc = dxs @ E_uc.T
-    metrics = _metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at, hold, _links(gm))
+    metrics = _metrics(time, y, y_ref, e_ti, e_uc, dtau, diverged_at, hold, _links(gm), Lw)
     est, err = (xhat, dxs - xhat) if estimation is not None else (np.zeros((0, 0)),) * 2
     return Simulation(
         plant="nonlinear",
