@@ -7,8 +7,10 @@ In process (best of 20, after a warm-up call): ``analyze(lin, sizes, repair=True
 the policy off (``GEOGRASP_BLAS_THREADS=0``: BLAS at its own default, one thread a core).
 "vs peer" divides the 301 ms the peer toolbox's analysis bundle took on a 12-contact hand
 (Octave, measured for issue #18 on a 2-core machine) by the time here. The LAPACK column is
-the time spent inside the numpy.linalg and scipy.linalg calls of one run (timed by wrapping
-them), the floor any implementation making the same factorizations pays.
+the time spent inside the numpy.linalg and scipy.linalg calls of one run and the LAPACK routines
+it calls directly through scipy.linalg.lapack (timed by wrapping them; before 2026-12-25 the
+direct ones were missed and counted as overhead), the floor any implementation making the same
+factorizations pays. Matrix products are not LAPACK and count as overhead.
 
 Cold (median of 5 fresh processes): ``python -c "import numpy, pinocchio"`` (the floor),
 ``geograsp --help``, ``geograsp analyze SCENE --json``. Figures depend on the machine and on its
@@ -42,7 +44,9 @@ PEER_MS = 301.0  # the peer toolbox's analysis bundle on the 12-contact hand (Oc
 
 
 class LapackClock:
-    """Accumulates the wall time spent inside numpy.linalg / scipy.linalg calls."""
+    """Accumulates the wall time spent inside numpy.linalg / scipy.linalg calls and the LAPACK
+    routines called directly through scipy.linalg.lapack (matrix products, BLAS, are not
+    counted: they are part of the overhead the ratio measures)."""
 
     NP = ("svd", "eig", "eigvals", "eigh", "solve", "inv", "qr", "cholesky", "lstsq", "pinv", "det")
     SP = (
@@ -63,6 +67,7 @@ class LapackClock:
         "cho_solve",
         "inv",
     )
+    RAW = ("dgecon", "dtrexc")  # scipy.linalg.lapack routines the library calls by name
 
     def __init__(self) -> None:
         self.seconds = 0.0
@@ -86,11 +91,23 @@ class LapackClock:
         return timed
 
     def __enter__(self) -> LapackClock:
-        for mod, names in ((np.linalg, self.NP), (sla, self.SP)):
+        for mod, names in ((np.linalg, self.NP), (sla, self.SP), (sla.lapack, self.RAW)):
             for n in names:
                 if hasattr(mod, n):
                     self._saved.append((mod, n, getattr(mod, n)))
                     setattr(mod, n, self._wrap(getattr(mod, n)))
+        # LAPACK routines called directly (the doubling algorithm's getrf/getrs, the
+        # condition estimates, the balancing): the functions get_lapack_funcs hands out
+        found = sla.lapack.get_lapack_funcs
+        self._saved.append((sla.lapack, "get_lapack_funcs", found))
+
+        def funcs(names: Any, *a: Any, **k: Any) -> Any:
+            got = found(names, *a, **k)
+            if isinstance(got, (list, tuple)):
+                return type(got)(self._wrap(f) for f in got)
+            return self._wrap(got)
+
+        sla.lapack.get_lapack_funcs = funcs
         return self
 
     def __exit__(self, *exc: object) -> None:
