@@ -730,3 +730,27 @@ def test_riccati_acceptance_certifies_stability_and_rejects_the_anti_stabilizing
     assert got is not None and got[1].known is None
     np.testing.assert_allclose(np.sort(got[1].eigenvalues().real), np.sort(-root), rtol=1e-14)
     assert _riccati_accept(A, G, Q, np.diag(a - root), 1.0) is None
+
+
+def test_lqr_searches_below_a_list_met_only_over_the_budget() -> None:
+    """A slow mode at −0.02 the input reaches only through 1e-7 beside a fast one at −1000
+    (ω ≈ 707): every listed margin (0.1 … 0.001 ω) drags the slow mode left of −0.7, which
+    needs gains above the budget (1e3 times the plant's own, ``‖G‖‖B‖/‖A‖``). The old rule took
+    the last of them whatever its gain (kept as ``budget=False``: 1.7e4 here); the default now
+    searches below the list and takes a margin within the budget, the largest to the
+    bisection's resolution (the next step up, ×10^(1/8), is over it)."""
+    A = np.diag([-0.02, -1e3])
+    B = np.array([[1e-7], [1.0]])
+
+    def gain(G: np.ndarray) -> float:  # D = I: a diagonal A is balanced as it is
+        return float(np.linalg.norm(G, 2) * np.linalg.norm(B, 2) / np.linalg.norm(A, 2))
+
+    omega = ss.time_scale(A)
+    listed = [f * omega for f in ss.LQR_MARGINS]
+    assert all(gain(ss.lqr(A, B, margin=m).G) > ss.LQR_GAIN_BUDGET for m in listed)
+    old = ss.lqr(A, B, budget=False)
+    assert old.margin == pytest.approx(min(listed)) and gain(old.G) > ss.LQR_GAIN_BUDGET
+    reg = ss.lqr(A, B)
+    assert reg.margin < min(listed) and gain(reg.G) <= ss.LQR_GAIN_BUDGET
+    assert gain(ss.lqr(A, B, margin=reg.margin * 10 ** (1 / 8)).G) > ss.LQR_GAIN_BUDGET
+    assert np.all(np.linalg.eigvals(A + B @ reg.G).real < -reg.margin)

@@ -108,7 +108,8 @@ def _split_poles(
 
 MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)
 """Default stability margins of the internal-force loop, tried in turn (fractions of its RMS
-frequency): the first whose gain stays within :data:`GAIN_BUDGET` is used, else the last."""
+frequency): the first whose gain stays within :data:`GAIN_BUDGET` is used, else the largest
+smaller margin that does (:func:`~geograsp.subspace.lqr`'s search below its list)."""
 
 
 GAIN_BUDGET = 1e3
@@ -213,7 +214,7 @@ def synthesize(
         allow_repair: use the repaired stiffness when neither H2 nor V* allows decoupling.
         margin: default design: LQR (:func:`geograsp.subspace.lqr_gain`) on each block with
             every eigenvalue left of ``−margin ω`` (``ω`` the block's RMS frequency). None
-            (default): the largest of :data:`MARGINS` whose loop gain stays within
+            (default): the largest of :data:`MARGINS` (or below them) whose loop gain stays within
             :data:`GAIN_BUDGET`, ``‖U G Rᵀ‖ ‖B_τ‖ / ‖A‖ ≤ 1e3`` (a margin tied to the fastest
             modes can demand gains 1e5 times the plant's own where the spectrum spans decades,
             e.g. stiffer contacts; such a design loses the nonlinear plant at a 0.01 N squeeze).
@@ -312,24 +313,25 @@ def synthesize(
     Y_ti = tracked_map(lin.K, W) @ E_ti  # y = Y_W e_ti (a K⁻¹-orthogonal projection)
     T = M @ Y_ti * dc.D[None, :]
 
-    # friend: external eigenvalues of X/S, and those of R_S by an LQR within the gain budget
-    # (the outer loop places them again); where the loop left without it cannot be met, the
-    # friend's LQR whatever its gain
-    def placing(budget: float | None) -> ss.Friend:
-        return ss.friend(
-            A, B, Sh, external=p_ext, method="lqr", lqr_balance=False, internal_budget=budget
-        )
+    # friend: X/S's eigenvalues, and R_S's by an LQR within the gain budget (the outer loop
+    # places them again); where the loop left cannot be met, X/S by the LQR's older rule (the
+    # last listed margin whatever its gain), then R_S pre-placed whatever its gain too
+    def placing(budget: float | None, within: bool = True) -> ss.Friend:
+        return ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False,
+                         internal_budget=budget, lqr_budget=within)  # fmt: skip
 
     fr = placing(ss.LQR_GAIN_BUDGET) if n_ext else probe
-    try:
-        outer = _outer_loop(fr, R, U, T, dc, p_in, margin)
-    except SolverError:
-        if not n_ext:
-            raise
-        full = placing(None)
-        if np.array_equal(full.F, fr.F):  # nothing was left out: the same loop
-            raise
-        fr, outer = full, _outer_loop(full, R, U, T, dc, p_in, margin)
+    fallbacks = iter(((ss.LQR_GAIN_BUDGET, False), (None, False)) if n_ext else ())
+    while True:
+        try:
+            outer = _outer_loop(fr, R, U, T, dc, p_in, margin)
+            break
+        except SolverError:
+            alt = (placing(*f) for f in fallbacks)  # a friend that differs: another loop
+            fr_ = next((f for f in alt if not np.array_equal(f.F, fr.F)), None)
+            if fr_ is None:
+                raise
+            fr = fr_
     F0, nR, t_scale, Gaug = fr.F, R.shape[1], outer.t_scale, outer.G
     norm_A = dc.norm_A
     F_h = F0 + U @ (Gaug[:, :nR] @ R.T)

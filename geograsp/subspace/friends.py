@@ -139,6 +139,7 @@ def friend(
     method: str = "place",
     lqr_balance: bool = True,
     internal_budget: float | None = None,
+    lqr_budget: bool = True,
 ) -> Friend:
     r"""A state feedback ``F`` with :math:`(A + BF)\mathcal{V} \subseteq \mathcal{V}`.
 
@@ -170,7 +171,8 @@ def friend(
             ‖A_R‖₂`` (its block's own scales); else those eigenvalues stay where ``F_0`` puts
             them (a caller that places them again, as the synthesis' outer loop does: an LQR
             that took its last margin whatever the gain, 6.6e11 on a fuzzed grasp, left it
-            no margin it could meet). None: always applied.
+            no margin it could meet). None: always applied. lqr_budget: :func:`lqr`'s
+            ``budget`` (False: the last listed margin whatever its gain, a fallback).
         assign: when False, return the least-squares friend ``F_0`` without placing any
             eigenvalue: enough for the fixed eigenvalues and ``R_V``, which do not depend on
             the friend, at a fraction of the cost.
@@ -194,7 +196,7 @@ def friend(
         rtol,
         assign,
         method == "lqr",
-        lqr_balance,
+        (lqr_balance, lqr_budget),
         internal_budget,
     )
     F = core.F / bal.D[None, :]
@@ -264,7 +266,7 @@ def _friend_core(
     rtol: float,
     assign: bool,
     lqr: bool,
-    lqr_balance: bool = True,
+    lqr_opts: tuple[bool, bool] = (True, True),
     internal_budget: float | None = None,
 ) -> _FriendCore:
     """:func:`friend` in (balanced) coordinates where the rank decisions are well posed;
@@ -323,7 +325,7 @@ def _friend_core(
     p_int = np.zeros(0, dtype=complex)
     if r and assign:
         A_R, B_R = R.T @ Acl @ R, R.T @ b @ Usel
-        Gr, p_int = _assign_block(A_R, B_R, req_int, lqr, lqr_balance)
+        Gr, p_int = _assign_block(A_R, B_R, req_int, lqr, lqr_opts)
         if (
             req_int is None
             and lqr
@@ -356,7 +358,7 @@ def _friend_core(
         )
     p_ext = np.zeros(0, dtype=complex)
     if nc and assign:
-        Gc, p_ext = _assign_block(Rc.T @ A_Z @ Rc, Rc.T @ B_Z, req_ext, lqr, lqr_balance)
+        Gc, p_ext = _assign_block(Rc.T @ A_Z @ Rc, Rc.T @ B_Z, req_ext, lqr, lqr_opts)
         F = F + Gc @ Rc.T @ Z.T
         Acl = a + b @ F
         A_Z = Z.T @ Acl @ Z
@@ -384,12 +386,13 @@ def _leaves(M: Array, R: Array) -> float:
 
 
 def _assign_block(
-    A: Array, B: Array, requested: Array | None, lqr: bool, balance: bool = True
+    A: Array, B: Array, requested: Array | None, lqr: bool, opts: tuple[bool, bool] = (True, True)
 ) -> tuple[Array, Array]:
     """Gain and target spectrum for one block of a friend: the requested eigenvalues placed, or
-    without a list the LQR default (its achieved spectrum is the target) or the Butterworth one."""
+    without a list the LQR default (its achieved spectrum is the target; ``opts``: :func:`lqr`'s
+    ``balance`` and ``budget``) or the Butterworth one."""
     if requested is None and lqr:
-        G = lqr_gain(A, B, balance=balance)
+        G = lqr_gain(A, B, balance=opts[0], budget=opts[1])
         return G, _sorted_eigs(A + B @ G)
     p = requested if requested is not None else _default_poles(A)
     return place(A, B, p), p

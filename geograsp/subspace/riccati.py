@@ -70,6 +70,7 @@ def lqr(
     omega: float | None = None,
     accept: Callable[[Array], bool] | None = None,
     balance: bool = True,
+    budget: bool = True,
 ) -> Regulator:
     r"""Linear-quadratic regulator for ``ẋ = A x + B u``, ``u = G x``, with a guaranteed
     stability margin: every eigenvalue of ``A + B G`` has ``Re λ < −margin``.
@@ -95,8 +96,14 @@ def lqr(
     of a subspace it is given (balancing is not rotation invariant).
 
     ``margin`` may also be a sequence, clipped and tried in turn the same way; ``accept(G)``
-    (``G`` the gain in the original coordinates) then replaces the budget test. The last margin
-    is taken whatever its gain.
+    (``G`` the gain in the original coordinates) then replaces the budget test. Where no listed
+    margin is met within the budget, smaller ones are searched (decades, then bisected) for the
+    largest that is, else the one of smallest gain is taken (:func:`_largest_margin`): the
+    last listed margin taken whatever its gain had given 10 of 189 fuzzed designs loop gains
+    of 1e6–1e8 times the plant's own (none above 1e6 with the search).
+    ``budget=False`` keeps that older rule (the last listed margin met, whatever its gain):
+    the synthesis falls back to it where the design within the budget leaves its outer loop
+    no margin.
 
     Raises:
         SolverError: the pair is not stabilizable (naming the eigenvalue no input moves), or a
@@ -155,8 +162,16 @@ def lqr(
     else:
         span = [f * om for f in LQR_MARGINS] if margin is None else [float(m) for m in margin]
         alphas = sorted(set(span), reverse=True)
+        floor = 2 * STAB_RTOL * _norm2(ab0)  # the margin a stable verdict needs
+
+        def within(got: Met) -> Met:
+            """A listed margin met over the budget: the largest below it within the budget."""
+            if not budget or ok(got[1]):
+                return got
+            return _largest_margin(solve, ok, got[0], floor, [got]) or got
+
         try:
-            alpha, Gb, ev = _first_in_budget(solve, ok, alphas, strict=True)
+            alpha, Gb, ev = within(_first_in_budget(solve, ok, alphas, strict=True))
         except SolverError:
             # a margin the pair cannot meet: clip the list at half the bound (closer, the
             # shifted Hamiltonian approaches the imaginary axis), so the largest margin the
@@ -164,12 +179,11 @@ def lqr(
             cap, reach = limit(min(span))
             alphas = sorted({min(a, cap / 2) for a in span}, reverse=True)
             try:
-                alpha, Gb, ev = _first_in_budget(solve, ok, alphas)
+                alpha, Gb, ev = within(_first_in_budget(solve, ok, alphas))
             except SolverError as e:
                 # below the list: a margin the pair can meet within the budget, by decades down
                 # to the stability threshold, then bisected (a spectrum over seven decades, its
                 # slow modes barely reachable, met 1e-4 ω where 2e-3 ω failed)
-                floor = 2 * STAB_RTOL * _norm2(ab0)  # the margin a stable verdict needs
                 got = _largest_margin(solve, ok, min(alphas), floor)
                 if got is None:
                     why = (
@@ -197,12 +211,16 @@ def _margin_limit(ab: Array, bn: Array) -> tuple[float, Array]:
     return float(-np.max(ev.real)), ev[ev.real >= np.max(ev.real) - 1e-9 * max(1.0, _norm2(ab))]
 
 
+Met = tuple[float, Array, Closed]
+"""A margin met: the margin, the balanced gain and the certified closed loop."""
+
+
 def _first_in_budget(
     solve: Callable[[float], tuple[Array, Closed]],
     ok: Callable[[Array], bool],
     alphas: Sequence[float],
     strict: bool = False,
-) -> tuple[float, Array, Closed]:
+) -> Met:
     """The first margin of ``alphas`` (descending) whose gain ``ok`` accepts, else the last
     (taken whatever its gain). A margin whose Riccati equation fails counts as not accepted
     (``strict``: raises at once); at the last one the failure is raised."""
@@ -223,17 +241,20 @@ def _largest_margin(
     ok: Callable[[Array], bool],
     failed: float,
     floor: float,
+    met: list[Met] | None = None,
     halvings: int = 3,
-) -> tuple[float, Array, Closed] | None:
+) -> Met | None:
     """A margin below ``failed`` (the smallest listed one, whose Riccati equation failed):
     margins a decade apart down to ``floor``, the floor itself last. The first that ``solve``
     meets with a gain ``ok`` accepts is raised by ``halvings`` geometric bisections towards
     the margin above it (failed, or over budget), a factor 10^(1/8) ≈ 1.33 apart; where no
-    met margin is accepted, the one of smallest gain (‖G‖_F) is taken (the largest margin
-    met had given 1e15 gains and a spectrum off by 65 % on a fuzzed grasp, where a margin
-    200 times smaller met the budget). None when none from ``floor`` up is met."""
+    met margin is accepted, the one of smallest gain (‖G‖_F) among them and ``met`` (margins
+    met before, over the budget) is taken (the largest margin met had given 1e15 gains and a
+    spectrum off by 65 % on a fuzzed grasp, where a margin 200 times smaller met the budget).
+    None when none is met."""
+    met = list(met or [])
     if not failed > floor:
-        return None
+        return min(met, key=lambda m: float(np.linalg.norm(m[1]))) if met else None
     tries = []
     alpha = failed / 10
     while alpha > floor:
@@ -241,7 +262,6 @@ def _largest_margin(
         alpha /= 10
     tries.append(floor)
     hi = failed
-    met: list[tuple[float, Array, Closed]] = []
     for alpha in tries:
         try:
             Gb, ev = solve(alpha)
@@ -319,9 +339,10 @@ def lqr_gain(
     margin: float | None = None,
     omega: float | None = None,
     balance: bool = True,
+    budget: bool = True,
 ) -> Array:
     """The gain ``G`` of :func:`lqr`."""
-    return lqr(A, B, margin, omega, balance=balance).G
+    return lqr(A, B, margin, omega, balance=balance, budget=budget).G
 
 
 def time_scale(M: Array, eigenvalues: Array | None = None) -> float:
