@@ -223,6 +223,30 @@ def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None
     assert np.linalg.norm(forced.F, 2) > 1e3 * np.linalg.norm(ctrl.F, 2)
 
 
+def test_an_explicit_margin_is_met_as_given_whatever_its_gain() -> None:
+    """``synthesize(margin=m)`` is the user's margin: the budget's search below a listed margin
+    met over the budget does not apply to it (it had lowered a 5 % margin on ten times stiffer
+    Allegro contacts to a loop gain 16 times smaller, abscissa −437 → −155 s⁻¹). The forced
+    design keeps its gain, 19 times the default's (which meets 0.02 within the budget), and
+    its loop twice as fast (−437 against −144 s⁻¹)."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
+    data = yaml.safe_load(path.read_text())
+    for c in data["contacts"]:
+        c["stiffness"] = [10 * k for k in c["stiffness"]]
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize(geometric=True)
+    sizes = [c.rows for c in gm.contacts]
+    a = analyze(lin, sizes)
+    default = synthesize(lin, a, sizes=sizes)
+    forced = synthesize(lin, a, sizes=sizes, margin=0.05)
+    assert np.linalg.norm(forced.F, 2) > 10 * np.linalg.norm(default.F, 2)
+    assert forced.spectral_abscissa() < 2 * default.spectral_abscissa() < 0
+
+
 def test_stiffer_whole_arm_contacts_keep_a_moderate_stable_design() -> None:
     """The Panda's automatic contacts ten times stiffer: the external blocks' LQR (inside the
     friend) backs its margin off instead of asking ‖F‖‖B‖/‖A‖ = 9e3, and the design is stable."""
@@ -315,7 +339,7 @@ def test_a_margin_bounded_by_practically_fixed_modes_is_still_met(scale: float) 
     assert ctrl.spectral_abscissa() >= float(fixed.real.max()) - 1e-6 * abs(fixed.real.max())
 
 
-@pytest.mark.parametrize("seed", [5, 48, 110])
+@pytest.mark.parametrize("seed", [5, 48, 110, 507])
 def test_fuzzed_grasps_whose_lqr_failed_get_a_stable_decoupling_design(seed: int) -> None:
     """Fuzzed grasps (``tests/fuzz_analysis.py``: stiffnesses over eight decades) whose
     synthesis said "lqr: the pair is not stabilizable" although V* decouples them. Two causes:
@@ -323,8 +347,11 @@ def test_fuzzed_grasps_whose_lqr_failed_get_a_stable_decoupling_design(seed: int
     whatever the gain (6.6e11 on seed 5, ‖A_R‖ 3.8e11 against ‖Â‖ 1.5e6), which the outer loop
     then re-places anyway: a pre-placement over the gain budget is now left out; and the outer
     loop's margin list ended above the margins the pair can meet (seed 48): the search goes
-    on below it, within the budget. Now the design is stable with the margin, commands every
-    reachable internal force and keeps V* invariant to 1e-8 (measured: 2e-12, 0, 6e-11)."""
+    on below it, within the budget. Seed 507's outer loop meets no margin after the friend
+    designed within the budget, and the synthesis falls back to the friend's older rule (the
+    only one of seeds 0–599 that does). Now the design is stable with the margin, commands
+    every reachable internal force and keeps V* invariant to 1e-8 (measured: 2e-12, 0,
+    6e-11)."""
     import fuzz_analysis
 
     from geograsp.model import parse_scene

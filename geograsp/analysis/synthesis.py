@@ -109,7 +109,8 @@ def _split_poles(
 MARGINS = (0.05, 0.02, 0.01, 0.005, 0.002)
 """Default stability margins of the internal-force loop, tried in turn (fractions of its RMS
 frequency): the first whose gain stays within :data:`GAIN_BUDGET` is used, else the largest
-smaller margin that does (:func:`~geograsp.subspace.lqr`'s search below its list)."""
+smaller margin that does (:func:`~geograsp.subspace.lqr`'s search below its list, down to the
+stability threshold), else the margin of smallest gain."""
 
 
 GAIN_BUDGET = 1e3
@@ -188,6 +189,7 @@ def _outer_loop(
             # the outer loop's own gain: F0 (the friend's) does not depend on the margin
             accept=lambda G: _within_budget(U @ G[:, :nR] @ R.T, B, dc.norm_A),
             balance=False,  # unit-free coordinates: Q = I, the same for any basis of R_S
+            budget=margin is None,  # a margin the user gives is met as given, whatever the gain
         )
         return _Outer(reg.G, None, t_scale, reg.closed, reg.margin)
     G = ss.place(A_aug, B_aug, p_in)
@@ -314,8 +316,9 @@ def synthesize(
     T = M @ Y_ti * dc.D[None, :]
 
     # friend: X/S's eigenvalues, and R_S's by an LQR within the gain budget (the outer loop
-    # places them again); where the loop left cannot be met, X/S by the LQR's older rule (the
-    # last listed margin whatever its gain), then R_S pre-placed whatever its gain too
+    # places them again); where the loop left cannot be met, the friend's blocks by the LQR's
+    # older rule (the last listed margin whatever its gain, R_S's then dropped when over the
+    # budget), then R_S pre-placed whatever its gain too: the two designs of the code before
     def placing(budget: float | None, within: bool = True) -> ss.Friend:
         return ss.friend(A, B, Sh, external=p_ext, method="lqr", lqr_balance=False,
                          internal_budget=budget, lqr_budget=within)  # fmt: skip

@@ -84,8 +84,9 @@ def lqr(
     the complement of the reachable subspace): ``margin < −max Re λ_u``, computed directly.
     The default margin is the largest of :data:`LQR_MARGINS` ``· ω``, each clipped at half
     that bound, whose gain stays within :data:`LQR_GAIN_BUDGET` of the plant's own (balanced
-    ``‖G_b‖ ‖B_b‖ / ‖A_b‖``), else the smallest: so a slow fixed mode lowers the margin to what
-    it allows, on any unit scale, instead of failing the design. Where the spectrum
+    ``‖G_b‖ ‖B_b‖ / ‖A_b‖``), else the largest smaller one that does (searched below the
+    list), else the one of smallest gain: so a slow fixed mode lowers the margin to what it
+    allows, on any unit scale, instead of failing the design. Where the spectrum
     spans decades, ω is set by the fastest modes, and a margin of 10 % of it drags the slow
     ones so far left that the gain grows by 1e5 and more (stiff contacts on light links). This
     keeps gains of the order of the plant's own (a Butterworth pattern through few inputs can
@@ -162,7 +163,9 @@ def lqr(
     else:
         span = [f * om for f in LQR_MARGINS] if margin is None else [float(m) for m in margin]
         alphas = sorted(set(span), reverse=True)
-        floor = 2 * STAB_RTOL * _norm2(ab0)  # the margin a stable verdict needs
+        # the margin a stable verdict needs (on the time scale where ‖A‖ = 0: a margin search
+        # would otherwise step down decades to underflow)
+        floor = 2 * STAB_RTOL * max(_norm2(ab0), om)
 
         def within(got: Met) -> Met:
             """A listed margin met over the budget: the largest below it within the budget."""
@@ -244,7 +247,7 @@ def _largest_margin(
     met: list[Met] | None = None,
     halvings: int = 3,
 ) -> Met | None:
-    """A margin below ``failed`` (the smallest listed one, whose Riccati equation failed):
+    """A margin below ``failed`` (the smallest listed one: not met, or met over the budget):
     margins a decade apart down to ``floor``, the floor itself last. The first that ``solve``
     meets with a gain ``ok`` accepts is raised by ``halvings`` geometric bisections towards
     the margin above it (failed, or over budget), a factor 10^(1/8) ≈ 1.33 apart; where no
