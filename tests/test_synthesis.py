@@ -188,6 +188,21 @@ def test_a_squeeze_beyond_the_linear_region_is_reported_as_diverged(
     assert calm.simulation.metrics.diverged_at is None
 
 
+def _stiffer_allegro():  # type: ignore[no-untyped-def]
+    """The Allegro scene with every contact ten times stiffer, linearized with the geometric
+    terms: ``(model, linear model, rows per contact)``."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
+    data = yaml.safe_load(path.read_text())
+    for c in data["contacts"]:
+        c["stiffness"] = [10 * k for k in c["stiffness"]]
+    gm = build_model(parse_scene(data, path))
+    return gm, gm.linearize(geometric=True), [c.rows for c in gm.contacts]
+
+
 @pytest.mark.xfail(
     strict=True,
     reason="open (#18, synthesis): on 10x stiffer Allegro contacts the default theorem1 design "
@@ -199,19 +214,10 @@ def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None
     (the fixed 5 % margin asked ‖F‖‖B‖/‖A‖ = 5e5 there, and that controller lost the nonlinear
     plant at a 0.01 N squeeze); the design holds a 1 N squeeze on the nonlinear plant, which
     at these stiffnesses is well inside the small-motion regime."""
-    import yaml
-
     from geograsp.analysis.synthesis import GAIN_BUDGET
-    from geograsp.model import parse_scene
     from geograsp.pipeline.simulate import simulate_nonlinear
 
-    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
-    data = yaml.safe_load(path.read_text())
-    for c in data["contacts"]:
-        c["stiffness"] = [10 * k for k in c["stiffness"]]
-    gm = build_model(parse_scene(data, path))
-    lin = gm.linearize(geometric=True)
-    sizes = [c.rows for c in gm.contacts]
+    gm, lin, sizes = _stiffer_allegro()
     ctrl = synthesize(lin, analyze(lin, sizes), sizes=sizes)
     rel = np.linalg.norm(ctrl.F, 2) * np.linalg.norm(lin.B_tau, 2) / lin.norm_A
     assert rel <= GAIN_BUDGET
@@ -229,17 +235,7 @@ def test_an_explicit_margin_is_met_as_given_whatever_its_gain() -> None:
     Allegro contacts to a loop gain 16 times smaller, abscissa −437 → −155 s⁻¹). The forced
     design keeps its gain, 19 times the default's (which meets 0.02 within the budget), and
     its loop twice as fast (−437 against −144 s⁻¹)."""
-    import yaml
-
-    from geograsp.model import parse_scene
-
-    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
-    data = yaml.safe_load(path.read_text())
-    for c in data["contacts"]:
-        c["stiffness"] = [10 * k for k in c["stiffness"]]
-    gm = build_model(parse_scene(data, path))
-    lin = gm.linearize(geometric=True)
-    sizes = [c.rows for c in gm.contacts]
+    _, lin, sizes = _stiffer_allegro()
     a = analyze(lin, sizes)
     default = synthesize(lin, a, sizes=sizes)
     forced = synthesize(lin, a, sizes=sizes, margin=0.05)
