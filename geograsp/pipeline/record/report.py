@@ -13,8 +13,9 @@ from geograsp.pipeline.record.text import OTHER_COLOR, RUN_COLORS
 from geograsp.pipeline.run import E_UC_ZERO, Run, format_run
 
 SETTLED = 0.02
-"""The squeeze counts as reached when ``‖y(T) − y_ref‖ / ‖y_ref‖`` is within this band (the
-settling band of :mod:`geograsp.pipeline.metrics`)."""
+"""The squeeze counts as reached when ``‖y(T) − y_ref‖ / ‖y_ref‖`` (``Metrics.tracking_error``,
+in the compliance metric) is within this band (the settling band of
+:mod:`geograsp.pipeline.metrics`)."""
 
 
 def _colour_name(rgb: list[int]) -> str:
