@@ -36,13 +36,13 @@ from geograsp.analysis.structure import (
     Hypothesis,
     UnitScales,
     classify,
+    grasp_rigid_body,
     hypothesis_h1,
     hypothesis_h2,
     internal_forces,
     kernels,
     object_motion_output,
     proportional_damping,
-    rigid_body,
 )
 from geograsp.errors import SolverError
 from geograsp.threads import single_threaded
@@ -80,7 +80,7 @@ def analyze(
         ker_G_scaled=ker.G_scaled,
     )  # fmt: skip
     t2 = time.perf_counter()
-    rb = rigid_body(lin.J, lin.G, rtol=rtol, ker=ker, Mo=lin.Mo)
+    rb = grasp_rigid_body(lin, rtol, ker)
     E_uc = object_motion_output(lin, rb)
     t3 = time.perf_counter()
     h1 = hypothesis_h1(lin.G, rtol, ker)

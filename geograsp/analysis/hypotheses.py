@@ -111,13 +111,16 @@ def proportional_damping(
     return Hypothesis(holds=res <= tol, value=res, tol=tol)
 
 
-def grasp_rigid_body(lin: LinearModel, rtol: float = ss.RTOL) -> RigidBody:
+def grasp_rigid_body(
+    lin: LinearModel, rtol: float = ss.RTOL, ker: Kernels | None = None
+) -> RigidBody:
     """The rigid-body motions of ``lin`` as :func:`~geograsp.analysis.analyze.analyze` decides
-    them: ranks in the grasp's unit scales (:class:`~geograsp.analysis.ranks.UnitScales`) and
-    the object part ``Mo``-orthogonal to ``ker Gᵀ``, so the same in every unit system (the
-    simulations measure ``e_uc`` with it)."""
-    metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)
-    ker = kernels(lin.J, lin.G, rtol, metric)
+    them (it calls this with its kernels ``ker``): ranks in the grasp's unit scales
+    (:class:`~geograsp.analysis.ranks.UnitScales`) and the object part ``Mo``-orthogonal to
+    ``ker Gᵀ``, so the same in every unit system (the simulations measure ``e_uc`` with it)."""
+    if ker is None:
+        metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)
+        ker = kernels(lin.J, lin.G, rtol, metric)
     return rigid_body(lin.J, lin.G, rtol=rtol, ker=ker, Mo=lin.Mo)
 
 

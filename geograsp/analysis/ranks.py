@@ -341,15 +341,12 @@ def rigid_body(
         m = k.metric
         GTw = G.T if m is None else m.weigh(J, G)[1].T  # G̃ᵀ
         Gqc = k.row_J @ ((k.im_J.T @ (GTw @ Guc)) / k.sigma_J[:rJ, None])
-        if m is not None:
-            # the weighted motions back, the object part taken modulo the indeterminate motions
-            # ker Gᵀ (which move no contact) Mo-orthogonal to them: with Γ_uc = (I − Π)
-            # (Γ̃_uc / o) R⁻¹ (Π the projection onto ker Gᵀ) and Γ_qc = (q ∘ Γ̃_qc) R⁻¹,
-            # J Γ_qc = Gᵀ Γ_uc
-            Guc = m.motions(Guc, robot=False)
-            Guc, R = np.linalg.qr(_off_indeterminate(Guc, k.GT, Mo))
-            Gqc = np.linalg.solve(R.T, m.motions(Gqc, robot=True).T).T
-        elif Mo is not None and k.GT.shape[1]:
+        if m is not None:  # the weighted motions back: Γ̃_uc / o and q ∘ Γ̃_qc
+            Guc, Gqc = m.motions(Guc, robot=False), m.motions(Gqc, robot=True)
+        if m is not None or (Mo is not None and k.GT.shape[1]):
+            # the object part taken modulo the indeterminate motions ker Gᵀ (which move no
+            # contact), Mo-orthogonal to them: with Γ_uc = (I − Π) Γ R⁻¹ (Π the projection
+            # onto ker Gᵀ) and Γ_qc R⁻¹, J Γ_qc = Gᵀ Γ_uc still holds
             Guc, R = np.linalg.qr(_off_indeterminate(Guc, k.GT, Mo))
             Gqc = np.linalg.solve(R.T, Gqc.T).T
     else:

@@ -256,14 +256,13 @@ def _largest_margin(
     spectrum off by 65 % on a fuzzed grasp, where a margin 200 times smaller met the budget).
     None when none is met."""
     met = list(met or [])
-    if not failed > floor:
-        return min(met, key=lambda m: float(np.linalg.norm(m[1]))) if met else None
     tries = []
-    alpha = failed / 10
-    while alpha > floor:
-        tries.append(alpha)
-        alpha /= 10
-    tries.append(floor)
+    if failed > floor:
+        alpha = failed / 10
+        while alpha > floor:
+            tries.append(alpha)
+            alpha /= 10
+        tries.append(floor)
     hi = failed
     for alpha in tries:
         try:
