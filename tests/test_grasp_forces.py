@@ -138,3 +138,53 @@ def test_a_far_cap_keeps_the_balance() -> None:
         assert f.force_closure and f.balanced
         assert f.balance_residual(gm.G, gm.w_ext) <= 1e-8 * W
         assert f.margin_relative_min == pytest.approx(1 - W / (2 * mu * cap), abs=1e-4)
+
+
+def _pinch(model_a: str, model_b: str, mu: float = 0.5) -> list[Contact]:
+    """Two contacts 0.1 m apart along x, pressing inwards (normals ±x)."""
+    return [
+        _contact(np.array([-0.05, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), model_a, mu),
+        _contact(np.array([0.05, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]), model_b, mu),
+    ]
+
+
+def test_a_frictionless_pinch_keeps_the_normal_bound() -> None:
+    """A frictionless pinch pushed along x by 3 N with a 1 N squeeze needs 4 N at one contact:
+    over a 2 N bound it is no force closure, and the reason names the bound (the bound had been
+    dropped without friction rows, and 4 N over it was said to hold); within a 5 N bound it
+    holds with exactly the balance 1 N / 4 N."""
+    cs = _pinch("frictionless", "frictionless")
+    G = _grasp_matrix(cs)
+    w = np.array([3.0, 0, 0, 0, 0, 0])  # the wrench on the object: the left contact pushes back
+    tight = grasp_forces(G, w, cs, 1.0, False, max_normal=2.0)
+    assert not tight.force_closure and "max_normal_force = 2 N" in str(tight.reason)
+    wide = grasp_forces(G, w, cs, 1.0, False, max_normal=5.0)
+    assert wide.force_closure
+    np.testing.assert_allclose(np.sort(wide.preload), [1.0, 4.0], atol=1e-7)
+
+
+def test_a_pulling_contact_is_outside_its_cone() -> None:
+    """Relative margins by hand: a contact that pulls is −1 whether or not it carries a
+    tangential force (a pure pull had read 0, "carries nothing"); one at the rounding level of
+    the others' forces carries nothing (0), whatever the sign rounding gives it; and the least
+    margin of a grasp counts a frictionless contact that pulls."""
+    cones = Cones.of(_pinch("frictionless", "hard_finger"), False)
+    pull = np.zeros(4)  # rows: frictionless normal, then the hard finger's (t1, t2, n)
+    pull[0], pull[cones.normal[1]] = -1.5, 1.5
+    assert cones.margins(pull)[1].tolist() == [-1.0, 1.0]
+    tiny = pull.copy()
+    tiny[0] = -1e-17
+    assert cones.margins(tiny)[1].tolist() == [0.0, 1.0]
+    hard = Cones.of(_pinch("hard_finger", "hard_finger"), False)
+    t = np.zeros(6)
+    t[hard.normal] = [-1.5, 1.5]
+    assert hard.margins(t)[1].tolist() == [-1.0, 1.0]
+
+
+def test_nothing_to_hold_and_nothing_pressing_is_no_force_closure() -> None:
+    """Squeeze 0 and no wrench: unilateral contacts carry nothing, on their cones' boundary, so
+    the verdict is no force closure with the reason (it had been force closure at margin 0)."""
+    cs = _pinch("hard_finger", "hard_finger")
+    f = grasp_forces(_grasp_matrix(cs), np.zeros(6), cs, 0.0, False)
+    assert not f.force_closure and "carry no force" in str(f.reason)
+    assert not np.any(f.preload)

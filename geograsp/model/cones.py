@@ -150,7 +150,8 @@ class Cones:
     def margins(self, t: Array) -> tuple[Array, Array]:
         """Per contact of the list (NaN where unlimited): friction margin ``μ f_n (1 − λ)`` [N]
         and relative margin ``1 − λ`` (frictionless: ``f_n`` and 1 while pressing; a contact
-        with ``f_n ≤ 0`` has relative margin 0 if it carries nothing, else −1)."""
+        with ``f_n ≤ 0`` has relative margin 0 if it carries nothing, its forces within 1e-12 of
+        the list's largest, else −1: a pull or a tangential force without a normal one)."""
         fn, ft = self.parts(t)
         shape = (*t.shape[:-1], self.n_contacts)
         absolute = np.full(shape, np.nan)
@@ -165,9 +166,15 @@ class Cones:
         (for callers that already have them)."""
         fr = self.mu > 0
         a = np.where(fr, self.mu * fn - ft, fn)
+        # a contact "carries nothing" when its forces are at the rounding level of the largest
+        # force of the list: exactly zero decided the sign of a 1e-17 N contact by rounding (a
+        # relabelled grasp read 0.54 in one order and -1 in the other)
+        scale = np.maximum(np.abs(fn), ft).max(axis=-1, keepdims=True, initial=0.0)
+        nothing = (np.abs(fn) <= 1e-12 * scale) & (ft <= 1e-12 * scale)
         with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.where(fn > 0, np.where(fr, a / (self.mu * fn), 1.0), 0.0)
-        return a, np.where((fn <= 0) & (ft > 0), -1.0, rel)
+            rel = np.where(fn > 0, np.where(fr, a / (self.mu * fn), 1.0), -1.0)
+        # a pull (f_n < 0) is outside whatever its tangential force: it had read 0
+        return a, np.where(nothing, 0.0, rel)
 
 
 __all__ = ["Cones"]

@@ -43,7 +43,8 @@ class GraspForces:
         reason: why not (None when it is).
         preload: ``t_o`` [N, N·m] (t,). margin, margin_relative: per contact, the friction
             margin [N] and relative margin of ``t_o`` (NaN for contacts without a normal).
-        margin_relative_min: the smallest relative margin (NaN without limited contacts, and
+        margin_relative_min: the smallest relative margin over the contacts with friction and
+            the frictionless ones that pull (NaN without friction-limited contacts, and
             when no forces balance the wrench at all: the least-squares preload's margins, which
             may be large, say nothing about holding the object).
         f_min, f_max: the normal-force bounds used [N]. length: ``ℓ`` [m] weighing moments.
@@ -95,10 +96,23 @@ def grasp_forces(
         a, r = cones.margins(t)
         lim = r[cones.contact[cones.frictional]] if cones.contact.size and balanced else []
         rmin = float(np.min(lim)) if len(lim) else float("nan")
+        # a frictionless contact that pulls is outside too (it had been left out of the least)
+        pulls = r[cones.contact[~cones.frictional]] if cones.contact.size and balanced else []
+        if len(pulls) and float(np.min(pulls)) < 0:
+            rmin = min(float(np.min(pulls)), rmin) if len(lim) else float(np.min(pulls))
         return GraspForces(closure, reason, t, a, r, rmin, squeeze, f_max, length, steps, balanced)
 
     if squeeze == 0 and not np.any(w):
-        return verdict(np.zeros(T), True, None, 0)
+        if not cones.contact.size:  # bonded contacts only: nothing to hold, nothing to press
+            return verdict(np.zeros(T), True, None, 0)
+        # unilateral contacts that nothing presses carry no force: on the cones' boundary
+        return verdict(
+            np.zeros(T),
+            False,
+            "no squeeze and no object wrench: the contacts carry no force (a squeeze > 0 N "
+            "presses them into the object)",
+            0,
+        )
     prog = maximize_margin(cones, np.zeros(T), np.eye(T), G, -w, squeeze, f_max, weights=weights)
     if prog.status == "solved" and prog.rho > MARGIN_TOL:
         return verdict(prog.t, True, None, prog.steps)
@@ -111,9 +125,18 @@ def grasp_forces(
             prog.steps,
         )
     if prog.status == "unbounded":  # no friction rows to limit: the smallest balance
-        t = _smallest_balance(cones, G, w, squeeze, np.inf, weights)
+        t = _smallest_balance(cones, G, w, squeeze, f_max, weights)
         if t is not None:
             return verdict(t, True, None, prog.steps)
+        # within the normal bounds none: without the upper one (it had been dropped here, and
+        # a frictionless pinch was said to hold with 4 N over a 2 N bound)
+        wide = _smallest_balance(cones, G, w, squeeze, np.inf, weights)
+        if wide is not None:
+            reason = (
+                f"balancing the object wrench needs a normal force above max_normal_force = "
+                f"{f_max:.4g} N"
+            )
+            return verdict(wide, False, reason, prog.steps)
         t = _least_squares(G, w)
         reason = _reason(cones, G, w, squeeze, np.inf)
         return verdict(t, False, reason, prog.steps, _balances(G, w, t))
