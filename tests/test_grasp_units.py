@@ -133,6 +133,9 @@ def test_the_formed_loop_check_is_unit_free(scene: str, ell: float) -> None:
     assert c.spectral_abscissa() == pytest.approx(c_si.spectral_abscissa(), rel=1e-6)
     formed = np.linalg.eigvals(c.augmented()[0])
     assert float(formed.real.max()) == pytest.approx(c.spectral_abscissa(), rel=1e-6)
+    # and the controller's own check agrees with the synthesis in every unit (it had measured
+    # against the model's ‖A‖ and refused the micrometre design)
+    assert c.check() and c_si.check()
 
 
 @pytest.mark.parametrize("ell", [1e3, 1e-2])

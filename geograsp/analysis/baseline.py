@@ -82,7 +82,7 @@ def baseline(
         # the integral gain that makes the augmented loop most stable (log grid)
         grid = [make(kp * 2.0**j) for j in range(-40, 5)]
         best = min(grid, key=lambda c: c.spectral_abscissa())
-        if not ss.is_stable(best.eigenvalues, lin.norm_A):
+        if not ss.is_stable(best.eigenvalues, lin.design.norm_A):  # unit-free, as the synthesis
             raise SolverError(
                 f"baseline: no integral gain k_i = k_p 2^j (j = -40 … 4, k_p = {kp:.4g}) "
                 f"makes its loop stable (best spectral abscissa "
