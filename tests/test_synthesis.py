@@ -487,19 +487,52 @@ def test_an_object_the_contacts_do_not_hold_is_named_as_such() -> None:
 
 def test_a_route_the_verdicts_do_not_suggest_says_why() -> None:
     """The Baxter hug with the geometric-stiffness terms (as simulate designs for the nonlinear
-    plant): H2 holds, yet Theorem 1's subspace is not controlled invariant, and the synthesis
+    plant): H2 holds, yet Theorem 1's subspace is not controlled invariant; the analysis says
+    so itself (by H2 no, with the residual: it had promised decoupling by H2, and a grasp
+    whose V* test failed was then refused with an internal check's message), and the synthesis
     takes V*: the controller's note (text and JSON ``route_note``) says so; on the model
     without those terms the route is Theorem 1's and there is no note."""
+    from geograsp.analysis.report import format_analysis
+
     gm = build_model(load_scene(ROOT / "urdf/scenes/baxter_hug.yaml"))
     for geometric in (True, False):
         lin = gm.linearize(geometric=geometric)
         a = analyze(lin, [c.rows for c in gm.contacts])
-        assert a.by_H2
+        assert a.hypotheses_hold and a.by_H2 == (not geometric)
+        assert (a.theorem1.value > a.theorem1.tol) == geometric
+        assert ("only the V* route can decouple" in format_analysis(a)) == geometric
         c = synthesize(lin, a)
         if geometric:
             assert c.route == "vstar" and c.note is not None and "H2 holds" in c.note
         else:
             assert c.route == "theorem1" and c.note is None
+
+
+def test_a_squeezed_box_whose_theorem1_subspace_breaks_is_refused_with_the_reason() -> None:
+    """The paper's box held by two point fingers with friction (normals ±x) and squeezed 1 N:
+    on the model with geometric stiffness H2 holds, Theorem 1's subspace is not controlled
+    invariant and V* cannot be stabilized (the box's roll, eigenvalues 0 up to rounding):
+    the refusal says so in the analysis' words (it had been an internal check's "V: got a
+    subspace ..." given as a user mistake, after analyze had promised decoupling by H2)."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["squeeze"] = 1.0
+    for c, n in zip(data["contacts"], ([1, 0, 0], [-1, 0, 0]), strict=True):
+        del c["axes"]
+        c.update(normal=n, friction=0.5)
+    gm = build_model(parse_scene(data, path))
+    lin = gm.linearize(geometric=True)
+    a = analyze(lin, [c.rows for c in gm.contacts])
+    assert a.hypotheses_hold and not a.theorem1.holds and not a.solvable
+    with pytest.raises(SolverError, match="Theorem 1's subspace with the geometric-stiffness"):
+        synthesize(lin, a)
+    assert synthesize(gm.linearize(), None, sizes=[c.rows for c in gm.contacts]).route == (
+        "theorem1"
+    )
 
 
 def test_an_unstable_loop_message_lists_the_unstable_eigenvalues() -> None:

@@ -22,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 from geograsp import subspace as ss
-from geograsp.analysis.decoupling import vstar_test
+from geograsp.analysis.decoupling import THEOREM1_TOL, theorem1_invariance, vstar_test
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.repair import (
     StiffnessRepair,
@@ -90,6 +90,9 @@ def analyze(
     t4 = time.perf_counter()
     assert itf.E_ti is not None
     vs = vstar_test(lin, E_uc, itf.E_ti, rtol, image=itf.output_basis)
+    t1_holds = Hypothesis(True, 0.0, THEOREM1_TOL)
+    if np.any(lin.K_geo) and h1.holds and h2.holds and damp.holds and actuated.holds:
+        t1_holds = theorem1_invariance(lin, rb.Gamma_uc, rtol)
     t5 = time.perf_counter()
     rep = None
     compiled = programs_compiled()
@@ -123,6 +126,7 @@ def analyze(
         timings=tm,
         damping=damp,
         actuated=actuated,
+        theorem1=t1_holds,
     )
     return _verified(replace(a, checks=self_checks(lin, a)))
 

@@ -29,7 +29,7 @@ from geograsp import subspace as ss
 from geograsp._arrays import norm2
 from geograsp._arrays import svd as _svd
 from geograsp.analysis.linear import LinearModel
-from geograsp.analysis.structure import object_metric_complement
+from geograsp.analysis.structure import Hypothesis, object_metric_complement
 from geograsp.errors import InputError, NumericalError
 from geograsp.threads import single_threaded
 
@@ -59,6 +59,29 @@ def theorem1_subspace(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) 
     S[sl["qdot"], kx + ky : 2 * kx + ky] = X
     S[sl["udot"], 2 * kx + ky :] = Y
     return ss.orth(S, rtol) if S.shape[1] else S
+
+
+THEOREM1_TOL: float = 1e-7
+"""Tolerance of :func:`theorem1_invariance` (the friend's own invariance check)."""
+
+
+def theorem1_invariance(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) -> Hypothesis:
+    r"""Whether Theorem 1's subspace ``S`` is :math:`(A, \operatorname{im} B_\tau)`-controlled
+    invariant on the model's own ``A``: ``value`` the residual
+    :math:`\|(I - P_{\hat S + \operatorname{im}\hat B})\,\hat A \hat S\|_2 / \|\hat A\|_2` in
+    the design coordinates, against :data:`THEOREM1_TOL`. Theorem 1 proves it on the paper's
+    model; the geometric-stiffness terms of a preload (``K_geo``), which H2 does not see, can
+    break it, so the analysis tests it on such models (a squeezed box between two point fingers:
+    2.7e-2), and holds it without testing on the others."""
+    dc = lin.design
+    S = dc.subspace(theorem1_subspace(lin, Gamma_uc, rtol))
+    if S.shape[1] in (0, lin.n):
+        return Hypothesis(True, 0.0, THEOREM1_TOL)
+    A = dc.A / dc.norm_A
+    Q = ss.orth(np.hstack([S, dc.B]), rtol)
+    AS = A @ S
+    res = float(norm2(AS - Q @ (Q.T @ AS)))
+    return Hypothesis(res <= THEOREM1_TOL, res, THEOREM1_TOL)
 
 
 FRAGILE_DECADES: float = 1.0

@@ -62,6 +62,7 @@ def why_not(a: GraspAnalysis, norm_A: float = 0.0) -> str:
             ("H2", a.H2),
             ("proportional damping", a.damping),
             ("full actuation", a.actuated),
+            ("Theorem 1's subspace with the geometric-stiffness terms", a.theorem1),
         )
         if not h.holds
     ]

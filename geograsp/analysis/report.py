@@ -73,6 +73,8 @@ def analysis_to_json(a: GraspAnalysis) -> dict[str, Any]:
         "decoupling": {
             "solvable": a.solvable,
             "by_H2": a.by_H2,
+            # Theorem 1's subspace tested on the model's own A (with geometric-stiffness terms)
+            "theorem1_invariance_residual": float(a.theorem1.value),
             "by_Vstar": a.by_Vstar,
             "dim_Vstar": int(a.vstar.Vstar.shape[1]),
             "dim_R_Vstar": int(a.vstar.R_Vstar.shape[1]),
@@ -167,6 +169,15 @@ def format_analysis(a: GraspAnalysis) -> str:
                 f"{int(a.actuated.tol)} robot coordinates "
                 "(passive joints or joint springs): Theorem 1 does not apply, only the V* route "
                 "can decouple"
+            ]
+        ),
+        *(
+            []
+            if a.theorem1.holds
+            else [
+                "H2 holds, but Theorem 1's subspace is not controlled invariant once the "
+                "model's geometric-stiffness terms, which H2 does not see, are in A "
+                f"(residual {a.theorem1.value:.2g}): only the V* route can decouple"
             ]
         ),
         f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "

@@ -64,11 +64,21 @@ class GraspAnalysis:
     actuated: Hypothesis = field(default_factory=lambda: Hypothesis(True, 0.0, 0.0))
     """Every robot coordinate actuated, no joint springs (Theorem 1's setting; ``value``: the
     actuators, ``tol``: the robot coordinates)."""
+    theorem1: Hypothesis = field(default_factory=lambda: Hypothesis(True, 0.0, 0.0))
+    """Theorem 1's subspace is controlled invariant on the model's own ``A``
+    (:func:`~geograsp.analysis.decoupling.theorem1_invariance`: tested on models with
+    geometric-stiffness terms, which H2 does not see, where its other hypotheses hold)."""
 
     @property
     def by_H2(self) -> bool:
         """Decoupled control guaranteed by Theorem 1 (H1, H2, proportional damping and a fully
-        actuated robot hold)."""
+        actuated robot hold, and, with geometric-stiffness terms, its subspace is still
+        controlled invariant: :attr:`theorem1`)."""
+        return self.hypotheses_hold and self.theorem1.holds
+
+    @property
+    def hypotheses_hold(self) -> bool:
+        """Theorem 1's hypotheses hold (H1, H2, proportional damping, full actuation)."""
         return self.H1.holds and self.H2.holds and self.damping.holds and self.actuated.holds
 
     @property

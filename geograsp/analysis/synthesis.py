@@ -235,6 +235,12 @@ def synthesize(
         S = theorem1_subspace(lin, a.rigid.Gamma_uc)
     elif a.by_Vstar:
         route, S, vstar = "vstar", a.vstar.Vstar, True
+        if a.hypotheses_hold:  # Theorem 1's subspace broken by the geometric terms
+            note = (
+                "H2 holds, but Theorem 1's subspace is not controlled invariant once the "
+                "model's geometric-stiffness terms, which H2 does not see, are in A: V* "
+                "decouples it"
+            )
     elif allow_repair and a.repair is not None and a.repair.K is not None:
         lin = repaired_model(lin, a.repair.K, sizes or [1] * lin.t)
         a = analyze(lin, sizes, repair=False)
@@ -274,20 +280,15 @@ def synthesize(
     try:
         probe = a.vstar.friend if reuse else ss.friend(A, B, Sh, assign=False)
     except InputError:
-        if route != "theorem1" or not a.by_Vstar:
-            raise
-        # Theorem 1's subspace is invariant on the paper's model; the geometric stiffness of
-        # a large preload can break that, while V* (which contains it when it holds) stays
-        note = (
-            "H2 holds, but Theorem 1's subspace is not controlled invariant once the model's "
-            "geometric-stiffness terms, which H2 does not see, are in A: V* decouples it"
-            if np.any(lin.K_geo)
-            else "H2 holds, but Theorem 1's subspace is not controlled invariant on this model "
-            "to the tolerance: V* decouples it"
-        )
-        route, S = "vstar", a.vstar.Vstar
-        Sh = a.vstar.Vstar_design
-        reuse = True
+        # Theorem 1's subspace (V*'s friend is reused): the analysis tests it on models with
+        # geometric terms, but a basis at its tolerance can still fail the friend's check
+        if not a.by_Vstar:
+            raise SolverError(
+                "decoupled internal-force control is not possible: Theorem 1's subspace is not "
+                f"controlled invariant on this model to the tolerance, and {why_not(a)}"
+            ) from None
+        note = "H2 holds, but Theorem 1's subspace is not controlled invariant: V* decouples it"
+        route, S, Sh, reuse = "vstar", a.vstar.Vstar, a.vstar.Vstar_design, True
         probe = a.vstar.friend
     # the outer-loop design weights coordinates of R_S: take the basis the subspace defines
     R = ss.canonical_basis(probe.R)
