@@ -840,3 +840,18 @@ def test_a_base_pose_given_by_quaternion_is_kept(tmp_path: Path) -> None:
     roll, pitch, yaw = data["object"]["pose"]["rpy"]
     assert roll == pytest.approx(np.pi / 2) and pitch == pytest.approx(0.0, abs=1e-12)
     assert 0 < abs(yaw) <= 0.1
+
+
+def test_a_closing_open_value_outside_the_joints_limits_is_refused() -> None:
+    """An open value the joint cannot take (the Allegro thumb at −0.2 rad, limit −0.162: the
+    shipped family had it, and 208 of its 400 grasps left the thumb beyond its limit) is one
+    error naming the joint before any grasp runs."""
+    import dataclasses
+
+    from geograsp.pipeline.batch.generate import _check_generator
+
+    spec = load_spec(ALLEGRO)
+    closing = {**spec.closing, "joints": {**spec.closing["joints"], "joint_15.0": -0.2}}
+    with pytest.raises(InputError, match=r"closing\.joints\.joint_15\.0: got -0.2, .*limits"):
+        _check_generator(dataclasses.replace(spec, closing=closing))
+    _check_generator(spec)

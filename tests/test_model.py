@@ -149,6 +149,8 @@ def test_infeasible_preload_is_a_verdict_naming_the_reason() -> None:
     for c in data["contacts"]:
         c["model"] = "frictionless"
         c["stiffness"] = 8000.0
+        for key in ("friction", "torsional_friction"):  # no such rows to limit
+            c.pop(key, None)
     gm = build_model(parse_scene(data, path))
     assert not gm.forces.force_closure
     assert "cannot balance the object wrench" in str(gm.forces.reason)
@@ -180,6 +182,33 @@ def test_a_wrench_no_forces_balance_has_no_margin_and_no_squeeze() -> None:
     assert not np.any(sq.reference) and "none holds the object" in sq.summary()
     # a balanced preload says so
     assert build_model(parse_scene(yaml.safe_load(path.read_text()), path)).forces.balanced
+
+
+def test_contact_keys_the_model_has_no_rows_for_and_bad_damping_are_refused() -> None:
+    """A limit for rows the contact model does not have (torsion on a hard finger, friction on
+    a frictionless contact, rolling on a soft finger) would be ignored, and a damping matrix
+    that is not symmetric positive definite puts energy into the contact (or is not a
+    damping): each is one error naming the field (all had been accepted)."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+    neg = [[-1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]]
+    skew = [[1.0, 0.5, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]]
+    for change, field, expected in (
+        ({"model": "hard_finger", "torsional_friction": 0.01}, "torsional_friction", "no tor"),
+        ({"model": "frictionless", "friction": 0.8}, "friction", "no friction"),
+        ({"rolling_limit": 0.01}, "rolling_limit", "no rolling_limit for a soft_finger"),
+        ({"damping": neg}, "damping", "positive definite"),
+        ({"damping": skew}, "damping", "symmetric"),
+    ):
+        data = yaml.safe_load(path.read_text())
+        c = data["contacts"][0]
+        c.pop("torsional_friction", None)
+        c.update(change)
+        if c.get("model") == "frictionless":
+            c["stiffness"] = 8000.0
+        with pytest.raises(SceneError, match=rf"contacts\[0\]\.{field}: .*{expected}"):
+            parse_scene(data, path)
 
 
 def test_contact_parameters_refused_with_one_line() -> None:
@@ -592,3 +621,51 @@ def test_a_quaternion_must_be_a_unit_one_up_to_rounding() -> None:
     bad["object"]["pose"]["quaternion"] = [0.7071, 0, 0, 0.8]
     with pytest.raises(SceneError, match=r"object\.pose\.quaternion: .*unit quaternion.*1\.068"):
         parse_scene(bad, path)
+
+
+def test_a_pose_the_robot_cannot_take_and_an_impossible_inertia_are_refused() -> None:
+    """A ``q0`` outside the joint's URDF limits (the Allegro thumb at 1.40 rad, limit 1.396)
+    and an object inertia whose principal moments break I₃ ≤ I₁ + I₂ (no rigid body has it)
+    are one error naming the field (both had been accepted)."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["robot"]["q0"]["joint_12.0"] = 1.40
+    with pytest.raises(SceneError, match=r"robot\.q0\.joint_12\.0: got 1.4, .*limits \[0.263"):
+        build_model(parse_scene(data, path))
+    data = yaml.safe_load(path.read_text())
+    data["object"]["inertia"] = [1e-3, 1e-3, 1e-1]
+    with pytest.raises(SceneError, match=r"object\.inertia: .*I3 ≤ I1 \+ I2"):
+        parse_scene(data, path)
+    data["object"]["inertia"] = [1e-3, 1e-3, 2e-3]  # a thin disc: the equality holds
+    parse_scene(data, path)
+
+
+def test_a_contact_listed_twice_is_said_once(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """The same link at the same point twice counts the contact twice: the scene loads (the
+    fuzz uses coincident contacts for rank-deficient grasps), with one warning naming both
+    entries, which the command line prints as one line like its errors."""
+    import warnings
+
+    import yaml
+
+    from geograsp.errors import GeograspWarning
+    from geograsp.pipeline.cli import main
+
+    path = ROOT / "urdf/scenes/allegro_cylinder.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"].append(dict(data["contacts"][0]))
+    with pytest.warns(
+        GeograspWarning, match=r"contacts\[12\]: palm_link .* again \(contacts\[0\]\)"
+    ):
+        parse_scene(data, path)
+    copy = tmp_path / "twice.yaml"  # the robot is example-robot-data's: no relative paths
+    copy.write_text(yaml.safe_dump(data))
+    with warnings.catch_warnings():  # the suite's configuration ignores it for the fuzz
+        warnings.simplefilter("always", GeograspWarning)
+        assert main(["model", str(copy)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("geograsp: warning: contacts[12]: palm_link")

@@ -184,6 +184,21 @@ def contact_roles(D: Array, n: Array, normal_defined: bool) -> ContactRoles:
     return ContactRoles(normal, tuple(tangents), torsion, tuple(rolling))
 
 
+def outside_limits(robot: Robot, joint: str, value: float) -> str | None:
+    """``"within the joint's limits [lo, hi]"`` when ``value`` of the one-coordinate ``joint`` is
+    outside its URDF position limits (by more than 1e-9 of their range), else None (also for
+    joints without limits)."""
+    model = robot._model
+    _, iq, nq = robot.joint_index[joint]
+    if nq != 1:
+        return None
+    lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+    slack = 1e-9 * max(hi - lo, 1.0) if np.isfinite(hi - lo) else 0.0
+    if lo < hi and not lo - slack <= value <= hi + slack:
+        return f"within the joint's limits [{lo:g}, {hi:g}]"
+    return None
+
+
 def _set_q0(robot: Robot, scene: Scene) -> Array:
     import pinocchio as pin
 
@@ -197,6 +212,9 @@ def _set_q0(robot: Robot, scene: Scene) -> Array:
             )
         jid, iq, nq = index[jname]
         if nq == 1:
+            outside = outside_limits(robot, jname, val)
+            if outside is not None:  # the robot cannot be there
+                raise SceneError(f"robot.q0.{jname}", val, f"a value {outside}")
             q[iq] = val
         elif nq == 2 and model.joints[jid].nv == 1:
             q[iq : iq + 2] = [np.cos(val), np.sin(val)]

@@ -8,12 +8,13 @@ annotated example.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError, described
+from geograsp.errors import GeograspWarning, SceneError, described
 from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import (
     CONTACT_MODELS,
@@ -120,7 +121,17 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
             )
     elif isinstance(cv, list) and cv:
         for i, c in enumerate(cv):
-            contacts.append(_contact(_Node(c, f"contacts[{i}]", keys), plane is not None))
+            spec = _contact(_Node(c, f"contacts[{i}]", keys), plane is not None)
+            for j, other in enumerate(contacts):  # the same contact twice counts it twice
+                if _same_place(spec, other):
+                    where = "its nearest point" if spec.point is None else "the same point"
+                    warnings.warn(
+                        f"contacts[{i}]: {spec.link} at {where} again (contacts[{j}]): the "
+                        "model counts the contact twice (stiffness and friction limit doubled)",
+                        GeograspWarning,
+                        stacklevel=2,
+                    )
+            contacts.append(spec)
     else:
         raise SceneError("contacts", _short(cv), "a non-empty list of contacts or {auto: {...}}")
     squeeze = top.number("squeeze", 0.0, nonneg=True)
@@ -198,6 +209,14 @@ def load_scene(path: str | Path) -> Scene:
             "a scene file (robot:, object:, contacts:); run a spec with geograsp batch",
         )
     return parse_scene(data, resolved_path(p, "scene", "scene file"), text)
+
+
+def _same_place(a: ContactSpec, b: ContactSpec) -> bool:
+    """Two hand-placed contacts at one place: the same link and frame, and both at the nearest
+    point or at points within a micrometre."""
+    if a.link != b.link or a.frame != b.frame or (a.point is None) != (b.point is None):
+        return False
+    return a.point is None or b.point is None or float(np.linalg.norm(a.point - b.point)) < 1e-6
 
 
 __all__ = [  # parse_scene and load_scene, and the names importable from here before the split

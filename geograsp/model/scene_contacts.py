@@ -45,6 +45,13 @@ reported as a gap and carries no force."""
 def friction_coefficient(c: _Node, model: str) -> float:
     """The Coulomb coefficient μ of a contact: positive for models with friction rows."""
     mu = c.number("friction", 0.5, nonneg=True)
+    if model == "frictionless" and c.has("friction") and mu > 0:  # it would be ignored
+        raise SceneError(
+            c.field("friction"),
+            mu,
+            "no friction for a frictionless contact (or a model with friction rows: "
+            "hard_finger, soft_finger, complete)",
+        )
     if mu == 0 and model != "frictionless":
         raise SceneError(
             c.field("friction"), mu, f"μ > 0 for a {model} contact (or model: frictionless)"
@@ -99,9 +106,9 @@ def contact_matrices(
             raise SceneError(
                 f"{fld}.damping", described(_shape(damping)), f"a {rows}×{rows} matrix"
             )
-        B = damping
-        if np.linalg.matrix_rank(B) != rows:
-            raise SceneError(f"{fld}.damping", B.tolist(), "a matrix with im B = im K (full rank)")
+        # symmetric positive definite: a dissipating contact (a negative eigenvalue puts
+        # energy in; an asymmetric one had been taken as given) with im B = im K
+        B = _spd(damping, f"{fld}.damping")
     return K, B
 
 
@@ -143,6 +150,14 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
     friction = friction_coefficient(c, model)
     torsional = c.number("torsional_friction", TORSIONAL_FRICTION, positive=True)
     rolling = c.number("rolling_limit", ROLLING_LIMIT, positive=True)
+    # a limit of rows the model does not have would be ignored: a mistake, said as one
+    for key, models in (("torsional_friction", ("soft_finger", "complete")),
+                        ("rolling_limit", ("complete",))):  # fmt: skip
+        if c.has(key) and model not in models:
+            raise SceneError(
+                c.field(key), c.get(key), f"no {key} for a {model} contact (it is for "
+                f"{' and '.join(models)} contacts)",
+            )  # fmt: skip
     rows = model_rows(model, planar)
     contact_matrices(stiffness, damping, rows, c.path)
     return ContactSpec(

@@ -140,6 +140,15 @@ def _object(node: _Node) -> ObjectSpec:
             inertia = _matrix(v, node.field("inertia"), 3)
         if override is None:
             _spd(inertia, node.field("inertia"))
+            # a rigid body's principal moments obey I₃ ≤ I₁ + I₂ (mass is not negative)
+            i1, i2, i3 = np.linalg.eigvalsh(inertia)
+            if i3 > (i1 + i2) * (1 + 1e-9):
+                raise SceneError(
+                    node.field("inertia"),
+                    inertia.tolist(),
+                    f"the inertia of a rigid body: principal moments with I3 ≤ I1 + I2 "
+                    f"(got {i1:.4g}, {i2:.4g}, {i3:.4g} [kg·m²])",
+                )
     elif shape is not None:
         inertia = _primitive_inertia(shape, size, mass)
     else:

@@ -20,7 +20,7 @@ pose:
 closing:
   joints: {joint_1.0: 0.0, joint_2.0: 0.0, joint_3.0: 0.0, joint_5.0: 0.0, joint_6.0: 0.0,
            joint_7.0: 0.0, joint_9.0: 0.0, joint_10.0: 0.0, joint_11.0: 0.0,
-           joint_14.0: 0.0, joint_15.0: -0.2}
+           joint_14.0: 0.0, joint_15.0: -0.16}
   penetration: 0.001
   approach: {link: palm_link, direction: [-1.0, 0.0, 0.0]}
 contact_sets:

@@ -321,6 +321,7 @@ def _check_generator(spec: BatchSpec) -> None:
             ``closing.joints`` with the robot's joints.
     """
     from geograsp.model import parse_scene
+    from geograsp.model.geometry import outside_limits
     from geograsp.model.robot import load_robot
 
     if spec.scenes:
@@ -339,6 +340,10 @@ def _check_generator(spec: BatchSpec) -> None:
     _check_closing_joints(
         (spec.closing or {}).get("joints", {}), robot.joint_names, _mimic_followers(robot, scene)
     )
+    for jname, value in (spec.closing or {}).get("joints", {}).items():
+        outside = outside_limits(robot, jname, float(value))  # each grasp would fail on it
+        if outside is not None:
+            raise InputError(f"closing.joints.{jname}", value, f"an open value {outside}")
     ap = (spec.closing or {}).get("approach")
     links = sorted({g.link for g in robot.geometries})
     if ap and ap["link"] not in links:
