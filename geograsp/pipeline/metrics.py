@@ -39,7 +39,8 @@ class Metrics:
             (:attr:`~geograsp.analysis.controller.Controller.tracked_metric`; no unit).
         settling_time: last time ``‖y − y_ref‖ > 2 % ‖y_ref‖`` [s] (NaN if never settled).
         e_uc_max, e_uc_final: max and final ``‖e_uc‖`` (object leakage, [m, rad]).
-        tau_peak: peak ``|τ − τ_o|`` over joints and time [N·m].
+        tau_peak: peak ``|τ − τ_o|`` over the inputs and time [N·m, or N where it peaks at a
+            prismatic joint].
         diverged_at: the time [s] the nonlinear plant left the grasp (a configuration
             deviation beyond :data:`DIVERGED`, or not finite), where the run was stopped; the
             other figures then describe the run up to that time. None: it did not.

@@ -247,7 +247,7 @@ def format_run(run: Run) -> str:
         f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}; "
         f"whole object displacement: max {m.object_translation_max:.3e} m, "
         f"{m.object_rotation_max:.3e} rad",
-        f"  peak joint torque departure {m.tau_peak:.4g} N·m",
+        f"  peak joint torque departure {m.tau_peak:.4g} {tau_peak_unit(run)}",
         *(
             [f"  disturbance: object wrench {np.round(run.wrench, 6).tolist()} [N, N·m] (object)"]
             if run.wrench is not None and np.any(run.wrench)
@@ -342,7 +342,7 @@ def _outcome_line(run: Run) -> str:
 
 
 from geograsp.pipeline.figures import E_UC_ZERO, comparison_figure  # noqa: E402
-from geograsp.pipeline.run_json import controller_to_json, run_to_json  # noqa: E402
+from geograsp.pipeline.run_json import controller_to_json, run_to_json, tau_peak_unit  # noqa: E402
 
 __all__ = [
     "E_UC_ZERO",

@@ -33,6 +33,18 @@ def controller_to_json(c: Controller) -> dict[str, Any]:
     }
 
 
+def tau_peak_unit(run: Run) -> str:
+    """The unit of ``metrics.tau_peak``, the largest departure over the inputs: ``N·m`` at a
+    revolute joint (or actuator), ``N`` at a prismatic one (the paper's case peaks at its
+    prismatic finger)."""
+    pri = run.controller.linear.prismatic
+    if pri is None or not np.any(pri):
+        return "N·m"
+    dtau = run.simulation.tau - run.model.input_preload()[None, :]
+    k = int(np.argmax(np.abs(dtau).max(axis=0)))
+    return "N" if k < pri.size and pri[k] else "N·m"
+
+
 def run_to_json(run: Run) -> dict[str, Any]:
     """``geograsp simulate --json``."""
     m = run.simulation.metrics
@@ -51,6 +63,7 @@ def run_to_json(run: Run) -> dict[str, Any]:
             "e_uc_max": finite_or_none(m.e_uc_max),
             "e_uc_final": finite_or_none(m.e_uc_final),
             "tau_peak": finite_or_none(m.tau_peak),
+            "tau_peak_unit": tau_peak_unit(run),
             "diverged_at": m.diverged_at,
             "outcome": m.outcome,
             "first_loss": None
