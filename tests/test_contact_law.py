@@ -172,3 +172,21 @@ def test_compiled_contact_kinematics_equal_pinocchio_frame_jacobians() -> None:
             np.testing.assert_allclose(
                 cf.t - still.t, damp, rtol=0, atol=1e-9 * (float(np.abs(damp).max()) or 1.0)
             )
+
+
+def test_the_smallest_margin_is_where_it_is_first_reached() -> None:
+    """Two contacts that slip (relative margin 0 up to rounding) from samples 1 and 2: the
+    run's smallest margin is named at the first of them, sample 1 and contact 1, not where
+    the most negative rounding falls (contact 0 at the last sample, -3e-16 against -1e-16)."""
+    from geograsp.pipeline.metrics import _Holding, _metrics
+
+    n = 4
+    time = np.arange(n) * 0.1
+    rel = np.array([[0.5, 0.4], [0.3, -1e-16], [2e-17, -1e-16], [-3e-16, 0.1]])
+    state = (rel < 1e-12).astype(np.int8)
+    hold = _Holding(state, rel.copy(), rel, np.zeros(n), np.zeros(n))
+    z = np.zeros((n, 1))
+    m = _metrics(time, z + 1, np.ones(1), z, z, z, None, hold, ("a", "b"))
+    assert (m.friction_margin_min_contact, m.friction_margin_min_time) == (1, 0.1)
+    assert m.friction_margin_min_relative == -3e-16 and m.first_loss is not None
+    assert (m.first_loss.contact, m.first_loss.time) == (1, 0.1)

@@ -158,10 +158,15 @@ def _metrics(
         rel = hold.relative
         extra = {"outcome": outcome, "first_loss": first}
         if np.isfinite(rel).any():
-            km, im = (int(v) for v in np.unravel_index(int(np.nanargmin(rel)), rel.shape))
+            # where the least is first reached (time, then contact order), to the rounding
+            # of a relative margin: slipping contacts all sit at 0 ± 1e-16, and the most
+            # negative rounding had named one of them at a late time
+            least = float(np.nanmin(rel))
+            near = np.nan_to_num(rel, nan=np.inf) <= least + 1e-12
+            km, im = (int(v) for v in np.unravel_index(int(np.argmax(near)), rel.shape))
             extra.update(
                 friction_margin_min=float(np.nanmin(hold.margin)),
-                friction_margin_min_relative=float(rel[km, im]),
+                friction_margin_min_relative=least,
                 friction_margin_min_contact=im,
                 friction_margin_min_time=float(time[km]),
                 friction_margin_min_link=links[im] if im < len(links) else None,
