@@ -656,3 +656,35 @@ def test_a_refusal_for_the_nonlinear_plant_names_the_model_it_was_designed_on() 
         with pytest.raises(SolverError) as e:
             run_scene(gm, "decoupled", plant, duration=0.1, geometric=geometric)
         assert ("geometric-stiffness terms" in str(e.value)) == said
+
+
+def test_the_vstar_verdict_does_not_depend_on_how_heavy_the_robot_is() -> None:
+    """The paper's grasp with contact stiffnesses 4.4 decades apart, and the same grasp with a
+    robot 1000 times lighter (every stiffness and the object's inertia ×1000): for a fully
+    actuated robot V*, R_V* and the modes the inputs move do not depend on ``Mh``, and the
+    verdict must not either. The rigid-body mode's PBH distance had been 5.5e-9 of ‖[Â B̂]‖
+    for the light robot ("no feedback stabilizes the grasp", no design) against 8e-6; with the
+    PBH rows equilibrated both are decoupled, by stable designs (a fuzz found 15 such flips in
+    92 grasps whose rank decisions are robust; 6 remain, at a 1000-fold lighter robot)."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    base = yaml.safe_load(path.read_text())
+    base["contacts"][0].update(stiffness=0.0019636752891864988, damping=0.0608305422527381)
+    base["contacts"][1].update(stiffness=48.49636027657379, damping=0.004697910850108569)
+    verdicts = []
+    for heavy in (1.0, 1000.0):
+        data = yaml.safe_load(yaml.safe_dump(base))
+        for c in data["contacts"]:
+            c["stiffness"] *= heavy
+        data["object"].update(mass=heavy, inertia=[heavy] * 3)
+        gm = build_model(parse_scene(data, path))
+        lin = gm.linearize()
+        sizes = [c.rows for c in gm.contacts]
+        a = analyze(lin, sizes)
+        c = synthesize(lin, a, sizes=sizes)
+        assert c.check() and c.route == "vstar"
+        verdicts.append((a.by_Vstar, a.vstar.Vstar.shape[1], a.vstar.unmovable.size))
+    assert verdicts[0] == verdicts[1] == (True, verdicts[0][1], 0)

@@ -257,8 +257,27 @@ def _controllable_split(
     return rc, complement(rc) if rc.shape[1] < a.shape[0] else np.zeros((a.shape[0], 0))
 
 
+def _rows_equilibrated(m: Array, floor: float = 1e-12) -> Array:
+    r"""``m`` with every row divided by its largest entry (rows below ``floor`` of the largest
+    entry of ``m`` left as they are: rounding noise is not scaled up into a row the inputs would
+    seem to reach). The PBH rank at ``λ`` does not change, and a rank-revealing SVD then does not
+    depend on how the masses scale the rows of the state equations: the rigid-body mode of a
+    grasp whose object weighs 1000 times the robot had a distance 5.5e-9 of ``‖[a b]‖`` (below
+    the threshold: "no feedback stabilizes the grasp") against 8e-6 with the robot as heavy,
+    though at ``λ = 0`` the test is ``rank [K_s, E_q]`` for both, free of the masses; with the
+    rows equilibrated 3.2e-7 and 1.6e-5."""
+    size = np.abs(m).max(axis=1)
+    top = float(size.max(initial=0.0))
+    return m / np.where(size > floor * top, size, 1.0)[:, None] if top > 0 else m
+
+
 def _unmovable(
-    a: Array, b: Array, below: float, rtol: float = 1e-7, ev: Array | None = None
+    a: Array,
+    b: Array,
+    below: float,
+    rtol: float = 1e-7,
+    ev: Array | None = None,
+    structural: bool = False,
 ) -> tuple[Array, Array]:
     """Eigenvalues ``λ`` of ``a`` with ``Re λ ≥ below`` that no input moves to ``rtol``: the PBH
     distance ``σ_min([a − λI, b]) / ‖[a b]‖₂ ≤ rtol``, and those distances. The LQR margin
@@ -267,7 +286,10 @@ def _unmovable(
     Krylov directions shrink like the powers of ``a``, so a mode unreachable to round-off and
     one reachable only through a 1e8 gain look alike there, while the PBH test at the mode
     itself separates them (the adaptive gripper on soft contacts: two modes at +40.5 s⁻¹ with
-    distances 1e-15)."""
+    distances 1e-15). ``structural``: the verdict "no feedback stabilizes" (rows equilibrated,
+    :func:`_rows_equilibrated`; distances relative to the equilibrated matrix's norm) rather
+    than the LQR's bound on its margin, where an input that reaches a mode only through a
+    gain of 1e8 of the plant's own is as good as none."""
     if ev is None:  # ``ev``: the eigenvalues of ``a`` when the caller has them
         ev = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
     scale = _norm2(np.hstack([a, b])) or 1.0
@@ -278,7 +300,11 @@ def _unmovable(
         if key is None:
             m = np.hstack([a - z * np.eye(a.shape[0]), b])
             key = complex(z)
-            tested[key] = float(_svd(m, compute_uv=False)[-1]) / scale
+            if structural:
+                sv = _svd(_rows_equilibrated(m), compute_uv=False)
+                tested[key] = float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
+            else:
+                tested[key] = float(_svd(m, compute_uv=False)[-1]) / scale
         if tested[key] <= rtol:
             lam.append(z)
             dist.append(tested[key])

@@ -56,8 +56,9 @@ def is_stable(eigs: Array, scale: float, stab_rtol: float = STAB_RTOL) -> bool:
 
 
 PBH_RTOL: float = 1e-8
-r"""An eigenvalue ``λ`` the inputs cannot move: :math:`\sigma_{min}([\lambda I - A,\ B]) \le`
-``PBH_RTOL`` :math:`\|[A\ B]\|_2` (the PBH test with a tolerance relative to scale)."""
+r"""An eigenvalue ``λ`` the inputs cannot move: :math:`\sigma_{min} \le` ``PBH_RTOL``
+:math:`\sigma_{max}` of :math:`[\lambda I - A,\ B]` with its rows equilibrated (the PBH test
+with a tolerance relative to scale; :func:`unmovable_unstable`)."""
 
 
 def unmovable_unstable(
@@ -68,13 +69,15 @@ def unmovable_unstable(
     eigenvalues: Array | None = None,
 ) -> Array:
     """The eigenvalues of ``A`` not stable with the margin (:func:`unstable`) that no input
-    moves (PBH distance ≤ ``pbh_rtol`` of ``‖[A B]‖``): while any is left, no feedback
-    ``A + B F`` is stable, whatever subspace it keeps invariant. ``eigenvalues``: those of
-    ``A`` when the caller has them (computed here otherwise)."""
+    moves (PBH distance ≤ ``pbh_rtol``, the smallest singular value of ``[A − λI, B]`` with its
+    rows equilibrated over its largest, so that the masses scaling the state equations do not
+    decide it: :func:`~geograsp.subspace.invariants._rows_equilibrated`): while any is left,
+    no feedback ``A + B F`` is stable, whatever subspace it keeps invariant. ``eigenvalues``:
+    those of ``A`` when the caller has them (computed here otherwise)."""
     a = _square(A)
     b = _as_matrix(B, "B", rows=a.shape[0])
     ev = None if eigenvalues is None else np.asarray(eigenvalues, dtype=complex).ravel()
-    return _unmovable(a, b, -stab_rtol * max(_norm2(a), 1e-300), pbh_rtol, ev)[0]
+    return _unmovable(a, b, -stab_rtol * max(_norm2(a), 1e-300), pbh_rtol, ev, structural=True)[0]
 
 
 def is_internally_stabilizable(
