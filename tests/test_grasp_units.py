@@ -282,3 +282,29 @@ def test_fuzzed_grasp_design_does_not_depend_on_the_length_unit(seed: int) -> No
     _, _, _, ev2 = _summary(rescaled(lin, gm, 1e3, 1.0), sizes)
     scale = float(np.max(np.abs(ev1)))
     assert ss.spectrum_error(ev2 / scale, ev1 / scale) < 1e-6
+
+
+def test_the_stiffness_repair_is_the_same_grasp_in_millimetres() -> None:
+    """A fuzzed Panda grasp with complete and soft-finger contacts (seed 268) whose H2 fails:
+    its repaired stiffness, written in millimetres, is the metre one (the objective and floors
+    are measured with moment rows over the grasp's length). It had been a 50 % change in
+    metres and 0.01 % in millimetres, 45 times apart once mapped back."""
+    import fuzz_analysis
+
+    from geograsp.model import parse_scene
+
+    data, path = fuzz_analysis.random_scene(268)
+    gm = build_model(parse_scene(data, path))
+    si = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    mm = rescaled(si, gm, 1e3, 1.0)
+    r_si = analyze(si, sizes, repair=True).repair
+    r_mm = analyze(mm, sizes, repair=True).repair
+    assert r_si is not None and r_mm is not None and r_si.K is not None and r_mm.K is not None
+    assert r_mm.relative_change == pytest.approx(r_si.relative_change, rel=1e-6)
+    # K maps as the original does (rescaled: K_mm = diag(Dt) K diag(1/Dc))
+    tor = np.array([np.allclose(r[:3], 0.0) for c in gm.contacts for r in c.directions])
+    Dc, Dt = np.where(tor, 1.0, 1e3), np.where(tor, 1e6, 1e3)
+    np.testing.assert_allclose(mm.K, Dt[:, None] * si.K / Dc[None, :], rtol=1e-12)
+    back = r_mm.K / Dt[:, None] * Dc[None, :]
+    np.testing.assert_allclose(back, r_si.K, atol=1e-6 * np.abs(r_si.K).max())

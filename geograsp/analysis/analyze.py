@@ -98,7 +98,7 @@ def analyze(
     compiled = programs_compiled()
     if repair and not h2.holds:
         try:
-            rep = repair_stiffness(lin, rb.Gamma_uc, sizes, diagonal)
+            rep = repair_stiffness(lin, rb.Gamma_uc, sizes, diagonal, c=metric.c)
         except SolverError as e:
             rep = StiffnessRepair(str(e), None, float("nan"), (), diagonal, None)
     t6 = time.perf_counter()

@@ -32,8 +32,9 @@ class StiffnessRepair:
     Attributes:
         status: ``optimal``, or the solver status / reason when infeasible.
         K: repaired t × t stiffness (None when infeasible).
-        relative_change: ``‖K − K0‖_F / ‖K0‖_F``.
-        per_contact: relative Frobenius change of each contact block.
+        relative_change: ``‖K − K0‖_F / ‖K0‖_F`` (moment rows and columns over the grasp's
+            length when the analysis gives it: the same in every unit system).
+        per_contact: relative Frobenius change of each contact block (the same way).
         diagonal: whether blocks were restricted to diagonal matrices.
         h2_after: H2 re-evaluated on the repaired model (None when infeasible).
     """
@@ -168,11 +169,19 @@ def repair_stiffness(
     diagonal: bool = False,
     floor_ratio: float = 1e-2,
     solver: str = "clarabel",
+    c: Array | None = None,
 ) -> StiffnessRepair:
     r"""Nearest H2-admissible stiffness: the blocks :math:`K_i` (symmetric, or diagonal with
     ``diagonal``) that minimize :math:`\sum_i \|K_i - K_i^0\|_F^2 / \|K_i^0\|_F^2` with
     :math:`K_i \succeq \kappa_i I` (``κ_i = floor_ratio · λ_min(K_i⁰)``) and H2 holding;
-    re-checks H2 on the result. ``solver``: one of :data:`REPAIR_SOLVERS`.
+    re-checks H2 on the result. ``solver``: one of :data:`REPAIR_SOLVERS`. ``c``: the contact
+    rows' unit scales (:class:`~geograsp.analysis.ranks.UnitScales`, ``ℓ`` [m] on moment rows):
+    the objective, the floors and the reported changes are then those of
+    ``diag(c)⁻¹ K diag(c)⁻¹``, in N/m on every row, so the repair is the same in every unit
+    system (as they are, torsion entries [N·m/rad] weighed 1e-6 of force entries in
+    millimetres, a block's smallest eigenvalue was its torsion in metres and a force one in
+    millimetres, and a soft-finger Panda grasp was repaired by 50 % in metres and 0.01 % in
+    millimetres).
 
     H2's condition :math:`C_L K C_R = 0`, with :math:`C_L = \tilde\Gamma^T C^{-1} G` and
     :math:`C_R = G^T C^{-T} \tilde N` (``Mo = C Cᵀ``; :math:`\tilde\Gamma` an orthonormal
@@ -186,15 +195,17 @@ def repair_stiffness(
     """
     if solver not in REPAIR_SOLVERS:
         raise InputError("solver", solver, " or ".join(repr(s) for s in REPAIR_SOLVERS))
-    K0 = _blocks_from_K(lin.K, sizes)
+    cs = np.ones(lin.t) if c is None else np.asarray(c, dtype=float)
+    Kw = lin.K / np.outer(cs, cs)  # the stiffness in N/m on every row (moments over ℓ)
+    K0 = _blocks_from_K(Kw, sizes)
     # H2 in the kinetic-energy coordinates ũ = Cᵀu (Mo = C Cᵀ, see hypothesis_h2):
     # Γ̃ᵀ C⁻¹ G K Gᵀ C⁻ᵀ Ñ = 0 with Γ̃ = orth(Cᵀ Γ_uc) and Ñ its Euclidean complement
     C = np.linalg.cholesky(0.5 * (lin.Mo + lin.Mo.T))
     Gt = ss.orth(C.T @ Gamma_uc) if Gamma_uc.shape[1] else np.zeros((lin.d, 0))
     N = ss.complement(Gt) if Gt.shape[1] else np.eye(lin.d)
     CG = np.linalg.solve(C, lin.G)  # C⁻¹ G
-    CL = Gt.T @ CG
-    CR = CG.T @ N
+    CL = (Gt.T @ CG) * cs[None, :]  # H2 on K = diag(c) Kw diag(c)
+    CR = cs[:, None] * (CG.T @ N)
     starts = np.cumsum([0, *sizes[:-1]])
     # solved for X_i = K_i / ‖K_i⁰‖_F, unit-free: the objective is Σ ‖X_i − X_i⁰‖_F², the
     # floors κ_i / ‖K_i⁰‖_F, and H2's columns on vec X_i are ‖K_i⁰‖_F (C_R,iᵀ ⊗ C_L,i). In N/m
@@ -231,13 +242,14 @@ def repair_stiffness(
             diagonal,
             None,
         )
-    Kn = block_diag(blocks)  # symmetric by construction
+    Knw = block_diag(blocks)  # symmetric by construction
     per = tuple(
         float(np.linalg.norm(a - b, "fro") / np.linalg.norm(b, "fro"))
         for a, b in zip(blocks, K0, strict=True)
     )
+    Kn = Knw * np.outer(cs, cs)
     h2 = hypothesis_h2(lin.G, Kn, lin.Mo, Gamma_uc)
-    rel = float(np.linalg.norm(Kn - lin.K, "fro") / np.linalg.norm(lin.K, "fro"))
+    rel = float(np.linalg.norm(Knw - Kw, "fro") / np.linalg.norm(Kw, "fro"))
     return StiffnessRepair(status, Kn, rel, per, diagonal, h2)
 
 
