@@ -855,3 +855,26 @@ def test_a_closing_open_value_outside_the_joints_limits_is_refused() -> None:
     with pytest.raises(InputError, match=r"closing\.joints\.joint_15\.0: got -0.2, .*limits"):
         _check_generator(dataclasses.replace(spec, closing=closing))
     _check_generator(spec)
+
+
+def test_an_infeasible_repair_is_called_infeasible_as_the_reference_says() -> None:
+    """Arm-family grasps 1 and 17 (three hard fingers, three coordinated rigid-body motions):
+    no SPD stiffness makes H2 hold. The direct Clarabel program had run to its iteration limit
+    ("solver failed: MaxIterations", on the redundant rows of H2's equality) where the cvxpy
+    statement, the reference, says infeasible; now both say infeasible."""
+    from geograsp.analysis.analyze import analyze
+    from geograsp.analysis.repair import repair_stiffness
+    from geograsp.model import build_model, parse_scene
+    from geograsp.pipeline.batch.generate import _close_joints, generate
+
+    spec = load_spec(ROOT / "urdf/batches/arm_cylinders.yaml")
+    for i in (1, 17):
+        data, _ = generate(spec, i)
+        _close_joints(data, spec, spec.base)
+        gm = build_model(parse_scene(data, spec.base))
+        lin = gm.linearize()
+        sizes = [c.rows for c in gm.contacts]
+        a = analyze(lin, sizes, repair=False)
+        for solver in ("clarabel", "cvxpy"):
+            r = repair_stiffness(lin, a.rigid.Gamma_uc, sizes, solver=solver)
+            assert r.K is None and r.status.startswith("infeasible"), (i, solver, r.status)
