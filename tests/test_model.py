@@ -669,3 +669,23 @@ def test_a_contact_listed_twice_is_said_once(
         assert main(["model", str(copy)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("geograsp: warning: contacts[12]: palm_link")
+
+
+def test_a_hand_given_normal_out_of_the_object_is_refused() -> None:
+    """The paper's box held at its ends with normals ±x: the inward ones load, the outward
+    ones (from the object out through the link) are one error naming the normal (they had
+    been accepted and preloaded into tension, reported only as no force closure)."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    for sign in (1, -1):
+        data = yaml.safe_load(path.read_text())
+        data["squeeze"] = 1.0
+        for c, n in zip(data["contacts"], ([sign, 0, 0], [-sign, 0, 0]), strict=True):
+            del c["axes"]
+            c.update(normal=n, friction=0.5)
+        if sign == 1:
+            assert build_model(parse_scene(data, path)).forces.force_closure
+        else:
+            with pytest.raises(SceneError, match=r"contacts\[0\]\.normal: .*points out of it"):
+                build_model(parse_scene(data, path))

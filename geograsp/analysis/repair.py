@@ -310,10 +310,8 @@ def _solve_direct(
     cones: list[Any] = []
     eq = np.hstack([Mi @ S for Mi, S in zip(M, maps, strict=True)])
     if eq.shape[0]:
-        # an orthonormal basis of the equalities' row space (their rank decided relative to
-        # the largest singular value): H2's rows repeat each other on grasps with few
-        # contacts, and with the redundant rows Clarabel ran to its iteration limit on
-        # infeasible programs instead of telling them infeasible
+        # an orthonormal basis of their row space: with H2's redundant rows (few contacts)
+        # Clarabel ran to its iteration limit on infeasible programs
         _, sv, Vt = np.linalg.svd(eq, full_matrices=False)
         eq = Vt[: int(np.sum(sv > 1e-10 * sv[0]))] if sv.size and sv[0] > 0 else eq[:0]
     if eq.shape[0]:

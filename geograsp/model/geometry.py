@@ -310,14 +310,19 @@ def check_point_on_bodies(
     oMo: Any,
     tol: float,
     fld: str,
+    normal: Array | None = None,
 ) -> None:
     """A hand-placed contact point ``p`` (world) [m] touches both bodies: within ``tol`` [m] of
     the collision geometry of ``link`` (frame ``fid``) and, when the object has a shape ``ogeom``
     (placement ``oMo``), of the object's surface. A point off the object (a wrong frame, the
-    object moved, millimetres on a metre robot) was analysed as if it held the object.
+    object moved, millimetres on a metre robot) was analysed as if it held the object. A given
+    ``normal`` (world, unit; from the link into the object) must not point out of the object:
+    more than 60° from the surface's outward direction towards it (the signed distance's
+    gradient at ``p``, by central differences), a generous bound that a normal tilted at an edge
+    or a corner meets; one pointing out had been preloaded into tension.
 
     Raises:
-        SceneError: naming ``{fld}.point``, the point and how far it is.
+        SceneError: naming ``{fld}.point`` (the point and how far it is) or ``{fld}.normal``.
     """
     geoms = _link_geoms(robot, fid)
     if geoms:
@@ -346,3 +351,20 @@ def check_point_on_bodies(
                 f"a point within point_tolerance = {tol} m of the object's surface (it is "
                 f"{where}; a contact pressed in deeper needs a larger point_tolerance)",
             )
+        if normal is not None:
+            h = max(1e-6, 1e-3 * tol)
+            grad = np.array(
+                [
+                    _point_distance(ogeom, oMo, p + h * e, f"{fld}.point", "the object's surface")
+                    - _point_distance(ogeom, oMo, p - h * e, f"{fld}.point", "the object's surface")
+                    for e in np.eye(3)
+                ]
+            )
+            out = float(np.linalg.norm(grad))
+            if out > 0 and float(normal @ grad) > 0.5 * out:
+                raise SceneError(
+                    f"{fld}.normal",
+                    np.round(normal, 6).tolist(),
+                    "a normal from the link into the object (this one points out of it: the "
+                    f"surface's outward direction there is {np.round(grad / out, 3).tolist()})",
+                )

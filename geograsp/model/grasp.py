@@ -245,8 +245,9 @@ def build_model(scene: Scene) -> GraspModel:
                 R = frame_from_normal(nw, planar)
                 normal_defined = True
             check_point_on_bodies(
-                robot, data, fid, c.link, p, ogeom, oMo, scene.point_tolerance, fld
-            )
+                robot, data, fid, c.link, p, ogeom, oMo, scene.point_tolerance, fld,
+                nw if normal_defined else None,
+            )  # fmt: skip
         specs.append(
             (
                 c.link,

@@ -151,8 +151,9 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
     torsional = c.number("torsional_friction", TORSIONAL_FRICTION, positive=True)
     rolling = c.number("rolling_limit", ROLLING_LIMIT, positive=True)
     # a limit of rows the model does not have would be ignored: a mistake, said as one
+    rolls = ("soft_finger", "complete") if planar else ("complete",)  # a plane's moment row
     for key, models in (("torsional_friction", ("soft_finger", "complete")),
-                        ("rolling_limit", ("complete",))):  # fmt: skip
+                        ("rolling_limit", rolls)):  # fmt: skip
         if c.has(key) and model not in models:
             raise SceneError(
                 c.field(key), c.get(key), f"no {key} for a {model} contact (it is for "
