@@ -175,7 +175,7 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
         "H2_residual": "residual (0: H2 holds)",
         "stiffness_repair_change": "relative change of K",
         "spectral_abscissa": "max Re λ [1/s]",
-        "e_uc_max": "max ‖e_uc‖ [m, rad]",
+        "e_uc_max": "log₁₀ max ‖e_uc‖ [m, rad] (< 1e-9 at −9)",
         "grasp_margin_relative": "margin / μ f_n (≤ −1 drawn at −1)",
         "squeeze_margin_relative": "margin / μ f_n (≤ −1 drawn at −1)",
         "friction_margin_min_relative": "margin / μ f_n (≤ −1 drawn at −1)",
@@ -200,11 +200,18 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
             x = np.asarray(vals, dtype=float)
             if k in margin_keys:  # relative margins: [−1, 1], a violation beyond −1 at −1
                 x = np.clip(x, -1.0, 1.0)
+            if k == "e_uc_max":  # decades, round-off at the numerical zero (it had drawn a
+                # 1e-17-wide axis of rounding noise as if it were data)
+                from geograsp.pipeline.figures import E_UC_ZERO
+
+                x = np.log10(np.maximum(x, E_UC_ZERO))
             whole = k in whole_keys and np.ptp(x) <= 60
             # whole-number columns (dimensions, counts): one bar per value
             bins: Any = np.arange(x.min() - 0.5, x.max() + 1.5) if whole else 30
             if k in margin_keys:
                 bins = np.linspace(-1.0, 1.0, 41)
+            if k == "e_uc_max":  # half decades from the numerical zero to at least 1e-5
+                bins = np.arange(-9.25, max(float(np.ceil(x.max())), -5.0) + 0.5, 0.5)
             counts, edges = np.histogram(x, bins=bins)
             ax.stairs(counts, edges, fill=True, color="#4477aa")
             ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of grasps
