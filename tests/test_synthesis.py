@@ -206,27 +206,29 @@ def _stiffer_allegro():  # type: ignore[no-untyped-def]
 @pytest.mark.xfail(
     strict=True,
     reason="open (#18, synthesis): on 10x stiffer Allegro contacts the default theorem1 design "
-    "asks ||F|| ||B||/||A|| = 2.5e4 (3.8e4 without the geometric terms, so not the contact "
-    "law's doing); the budget is 1e3",
+    "(loop gain 6e2 of the plant's own in the design coordinates, within the 1e3 budget; 2.5e4 "
+    "in the model's SI units, a unit-dependent figure) jerks the fingers at the 1 N step: "
+    "contact 7 slips for about 1 ms at t = 1 ms, then the grasp holds",
 )
 def test_stiffer_contacts_keep_the_default_gain_of_the_plants_own_size() -> None:
     """Ten times stiffer Allegro contacts: the default design stays within the gain budget
-    (the fixed 5 % margin asked ‖F‖‖B‖/‖A‖ = 5e5 there, and that controller lost the nonlinear
+    (measured as the synthesis does, ‖F̂‖‖B̂‖/‖Â‖ in the unit-free design coordinates; the
+    fixed 5 % margin asked ‖F‖‖B‖/‖A‖ = 5e5 there, and that controller lost the nonlinear
     plant at a 0.01 N squeeze); the design holds a 1 N squeeze on the nonlinear plant, which
-    at these stiffnesses is well inside the small-motion regime."""
+    at these stiffnesses is well inside the small-motion regime, without a slip."""
     from geograsp.analysis.synthesis import GAIN_BUDGET
     from geograsp.pipeline.simulate import simulate_nonlinear
 
     gm, lin, sizes = _stiffer_allegro()
     ctrl = synthesize(lin, analyze(lin, sizes), sizes=sizes)
-    rel = np.linalg.norm(ctrl.F, 2) * np.linalg.norm(lin.B_tau, 2) / lin.norm_A
-    assert rel <= GAIN_BUDGET
+    dc = lin.design
+    F_hat = ctrl.F * dc.c[:, None] * dc.D[None, :]  # gain_out inverted
+    assert np.linalg.norm(F_hat, 2) * np.linalg.norm(dc.B, 2) / dc.norm_A <= GAIN_BUDGET
     assert ctrl.spectral_abscissa() < 0
+    # (an explicit margin is the user's, whatever its gain: the next test)
     sim = simulate_nonlinear(ctrl, gm, 1.0, 0.3, 1e-4)
     assert sim.metrics.diverged_at is None and sim.metrics.tracking_error < 1e-3
-    # an explicit margin is the user's: no budget applies
-    forced = synthesize(lin, analyze(lin, sizes), sizes=sizes, margin=0.05)
-    assert np.linalg.norm(forced.F, 2) > 1e3 * np.linalg.norm(ctrl.F, 2)
+    assert sim.metrics.outcome == "held", sim.metrics.first_loss
 
 
 def test_an_explicit_margin_is_met_as_given_whatever_its_gain() -> None:

@@ -103,6 +103,10 @@ class Squeeze:
         )
         if not math.isfinite(self.max_along_reference):
             lim = "no limit along the default direction"
+        elif self.max_along_reference == 0 and not self.preload_margin_relative < 0:
+            # "up to 0 N" read oddly: the preload is on a cone's boundary and d leaves it
+            whose = f"{limiting}'s" if limiting is not None else "a"
+            lim = f"the default direction leaves {whose} friction cone at once"
         elif self.max_along_reference > 0 or not self.preload_margin_relative < 0:
             at = f" ({limiting} limits it)" if limiting is not None else ""
             lim = (
