@@ -251,4 +251,5 @@ def test_a_preload_outside_a_cone_is_said_so_not_up_to_0_n() -> None:
     out = Squeeze(z, -0.5, -0.5, 1.0, np.ones(3), 0.0, 1, "infeasible").summary(["a", "arm"])
     assert "the preload is already outside arm's friction cone" in out and "up to 0 N" not in out
     edge = Squeeze(z, 0.0, 0.0, 1.0, np.ones(3), 0.0, 1, "solved").summary(["a", "arm"])
-    assert "up to 0 N (arm limits it)" in edge  # on the boundary: no squeeze keeps it inside
+    # on the boundary, no squeeze along d keeps it inside (it read "up to 0 N" here too)
+    assert "leaves arm's friction cone at once" in edge and "up to 0 N" not in edge
