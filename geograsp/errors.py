@@ -64,6 +64,20 @@ class GeograspWarning(UserWarning):
     """A result that is returned but deserves attention (e.g. nearly dependent inputs)."""
 
 
+def warn(message: str) -> None:
+    """Issue a :class:`GeograspWarning` attributed to the first caller outside the geograsp
+    package (a fixed ``stacklevel`` named the library's own thread-policy wrapper)."""
+    import os
+    import sys
+    import warnings
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    level, frame = 2, sys._getframe(1)  # 1 is this function, 2 its caller
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, GeograspWarning, stacklevel=level)
+
+
 __all__ = [
     "Described",
     "GeograspError",
@@ -74,4 +88,5 @@ __all__ = [
     "SceneError",
     "SolverError",
     "described",
+    "warn",
 ]

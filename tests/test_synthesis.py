@@ -690,3 +690,15 @@ def test_the_vstar_verdict_does_not_depend_on_how_heavy_the_robot_is() -> None:
         assert c.check() and c.route == "vstar"
         verdicts.append((a.by_Vstar, a.vstar.Vstar.shape[1], a.vstar.unmovable.size))
     assert verdicts[0] == verdicts[1] == (True, verdicts[0][1], 0)
+
+
+def test_a_library_warning_names_the_callers_line() -> None:
+    """Nine coincident poles on the paper's case cannot be placed exactly: the warning is
+    attributed to the caller's own line, outside the package (it had named the library's
+    thread-policy wrapper, ``threads.py``)."""
+    from geograsp.errors import GeograspWarning
+
+    with pytest.warns(GeograspWarning, match="place: the closed loop misses") as said:
+        run_scene(str(ROOT / "urdf/scenes/planar_squeeze.yaml"), "decoupled", "linear",
+                  duration=0.05, poles=np.full(9, -1.0))  # fmt: skip
+    assert {w.filename for w in said} == {__file__}

@@ -8,13 +8,12 @@ annotated example.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from geograsp.errors import GeograspWarning, SceneError, described
+from geograsp.errors import SceneError, described, warn
 from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import (
     CONTACT_MODELS,
@@ -125,11 +124,9 @@ def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
             for j, other in enumerate(contacts):  # the same contact twice counts it twice
                 if _same_place(spec, other):
                     where = "its nearest point" if spec.point is None else "the same point"
-                    warnings.warn(
+                    warn(
                         f"contacts[{i}]: {spec.link} at {where} again (contacts[{j}]): the "
-                        "model counts the contact twice (stiffness and friction limit doubled)",
-                        GeograspWarning,
-                        stacklevel=2,
+                        "model counts the contact twice (stiffness and friction limit doubled)"
                     )
             contacts.append(spec)
     else:

@@ -5,14 +5,13 @@ Part of :mod:`geograsp.subspace` (see its docstring for the conventions)."""
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.linalg as sla
 
 from geograsp._arrays import svd as _svd
-from geograsp.errors import GeograspWarning, InputError, SolverError, described
+from geograsp.errors import InputError, SolverError, described, warn
 from geograsp.subspace.rank import (
     RTOL,
     _as_matrix,
@@ -137,7 +136,7 @@ def place(A: object, B: object, poles: Sequence[complex] | Array) -> Array:
             raise SolverError(
                 f"place: {miss}; request eigenvalues nearer the open loop's (or fewer of them)"
             )
-        warnings.warn(f"place: {miss}", GeograspWarning, stacklevel=2)
+        warn(f"place: {miss}")
     # back to the original input coordinates: B = Ub_r diag(sb) Vbt_r
     G = Vbt[:r].T @ np.diag(1.0 / sb[:r]) @ (Kq * s)
     if not np.all(np.isfinite(G)):

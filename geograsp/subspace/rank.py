@@ -5,7 +5,6 @@ Part of :mod:`geograsp.subspace` (see its docstring for the conventions)."""
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -15,7 +14,7 @@ import numpy as np
 
 from geograsp._arrays import norm2 as _norm2
 from geograsp._arrays import svd as _svd
-from geograsp.errors import GeograspWarning, InputError, NumericalError, described
+from geograsp.errors import InputError, NumericalError, described, warn
 
 Array = np.ndarray
 
@@ -130,12 +129,10 @@ def _warn_weak_inputs(s: Array, r: int, where: str) -> None:
     """Warn when the kept singular values of a column-normalized input matrix spread beyond
     :data:`WEAK_INPUT_RTOL`."""
     if r > 1 and s[r - 1] < WEAK_INPUT_RTOL * s[0]:
-        warnings.warn(
+        warn(
             f"{where}: inputs nearly dependent (σ_min/σ_max = {s[r - 1] / s[0]:.2g} of the "
             f"column-normalized B): gains along the weak direction grow as "
-            f"{s[0] / s[r - 1]:.2g} times",
-            GeograspWarning,
-            stacklevel=3,
+            f"{s[0] / s[r - 1]:.2g} times"
         )
 
 
