@@ -69,10 +69,12 @@ def warn(message: str) -> None:
     package (a fixed ``stacklevel`` named the library's own thread-policy wrapper)."""
     import os
     import sys
+    import types
     import warnings
 
     here = os.path.dirname(os.path.abspath(__file__))
-    level, frame = 2, sys._getframe(1)  # 1 is this function, 2 its caller
+    level = 2  # 1 is this function, 2 its caller
+    frame: types.FrameType | None = sys._getframe(1)
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(here):
         frame, level = frame.f_back, level + 1
     warnings.warn(message, GeograspWarning, stacklevel=level)
