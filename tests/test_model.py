@@ -672,20 +672,25 @@ def test_a_contact_listed_twice_is_said_once(
 
 
 def test_a_hand_given_normal_out_of_the_object_is_refused() -> None:
-    """The paper's box held at its ends with normals ±x: the inward ones load, the outward
-    ones (from the object out through the link) are one error naming the normal (they had
-    been accepted and preloaded into tension, reported only as no force closure)."""
+    """The paper's box held at its ends with normals ±x: inward ones load, and one tilted 60°
+    from inward is kept; a tangent or an outward one (from the object out through the link) is
+    one error naming the normal (they had been accepted and preloaded into tension, reported
+    only as no force closure)."""
     import yaml
 
     path = ROOT / "urdf/scenes/planar_squeeze.yaml"
-    for sign in (1, -1):
+    # inward; tilted 60° from it (kept); tangent and outward (refused)
+    c60, s60 = 0.5, float(np.sqrt(3) / 2)
+    for n0, ok in (([1, 0, 0], True), ([c60, s60, 0], True), ([0, 1, 0], False),
+                   ([-1, 0, 0], False)):  # fmt: skip
         data = yaml.safe_load(path.read_text())
         data["squeeze"] = 1.0
-        for c, n in zip(data["contacts"], ([sign, 0, 0], [-sign, 0, 0]), strict=True):
+        for c, n in zip(data["contacts"], (n0, [-1, 0, 0]), strict=True):
             del c["axes"]
             c.update(normal=n, friction=0.5)
-        if sign == 1:
-            assert build_model(parse_scene(data, path)).forces.force_closure
+        if ok:
+            gm = build_model(parse_scene(data, path))
+            assert gm.forces.force_closure or n0[0] < 1
         else:
-            with pytest.raises(SceneError, match=r"contacts\[0\]\.normal: .*points out of it"):
+            with pytest.raises(SceneError, match=r"contacts\[0\]\.normal: .*not point into it"):
                 build_model(parse_scene(data, path))

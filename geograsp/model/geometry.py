@@ -316,10 +316,10 @@ def check_point_on_bodies(
     the collision geometry of ``link`` (frame ``fid``) and, when the object has a shape ``ogeom``
     (placement ``oMo``), of the object's surface. A point off the object (a wrong frame, the
     object moved, millimetres on a metre robot) was analysed as if it held the object. A given
-    ``normal`` (world, unit; from the link into the object) must not point out of the object:
-    more than 60° from the surface's outward direction towards it (the signed distance's
-    gradient at ``p``, by central differences), a generous bound that a normal tilted at an edge
-    or a corner meets; one pointing out had been preloaded into tension.
+    ``normal`` (world, unit; from the link into the object) must point into it: less than 90°
+    from the surface's inward direction (minus the signed distance's gradient at ``p``, by
+    central differences; at an edge or a corner that is a blend of the faces', which a face's
+    normal still meets); one pointing out had been preloaded into tension.
 
     Raises:
         SceneError: naming ``{fld}.point`` (the point and how far it is) or ``{fld}.normal``.
@@ -361,10 +361,10 @@ def check_point_on_bodies(
                 ]
             )
             out = float(np.linalg.norm(grad))
-            if out > 0 and float(normal @ grad) > 0.5 * out:
+            if out > 0 and float(normal @ grad) >= 0.0:
                 raise SceneError(
                     f"{fld}.normal",
                     np.round(normal, 6).tolist(),
-                    "a normal from the link into the object (this one points out of it: the "
+                    "a normal from the link into the object (this one does not point into it: the "
                     f"surface's outward direction there is {np.round(grad / out, 3).tolist()})",
                 )
