@@ -532,6 +532,9 @@ def test_a_squeezed_box_whose_theorem1_subspace_breaks_is_refused_with_the_reaso
     assert a.hypotheses_hold and not a.theorem1.holds and not a.solvable
     with pytest.raises(SolverError, match="Theorem 1's subspace with the geometric-stiffness"):
         synthesize(lin, a)
+    # the baseline cannot hold it either, and does not point at the decoupled controller
+    with pytest.raises(SolverError, match="finds no route for the decoupled controller"):
+        baseline(lin, a)
     assert synthesize(gm.linearize(), None, sizes=[c.rows for c in gm.contacts]).route == (
         "theorem1"
     )

@@ -87,7 +87,12 @@ def baseline(
                 f"baseline: no integral gain k_i = k_p 2^j (j = -40 … 4, k_p = {kp:.4g}) "
                 f"makes its loop stable (best spectral abscissa "
                 f"{best.spectral_abscissa():.4g} s⁻¹): the paper's baseline cannot hold "
-                "this grasp; the decoupled controller (--controller decoupled) may"
+                "this grasp"
+                + (
+                    "; the decoupled controller (--controller decoupled) may"
+                    if a.solvable
+                    else " (and the analysis finds no route for the decoupled controller)"
+                )
             )
         return best
     return make(ki)
