@@ -240,6 +240,10 @@ def test_a_gain_below_the_printed_digits_is_not_printed_as_none() -> None:
     sq = Squeeze(e, 0.10000015, 0.1, 1.0, e, math.inf, None, "solved")
     line = sq.summary()
     assert "10.0000% to 10.0000%" not in line and "percentage points" in line
+    # a gain at the program's own accuracy is no gain (it read "raises … by 1e-12 percentage
+    # points, from -100.0%" where the squeeze least violating the cones was the preload's)
+    sq = Squeeze(e, -1.0 + 1e-14, -1.0, 1.0, e, math.inf, None, "infeasible")
+    assert "none within 1 N improves" in sq.summary()
 
 
 def test_a_preload_outside_a_cone_is_said_so_not_up_to_0_n() -> None:

@@ -119,7 +119,9 @@ class Squeeze:
         if not math.isfinite(self.margin_relative):
             return f"squeeze: no friction-limited contacts; {lim}"
         pre, best = self.preload_margin_relative, self.margin_relative
-        if not np.any(self.reference):  # no squeeze improves on the preload (optimal_squeeze)
+        # no squeeze improves on the preload (optimal_squeeze), or only at the solver's
+        # accuracy (it read "raises … by 1e-12 percentage points, from -100.0%")
+        if not np.any(self.reference) or not best > pre + 1e-6 * max(abs(pre), 1e-3):
             return (
                 f"squeeze: none within {self.magnitude:.4g} N improves on the preload's smallest "
                 f"friction margin, {percent(pre)}; {lim}"
