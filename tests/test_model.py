@@ -209,6 +209,14 @@ def test_contact_keys_the_model_has_no_rows_for_and_bad_damping_are_refused() ->
             c["stiffness"] = 8000.0
         with pytest.raises(SceneError, match=rf"contacts\[0\]\.{field}: .*{expected}"):
             parse_scene(data, path)
+    # in a plane a soft finger's moment row is a rolling one: no torsion to limit
+    plane = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(plane.read_text())
+    data["contacts"][0].update(model="soft_finger", torsional_friction=0.01)
+    with pytest.raises(SceneError, match=r"torsional_friction: .*none has torsion in a plane"):
+        parse_scene(data, plane)
+    data["contacts"][0].pop("torsional_friction")
+    parse_scene({**data, "contacts": [{**data["contacts"][0], "rolling_limit": 0.01}]}, plane)
 
 
 def test_contact_parameters_refused_with_one_line() -> None:

@@ -151,14 +151,18 @@ def _contact(c: _Node, planar: bool) -> ContactSpec:
     torsional = c.number("torsional_friction", TORSIONAL_FRICTION, positive=True)
     rolling = c.number("rolling_limit", ROLLING_LIMIT, positive=True)
     # a limit of rows the model does not have would be ignored: a mistake, said as one
-    rolls = ("soft_finger", "complete") if planar else ("complete",)  # a plane's moment row
-    for key, models in (("torsional_friction", ("soft_finger", "complete")),
-                        ("rolling_limit", rolls)):  # fmt: skip
+    # in a plane a contact's one moment row is about the plane's normal: a rolling moment
+    # (no torsion about an in-plane contact normal)
+    rolls = ("soft_finger", "complete") if planar else ("complete",)
+    twists = () if planar else ("soft_finger", "complete")
+    for key, models in (("torsional_friction", twists), ("rolling_limit", rolls)):
         if c.has(key) and model not in models:
-            raise SceneError(
-                c.field(key), c.get(key), f"no {key} for a {model} contact (it is for "
-                f"{' and '.join(models)} contacts)",
-            )  # fmt: skip
+            where = (
+                f"it is for {' and '.join(models)} contacts"
+                if models
+                else "none has torsion in a plane"
+            )
+            raise SceneError(c.field(key), c.get(key), f"no {key} for a {model} contact ({where})")
     rows = model_rows(model, planar)
     contact_matrices(stiffness, damping, rows, c.path)
     return ContactSpec(
