@@ -161,6 +161,15 @@ def test_a_frictionless_pinch_keeps_the_normal_bound() -> None:
     wide = grasp_forces(G, w, cs, 1.0, False, max_normal=5.0)
     assert wide.force_closure
     np.testing.assert_allclose(np.sort(wide.preload), [1.0, 4.0], atol=1e-7)
+    # both on one face, pushed away from it: only pulls would hold it, and the reason does not
+    # speak of friction cones the contacts do not have
+    one_face = [
+        _contact(np.array([-0.05, y, 0.0]), np.array([1.0, 0.0, 0.0]), "frictionless", 0.5)
+        for y in (-0.02, 0.02)
+    ]
+    G1 = _grasp_matrix(one_face)
+    away = grasp_forces(G1, np.array([3.0, 0, 0, 0, 0, 0]), one_face, 1.0, False, max_normal=5.0)
+    assert not away.force_closure and "(the contacts are frictionless)" in str(away.reason)
 
 
 def test_a_pulling_contact_is_outside_its_cone() -> None:

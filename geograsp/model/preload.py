@@ -181,8 +181,13 @@ def _reason(cones: Cones, G: Array, w: Array, f_min: float, f_max: float) -> str
                 f"balancing the object wrench inside the friction cones needs a normal force "
                 f"above max_normal_force = {f_max:.4g} N"
             )
+    inside = (
+        "inside the friction cones"
+        if cones.frictional.any()
+        else "along the contact normals (the contacts are frictionless)"
+    )
     return (
-        f"no contact forces inside the friction cones balance the object wrench "
+        f"no contact forces {inside} balance the object wrench "
         f"{np.round(w, 4).tolist()} with normal forces ≥ {f_min:.4g} N"
     )
 
