@@ -754,3 +754,16 @@ def test_lqr_searches_below_a_list_met_only_over_the_budget() -> None:
     assert reg.margin < min(listed) and gain(reg.G) <= ss.LQR_GAIN_BUDGET
     assert gain(ss.lqr(A, B, margin=reg.margin * 10 ** (1 / 8)).G) > ss.LQR_GAIN_BUDGET
     assert np.all(np.linalg.eigvals(A + B @ reg.G).real < -reg.margin)
+
+
+def test_the_controlled_invariance_residual_measures_what_the_friend_checks() -> None:
+    """A V with A V ⊆ V + im B has residual 0 (to rounding); tilting it out of every such
+    subspace gives the distance by hand: for A = diag(1, 2, 3) (‖A‖ = 3), B = e₃ and
+    V = span(e₁ + ε e₂) the part of Â V outside V + im B is ε/3 up to O(ε²) relative."""
+    A = np.diag([1.0, 2.0, 3.0])
+    B = np.array([[0.0], [0.0], [1.0]])
+    assert ss.controlled_invariance_residual(A, B, np.eye(3)[:, :1]) < 1e-15
+    eps = 1e-4
+    v = np.array([[1.0], [eps], [0.0]]) / np.sqrt(1 + eps**2)
+    res = ss.controlled_invariance_residual(A, B, v)
+    assert res == pytest.approx(eps / 3, rel=1e-6)

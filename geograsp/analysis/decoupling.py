@@ -77,10 +77,7 @@ def theorem1_invariance(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL
     S = dc.subspace(theorem1_subspace(lin, Gamma_uc, rtol))
     if S.shape[1] in (0, lin.n):
         return Hypothesis(True, 0.0, THEOREM1_TOL)
-    A = dc.A / dc.norm_A
-    Q = ss.orth(np.hstack([S, dc.B]), rtol)
-    AS = A @ S
-    res = float(norm2(AS - Q @ (Q.T @ AS)))
+    res = ss.controlled_invariance_residual(dc.A, dc.B, S)
     return Hypothesis(res <= THEOREM1_TOL, res, THEOREM1_TOL)
 
 

@@ -70,6 +70,7 @@ from geograsp.subspace.friends import (
     friend,
 )
 from geograsp.subspace.invariants import (
+    controlled_invariance_residual,
     input_selection,
     is_controlled_invariant,
     max_controlled_invariant,
@@ -149,6 +150,7 @@ __all__ = [
     "complement",
     "contains",
     "controllability_subspace",
+    "controlled_invariance_residual",
     "decide_rank",
     "disturbance_decoupling",
     "external_fixed_eigenvalues",

@@ -210,12 +210,26 @@ def _rv_spectral(acl: Array, bsel: Array, v: Array, rtol: float) -> tuple[Array 
     return v @ q, pbh
 
 
-def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-7) -> None:
+def controlled_invariance_residual(A: object, B: object, V: object) -> float:
+    r""":math:`\|(I - P_{\mathcal V + \operatorname{im} B})\, \hat A V\|_2` with
+    :math:`\hat A = A / \|A\|_2` and ``V`` orthonormal: 0 when ``A V ⊆ V + im B``; the measure
+    :func:`friend` checks a subspace against (to 1e-7) before it computes a friend."""
+    a = _normalized(_square(A))
+    n = a.shape[0]
+    return _controlled_residual(a, orth(_as_matrix(B, "B", rows=n)), _basis(V, "V", n))
+
+
+def _controlled_residual(a: Array, b: Array, v: Array) -> float:
+    """:func:`controlled_invariance_residual` of a normalized ``a``, orthonormal ``b``, ``v``."""
     if v.shape[1] == 0:
-        return
+        return 0.0
     vb = _orth_abs(np.hstack([v, b]), RTOL)
     av = a @ v
-    res = _norm2(av - vb @ (vb.T @ av))
+    return float(_norm2(av - vb @ (vb.T @ av)))
+
+
+def _require_controlled_invariant(a: Array, b: Array, v: Array, tol: float = 1e-7) -> None:
+    res = _controlled_residual(a, b, v)
     if res > tol:
         raise InputError(
             "V",
