@@ -64,6 +64,12 @@ def theorem1_subspace(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) 
 THEOREM1_TOL: float = 1e-7
 """Tolerance of :func:`theorem1_invariance` (the friend's own invariance check)."""
 
+THEOREM1_BROKEN = (
+    "H2 holds, but Theorem 1's subspace is not controlled invariant once the model's "
+    "geometric-stiffness terms, which H2 does not see, are in A"
+)
+"""What the report and the synthesis' note say where :func:`theorem1_invariance` fails."""
+
 
 def theorem1_invariance(lin: LinearModel, Gamma_uc: Array, rtol: float = ss.RTOL) -> Hypothesis:
     r"""Whether Theorem 1's subspace ``S`` is :math:`(A, \operatorname{im} B_\tau)`-controlled

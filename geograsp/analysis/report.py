@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from geograsp._text import format_spectrum, percent
-from geograsp.analysis.decoupling import FRAGILE_DECADES, REACH_RTOL
+from geograsp.analysis.decoupling import FRAGILE_DECADES, REACH_RTOL, THEOREM1_BROKEN
 from geograsp.analysis.result import GraspAnalysis
 
 Array = np.ndarray
@@ -175,9 +175,8 @@ def format_analysis(a: GraspAnalysis) -> str:
             []
             if a.theorem1.holds
             else [
-                "H2 holds, but Theorem 1's subspace is not controlled invariant once the "
-                "model's geometric-stiffness terms, which H2 does not see, are in A "
-                f"(residual {a.theorem1.value:.2g}): only the V* route can decouple"
+                f"{THEOREM1_BROKEN} (residual {a.theorem1.value:.2g}): only the V* route can "
+                "decouple"
             ]
         ),
         f"decoupled squeeze: by H2 {'yes' if a.by_H2 else 'no'}, by V* "

@@ -62,7 +62,11 @@ from geograsp.analysis.controller import (
     reference_direction,
     tracked_map,
 )
-from geograsp.analysis.decoupling import output_reachable_rank, theorem1_subspace
+from geograsp.analysis.decoupling import (
+    THEOREM1_BROKEN,
+    output_reachable_rank,
+    theorem1_subspace,
+)
 from geograsp.analysis.linear import DesignCoordinates, LinearModel
 from geograsp.analysis.refusals import not_stable, unstable_loop, why_not
 from geograsp.errors import GeograspError, InputError, SolverError, described
@@ -236,11 +240,7 @@ def synthesize(
     elif a.by_Vstar:
         route, S, vstar = "vstar", a.vstar.Vstar, True
         if a.hypotheses_hold:  # Theorem 1's subspace broken by the geometric terms
-            note = (
-                "H2 holds, but Theorem 1's subspace is not controlled invariant once the "
-                "model's geometric-stiffness terms, which H2 does not see, are in A: V* "
-                "decouples it"
-            )
+            note = f"{THEOREM1_BROKEN}: V* decouples it"
     elif allow_repair and a.repair is not None and a.repair.K is not None:
         lin = repaired_model(lin, a.repair.K, sizes or [1] * lin.t)
         a = analyze(lin, sizes, repair=False)

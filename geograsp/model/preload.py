@@ -94,12 +94,13 @@ def grasp_forces(
         t: Array, closure: bool, reason: str | None, steps: int, balanced: bool = True
     ) -> GraspForces:
         a, r = cones.margins(t)
-        lim = r[cones.contact[cones.frictional]] if cones.contact.size and balanced else []
-        rmin = float(np.min(lim)) if len(lim) else float("nan")
-        # a frictionless contact that pulls is outside too (it had been left out of the least)
-        pulls = r[cones.contact[~cones.frictional]] if cones.contact.size and balanced else []
-        if len(pulls) and float(np.min(pulls)) < 0:
-            rmin = min(float(np.min(pulls)), rmin) if len(lim) else float(np.min(pulls))
+        lim: list[float] = []
+        if cones.contact.size and balanced:
+            rel = r[cones.contact]
+            # the contacts with friction, and the frictionless ones that pull (outside too:
+            # they had been left out of the least)
+            lim = rel[cones.frictional | (rel < 0)].tolist()
+        rmin = min(lim) if lim else float("nan")
         return GraspForces(closure, reason, t, a, r, rmin, squeeze, f_max, length, steps, balanced)
 
     if squeeze == 0 and not np.any(w):

@@ -281,31 +281,29 @@ COMMANDS = {
 }
 
 
-def _one_line(
-    message: Warning | str,
-    category: type[Warning],
-    filename: str,
-    lineno: int,
-    file: TextIO | None = None,
-    line: str | None = None,
-) -> None:
-    """The library's warnings as one line on stderr, like its errors (Python's own format
-    named an internal file and repeated its source line); others as Python shows them."""
-    if issubclass(category, GeograspWarning):
-        print(f"geograsp: warning: {message}", file=sys.stderr)
-    else:
-        _show_warning(message, category, filename, lineno, file, line)
-
-
-_show_warning = warnings.showwarning
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse ``argv`` and run the subcommand; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(_joined_lists(sys.argv[1:] if argv is None else list(argv)))
     with warnings.catch_warnings():
-        warnings.showwarning = _one_line
+        shown = warnings.showwarning  # the caller's (pytest's, say), for others' warnings
+
+        def one_line(
+            message: Warning | str,
+            category: type[Warning],
+            filename: str,
+            lineno: int,
+            file: TextIO | None = None,
+            line: str | None = None,
+        ) -> None:
+            """The library's warnings as one line on stderr, like its errors (Python's own
+            format named an internal file and repeated its source line)."""
+            if issubclass(category, GeograspWarning):
+                print(f"geograsp: warning: {message}", file=sys.stderr)
+            else:
+                shown(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = one_line
         return _run(args)
 
 

@@ -40,7 +40,7 @@ class Metrics:
         settling_time: last time ``‖y − y_ref‖ > 2 % ‖y_ref‖`` [s] (NaN if never settled).
         e_uc_max, e_uc_final: max and final ``‖e_uc‖`` (object leakage, [m, rad]).
         tau_peak: peak ``|τ − τ_o|`` over the inputs and time [N·m, or N where it peaks at a
-            prismatic joint].
+            prismatic joint]; ``tau_peak_input``: the input where it peaks (None: no inputs).
         diverged_at: the time [s] the nonlinear plant left the grasp (a configuration
             deviation beyond :data:`DIVERGED`, or not finite), where the run was stopped; the
             other figures then describe the run up to that time. None: it did not.
@@ -78,6 +78,7 @@ class Metrics:
     friction_margin_final_relative: float = float("nan")
     object_translation_max: float = 0.0
     object_rotation_max: float = 0.0
+    tau_peak_input: int | None = None
     estimation_error_max: float | None = None
     estimation_error_final: float | None = None
     estimation_rotation_error_max: float | None = None
@@ -185,6 +186,7 @@ def _metrics(
         e_uc_max=float(nuc.max()),
         e_uc_final=float(nuc[-1]),
         tau_peak=float(np.abs(dtau).max()),
+        tau_peak_input=int(np.argmax(np.abs(dtau).max(axis=0))) if dtau.size else None,
         # k dt as the step count says it (3.312, not 3.3120000000000003)
         diverged_at=None if diverged_at is None else round(diverged_at, 9),
         **extra,

@@ -37,12 +37,8 @@ def tau_peak_unit(run: Run) -> str:
     """The unit of ``metrics.tau_peak``, the largest departure over the inputs: ``N·m`` at a
     revolute joint (or actuator), ``N`` at a prismatic one (the paper's case peaks at its
     prismatic finger)."""
-    pri = run.controller.linear.prismatic
-    if pri is None or not np.any(pri):
-        return "N·m"
-    dtau = run.simulation.tau - run.model.input_preload()[None, :]
-    k = int(np.argmax(np.abs(dtau).max(axis=0)))
-    return "N" if k < pri.size and pri[k] else "N·m"
+    pri, k = run.controller.linear.prismatic, run.simulation.metrics.tau_peak_input
+    return "N" if pri is not None and k is not None and k < pri.size and pri[k] else "N·m"
 
 
 def run_to_json(run: Run) -> dict[str, Any]:
