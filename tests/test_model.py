@@ -198,7 +198,7 @@ def test_contact_keys_the_model_has_no_rows_for_and_bad_damping_are_refused() ->
         ({"model": "hard_finger", "torsional_friction": 0.01}, "torsional_friction", "no tor"),
         ({"model": "frictionless", "friction": 0.8}, "friction", "no friction"),
         ({"rolling_limit": 0.01}, "rolling_limit", "no rolling_limit for a soft_finger"),
-        ({"damping": neg}, "damping", "positive definite"),
+        ({"damping": neg}, "damping", "positive semidefinite"),
         ({"damping": skew}, "damping", "symmetric"),
     ):
         data = yaml.safe_load(path.read_text())
@@ -217,6 +217,35 @@ def test_contact_keys_the_model_has_no_rows_for_and_bad_damping_are_refused() ->
         parse_scene(data, plane)
     data["contacts"][0].pop("torsional_friction")
     parse_scene({**data, "contacts": [{**data["contacts"][0], "rolling_limit": 0.01}]}, plane)
+
+
+def test_a_semidefinite_damping_matrix_is_a_contact_with_undamped_directions() -> None:
+    """Damping is dissipation, ``ṙᵀ B ṙ ≥ 0``: a symmetric positive semidefinite matrix is a
+    contact with undamped directions, as β = 0 makes all of them (a singular one had been
+    refused while β = 0 was accepted). The zero matrix is β = 0's model; one undamped
+    direction of four gives the B it states; a negative eigenvalue stays refused."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+
+    def lin_with(damping: object):  # type: ignore[no-untyped-def]
+        data = yaml.safe_load(path.read_text())
+        data["contacts"][0]["damping"] = damping  # a soft finger: 4 rows
+        gm = build_model(parse_scene(data, path))
+        return gm, gm.linearize()
+
+    gm0, lin0 = lin_with(0.0)
+    rows = gm0.contacts[0].rows
+    assert rows == 4
+    _, linz = lin_with(np.zeros((4, 4)).tolist())
+    np.testing.assert_array_equal(linz.A, lin0.A)
+    partial = np.diag([0.0, 0.01, 0.01, 0.02])
+    gm1, _ = lin_with(partial.tolist())
+    np.testing.assert_array_equal(gm1.contacts[0].B, partial)
+    with pytest.raises(SceneError, match=r"damping: .*positive semidefinite .*min eigenvalue"):
+        lin_with(np.diag([-1e-3, 0.01, 0.01, 0.02]).tolist())
 
 
 def test_contact_parameters_refused_with_one_line() -> None:

@@ -84,7 +84,8 @@ def _damping_value(v: Any, fld: str) -> Any:
 def contact_matrices(
     stiffness: Any, damping: Any, rows: int, fld: str
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Sized stiffness K_i and damping B_i of one contact, checked (K SPD, im B = im K)."""
+    """Sized stiffness K_i and damping B_i of one contact, checked (K symmetric positive definite, B
+    symmetric positive semidefinite: β = 0 or an r×r matrix with undamped directions)."""
     if isinstance(stiffness, float):
         K = stiffness * np.eye(rows)
     elif stiffness.ndim == 1:
@@ -106,9 +107,10 @@ def contact_matrices(
             raise SceneError(
                 f"{fld}.damping", described(_shape(damping)), f"a {rows}×{rows} matrix"
             )
-        # symmetric positive definite: a dissipating contact (a negative eigenvalue puts
-        # energy in; an asymmetric one had been taken as given) with im B = im K
-        B = _spd(damping, f"{fld}.damping")
+        # symmetric positive semidefinite: a dissipating contact (a negative eigenvalue puts
+        # energy in; an asymmetric one had been taken as given); undamped directions are
+        # allowed, as β = 0 allows them all
+        B = _spd(damping, f"{fld}.damping", semi=True)
     return K, B
 
 
