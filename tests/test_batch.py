@@ -788,6 +788,26 @@ def test_failure_causes_group_by_measured_numbers_and_keep_names() -> None:
     assert failure_cause("margin 1e-07. then 0.5. more") == "margin #. then #. more"
 
 
+def test_the_summary_shows_a_failure_group_with_its_numbers() -> None:
+    """A group of failures is printed with the numbers its failures share written out and a
+    varying one as its range (the summary had printed 'moves freely in # direction(s)'); a
+    list of eigenvalues stays '#, …'."""
+    rows = [
+        {"status": "failed", "error": f"synthesis: moves freely in {n} direction(s) on link2"}
+        for n in (2, 3, 1)
+    ]
+    rows += [{"status": "failed", "error": "lqr: margin 0.5 at 12 contacts: got 'x'"}] * 2
+    ev = ("1e-7, -3.4-5.3e-7j", "-2-1j, 0.5+2.5j")
+    rows += [{"status": "failed", "error": f"the eigenvalue(s) {e} cannot move"} for e in ev]
+    s = summarize(rows, 1.0)
+    assert s.failures_by_cause == {
+        "synthesis: moves freely in 1–3 direction(s) on link2": 3,
+        "lqr: margin 0.5 at 12 contacts": 2,
+        "the eigenvalue(s) #, … cannot move": 2,
+    }
+    assert "  failed (3): synthesis: moves freely in 1–3 direction(s) on link2" in s.format()
+
+
 def test_object_dimensions_belong_to_the_shape_and_default_only_from_the_same_shape(
     tmp_path: Path,
 ) -> None:

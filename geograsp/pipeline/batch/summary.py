@@ -24,6 +24,8 @@ class Summary:
     h2_failures: int
     repairs: int
     failures_by_cause: dict[str, int]
+    """Failures by cause: the error's text before its offending value, each number shown as
+    its value when the group's failures share it and as its range when it varies."""
     rate: float
     """Grasps per second of this run's evaluations [1/s] (0 when there were none)."""
     stage_means: dict[str, float]
@@ -78,18 +80,58 @@ def failure_cause(error: str) -> str:
     measured numbers and bracketed vectors replaced by ``#``, so that equal causes group
     together. Digits that name something stay (``H1``, ``V*``, ``Theorem 1``, ``link2``); a
     cause longer than 160 characters is cut at a word, with ``…``."""
+    return _masked(error)[0].replace(_SLOT, "#")
+
+
+_SLOT = "\x00"
+
+
+def _masked(error: str) -> tuple[str, list[str] | None]:
+    """:func:`failure_cause` with each number's place marked ``_SLOT``, and the numbers in
+    order (None where a list of them became one ``#, …`` or the text was cut)."""
     import re
 
     head = error.split(": got ")[0]
     head = re.sub(r"\[[^\]]*\]", "[#]", head)
     real = r"(?:\d+(?:\.\d+)?|\.\d+)(?:e[-+]?\d+)?"
     number = rf"-?{real}(?:[-+]{real}j)?"  # a complex eigenvalue is one number
+    values: list[str] = []
+
+    def slot(m: re.Match[str]) -> str:
+        values.append(m.group(0))
+        return _SLOT
+
     # not inside a name (link_1.0, H1) and not cut before more digits; a full stop may follow
-    head = re.sub(rf"(?<![\w.])(?<!Theorem ){number}(?!\w)(?!\.\d)", "#", head)
-    head = re.sub(r"#(?:, #)+", "#, …", head)  # a list of numbers (eigenvalues) is one
-    if len(head) > 160:
-        head = head[:160].rsplit(" ", 1)[0] + " …"
-    return head
+    head = re.sub(rf"(?<![\w.])(?<!Theorem ){number}(?!\w)(?!\.\d)", slot, head)
+    listed = re.sub(rf"{_SLOT}(?:, {_SLOT})+", "#, …", head)  # a list of numbers is one
+    if len(listed) > 160:
+        listed = listed[:160].rsplit(" ", 1)[0] + " …"
+    return listed, (values if listed == head else None)
+
+
+def _shown(errors: list[str]) -> str:
+    """The cause of a group of failures (one :func:`failure_cause`) as the summary prints it:
+    each number that is the same in every failure written out, one that varies as its range
+    (``moves freely in 1–3 direction(s)``), ``#`` where they are not comparable."""
+    masked = [_masked(e) for e in errors]
+    text = masked[0][0]
+    columns = [v for _, v in masked]
+    if any(v is None for v in columns):
+        return text.replace(_SLOT, "#")
+    parts = text.split(_SLOT)
+    out = [parts[0]]
+    for j, rest in enumerate(parts[1:]):
+        got = [v[j] for v in columns if v is not None]
+        if len(set(got)) == 1:
+            fill = got[0]
+        else:
+            try:
+                by = sorted(got, key=float)
+                fill = f"{by[0]}–{by[-1]}"
+            except ValueError:  # complex
+                fill = "#"
+        out += [fill, rest]
+    return "".join(out)
 
 
 def summarize(
@@ -103,11 +145,12 @@ def summarize(
     ``rows`` (a resumed run's earlier rows kept their own, perhaps other, stages), else over
     all rows."""
     ok = [r for r in rows if r.get("status") == "ok"]
-    causes: dict[str, int] = {}
+    groups: dict[str, list[str]] = {}
     for r in rows:
         if r.get("status") == "failed":
-            c = failure_cause(str(r.get("error")))
-            causes[c] = causes.get(c, 0) + 1
+            e = str(r.get("error"))
+            groups.setdefault(failure_cause(e), []).append(e)
+    causes = {_shown(errs): len(errs) for errs in groups.values()}
     timed = [r for r in rows if this_run is None or r.get("grasp_id") in this_run] or rows
     means = {
         s: float(np.mean([r.get(f"t_{s}") or 0.0 for r in timed])) if timed else 0.0 for s in STAGES
