@@ -1,7 +1,8 @@
 """Model-building and analysis times of the shipped scenes (warm robot cache), per step, and
 what the friction-margin analysis costs: the preload's grasp force optimization (inside
 build_model) and the squeeze (beside the analysis), each beside the Clarabel solves it makes,
-their interior-point iterations and the time inside them (one call, not the best of ten).
+their interior-point iterations and the time inside them (one call, not the best of ten);
+on the scenes whose H2 fails, the stiffness repair (best of ten, compiled once before).
 
 python bench/bench_model.py
 """
@@ -116,12 +117,17 @@ def main() -> None:
             )  # fmt: skip
         with ClarabelClock() as c_sq:
             grasp_squeeze(gm, lin, a)
+        repair = ""
+        if not a.H2.holds:  # the stiffness repair, on the grasps whose H2 fails (best of 10)
+            analyze(lin, sizes, repair=True)  # compiles its program once
+            t_rep = min(analyze(lin, sizes, repair=True).timings["repair"] for _ in range(10))
+            repair = f", stiffness repair (H2 fails) {t_rep * 1e3:.2f} ms"
         print(
             f"{p.stem:<20} contacts {len(gm.contacts):>2}  nv {gm.nv:>2}  build_model "
             f"{t_build * 1e3:7.2f} ms  (J, G-free kinematics + Mh: {t_jac * 1e6:6.1f} µs)  "
             f"analysis {tm['total'] * 1e3:6.2f} ms [{steps}] ms  solvable={a.solvable}\n"
             f"{'':<20} friction margins: preload (grasp force optimization, in build_model) "
-            f"{t_gfo * 1e3:6.2f} ms ({c_gfo}), squeeze {t_sq * 1e3:6.2f} ms ({c_sq})"
+            f"{t_gfo * 1e3:6.2f} ms ({c_gfo}), squeeze {t_sq * 1e3:6.2f} ms ({c_sq}){repair}"
         )
 
 
