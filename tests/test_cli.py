@@ -27,6 +27,11 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
         (["analyse", PLANAR], "did you mean 'analyze'?"),
         (["simulate", PLANAR, "--recrod"], "did you mean '--record'?"),
         (["simulate", PLANAR, "--duraton", "1"], "did you mean '--duration'?"),
+        # a choice is matched against the argument's own choices, not the subcommands (it
+        # had been offered 'schema'), and another subcommand's flag is named as such (it had
+        # been asked whether it meant the flag it typed)
+        (["schema", "scen"], "did you mean 'scene'?"),
+        (["demo", "--poles=-3,-2"], "(--poles is an option of 'simulate')"),
     ],
 )
 def test_misspelt_words_get_a_suggestion(

@@ -57,23 +57,37 @@ class _SubParser(_Parser):
 
 
 def _suggestion(message: str) -> str:
-    """``(did you mean …?)`` for a misspelt flag or subcommand in an argparse message."""
+    """``(did you mean …?)`` for a misspelt flag, subcommand or choice in an argparse message:
+    a bad choice is matched against that argument's own choices (``schema scen`` had been
+    offered the subcommand 'schema'), and a flag of another subcommand is named as such (``demo
+    --poles`` had been asked whether it meant '--poles')."""
     import difflib
     import re
 
-    parser = build_parser()
-    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    m = re.search(r"invalid choice: '([^']*)'", message)
+    m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
     if m:
-        near = difflib.get_close_matches(m.group(1), list(subs.choices), n=1)
+        choices = re.findall(r"'([^']*)'", m.group(2))
+        near = difflib.get_close_matches(m.group(1), choices, n=1)
         return f" (did you mean '{near[0]}'?)" if near else ""
     m = re.search(r"unrecognized arguments: (.*)", message)
     if m:
-        flags = {o for sp in subs.choices.values() for a in sp._actions for o in a.option_strings}
-        flags |= {o for a in parser._actions for o in a.option_strings}
+        parser = build_parser()
+        subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        owners: dict[str, list[str]] = {}
+        for name, sp in subs.choices.items():
+            for o in {o for a in sp._actions for o in a.option_strings}:
+                owners.setdefault(o, []).append(name)
+        for o in {o for a in parser._actions for o in a.option_strings}:
+            owners.setdefault(o, []).append("geograsp")
         for word in m.group(1).split():
-            near = difflib.get_close_matches(word.split("=")[0], sorted(flags), n=1)
-            if word.startswith("-") and near:
+            flag = word.split("=")[0]
+            if not word.startswith("-"):
+                continue
+            if flag in owners:
+                who = ", ".join(f"'{n}'" for n in owners[flag])
+                return f" ({flag} is an option of {who})"
+            near = difflib.get_close_matches(flag, sorted(owners), n=1)
+            if near:
                 return f" (did you mean '{near[0]}'?)"
     return ""
 
