@@ -519,11 +519,16 @@ def test_cli_batch_uses_every_core_by_default(
                 "1",
                 "--workers",
                 "1",
+                "--record",
+                str(tmp_path / "rec"),
             ]
         )
         == 0
     )
     assert seen[-1] == 1
+    # the recordings are named, as every command that writes them names them
+    assert f"recordings: {tmp_path / 'rec'} (grasp_NNNNNN.rrd" in capsys.readouterr().out
+    assert (tmp_path / "rec" / "grasp_000000.rrd").exists()
 
 
 def test_a_full_disk_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -88,6 +88,12 @@ def test_recordings_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["simulate", PLANAR, "--duration", "1", "--json", "--record", str(out2)]) == 0
     cap = capsys.readouterr()
     assert f"recording: {out2}" in cap.err and "recording:" not in cap.out  # stdout: JSON only
+    # the report's first line stays the outcome, the recording is named after it (it had
+    # come first, above the verdict the README says opens the report)
+    out3 = tmp_path / "t.rrd"
+    assert main(["simulate", PLANAR, "--duration", "0.2", "--record", str(out3)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("outcome: ") and lines[-1] == f"recording: {out3}"
 
 
 def test_a_signed_reference_is_reported_with_its_sign(capsys: pytest.CaptureFixture[str]) -> None:

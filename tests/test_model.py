@@ -256,7 +256,7 @@ def test_contact_parameters_refused_with_one_line() -> None:
     path = ROOT / "urdf/scenes/baxter_hug.yaml"
     for key, value, field in (
         ("friction", 0.0, r"contacts\[0\]\.friction"),
-        ("friction", -0.1, r"contacts\[0\]\.friction"),
+        ("friction", -0.1, r"contacts\[0\]\.friction: got -0.1, expected μ > 0 for a soft"),
         ("torsional_friction", 0.0, r"contacts\[0\]\.torsional_friction"),
         ("torsional_friction", -1.0, r"contacts\[0\]\.torsional_friction"),
     ):

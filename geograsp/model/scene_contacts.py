@@ -44,7 +44,12 @@ reported as a gap and carries no force."""
 
 def friction_coefficient(c: _Node, model: str) -> float:
     """The Coulomb coefficient μ of a contact: positive for models with friction rows."""
-    mu = c.number("friction", 0.5, nonneg=True)
+    mu = c.number("friction", 0.5)
+    if mu < 0:  # the expectation the model has ('non-negative' had read as if 0 were fine)
+        need = (
+            "0 (or no friction key)" if model == "frictionless" else f"μ > 0 for a {model} contact"
+        )
+        raise SceneError(c.field("friction"), mu, need)
     if model == "frictionless" and c.has("friction") and mu > 0:  # it would be ignored
         raise SceneError(
             c.field("friction"),

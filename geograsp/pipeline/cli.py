@@ -56,11 +56,6 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     sizes = [c.rows for c in gm.contacts]
     lin = gm.linearize(geometric=args.geometric)
     a = analyze(lin, sizes, repair=True, diagonal=args.diagonal)
-    if record is not None:
-        from geograsp.pipeline.record import write_recording
-
-        write_recording(record, gm, a)
-        _wrote(record, args.json)
     from geograsp.analysis.squeeze import grasp_squeeze
     from geograsp.model.report import format_grasp_forces, grasp_forces_to_json
 
@@ -87,6 +82,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         doc["repaired"] = analysis_to_json(applied)
         text += "\n\nwith the repaired stiffness applied (--repair):\n" + format_analysis(applied)
     print(dumps(doc) if args.json else text)
+    if record is not None:  # after the report, whose first lines are the verdicts
+        from geograsp.pipeline.record import write_recording
+
+        write_recording(record, gm, a)
+        _wrote(record, args.json)
     return 0
 
 
@@ -141,17 +141,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         estimate_error=args.estimate_error,
         seed=args.seed,
     )
+    # the report first (its first line is the outcome), then the recording
+    print(dumps(run_to_json(run)) if args.json else format_run(run), flush=True)
     if record is not None:
         from geograsp.pipeline.record import write_recording
 
-        write_recording(
-            record,
-            run.model,
-            run.analysis,
-            {args.controller: run},
-        )
+        write_recording(record, run.model, run.analysis, {args.controller: run})
         _wrote(record, args.json)
-    print(dumps(run_to_json(run)) if args.json else format_run(run))
     return 0 if run.simulation.metrics.held else NOT_HELD
 
 
@@ -198,6 +194,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     )
     print(summary.format())
     print(f"table: {args.out}; histograms: {Path(args.out).with_suffix('.png')}")
+    if args.record:
+        print(f"recordings: {args.record} (grasp_NNNNNN.rrd a grasp; docs/recordings.md)")
     return 0
 
 
