@@ -58,6 +58,29 @@ def test_h2_fails_and_repair_restores_it(diagonal: bool) -> None:
     assert np.min(np.linalg.eigvalsh(r.K)) > 0
 
 
+def test_a_grasp_models_linearization_knows_its_contact_blocks() -> None:
+    """``analyze(lin)`` and ``synthesize(lin, a)`` take the repair's per-contact blocks from
+    the model (a grasp model's ``linearize`` states them) instead of one block a row, which
+    a call without ``sizes`` had silently used: the repair of ``panda_embrace`` without
+    ``sizes`` is the one with them, and differs from the row-by-row one. Row counts that do
+    not sum to t are refused."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes/panda_embrace.yaml"))
+    lin = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    assert lin.blocks == sizes and sizes != [1] * lin.t
+    given_, default, rows = analyze(lin, sizes), analyze(lin), analyze(lin, [1] * lin.t)
+    assert given_.repair is not None and default.repair is not None and rows.repair is not None
+    assert given_.repair.K is not None and default.repair.K is not None
+    np.testing.assert_allclose(default.repair.K, given_.repair.K, rtol=0, atol=0)
+    assert rows.repair.K is not None
+    assert not np.allclose(rows.repair.K, given_.repair.K, rtol=1e-3)
+    assert repaired_model(lin, given_.repair.K, sizes).blocks == sizes  # kept by the repair
+    assert _anisotropic().blocks == [1, 1, 1, 1]  # from matrices alone: unknown
+    with pytest.raises(InputError, match=r"contact_rows: got \[3, 3\], expected positive row"):
+        LinearModel.from_matrices(PAPER_J, PAPER_G, np.eye(4), 0 * np.eye(4), np.eye(2),
+                                  np.eye(3), contact_rows=[3, 3])  # fmt: skip
+
+
 def _random_grasp(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     nc = int(rng.integers(3, 7))

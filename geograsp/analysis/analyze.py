@@ -63,11 +63,12 @@ def analyze(
     Args:
         lin: the linear model of eq. (1).
         sizes: the number of rows of each contact (for per-contact stiffness blocks); default
-            one block per row.
+            the model's own (:attr:`LinearModel.blocks`: a grasp model's contacts, else one
+            block a row).
         repair: propose the nearest H2-admissible stiffness when H2 fails.
         diagonal: restrict the repaired blocks to diagonal matrices.
     """
-    sizes = sizes or [1] * lin.t
+    sizes = sizes or lin.blocks
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
     metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)  # free of units

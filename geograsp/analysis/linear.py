@@ -17,12 +17,14 @@ axes [N, N·m].
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
 from geograsp._arrays import norm2
+from geograsp.analysis.design_coordinates import DesignCoordinates, design_coordinates
 from geograsp.errors import InputError, described
 
 Array = np.ndarray
@@ -80,7 +82,7 @@ class LinearModel(GraspDimensions):
         J: t × nv hand Jacobian (contact-frame rows, [m/rad] or [1]).
         G: d × t grasp matrix (object-frame axes at the object origin).
         K: t × t contact stiffness [N/m, N·m/rad], symmetric positive definite.
-        B: t × t contact damping [N·s/m], ``im B = im K``.
+        B: t × t contact damping [N·s/m], symmetric positive semidefinite.
         Mh: nv × nv robot inertia at q0 [kg, kg·m²].
         Mo: d × d object spatial inertia at the object origin.
         A, B_tau, B_w, C_t: the matrices of eq. (1) and of the contact-force output.
@@ -96,6 +98,8 @@ class LinearModel(GraspDimensions):
         length: the grasp's length ``ℓ`` [m] weighing moments against forces (a scene's
             model states the contacts' RMS distance from the object origin); None: read off
             ``G`` and ``J``.
+        contact_rows: the force rows of each contact in order (summing to t): the blocks of
+            the stiffness repair (:attr:`blocks`); None: unknown, one block a row.
 
     With an actuation (:mod:`geograsp.model.actuation`) the robot coordinates are the model
     coordinates ``ξ = [z; q_p]`` (actuators, then passive joints), ``J`` and ``Mh`` the
@@ -118,6 +122,12 @@ class LinearModel(GraspDimensions):
     B_in: Array | None = field(default=None, repr=False)
     prismatic: Array | None = field(default=None, repr=False)
     length: float | None = field(default=None, repr=False)
+    contact_rows: tuple[int, ...] | None = field(default=None, repr=False)
+
+    @property
+    def blocks(self) -> list[int]:
+        """The rows of each contact (:attr:`contact_rows`), or one block a row when unknown."""
+        return list(self.contact_rows) if self.contact_rows else [1] * self.t
 
     @property
     def actuators(self) -> int:
@@ -207,6 +217,7 @@ class LinearModel(GraspDimensions):
         B_in: object | None = None,
         prismatic: object | None = None,
         length: float | None = None,
+        contact_rows: Sequence[int] | None = None,
     ) -> LinearModel:
         """Build eq. (1) from the grasp matrices (shapes checked, K symmetric positive definite);
         ``K_q``, ``D_q``, ``B_in``: the robot coordinates' own springs and dampers and where the
@@ -288,24 +299,27 @@ class LinearModel(GraspDimensions):
         for a in arrays.values():
             a.setflags(write=False)
         pri = None if prismatic is None else np.asarray(prismatic, dtype=bool).reshape(nv)
+        rows = None if contact_rows is None else tuple(int(r) for r in contact_rows)
+        if rows is not None and (sum(rows) != t or min(rows, default=1) < 1):
+            raise InputError("contact_rows", list(rows), f"positive row counts summing to t = {t}")
         return cls(
             J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays, K_q=Kq, D_q=Dq, B_in=Bin,
-            prismatic=pri, length=length,
+            prismatic=pri, length=length, contact_rows=rows,
         )  # fmt: skip
 
     def with_contacts(self, K: object, B: object) -> LinearModel:
         """The same robot, object and actuation with contact stiffness ``K`` and damping ``B``
         (the stiffness repair)."""
-        return LinearModel.from_matrices(
-            self.J, self.G, K, B, self.Mh, self.Mo, self.K_geo, self.K_q, self.D_q, self.B_in,
-            self.prismatic, self.length,
-        )  # fmt: skip
+        return self._rebuilt(K, B, self.K_geo)
 
     def with_geometric(self, K_geo: object) -> LinearModel:
         """The same model with the geometric-stiffness terms ``K_geo``."""
+        return self._rebuilt(self.K, self.B, K_geo)
+
+    def _rebuilt(self, K: object, B: object, K_geo: object) -> LinearModel:
         return LinearModel.from_matrices(
-            self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q,
-            self.B_in, self.prismatic, self.length,
+            self.J, self.G, K, B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q, self.B_in,
+            self.prismatic, self.length, self.contact_rows,
         )  # fmt: skip
 
 
@@ -316,83 +330,4 @@ def _complement_columns(Bi: Array) -> Array:
     return np.eye(nv)[:, ~acted]
 
 
-__all__ = ["GraspDimensions", "LinearModel"]
-
-
-@dataclass(frozen=True)
-class DesignCoordinates:
-    r"""Unit-free coordinates for the design, ``x = D x̂`` and ``τ = τ̂ / c``.
-
-    ``D`` is built from the model's own scales: a position coordinate (joint or object) becomes
-    ``x̂ = √M_ii x`` (``D_ii = 1/√M_ii``, ``M = diag(M_h, M_o)``) and a velocity coordinate
-    ``x̂ = √M_ii v / ω`` (``D_ii = ω/√M_ii``), with ``ω² = tr(M⁻¹ SᵀKS) / n_q`` (the mean
-    squared stiffness frequency, a trace: invariant under any change of coordinates). A change
-    of length, angle, mass or time units multiplies each coordinate by its factor and ``D`` by
-    the same factors (and one common scalar), so ``Â = D⁻¹ A D`` is the same in every unit
-    system; the input columns of ``D⁻¹ B_τ`` are normalized (``c``), which removes the torque
-    units. Every orthonormal basis, minimum-norm friend and LQR weight of the design is taken
-    in these coordinates, so for a given decoupling subspace S the controller, and its
-    closed-loop spectrum up to the time unit, does not depend on the units the grasp was
-    written in (tested: metres and millimetres, seconds and milliseconds). The subspaces the
-    design is given are unit-free too: object-motion complements are taken in the
-    kinetic-energy metric (H2, Theorem 1's Y, ker E_uc), and the tracked internal forces are
-    weighted in the compliance metric K⁻¹. LQR blocks are weighted with ``Q = I`` here (no
-    re-balancing), so a design does not depend on the orthonormal basis a subspace is given in.
-    """
-
-    D: Array
-    c: Array
-    A: Array
-    B: Array
-
-    @cached_property
-    def norm_A(self) -> float:
-        """``‖Â‖₂`` (computed once: the V* test and the synthesis both need it)."""
-        return float(norm2(self.A))
-
-    @cached_property
-    def eigenvalues(self) -> Array:
-        """``eig(Â)`` (computed once: the V* test's PBH tests, and the synthesis' time scale
-        where the loop it designs on is ``Â`` itself)."""
-        return np.linalg.eigvals(self.A)
-
-    def subspace(self, V: Array) -> Array:
-        """Orthonormal basis (design coordinates) of the subspace with basis ``V``."""
-        return _orth(V / self.D[:, None])
-
-    def subspace_out(self, V: Array) -> Array:
-        """Orthonormal basis (model coordinates) of a subspace given in design coordinates."""
-        return _orth(V * self.D[:, None])
-
-    def gain_out(self, F: Array) -> Array:
-        """``τ = F x`` from ``τ̂ = F̂ x̂``."""
-        return np.asarray(F / self.c[:, None] / self.D[None, :])
-
-    def input_out(self, M: Array) -> Array:
-        """Input-space rows back to torques: ``τ = τ̂ / c``."""
-        return np.asarray(M / self.c[:, None])
-
-
-def design_coordinates(lin: LinearModel) -> DesignCoordinates:
-    m = np.concatenate([np.diag(lin.Mh), np.diag(lin.Mo)])
-    nq = m.size
-    A = lin.A
-    # tr(M⁻¹ SᵀKS) = −tr of A's stiffness block
-    w2 = float(-np.trace(A[nq:, :nq])) / nq
-    omega = np.sqrt(w2) if w2 > 0 else 1.0
-    pos = 1.0 / np.sqrt(m)
-    D = np.concatenate([pos, pos * omega])
-    Ah = A * (1.0 / D)[:, None] * D[None, :]
-    Bh = lin.B_tau / D[:, None]
-    c = np.linalg.norm(Bh, axis=0)
-    c[c == 0] = 1.0
-    return DesignCoordinates(D=D, c=c, A=Ah, B=Bh / c[None, :])
-
-
-def _orth(V: Array) -> Array:
-    """Orthonormal basis of ``im V`` for a ``V`` of independent columns (a basis mapped by an
-    invertible diagonal: no rank decision to make), by a QR of its normalized columns."""
-    if V.shape[1] == 0:
-        return V.copy()
-    Q, _ = np.linalg.qr(V / np.linalg.norm(V, axis=0)[None, :])
-    return np.asarray(Q)
+__all__ = ["DesignCoordinates", "GraspDimensions", "LinearModel", "design_coordinates"]

@@ -224,7 +224,7 @@ def synthesize(
             :data:`GAIN_BUDGET`, ``‖U G Rᵀ‖ ‖B_τ‖ / ‖A‖ ≤ 1e3`` (a margin tied to the fastest
             modes can demand gains 1e5 times the plant's own where the spectrum spans decades,
             e.g. stiffer contacts; such a design loses the nonlinear plant at a 0.01 N squeeze).
-        sizes: rows per contact (for the repair).
+        sizes: rows per contact (for the repair); default the model's own (``lin.blocks``).
 
     Raises:
         SolverError: decoupled control impossible (and no repair allowed or possible).
@@ -242,7 +242,7 @@ def synthesize(
         if a.hypotheses_hold:  # Theorem 1's subspace broken by the geometric terms
             note = f"{THEOREM1_BROKEN}: V* decouples it"
     elif allow_repair and a.repair is not None and a.repair.K is not None:
-        lin = repaired_model(lin, a.repair.K, sizes or [1] * lin.t)
+        lin = repaired_model(lin, a.repair.K, sizes or lin.blocks)
         a = analyze(lin, sizes, repair=False)
         route = "repaired"
         if a.by_H2:

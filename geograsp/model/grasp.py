@@ -104,15 +104,18 @@ class GraspModel(GraspDimensions):
             K_geo = build_plant(self).geometric_stiffness()  # reduced by the actuation's T
         a = self.actuation
         pri, ell = self.robot.prismatic, self.forces.length
+        rows = [c.rows for c in self.contacts]  # the repair's per-contact blocks
         if a is None:
             return LinearModel.from_matrices(
-                self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, prismatic=pri, length=ell
-            )
+                self.J, self.G, self.K, self.B, self.Mh, self.Mo, K_geo, prismatic=pri,
+                length=ell, contact_rows=rows,
+            )  # fmt: skip
         T = a.T
         return LinearModel.from_matrices(
             self.J @ T, self.G, self.K, self.B, coupled_inertia(self.Mh, T), self.Mo, K_geo,
             K_q=a.joint_stiffness(), D_q=a.joint_damping(), B_in=a.input_matrix,
             prismatic=(np.abs(T[pri]) > 0).any(axis=0), length=ell,  # one kind of joint each
+            contact_rows=rows,
         )  # fmt: skip
 
     def input_preload(self) -> Array:
