@@ -41,6 +41,28 @@ class InputError(GeograspError, ValueError):
         super().__init__(f"{field}: got {shown}, expected {expected}")
 
 
+def expect(value: object, kind: type | tuple[type, ...], field: str, expected: str) -> None:
+    """Raise :class:`InputError` naming ``field`` unless ``value`` is a ``kind``: an entry
+    point's check of what it was handed (an argument in the wrong place otherwise fails deep
+    inside as an AttributeError)."""
+    if not isinstance(value, kind):
+        raise InputError(field, described(f"a {type(value).__name__}"), expected)
+
+
+def positive_number(value: object, field: str, expected: str = "a positive finite number") -> float:
+    """``value`` as a float when it is a real number (numpy's too), finite and > 0, else
+    :class:`InputError` naming ``field``."""
+    import math
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(field, described(f"a {type(value).__name__}"), expected)
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(field, v, expected)
+    return v
+
+
 class SceneError(InputError):
     """The scene file is malformed or inconsistent with the robot."""
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from geograsp import subspace as ss
 from geograsp.analysis.decoupling import THEOREM1_TOL, theorem1_invariance, vstar_test
-from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.linear import LinearModel, checked_rows
 from geograsp.analysis.repair import (
     StiffnessRepair,
     programs_compiled,
@@ -44,7 +44,7 @@ from geograsp.analysis.structure import (
     object_motion_output,
     proportional_damping,
 )
-from geograsp.errors import SolverError
+from geograsp.errors import InputError, SolverError, expect
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -67,8 +67,12 @@ def analyze(
             block a row).
         repair: propose the nearest H2-admissible stiffness when H2 fails.
         diagonal: restrict the repaired blocks to diagonal matrices.
+        rtol: the rank tolerance relative to each matrix's scale (in (0, 1e-3]).
     """
-    sizes = sizes or lin.blocks
+    expect(lin, LinearModel, "lin", "a LinearModel (gm.linearize())")
+    sizes = lin.blocks if sizes is None else checked_rows(sizes, lin.t, "sizes")
+    if not (isinstance(rtol, float | int) and 0 < rtol <= 1e-3):
+        raise InputError("rtol", rtol, "a relative rank tolerance in (0, 1e-3]")
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
     metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)  # free of units
@@ -128,6 +132,7 @@ def analyze(
         damping=damp,
         actuated=actuated,
         theorem1=t1_holds,
+        model=lin.fingerprint,
     )
     return _verified(replace(a, checks=self_checks(lin, a)))
 

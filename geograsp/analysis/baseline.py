@@ -15,7 +15,8 @@ from geograsp.analysis.controller import (
     tracked_map,
 )
 from geograsp.analysis.linear import LinearModel
-from geograsp.errors import SolverError
+from geograsp.analysis.result import checked_analysis
+from geograsp.errors import SolverError, positive_number
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -35,7 +36,10 @@ def baseline(
     ``K_d = k_d I`` with ``k_d = 2 sqrt(k_p ‖M_h‖₂)``, and the integral gain ``k_i = k_p 2^j``
     (j = −40 … 4) that makes the augmented loop most stable (smallest spectral abscissa).
     """
-    a = analysis if analysis is not None else analyze(lin, repair=False)
+    a = checked_analysis(lin, analysis) or analyze(lin, repair=False)
+    for name, k in (("kp", kp), ("kd", kd), ("ki", ki)):
+        if k is not None:
+            positive_number(k, name, "a positive gain, or None for the default")
     E_ti = a.internal.E_ti
     assert E_ti is not None
     W = _tracked_basis(a)

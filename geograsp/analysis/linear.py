@@ -25,13 +25,16 @@ import numpy as np
 
 from geograsp._arrays import norm2
 from geograsp.analysis.design_coordinates import DesignCoordinates, design_coordinates
-from geograsp.errors import InputError, described
+from geograsp.errors import InputError, described, positive_number
 
 Array = np.ndarray
 
 
 def _mat(M: object, name: str, shape: tuple[int, int]) -> Array:
-    a = np.asarray(M, dtype=float)
+    raw = np.asarray(M)
+    if raw.dtype.kind not in "biuf":  # complex would be cast to its real part, text fails
+        raise InputError(name, described(f"an array of {raw.dtype}"), "a real matrix")
+    a = raw.astype(float)
     if a.ndim != 2 or a.shape != shape:
         raise InputError(f"{name}.shape", a.shape, f"{shape}")
     if not np.all(np.isfinite(a)):
@@ -128,6 +131,17 @@ class LinearModel(GraspDimensions):
     def blocks(self) -> list[int]:
         """The rows of each contact (:attr:`contact_rows`), or one block a row when unknown."""
         return list(self.contact_rows) if self.contact_rows else [1] * self.t
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """A digest of ``A``, ``B_τ`` and ``C_t``: an analysis records the model it was made
+        of, so that a design on another one (say the geometric linearization) is refused."""
+        import hashlib
+
+        h = hashlib.blake2b(digest_size=12)
+        for M in (self.A, self.B_tau, self.C_t):
+            h.update(np.ascontiguousarray(M).tobytes())
+        return h.hexdigest()
 
     @property
     def actuators(self) -> int:
@@ -226,7 +240,7 @@ class LinearModel(GraspDimensions):
         Raises:
             InputError: a shape mismatch, non-finite entries, or K not SPD.
         """
-        Ja = np.asarray(J, dtype=float)
+        Ja = np.asarray(J)
         if Ja.ndim != 2:
             raise InputError("J", described(f"an array of shape {Ja.shape}"), "a t × nv matrix")
         t, nv = Ja.shape
@@ -257,6 +271,14 @@ class LinearModel(GraspDimensions):
                         ),
                         "a positive definite matrix",
                     )
+            ev = np.linalg.eigvalsh((Bm + Bm.T) / 2) if Bm.size else np.zeros(1)
+            if np.linalg.norm(Bm - Bm.T) > 1e-9 * max(float(np.linalg.norm(Bm)), 1e-300) or (
+                ev.min() < -1e-12 * np.abs(ev).max()
+            ):
+                raise InputError(
+                    "B", described(f"a matrix with smallest eigenvalue {ev.min():.3g}"),
+                    "a symmetric positive semidefinite damping (dissipating)",
+                )  # fmt: skip
             m = nv + d
             Kg = np.zeros((m, m)) if K_geo is None else _mat(K_geo, "K_geo", (m, m))
             Kq = None if K_q is None else _mat(K_q, "K_q", (nv, nv))
@@ -298,10 +320,16 @@ class LinearModel(GraspDimensions):
             )
         for a in arrays.values():
             a.setflags(write=False)
-        pri = None if prismatic is None else np.asarray(prismatic, dtype=bool).reshape(nv)
-        rows = None if contact_rows is None else tuple(int(r) for r in contact_rows)
-        if rows is not None and (sum(rows) != t or min(rows, default=1) < 1):
-            raise InputError("contact_rows", list(rows), f"positive row counts summing to t = {t}")
+        pri = None if prismatic is None else np.asarray(prismatic, dtype=bool)
+        if pri is not None and pri.shape not in ((nv,), (1, nv), (nv, 1)):
+            shape = described(f"an array of shape {pri.shape}")
+            raise InputError("prismatic", shape, f"{nv} booleans")
+        pri = None if pri is None else pri.reshape(nv)
+        if length is not None:
+            length = positive_number(length, "length", "a positive grasp length [m], or None")
+        rows = None
+        if contact_rows is not None:
+            rows = tuple(checked_rows(contact_rows, t, "contact_rows"))
         return cls(
             J=Jm, G=Gm, K=Km, B=Bm, Mh=Mhm, Mo=Mom, **arrays, K_q=Kq, D_q=Dq, B_in=Bin,
             prismatic=pri, length=length, contact_rows=rows,
@@ -321,6 +349,22 @@ class LinearModel(GraspDimensions):
             self.J, self.G, K, B, self.Mh, self.Mo, K_geo, self.K_q, self.D_q, self.B_in,
             self.prismatic, self.length, self.contact_rows,
         )  # fmt: skip
+
+
+def checked_rows(rows: object, t: int, field: str) -> list[int]:
+    """``rows`` (force rows per contact) as a list when they are positive whole numbers
+    summing to ``t``, else :class:`InputError` naming ``field``."""
+    import numbers
+
+    expected = f"positive row counts summing to t = {t}"
+    if isinstance(rows, (str, bytes)) or not isinstance(rows, (list, tuple, np.ndarray)):
+        shown = rows if isinstance(rows, str) else described(f"a {type(rows).__name__}")
+        raise InputError(field, shown, expected)
+    items = list(rows)
+    whole = all(isinstance(r, numbers.Integral) and not isinstance(r, bool) for r in items)
+    if not whole or min(items, default=0) < 1 or sum(items) != t:
+        raise InputError(field, items, expected)
+    return [int(r) for r in items]
 
 
 def _complement_columns(Bi: Array) -> Array:

@@ -35,8 +35,8 @@ from geograsp import subspace as ss
 from geograsp.analysis.controller import Controller, check_stable_poles
 from geograsp.analysis.forces import internal_force_projector
 from geograsp.analysis.linear import LinearModel
-from geograsp.analysis.sensors import Detectability, Sensors, detectability
-from geograsp.errors import SolverError
+from geograsp.analysis.sensors import Detectability, Sensors, detectability, sensor_model
+from geograsp.errors import InputError, SolverError, expect
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -88,17 +88,28 @@ class Observer:
 @single_threaded
 def design_observer(
     lin: LinearModel,
-    sensors: Sensors,
+    sensors: Sensors | str,
     poles: Array | None = None,
     det: Detectability | None = None,
 ) -> Observer:
     """The Kalman filter of ``lin`` from ``sensors`` (or, with ``poles``, the Luenberger
-    observer with ``eig(A − L C) = poles``, n of them).
+    observer with ``eig(A − L C) = poles``, n of them). ``sensors``: a sensor model
+    (:func:`~geograsp.analysis.sensors.sensor_model`) or the name of a set, modelled on
+    ``lin`` with the default noise; ``full`` is refused (a full-state controller needs none).
 
     Raises:
         SolverError: the grasp is not detectable from the sensors (the line names the
             unobservable eigenvalues and the object directions they move).
     """
+    expect(lin, LinearModel, "lin", "a LinearModel (gm.linearize())")
+    if isinstance(sensors, str):
+        sensors = sensor_model(lin, sensors)
+    expect(sensors, Sensors, "sensors", "a Sensors (sensor_model) or a sensor set's name")
+    if sensors.name == "full":
+        raise InputError(
+            "sensors", "full", "a set other than full (a full-state controller needs no "
+            "observer): joints, joints+forces or joints+object_pose",
+        )  # fmt: skip
     dt = det if det is not None else detectability(lin, sensors)
     if not dt.detectable:
         obj = (

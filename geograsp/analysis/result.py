@@ -16,7 +16,7 @@ from geograsp.analysis.structure import (
     InternalForces,
     RigidBody,
 )
-from geograsp.errors import NumericalError
+from geograsp.errors import InputError, NumericalError, described, expect
 
 Array = np.ndarray
 
@@ -68,6 +68,20 @@ class GraspAnalysis:
     """Theorem 1's subspace is controlled invariant on the model's own ``A``
     (:func:`~geograsp.analysis.decoupling.theorem1_invariance`: tested on models with
     geometric-stiffness terms, which H2 does not see, where its other hypotheses hold)."""
+    model: str = field(default="", repr=False, compare=False)
+    """The :attr:`~geograsp.analysis.linear.LinearModel.fingerprint` of the model analysed
+    ("" when unknown): a design is refused on another model (:meth:`require_model`)."""
+
+    def require_model(self, lin: LinearModel) -> GraspAnalysis:
+        """This analysis when it is of ``lin``, else :class:`InputError` (a design on another
+        model, e.g. the geometric linearization, failed deep inside, or silently held)."""
+        if self.model and self.model != lin.fingerprint:
+            raise InputError(
+                "analysis",
+                described("an analysis of another linear model"),
+                "analyze(lin) of the model the controller is designed on",
+            )
+        return self
 
     @property
     def by_H2(self) -> bool:
@@ -145,3 +159,14 @@ def _verified(a: GraspAnalysis) -> GraspAnalysis:
                 f"analysis self-check failed: {c.name} = {c.value:.3g} (tolerance {c.tol:g})"
             )
     return a
+
+
+def checked_analysis(lin: object, analysis: object) -> GraspAnalysis | None:
+    """What a design is handed: ``lin`` a :class:`LinearModel`, and ``analysis`` None (to be
+    computed) or a :class:`GraspAnalysis` of that model (:meth:`GraspAnalysis.require_model`)."""
+    expect(lin, LinearModel, "lin", "a LinearModel (gm.linearize())")
+    if analysis is None:
+        return None
+    expect(analysis, GraspAnalysis, "analysis", "a GraspAnalysis (analyze(lin)) or None")
+    assert isinstance(lin, LinearModel) and isinstance(analysis, GraspAnalysis)
+    return analysis.require_model(lin)

@@ -36,6 +36,8 @@ from geograsp._text import finite_or_none, percent
 from geograsp.analysis.analyze import GraspAnalysis
 from geograsp.analysis.controller import reference_direction, squeeze_reach
 from geograsp.analysis.linear import LinearModel
+from geograsp.analysis.result import checked_analysis
+from geograsp.errors import expect, positive_number
 from geograsp.model.cones import Cones
 from geograsp.model.grasp import GraspModel
 from geograsp.model.margin_program import maximize_margin
@@ -157,6 +159,10 @@ def grasp_squeeze(
     """The squeeze of a grasp model: ``R_ti`` from its analysis, the default direction of
     ``simulate`` (:func:`reference_direction`, the steepest joint closing), ``‖diag(w) e*‖ ≤
     bound`` [N] (``w``: :meth:`GraspModel.row_weights`, moments over the stated length)."""
+    expect(gm, GraspModel, "gm", "a GraspModel (build_model)")
+    expect(a, GraspAnalysis, "a", "the GraspAnalysis of lin (analyze(lin))")
+    checked_analysis(lin, a)  # lin a LinearModel, a its analysis
+    bound = positive_number(bound, "bound", "a positive squeeze magnitude [N]")
     W = a.internal.basis
     if not gm.forces.balanced:  # no forces hold the object: no squeeze can, nor has a margin
         z = np.zeros(gm.t)

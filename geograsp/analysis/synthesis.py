@@ -69,6 +69,7 @@ from geograsp.analysis.decoupling import (
 )
 from geograsp.analysis.linear import DesignCoordinates, LinearModel
 from geograsp.analysis.refusals import not_stable, unstable_loop, why_not
+from geograsp.analysis.result import checked_analysis
 from geograsp.errors import GeograspError, InputError, SolverError, described
 from geograsp.threads import single_threaded
 
@@ -230,7 +231,7 @@ def synthesize(
         SolverError: decoupled control impossible (and no repair allowed or possible).
         InputError: a pole list of the wrong length.
     """
-    a = analysis if analysis is not None else analyze(lin, sizes, repair=allow_repair)
+    a = checked_analysis(lin, analysis) or analyze(lin, sizes, repair=allow_repair)
     route: str
     vstar = False  # S is the V* test's own subspace (its design basis is taken as it is)
     note: str | None = None

@@ -26,7 +26,7 @@ import numpy as np
 
 from geograsp._arrays import block_diag
 from geograsp.analysis.linear import GraspDimensions, LinearModel
-from geograsp.errors import SceneError, described
+from geograsp.errors import SceneError, described, expect
 from geograsp.model.actuation import Actuation, coupled_inertia, follow, robot_actuation
 from geograsp.model.auto import Gap, Spec, automatic_contacts
 from geograsp.model.coal_distance import _distance
@@ -97,6 +97,7 @@ class GraspModel(GraspDimensions):
         preload; ``geometric=True`` adds it (``K_geo`` from the nonlinear plant's kinematic
         Hessians, see :mod:`geograsp.model.plant`), which makes A the exact Jacobian of the
         nonlinear dynamics."""
+        expect(geometric, bool, "geometric", "True or False")
         K_geo = None
         if geometric:
             from geograsp.model.plant import build_plant
@@ -166,6 +167,7 @@ def build_model(scene: Scene) -> GraspModel:
             without shape where one is needed, no contact found.
         RobotError: the robot cannot be loaded.
     """
+    expect(scene, Scene, "scene", "a Scene (load_scene(path) or parse_scene(data))")
     import pinocchio as pin
 
     planar = scene.plane is not None

@@ -197,6 +197,9 @@ def load_scene(path: str | Path) -> Scene:
     Raises:
         SceneError: missing or unreadable file, YAML syntax error, or any invalid field.
     """
+    if not isinstance(path, str | Path):
+        what = described(f"a {type(path).__name__}")
+        raise SceneError("path", what, "a scene file's path (parse_scene takes a mapping)")
     p = Path(path)
     text, data = read_yaml_file(p, "scene", "scene file", MAX_SCENE_BYTES)
     if isinstance(data, dict) and "robot" not in data and ("base" in data or "scenes" in data):

@@ -10,6 +10,7 @@ import numpy as np
 
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.observer import Observer
+from geograsp.errors import InputError, described, expect
 from geograsp.pipeline.metrics import Metrics
 
 Array = np.ndarray
@@ -26,6 +27,17 @@ class Estimation:
     initial_error: Array
     noise: bool = False
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        expect(self.observer, Observer, "observer", "an Observer (design_observer)")
+        n = self.observer.L.shape[0]
+        e = np.asarray(self.initial_error)
+        if e.shape != (n,) or e.dtype.kind not in "biuf" or not np.isfinite(e).all():
+            raise InputError(
+                "initial_error", described(f"an array of shape {e.shape}"),
+                f"{n} finite numbers, one a state (object_position_error(...) for the object's)",
+            )  # fmt: skip
+        object.__setattr__(self, "initial_error", e.astype(float))
 
     def draws(self, steps: int) -> Array | None:
         """The noise of every step (steps × p), or None without noise."""

@@ -25,8 +25,6 @@ import scipy.linalg as sla
 
 from geograsp.analysis.observer import observer_loop
 from geograsp.analysis.synthesis import Controller, augmented_loop
-from geograsp.errors import InputError
-from geograsp.model.fields import MAGNITUDES, in_magnitude
 from geograsp.model.grasp import GraspModel
 from geograsp.pipeline.estimation import Estimation, object_position_error, with_estimation
 from geograsp.pipeline.metrics import (
@@ -39,6 +37,7 @@ from geograsp.pipeline.metrics import (
     _metrics,
     _object_displacement,
 )
+from geograsp.pipeline.sim_inputs import check_run, checked_wrench, inward_rows, reference
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
@@ -86,32 +85,6 @@ class Simulation:
         return np.asarray(np.linalg.norm(self.e_uc, axis=1))
 
 
-def inward_rows(gm: GraspModel) -> Array:
-    """t rows of unit forces pushing every contact into the object (:meth:`GraspModel.inward`)."""
-    return gm.inward()
-
-
-def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
-    """``y_ref``: ``value`` [N] of internal force (moments counted over the stated length,
-    :meth:`GraspModel.row_weights`) along the default squeeze direction
-    (:func:`geograsp.analysis.controller.reference_direction`), or, for a t-vector ``value``,
-    that internal force itself in the tracked coordinates (``Y value``: ``Wᵀ value`` in ``im W``;
-    the optimal squeeze of :mod:`geograsp.analysis.squeeze`)."""
-    from geograsp.analysis.synthesis import reference_direction
-
-    if np.ndim(value):
-        return np.asarray(ctrl.tracked @ np.asarray(value, dtype=float))
-    if not ctrl.W.shape[1] and float(value) != 0:
-        raise InputError(
-            "--reference",
-            f"{float(value):g} N",
-            "0 or auto: this grasp has no reachable internal force to squeeze (dim R_ti = 0)",
-        )
-    return float(value) * reference_direction(
-        ctrl.linear, ctrl.W, gm.inward(), weights=gm.row_weights()
-    )
-
-
 @single_threaded
 def simulate_linear(
     ctrl: Controller,
@@ -126,11 +99,11 @@ def simulate_linear(
     ``wrench`` [N, N·m], object axes) on the linear model, exact ZOH at ``dt`` [s]; with
     ``estimation`` the controller acts on an observer's estimate (:mod:`..observer`), the loop
     ``[x; z; x̂]`` discretized the same way (the noise held over each step)."""
-    _check_times(duration, dt)
+    check_run(ctrl, gm, duration, dt)
     lin = ctrl.linear
     y_ref = reference(ctrl, gm, value)
     n, r = lin.n, y_ref.size
-    w = _wrench(wrench, lin.d)
+    w = checked_wrench(wrench, lin.d)
     if estimation is None:
         A, Bref = ctrl.augmented()
         Bw = np.vstack([lin.B_w, np.zeros((r, lin.d))])
@@ -211,28 +184,6 @@ def simulate_linear(
     )
 
 
-def _wrench(wrench: Array | None, d: int) -> Array:
-    if wrench is None:
-        return np.zeros(d)
-    w = np.asarray(wrench, dtype=float).ravel()
-    if w.size != d or not all(in_magnitude(x) for x in w):
-        raise InputError(
-            "--wrench", w.tolist(), f"{d} finite numbers (object axes, [N, N·m]), each {MAGNITUDES}"
-        )
-    return w
-
-
-def _check_times(duration: float, dt: float) -> None:
-    if not (np.isfinite(duration) and duration > 0):
-        raise InputError("--duration", duration, "a positive number of seconds")
-    if not (np.isfinite(dt) and dt > 0):
-        raise InputError("dt", dt, "a positive time step [s]")
-    if dt > duration:  # the step is fixed (1 ms on the command line): the duration is too short
-        raise InputError("--duration", duration, f"at least one time step, dt = {dt:g} s")
-    if duration / dt > 5e6:
-        raise InputError("--duration", duration, f"at most {5e6 * dt:g} s at dt = {dt:g} s")
-
-
 @single_threaded
 def simulate_nonlinear(
     ctrl: Controller,
@@ -261,8 +212,8 @@ def simulate_nonlinear(
     )
     from geograsp.model.plant import build_plant
 
-    _check_times(duration, dt)
-    w = _wrench(wrench, gm.d)
+    check_run(ctrl, gm, duration, dt)
+    w = checked_wrench(wrench, gm.d)
     pl = plant if plant is not None else build_plant(gm)
     lin = ctrl.linear
     y_ref = reference(ctrl, gm, value)

@@ -4,6 +4,7 @@ progress, and crash-safe resumption."""
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import sys
 import threading
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import InputError
+from geograsp.errors import InputError, described, expect
 from geograsp.pipeline._paths import remove_stale_temporaries, writable_dir
 from geograsp.pipeline.batch.evaluate import Part, _warm, _write_robot_asset, run_part
 from geograsp.pipeline.batch.generate import _check_generator
@@ -84,6 +85,10 @@ def run_batch(
         simulate: False, ``"linear"`` (or True) or ``"nonlinear"``: each grasp's 2 s unit
             squeeze on that plant.
     """
+    expect(spec, BatchSpec, "spec", "a BatchSpec (load_spec(path))")
+    for name, v in (("--workers", workers), ("--limit", limit)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Integral)):
+            raise InputError(name, described(f"a {type(v).__name__}"), "a whole number ≥ 1")
     if workers < 1:
         raise InputError("--workers", workers, "a whole number ≥ 1")
     cores = available_cores()

@@ -61,6 +61,14 @@ def write_recording(
     """
     import rerun as rr
 
+    from geograsp.errors import InputError, expect
+
+    expect(gm, GraspModel, "gm", "a GraspModel (build_model)")
+    expect(analysis, GraspAnalysis, "analysis", "a GraspAnalysis (analyze(gm.linearize()))")
+    for name, r in (runs or {}).items():
+        expect(r, Run, f"runs[{name!r}]", "a Run (geograsp.pipeline.run.run_scene)")
+    if Path(path).suffix != ".rrd":
+        raise InputError("path", str(path), "a recording path ending in .rrd")
     runs = dict(runs or {})
     names = list(runs) or [analysis_name]
     path = Path(path)
@@ -70,6 +78,7 @@ def write_recording(
     tmp = temporary_path(path)
     remove_stale_temporaries(path.parent, path.name)
     rec = rr.RecordingStream(APP_ID, recording_id=rid)
+    keep = True  # rename the temporary when done, or when stopped by SIGTERM or Ctrl-C
     with _sigterm_exits():
         try:
             # collision geometry hidden only when the robot has visual meshes to show instead
@@ -138,10 +147,18 @@ def write_recording(
                     rr.Tensor(r.controller.F, dim_names=["joint", "state"]),
                     static=True,
                 )
+        except (SystemExit, KeyboardInterrupt):
+            raise  # stopped: what was logged is kept, with its footer
+        except BaseException:
+            keep = False  # failed: a file already at ``path`` must not become a partial one
+            raise
         finally:
             rec.disconnect()
             if tmp.exists():
-                os.replace(tmp, path)
+                if keep:
+                    os.replace(tmp, path)
+                else:
+                    tmp.unlink()
     return path
 
 
