@@ -131,3 +131,17 @@ def test_a_failed_recording_keeps_the_file_it_would_have_replaced(
         write_recording(path, gm, gm.linearize())
     with pytest.raises(InputError, match=r"path: got .*expected a recording path ending"):
         write_recording(tmp_path / "x.txt", gm, a)
+
+
+def test_the_results_say_what_they_are_in_a_line(grasp) -> None:  # type: ignore[no-untyped-def]
+    """The grasp model, its linear model, the analysis and the controller print as one line of
+    their sizes and verdicts (their matrices had printed 4-30 thousand characters in a
+    notebook); the fields are unchanged."""
+    gm, lin, a, ctrl = grasp
+    shown = {repr(x) for x in (gm, lin, a, ctrl)}
+    assert all(len(s) < 200 and "\n" not in s for s in shown), shown
+    assert repr(gm).startswith("GraspModel(planar_squeeze.yaml: 2 contacts, t 4 rows")
+    assert "n = 10 states" in repr(lin)
+    assert "defective; dim R_ti 1, dim Γ_uc 1; H1 holds, H2 holds; by H2 True" in repr(a)
+    assert repr(ctrl).startswith("Controller(decoupled, route theorem1, 1 tracked")
+    assert a.internal.basis.shape == (4, 1) and ctrl.F.shape == (2, 10)

@@ -80,6 +80,14 @@ class Controller:
         """``(A_aug, B_ref)`` of the closed loop ``[x; z]' = A_aug [x; z] + B_ref y_ref``."""
         return augmented_loop(self.linear.A, self.linear.B_tau, self.F, self.K_z, self.T)
 
+    def __repr__(self) -> str:  # the design; the fields hold the matrices
+        route = f" route {self.route}," if self.route else ""
+        return (
+            f"Controller({self.kind},{route} {self.T.shape[0]} tracked internal force(s), "
+            f"spectral abscissa {self.spectral_abscissa():.4g} 1/s, ‖F‖ "
+            f"{np.linalg.norm(self.F, 2):.3g})"
+        )
+
     def spectral_abscissa(self) -> float:
         """``max Re λ`` of the augmented closed loop."""
         return float(np.max(self.eigenvalues.real))

@@ -127,6 +127,13 @@ class LinearModel(GraspDimensions):
     length: float | None = field(default=None, repr=False)
     contact_rows: tuple[int, ...] | None = field(default=None, repr=False)
 
+    def __repr__(self) -> str:  # the sizes; the fields hold the matrices
+        geo = "with" if np.any(self.K_geo) else "without"
+        return (
+            f"LinearModel(n = {self.n} states: nv {self.nv}, d {self.d}; t {self.t} contact "
+            f"rows; {self.actuators} actuators; {geo} geometric stiffness)"
+        )
+
     @property
     def blocks(self) -> list[int]:
         """The rows of each contact (:attr:`contact_rows`), or one block a row when unknown."""

@@ -72,6 +72,18 @@ class GraspAnalysis:
     """The :attr:`~geograsp.analysis.linear.LinearModel.fingerprint` of the model analysed
     ("" when unknown): a design is refused on another model (:meth:`require_model`)."""
 
+    def __repr__(self) -> str:  # the verdicts; the fields hold the matrices
+        c = self.classification
+        classes = [k for k in ("defective", "hyperstatic", "indeterminate") if getattr(c, k)]
+        hyp = ", ".join(
+            f"{k} {'holds' if getattr(self, k).holds else 'fails'}" for k in ("H1", "H2")
+        )
+        return (
+            f"GraspAnalysis({' '.join(classes) or 'no structural class'}; dim R_ti "
+            f"{self.internal.dim}, dim Γ_uc {self.rigid.dim_coordinated}; {hyp}; by H2 "
+            f"{self.by_H2}, by V* {self.by_Vstar}; format_analysis(a) for the report)"
+        )
+
     def require_model(self, lin: LinearModel) -> GraspAnalysis:
         """This analysis when it is of ``lin``, else :class:`InputError` (a design on another
         model, e.g. the geometric linearization, failed deep inside, or silently held)."""

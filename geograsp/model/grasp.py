@@ -125,6 +125,13 @@ class GraspModel(GraspDimensions):
         a = self.actuation
         return self.tau_o if a is None else (a.T.T @ self.tau_o)[: a.actuators]
 
+    def __repr__(self) -> str:  # the grasp; the fields hold the matrices
+        name = self.scene.path.name if self.scene.path else "a scene without a file"
+        return (
+            f"GraspModel({name}: {len(self.contacts)} contacts, t {self.t} rows, nv {self.nv}, "
+            f"d {self.d}; format_model(gm) for the report)"
+        )
+
     @property
     def planar(self) -> bool:
         """The grasp lies in a plane (``d = 3``)."""
