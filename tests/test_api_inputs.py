@@ -145,3 +145,23 @@ def test_the_results_say_what_they_are_in_a_line(grasp) -> None:  # type: ignore
     assert "defective; dim R_ti 1, dim Γ_uc 1; H1 holds, H2 holds; by H2 True" in repr(a)
     assert repr(ctrl).startswith("Controller(decoupled, route theorem1, 1 tracked")
     assert a.internal.basis.shape == (4, 1) and ctrl.F.shape == (2, 10)
+
+
+def test_a_scene_built_in_python_may_hold_numpy_values_and_paths() -> None:
+    """``parse_scene`` of a mapping built in Python takes numpy numbers and arrays and path
+    objects as YAML's numbers, lists and strings (an ``np.array`` position, an ``np.int64``
+    mass and a ``Path`` URDF had each been refused): the model is the plain mapping's."""
+    import yaml
+
+    from geograsp.model import parse_scene
+
+    path = ROOT / "urdf/scenes/hand20_cylinder.yaml"
+    plain = yaml.safe_load(path.read_text())
+    mixed = yaml.safe_load(path.read_text())
+    mixed["robot"]["urdf"] = Path(mixed["robot"]["urdf"])
+    mixed["object"]["pose"]["position"] = np.array(mixed["object"]["pose"]["position"])
+    mixed["object"]["mass"] = np.float32(0.25)
+    mixed["squeeze"] = np.int64(1)
+    a, b = build_model(parse_scene(plain, path)), build_model(parse_scene(mixed, path))
+    np.testing.assert_allclose(b.G, a.G, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(b.t_o, a.t_o, rtol=1e-7)

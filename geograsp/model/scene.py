@@ -50,9 +50,13 @@ Array = np.ndarray
 def parse_scene(data: Any, path: Path | None = None, text: str = "") -> Scene:
     """Validate a scene given as parsed YAML (a mapping).
 
+    A mapping built in Python may hold numpy numbers and arrays and paths where a YAML file
+    has numbers, lists and strings; they are taken as those.
+
     Raises:
         SceneError: the first problem found, naming the field, the value and what was expected.
     """
+    data = _plain(data)
     top = _Node(data, "", SCENE_KEYS[""], path.name if path is not None else "")
     if top.has("description"):
         top.string("description")  # free text, but text: a list or mapping is a mistake
@@ -235,3 +239,21 @@ __all__ = [  # parse_scene and load_scene, and the names importable from here be
     "parse_scene",
     "read_yaml_file",
 ]
+
+
+def _plain(value: Any, depth: int = 0) -> Any:
+    """``value`` with numpy scalars and arrays and path objects as YAML's own numbers, lists
+    and strings (deeper than a scene can be, left as it is for the checks to refuse)."""
+    import os
+
+    if depth > 60:
+        return value
+    if isinstance(value, dict):
+        return {k: _plain(v, depth + 1) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v, depth + 1) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist(), depth + 1)
+    if isinstance(value, np.generic):
+        return value.item()
+    return os.fspath(value) if isinstance(value, os.PathLike) else value
