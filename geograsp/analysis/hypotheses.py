@@ -25,7 +25,17 @@ Array = np.ndarray
 
 @dataclass(frozen=True)
 class Hypothesis:
-    """A hypothesis of Theorem 1 with its numeric margin (H1) or residual (H2)."""
+    """A hypothesis of Theorem 1 and the number it was decided on; what ``value`` and ``tol``
+    are depends on the hypothesis:
+
+    - ``H1`` (``ker Gᵀ = 0``): ``value`` the margin ``σ_d(G̃)/σ_1(G̃)``, holds when the rank
+      decision at ``tol`` (the analysis' ``rtol``) finds no kernel (a margin: larger is safer;
+      ``G̃`` has moment rows over the grasp's length, so the margin is unit-free);
+    - ``H2`` and ``damping`` (proportional damping ``B = βK``) and ``theorem1`` (its subspace
+      controlled invariant): ``value`` a relative residual, holds when ``value ≤ tol``;
+    - ``actuated``: ``value`` the actuators, ``tol`` the robot coordinates (holds when every
+      coordinate has its own actuator and no spring or damper of its own).
+    """
 
     holds: bool
     value: float
