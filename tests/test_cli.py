@@ -259,3 +259,16 @@ def test_a_scene_for_a_spec_and_a_spec_for_a_scene_say_so(
     err = capsys.readouterr().err
     assert "scene: got a batch spec (allegro_cylinders.yaml has base:)" in err
     assert "run a spec with geograsp batch" in err
+
+
+def test_a_grasp_without_coordinated_motion_says_there_is_no_leakage_to_measure(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Where Γ_uc = 0 the report says there is nothing to leak instead of 'max ‖e_uc‖ = 0',
+    which read as perfect decoupling by either controller (found by the API review)."""
+    scene = str(ROOT / "urdf/scenes/allegro_cylinder.yaml")
+    assert main(["simulate", scene, "--duration", "0.1", "--controller", "baseline"]) == 0
+    out = capsys.readouterr().out
+    assert "object leakage: none to measure (Γ_uc = 0" in out and "max ‖e_uc‖" not in out
+    assert main(["simulate", PLANAR, "--duration", "0.1"]) == 0
+    assert "object leakage: max ‖e_uc‖ = " in capsys.readouterr().out

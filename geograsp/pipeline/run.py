@@ -244,8 +244,13 @@ def format_run(run: Run) -> str:
             if math.isfinite(m.settling_time)
             else "not settled (within 2 %) by the end"
         ),
-        f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}; "
-        f"whole object displacement: max {m.object_translation_max:.3e} m, "
+        (
+            f"  object leakage: max ‖e_uc‖ = {m.e_uc_max:.3e}, final {m.e_uc_final:.3e}; "
+            if run.analysis.rigid.dim_coordinated
+            else "  object leakage: none to measure (Γ_uc = 0: no coordinated rigid-body motion "
+            "for any controller to cause); "
+        )
+        + f"whole object displacement: max {m.object_translation_max:.3e} m, "
         f"{m.object_rotation_max:.3e} rad",
         f"  peak joint torque departure {m.tau_peak:.4g} {tau_peak_unit(run)}",
         *(
