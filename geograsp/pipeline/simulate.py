@@ -204,7 +204,11 @@ def simulate_nonlinear(
 
     A squeeze too large for the design at the equilibrium can drive the plant out of the grasp:
     once a configuration deviation passes :data:`DIVERGED` (or stops being finite) the run ends
-    there, and ``metrics.diverged_at`` says when."""
+    there, and ``metrics.diverged_at`` says when.
+
+    The plant's contact arithmetic is compiled (numba): the first run after an install compiles
+    it (8–11 s on a 2-core machine, cached on disk), and each later process loads it in about
+    0.9 s."""
     from geograsp.analysis.structure import (
         grasp_rigid_body,
         internal_force_projector,
