@@ -145,6 +145,10 @@ def test_the_results_say_what_they_are_in_a_line(grasp) -> None:  # type: ignore
     assert "defective; dim R_ti 1, dim Γ_uc 1; H1 holds, H2 holds; by H2 True" in repr(a)
     assert repr(ctrl).startswith("Controller(decoupled, route theorem1, 1 tracked")
     assert a.internal.basis.shape == (4, 1) and ctrl.F.shape == (2, 10)
+    # an analysis checks itself on its model, as a controller does (and fails on another's)
+    assert a.check(lin) and ctrl.check()
+    other = build_model(load_scene(ROOT / "urdf/scenes/panda_embrace.yaml")).linearize()
+    assert not a.check(other)
 
 
 def test_a_scene_built_in_python_may_hold_numpy_values_and_paths() -> None:

@@ -117,6 +117,13 @@ class GraspAnalysis:
         """Either route works."""
         return self.by_H2 or self.by_Vstar
 
+    def check(self, lin: LinearModel) -> bool:
+        """The analysis is of ``lin`` and its invariants hold on it again (:func:`self_checks`:
+        the bases' residuals and orthonormality, the dimension identities), as
+        :meth:`Controller.check` re-checks a design."""
+        ours = not self.model or self.model == lin.fingerprint
+        return ours and all(c.ok for c in self_checks(lin, self))
+
 
 def self_checks(
     lin: LinearModel, a: GraspAnalysis, tol: float = CHECK_RTOL
