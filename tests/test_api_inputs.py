@@ -95,6 +95,8 @@ def test_the_right_calls_still_work(grasp) -> None:  # type: ignore[no-untyped-d
     positive semidefinite damping, an initial error of the state's size."""
     gm, lin, _, ctrl = grasp
     assert simulate_linear(ctrl, gm, value=np.float64(0.5), duration=np.float64(0.2)).time.size
+    assert simulate_linear(ctrl, gm, value=np.array(0.5), duration=0.2).time.size  # 0-d
+    assert not np.any(gm.linearize(geometric=np.bool_(False)).K_geo)
     obs = design_observer(lin, "joints")
     assert obs.sensors.name == "joints"
     Estimation(obs, np.zeros(lin.n))
@@ -142,7 +144,7 @@ def test_the_results_say_what_they_are_in_a_line(grasp) -> None:  # type: ignore
     assert all(len(s) < 200 and "\n" not in s for s in shown), shown
     assert repr(gm).startswith("GraspModel(planar_squeeze.yaml: 2 contacts, t 4 rows")
     assert "n = 10 states" in repr(lin)
-    assert "defective; dim R_ti 1, dim Γ_uc 1; H1 holds, H2 holds; by H2 True" in repr(a)
+    assert "(graspable defective; dim R_ti 1, dim Γ_uc 1; H1 holds, H2 holds; by H2 True" in repr(a)
     assert repr(ctrl).startswith("Controller(decoupled, route theorem1, 1 tracked")
     assert a.internal.basis.shape == (4, 1) and ctrl.F.shape == (2, 10)
     # an analysis checks itself on its model, as a controller does (and fails on another's)
@@ -169,3 +171,15 @@ def test_a_scene_built_in_python_may_hold_numpy_values_and_paths() -> None:
     a, b = build_model(parse_scene(plain, path)), build_model(parse_scene(mixed, path))
     np.testing.assert_allclose(b.G, a.G, rtol=0, atol=1e-15)
     np.testing.assert_allclose(b.t_o, a.t_o, rtol=1e-7)
+
+
+def test_run_batch_takes_its_paths_as_strings(tmp_path: Path) -> None:
+    """``out`` and ``record_dir`` may be strings, as ``out`` already could (a string
+    ``record_dir`` had failed inside as "'str' object has no attribute 'mkdir'")."""
+    from geograsp.pipeline.batch import load_spec
+
+    spec = load_spec(ROOT / "urdf/batches/allegro_cylinders.yaml")
+    _, summary = run_batch(
+        spec, str(tmp_path / "r.parquet"), limit=1, quiet=True, record_dir=str(tmp_path / "rec")
+    )
+    assert summary.total == 1 and (tmp_path / "rec" / "grasp_000000.rrd").exists()

@@ -804,13 +804,24 @@ def test_the_summary_shows_a_failure_group_with_its_numbers() -> None:
     rows += [{"status": "failed", "error": "lqr: margin 0.5 at 12 contacts: got 'x'"}] * 2
     ev = ("1e-7, -3.4-5.3e-7j", "-2-1j, 0.5+2.5j")
     rows += [{"status": "failed", "error": f"the eigenvalue(s) {e} cannot move"} for e in ev]
+    # the arm family's own message, longer than the 160 characters a cause is cut to (the cut
+    # had blanked its numbers again)
+    long = (
+        "synthesis: decoupled internal-force control is not possible: H1 fails (Theorem 1) and "
+        "the object moves freely in {} direction(s) no contact resists (ker Gᵀ): eigenvalues 0 "
+        "that no input moves, so no feedback stabilizes the grasp"
+    )
+    rows += [{"status": "failed", "error": long.format(n)} for n in (3, 3, 1)]
     s = summarize(rows, 1.0)
+    cut = long.format("1–3")[:160].rsplit(" ", 1)[0] + " …"
     assert s.failures_by_cause == {
         "synthesis: moves freely in 1–3 direction(s) on link2": 3,
         "lqr: margin 0.5 at 12 contacts": 2,
         "the eigenvalue(s) #, … cannot move": 2,
+        cut: 3,
     }
     assert "  failed (3): synthesis: moves freely in 1–3 direction(s) on link2" in s.format()
+    assert "moves freely in 1–3 direction(s) no contact resists" in cut
 
 
 def test_object_dimensions_belong_to_the_shape_and_default_only_from_the_same_shape(

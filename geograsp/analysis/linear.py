@@ -130,8 +130,8 @@ class LinearModel(GraspDimensions):
     def __repr__(self) -> str:  # the sizes; the fields hold the matrices
         geo = "with" if np.any(self.K_geo) else "without"
         return (
-            f"LinearModel(n = {self.n} states: nv {self.nv}, d {self.d}; t {self.t} contact "
-            f"rows; {self.actuators} actuators; {geo} geometric stiffness)"
+            f"LinearModel(n = {self.n} states: {self.nv} robot coordinates, d {self.d}; t "
+            f"{self.t} contact rows; {self.actuators} actuators; {geo} geometric stiffness)"
         )
 
     @property

@@ -74,7 +74,8 @@ class GraspAnalysis:
 
     def __repr__(self) -> str:  # the verdicts; the fields hold the matrices
         c = self.classification
-        classes = [k for k in ("defective", "hyperstatic", "indeterminate") if getattr(c, k)]
+        kinds = ("redundant", "indeterminate", "graspable", "defective", "hyperstatic")
+        classes = [k for k in kinds if getattr(c, k)]
         hyp = ", ".join(
             f"{k} {'holds' if getattr(self, k).holds else 'fails'}" for k in ("H1", "H2")
         )

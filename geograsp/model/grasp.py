@@ -97,7 +97,8 @@ class GraspModel(GraspDimensions):
         preload; ``geometric=True`` adds it (``K_geo`` from the nonlinear plant's kinematic
         Hessians, see :mod:`geograsp.model.plant`), which makes A the exact Jacobian of the
         nonlinear dynamics."""
-        expect(geometric, bool, "geometric", "True or False")
+        expect(geometric, (bool, np.bool_), "geometric", "True or False")
+        geometric = bool(geometric)
         K_geo = None
         if geometric:
             from geograsp.model.plant import build_plant
@@ -128,8 +129,8 @@ class GraspModel(GraspDimensions):
     def __repr__(self) -> str:  # the grasp; the fields hold the matrices
         name = self.scene.path.name if self.scene.path else "a scene without a file"
         return (
-            f"GraspModel({name}: {len(self.contacts)} contacts, t {self.t} rows, nv {self.nv}, "
-            f"d {self.d}; format_model(gm) for the report)"
+            f"GraspModel({name}: {len(self.contacts)} contacts, t {self.t} rows, {self.nv} "
+            f"joint velocities, d {self.d}; format_model(gm) for the report)"
         )
 
     @property

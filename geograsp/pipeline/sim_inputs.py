@@ -37,8 +37,10 @@ def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
                 f"a number [N] or an internal force: {ctrl.linear.t} finite contact-force rows",
             )  # fmt: skip
         return np.asarray(ctrl.tracked @ v.astype(float))
+    if isinstance(value, np.ndarray):  # a 0-d array: its number
+        value = value.item()
     if (
-        isinstance(value, (bool, str))
+        isinstance(value, bool | str | np.bool_)
         or not isinstance(value, numbers.Real)
         or not in_magnitude(float(value))
     ):

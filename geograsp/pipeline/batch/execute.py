@@ -86,6 +86,7 @@ def run_batch(
             squeeze on that plant.
     """
     expect(spec, BatchSpec, "spec", "a BatchSpec (load_spec(path))")
+    record_dir = None if record_dir is None else Path(record_dir)
     for name, v in (("--workers", workers), ("--limit", limit)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Integral)):
             raise InputError(name, described(f"a {type(v).__name__}"), "a whole number ≥ 1")

@@ -88,7 +88,7 @@ _SLOT = "\x00"
 
 def _masked(error: str) -> tuple[str, list[str] | None]:
     """:func:`failure_cause` with each number's place marked ``_SLOT``, and the numbers in
-    order (None where a list of them became one ``#, …`` or the text was cut)."""
+    order (None where a list of them became one ``#, …``)."""
     import re
 
     head = error.split(": got ")[0]
@@ -104,9 +104,10 @@ def _masked(error: str) -> tuple[str, list[str] | None]:
     # not inside a name (link_1.0, H1) and not cut before more digits; a full stop may follow
     head = re.sub(rf"(?<![\w.])(?<!Theorem ){number}(?!\w)(?!\.\d)", slot, head)
     listed = re.sub(rf"{_SLOT}(?:, {_SLOT})+", "#, …", head)  # a list of numbers is one
+    aligned = listed == head  # the slots are the numbers in order (a cut keeps the first ones)
     if len(listed) > 160:
         listed = listed[:160].rsplit(" ", 1)[0] + " …"
-    return listed, (values if listed == head else None)
+    return listed, (values if aligned else None)
 
 
 def _shown(errors: list[str]) -> str:
@@ -120,7 +121,7 @@ def _shown(errors: list[str]) -> str:
         return text.replace(_SLOT, "#")
     parts = text.split(_SLOT)
     out = [parts[0]]
-    for j, rest in enumerate(parts[1:]):
+    for j, rest in enumerate(parts[1:]):  # (a cut text has fewer slots than numbers)
         got = [v[j] for v in columns if v is not None]
         if len(set(got)) == 1:
             fill = got[0]
