@@ -7,6 +7,7 @@ a review of the Python API as a new user would use it."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -65,9 +66,9 @@ def _cases(gm: Any, lin: Any, a: Any, ctrl: Any) -> list[tuple[Callable[[], Any]
         (lambda: grasp_squeeze(lin, gm, a), r"gm: got a LinearModel, expected a GraspModel"),
         (lambda: simulate_linear(lin, gm), r"ctrl: got a LinearModel, expected a Controller"),
         (lambda: simulate_linear(ctrl, other), r"gm: got a grasp of 16 contact rows"),
-        (lambda: simulate_linear(ctrl, gm, value=float("nan")), r"--reference: got nan"),
+        (lambda: simulate_linear(ctrl, gm, value=float("nan")), r"value: got nan"),
         (lambda: simulate_linear(ctrl, gm, value=[1.0, 2.0]), r"value: got an array of shape"),
-        (lambda: simulate_linear(ctrl, gm, duration=None), r"--duration: got a NoneType"),
+        (lambda: simulate_linear(ctrl, gm, duration=None), r"duration: got a NoneType"),
         (lambda: simulate_linear(ctrl, gm, dt="0.01"), r"dt: got a str"),
         (lambda: design_observer(lin, "full"), r"sensors: got 'full', expected a set other"),
         (lambda: design_observer(lin, 3), r"sensors: got a int"),
@@ -183,3 +184,24 @@ def test_run_batch_takes_its_paths_as_strings(tmp_path: Path) -> None:
         spec, str(tmp_path / "r.parquet"), limit=1, quiet=True, record_dir=str(tmp_path / "rec")
     )
     assert summary.total == 1 and (tmp_path / "rec" / "grasp_000000.rrd").exists()
+
+
+def test_a_mistake_names_the_argument_in_python_and_the_flag_on_the_command_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The library names its own argument (``duration``, ``seed``, ``value``), as a Python
+    caller wrote it; the command line names the flag the user typed (``--duration``): the
+    library had named flags to Python callers."""
+    from geograsp.pipeline.cli import main
+    from geograsp.pipeline.run import run_scene
+
+    for kw, python, flag in (
+        ({"duration": -1.0}, "duration: got -1.0", ["--duration", "-1"]),
+        ({"seed": -3}, "seed: got -3", ["--seed", "-3"]),
+        ({"reference": 1e300}, "reference: got 1e+300", ["--reference", "1e300"]),
+    ):
+        with pytest.raises(InputError, match=f"^{re.escape(python)}"):
+            run_scene(PLANAR, **kw)  # type: ignore[arg-type]
+        assert main(["simulate", str(PLANAR), *flag]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"geograsp: error: --{python}"), err

@@ -178,7 +178,7 @@ def test_resume_refuses_another_spec_and_extends_by_count(tmp_path: Path) -> Non
     run_batch(load_spec(_allegro_spec(tmp_path, count=3)), out, quiet=True)
     before = out.read_bytes()
     other = _allegro_spec(tmp_path, count=3, seed=8)
-    with pytest.raises(InputError, match=r"^--out: .*another spec"):
+    with pytest.raises(InputError, match=r"^out: .*another spec"):
         run_batch(load_spec(other), out, quiet=True)
     assert main(["batch", str(other), "--out", str(out)]) == 2
     assert out.read_bytes() == before
@@ -549,7 +549,7 @@ def test_a_full_disk_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.Monk
 
     monkeypatch.setattr(batch, "_atomic_write_bytes", full_after_one)
     out = tmp_path / "r.parquet"
-    with pytest.raises(InputError, match=r"^--out: .*room to write its parts \(No space left"):
+    with pytest.raises(InputError, match=r"^out: .*room to write its parts \(No space left"):
         run_batch(load_spec(ALLEGRO), out, limit=4, chunk_size=2, quiet=True)
     assert finished_ids(out) == {0, 1}
     monkeypatch.setattr(batch, "_atomic_write_bytes", real)

@@ -181,7 +181,7 @@ def test_a_grasp_with_nothing_to_squeeze_refuses_a_squeeze(tmp_path: Path) -> No
     data = yaml.safe_load(path.read_text())
     data["contacts"] = [{**data["contacts"][0], "model": "soft_finger"}]
     gm = build_model(parse_scene(data, path))
-    with pytest.raises(InputError, match=r"--reference: got '1 N', expected 0 or auto"):
+    with pytest.raises(InputError, match=r"value: got '1 N', expected 0 or auto"):
         run_scene(gm, "decoupled", "linear", reference=1.0, duration=0.1)
     for ref in (0.0, "auto"):
         run = run_scene(gm, "decoupled", "nonlinear", reference=ref, duration=0.1)

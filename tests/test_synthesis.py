@@ -162,7 +162,7 @@ def test_disturbance_wrench_moves_the_object_on_both_plants() -> None:
     nl = run_scene(gm, "decoupled", "nonlinear", reference=0.0, duration=2.0, wrench=w)
     a, b = lin.simulation.metrics.e_uc_final, nl.simulation.metrics.e_uc_final
     assert a > 1e-6 and abs(a - b) < 0.05 * a
-    with pytest.raises(InputError, match=r"--wrench: got \[1.0, 2.0\], expected 6 finite"):
+    with pytest.raises(InputError, match=r"wrench: got \[1.0, 2.0\], expected 6 finite"):
         run_scene(gm, "decoupled", "linear", duration=0.1, wrench=np.array([1.0, 2.0]))
 
 

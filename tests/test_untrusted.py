@@ -242,7 +242,7 @@ def test_bad_scheduler_address(tmp_path: Path) -> None:
     assert "--scheduler: got 'nonsense', expected the address of a running Dask" in r.stderr
     with (
         dask.config.set({"distributed.comm.timeouts.connect": "0.5s"}),
-        pytest.raises(InputError, match=r"--scheduler: got 'tcp://127.0.0.1:1'"),
+        pytest.raises(InputError, match=r"scheduler: got 'tcp://127.0.0.1:1'"),
     ):
         run_batch(load_spec(spec), tmp_path / "p.parquet", scheduler="tcp://127.0.0.1:1", limit=2)
 
@@ -488,7 +488,7 @@ def test_workers_are_bounded(tmp_path: Path) -> None:
     from geograsp.pipeline.batch import execute, load_spec, run_batch
 
     spec = load_spec(ROOT / "urdf" / "batches" / "allegro_cylinders.yaml")
-    with pytest.raises(InputError, match=r"^--workers: got 4096, expected at most"):
+    with pytest.raises(InputError, match=r"^workers: got 4096, expected at most"):
         run_batch(spec, tmp_path / "a.parquet", workers=4096, limit=2, quiet=True)
     seen: list[int] = []
     real = execute._execute
@@ -512,7 +512,7 @@ def test_out_naming_a_directory_fails_before_the_work(tmp_path: Path) -> None:
     d = tmp_path / "table.parquet"
     d.mkdir()
     spec = load_spec(ROOT / "urdf" / "batches" / "allegro_cylinders.yaml")
-    with pytest.raises(InputError, match=r"^--out: .*a table file path, not a directory"):
+    with pytest.raises(InputError, match=r"^out: .*a table file path, not a directory"):
         run_batch(spec, d, limit=2, quiet=True)
 
 

@@ -134,7 +134,7 @@ def sensor_model(
     ``moment_rows``: which contact-force rows are moments [N·m] (soft-finger torsion), for
     their noise level; default none."""
     if name not in SENSOR_SETS:
-        raise InputError("--sensors", name, " | ".join(SENSOR_SETS))
+        raise InputError("sensors", name, " | ".join(SENSOR_SETS))
     nz = noise if noise is not None else NoiseLevels()
     nv, d, n, t = lin.nv, lin.d, lin.n, lin.t
     sl = lin.slices()

@@ -17,7 +17,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from geograsp.errors import GeograspError, GeograspWarning, described
+from geograsp.errors import GeograspError, GeograspWarning, InputError, described
 from geograsp.pipeline.cli_parser import _joined_lists, build_parser
 
 NOT_HELD = 3
@@ -305,10 +305,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _run(args)
 
 
+FLAGS: dict[str, dict[str, str]] = {
+    "simulate": {
+        "controller": "--controller", "plant": "--plant", "reference": "--reference",
+        "value": "--reference", "duration": "--duration", "poles": "--poles",
+        "wrench": "--wrench", "sensors": "--sensors", "observer_poles": "--observer-poles",
+        "estimate_error": "--estimate-error", "noise": "--noise", "seed": "--seed",
+    },
+    "analyze": {"sensors": "--sensors"},
+    "batch": {
+        "workers": "--workers", "limit": "--limit", "simulate": "--simulate", "out": "--out",
+        "record_dir": "--record", "scheduler": "--scheduler",
+    },
+}  # fmt: skip
+"""The library's arguments each command passes from a flag: a mistake the library names by
+its argument (``duration``, as a Python caller wrote it) is named by the flag the user typed
+(``--duration``). Only plain :class:`InputError`s: a scene's or a spec's own field (a
+:class:`SceneError`, or a spec key) keeps its name."""
+
+
 def _run(args: Any) -> int:
     try:
         return int(COMMANDS[args.command](args))
     except GeograspError as e:
+        flag = FLAGS.get(args.command, {}).get(getattr(e, "field", ""))
+        if type(e) is InputError and flag is not None:
+            e = InputError(flag, e.value, e.expected)
         print(f"geograsp: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

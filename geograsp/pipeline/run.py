@@ -84,39 +84,36 @@ def run_scene(
     ``noise``: sensor noise at the set's levels, drawn from ``seed``.
     """
     if controller not in ("decoupled", "baseline"):
-        raise InputError("--controller", controller, "'decoupled' or 'baseline'")
+        raise InputError("controller", controller, "'decoupled' or 'baseline'")
     if plant not in ("linear", "nonlinear"):
-        raise InputError("--plant", plant, "'linear' or 'nonlinear'")
-    seed = seed_value(seed, "--seed")
+        raise InputError("plant", plant, "'linear' or 'nonlinear'")
+    seed = seed_value(seed, "seed")
     if isinstance(reference, str):
         if reference != "auto":
-            raise InputError("--reference", reference, "a finite internal force [N] or 'auto'")
+            raise InputError("reference", reference, "a finite internal force [N] or 'auto'")
     elif not in_magnitude(reference):
-        raise InputError(
-            "--reference", reference, f"an internal force [N] ({MAGNITUDES}) or 'auto'"
-        )
+        raise InputError("reference", reference, f"an internal force [N] ({MAGNITUDES}) or 'auto'")
     gm = scene if isinstance(scene, GraspModel) else build_model(load_scene(scene))
     geo = (plant == "nonlinear") if geometric is None else geometric
     lin = gm.linearize(geometric=geo)
     sizes = [c.rows for c in gm.contacts]
     a = analyze(lin, sizes, repair=True)
     if controller == "decoupled":
-        with _as_flag("poles", "--poles"):
-            try:
-                ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
-            except SolverError as e:
-                if not geo:
-                    raise
-                # analyze reads the model without these terms by default, and can say "by V*
-                # yes" of a grasp this design (the nonlinear plant's default) refuses
-                raise type(e)(
-                    f"{e} (designed on the model with the preload's geometric-stiffness terms; "
-                    "analyze reads the model without them unless given --geometric)"
-                ) from None
+        try:
+            ctrl = synthesize(lin, a, poles=poles, allow_repair=repair, sizes=sizes)
+        except SolverError as e:
+            if not geo:
+                raise
+            # analyze reads the model without these terms by default, and can say "by V*
+            # yes" of a grasp this design (the nonlinear plant's default) refuses
+            raise type(e)(
+                f"{e} (designed on the model with the preload's geometric-stiffness terms; "
+                "analyze reads the model without them unless given --geometric)"
+            ) from None
     else:
         if poles is not None:
             raise InputError(
-                "--poles", described("a pole list"), "no poles for the baseline (PD + integral)"
+                "poles", described("a pole list"), "no poles for the baseline (PD + integral)"
             )
         ctrl = baseline(lin, a)
     est = _estimation(gm, ctrl, sensors, observer_poles, noise, estimate_error, seed)
@@ -156,13 +153,13 @@ def _estimation(
     from geograsp.pipeline.estimation import Estimation, object_position_error
 
     if not (error >= 0 and in_magnitude(error)):
-        raise InputError("--estimate-error", error, f"a non-negative distance [m] ({MAGNITUDES})")
+        raise InputError("estimate_error", error, f"a non-negative distance [m] ({MAGNITUDES})")
     se = scene_sensors(gm, ctrl.linear, sensors)
     if se.name == "full":
         for flag, given in (
-            ("--observer-poles", poles is not None),
-            ("--noise", noise),
-            ("--estimate-error", error > 0),
+            ("observer_poles", poles is not None),
+            ("noise", noise),
+            ("estimate_error", error > 0),
         ):
             if given:
                 raise InputError(
@@ -172,22 +169,22 @@ def _estimation(
                     "joints+object_pose",
                 )
         return None
-    with _as_flag("observer poles", "--observer-poles"):
+    with _renamed("observer poles", "observer_poles"):
         obs = with_controller(ctrl, design_observer(ctrl.linear, se, poles))
     lin = ctrl.linear
     return Estimation(obs, object_position_error(lin.d, lin.nv, lin.n, error), noise, seed)
 
 
 @contextmanager
-def _as_flag(field: str, flag: str) -> Iterator[None]:
-    """A mistake the library names by its argument (``poles``) named by the command line's
-    flag (``--poles``), which is what the user typed."""
+def _renamed(field: str, name: str) -> Iterator[None]:
+    """A mistake the observer names by its own argument (``observer poles``) named by
+    :func:`run_scene`'s (``observer_poles``), which is what the caller gave."""
     try:
         yield
     except InputError as e:
         if e.field != field:
             raise
-        raise InputError(flag, e.value, e.expected) from None
+        raise InputError(name, e.value, e.expected) from None
 
 
 def format_run(run: Run) -> str:

@@ -44,10 +44,10 @@ def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
         or not isinstance(value, numbers.Real)
         or not in_magnitude(float(value))
     ):
-        raise InputError("--reference", value, f"an internal force [N] ({MAGNITUDES})")
+        raise InputError("value", value, f"an internal force [N] ({MAGNITUDES})")
     if not ctrl.W.shape[1] and float(value) != 0:
         raise InputError(
-            "--reference",
+            "value",
             f"{float(value):g} N",
             "0 or auto: this grasp has no reachable internal force to squeeze (dim R_ti = 0)",
         )
@@ -62,7 +62,7 @@ def checked_wrench(wrench: Array | None, d: int) -> Array:
     w = np.asarray(wrench, dtype=float).ravel()
     if w.size != d or not all(in_magnitude(x) for x in w):
         raise InputError(
-            "--wrench", w.tolist(), f"{d} finite numbers (object axes, [N, N·m]), each {MAGNITUDES}"
+            "wrench", w.tolist(), f"{d} finite numbers (object axes, [N, N·m]), each {MAGNITUDES}"
         )
     return w
 
@@ -78,12 +78,12 @@ def check_run(ctrl: Controller, gm: GraspModel, duration: float, dt: float) -> N
             "gm", described(f"a grasp of {gm.t} contact rows and {gm.nv} joints"),
             f"the grasp the controller was designed for ({lin.t} rows, {lin.nv} coordinates)",
         )  # fmt: skip
-    duration = positive_number(duration, "--duration", "a positive number of seconds")
+    duration = positive_number(duration, "duration", "a positive number of seconds")
     dt = positive_number(dt, "dt", "a positive time step [s]")
     if dt > duration:  # the step is fixed (1 ms on the command line): the duration is too short
-        raise InputError("--duration", duration, f"at least one time step, dt = {dt:g} s")
+        raise InputError("duration", duration, f"at least one time step, dt = {dt:g} s")
     if duration / dt > 5e6:
-        raise InputError("--duration", duration, f"at most {5e6 * dt:g} s at dt = {dt:g} s")
+        raise InputError("duration", duration, f"at most {5e6 * dt:g} s at dt = {dt:g} s")
 
 
 __all__ = ["check_run", "checked_wrench", "inward_rows", "reference"]

@@ -87,28 +87,28 @@ def run_batch(
     """
     expect(spec, BatchSpec, "spec", "a BatchSpec (load_spec(path))")
     record_dir = None if record_dir is None else Path(record_dir)
-    for name, v in (("--workers", workers), ("--limit", limit)):
+    for name, v in (("workers", workers), ("limit", limit)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Integral)):
             raise InputError(name, described(f"a {type(v).__name__}"), "a whole number ≥ 1")
     if workers < 1:
-        raise InputError("--workers", workers, "a whole number ≥ 1")
+        raise InputError("workers", workers, "a whole number ≥ 1")
     cores = available_cores()
     if scheduler is None and workers > 4 * cores:
         raise InputError(
-            "--workers",
+            "workers",
             workers,
             f"at most {4 * cores} local processes on this machine's {cores} cores",
         )
     if limit is not None and limit < 1:
-        raise InputError("--limit", limit, "a whole number ≥ 1")
+        raise InputError("limit", limit, "a whole number ≥ 1")
     if isinstance(simulate, str) and simulate not in ("linear", "nonlinear"):
-        raise InputError("--simulate", simulate, "'linear' or 'nonlinear' (or no value: linear)")
+        raise InputError("simulate", simulate, "'linear' or 'nonlinear' (or no value: linear)")
     out = Path(out)
     if out.suffix != ".parquet":
-        raise InputError("--out", str(out), "a path ending in .parquet")
-    writable_dir(out.parent, "--out", out)
+        raise InputError("out", str(out), "a path ending in .parquet")
+    writable_dir(out.parent, "out", out)
     if out.is_dir():  # every grasp ran first, then IsADirectoryError at the final write
-        raise InputError("--out", str(out), "a table file path, not a directory")
+        raise InputError("out", str(out), "a table file path, not a directory")
     # temporaries a killed run left beside the table and among its parts
     remove_stale_temporaries(out.parent, out.name)
     remove_stale_temporaries(parts_dir(out))
@@ -118,7 +118,7 @@ def run_batch(
     todo = [i for i in range(n) if i not in done]
     rec = None
     if record_dir is not None:
-        rec = str(writable_dir(record_dir, "--record", record_dir))
+        rec = str(writable_dir(record_dir, "record_dir", record_dir))
         if spec.shares_robot:
             _write_robot_asset(spec, record_dir)
     # never more local processes than grasps to run (48 workers for 8 grasps forked 48)
@@ -136,7 +136,7 @@ def run_batch(
                 _atomic_write_bytes(part.data, pd / f"part-{part.first_id:09d}.arrow")
             except OSError as e:  # disk full, the folder removed under us: say so, keep parts
                 raise InputError(
-                    "--out", str(out), f"room to write its parts ({e.strerror or e})"
+                    "out", str(out), f"room to write its parts ({e.strerror or e})"
                 ) from None
             bar.update(part.n_rows)
             if on_chunk is not None:
@@ -254,7 +254,7 @@ def _connect(address: str) -> Any:
 
     def refuse(expected: str, e: BaseException | None = None) -> InputError:
         reason = "" if e is None else str(e).splitlines()[0] if str(e) else type(e).__name__
-        return InputError("--scheduler", address, expected + (f" ({reason})" if reason else ""))
+        return InputError("scheduler", address, expected + (f" ({reason})" if reason else ""))
 
     _check_port(address, refuse)
     configured = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"))

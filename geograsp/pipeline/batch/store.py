@@ -113,7 +113,7 @@ def _read_table(path: Path) -> Any:
     except Exception as e:  # a foreign or damaged file: say which
         what = "an Arrow part" if path.suffix == ".arrow" else "a Parquet table"
         raise InputError(
-            "--out", str(path), f"{what} written by geograsp ({type(e).__name__})"
+            "out", str(path), f"{what} written by geograsp ({type(e).__name__})"
         ) from None
 
 
@@ -157,7 +157,7 @@ def finished_ids(
             want = spec.run_fingerprint(simulate)
             if found is not None and found.decode() != want:
                 raise InputError(
-                    "--out",
+                    "out",
                     str(out),
                     f"a table of this spec and --simulate to resume (it holds grasps of "
                     f"another spec or --simulate, {found.decode()}, not {want}: seed, object, "
