@@ -205,3 +205,31 @@ def test_a_mistake_names_the_argument_in_python_and_the_flag_on_the_command_line
         assert main(["simulate", str(PLANAR), *flag]) == 2
         err = capsys.readouterr().err
         assert err.startswith(f"geograsp: error: --{python}"), err
+
+
+def test_the_packages_offer_the_names_a_script_needs_loaded_on_first_use() -> None:
+    """``geograsp.analysis`` and ``geograsp.pipeline`` hand out the design's and the pipeline's
+    main names (``synthesize``, ``run_scene``, ``write_recording``, …; a script had to find
+    five modules for an observer run), the same objects as in their modules, and importing the
+    packages loads none of them (a fresh interpreter: the test's own imports do not count)."""
+    import subprocess
+    import sys
+
+    import geograsp.analysis as ga
+    import geograsp.pipeline as gp
+    from geograsp.analysis.observer import design_observer as d
+    from geograsp.analysis.synthesis import synthesize as s
+    from geograsp.pipeline.record import write_recording as w
+    from geograsp.pipeline.run import run_scene as r
+
+    assert (ga.synthesize, ga.design_observer, gp.run_scene, gp.write_recording) == (s, d, r, w)
+    assert set(ga.__all__) >= {"synthesize", "baseline", "GraspAnalysis", "sensor_model"}
+    with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
+        gp.nothing  # noqa: B018
+    code = (
+        "import sys, geograsp.analysis, geograsp.pipeline; print([m for m in ("
+        "'geograsp.analysis.synthesis', 'geograsp.pipeline.run', 'geograsp.pipeline.record', "
+        "'geograsp.pipeline.batch', 'rerun') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
