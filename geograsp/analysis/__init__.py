@@ -7,9 +7,9 @@ Besides the names below, the design's are here, loaded on first use: :func:`synt
 which has the same name); :func:`grasp_squeeze`; :func:`sensor_model`, :func:`detectability`,
 :func:`design_observer` and :func:`with_controller`."""
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from geograsp._lazy import lazy_names
 from geograsp.analysis.decoupling import VstarTest, theorem1_subspace, vstar_test
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import (
@@ -24,18 +24,13 @@ from geograsp.analysis.structure import (
     rigid_body,
 )
 
-_LAZY = {
-    "synthesize": "geograsp.analysis.synthesis",
-    "baseline": "geograsp.analysis.synthesis",
-    "Controller": "geograsp.analysis.synthesis",
-    "GraspAnalysis": "geograsp.analysis.result",
-    "format_analysis": "geograsp.analysis.report",
-    "analysis_to_json": "geograsp.analysis.report",
-    "grasp_squeeze": "geograsp.analysis.squeeze",
-    "sensor_model": "geograsp.analysis.sensors",
-    "detectability": "geograsp.analysis.sensors",
-    "design_observer": "geograsp.analysis.observer",
-    "with_controller": "geograsp.analysis.observer",
+_LAZY = {  # module: the names it hands out here
+    "geograsp.analysis.synthesis": ("synthesize", "baseline", "Controller"),
+    "geograsp.analysis.result": ("GraspAnalysis",),
+    "geograsp.analysis.report": ("format_analysis", "analysis_to_json"),
+    "geograsp.analysis.squeeze": ("grasp_squeeze",),
+    "geograsp.analysis.sensors": ("sensor_model", "detectability"),
+    "geograsp.analysis.observer": ("design_observer", "with_controller"),
 }
 
 if TYPE_CHECKING:
@@ -47,11 +42,7 @@ if TYPE_CHECKING:
     from geograsp.analysis.synthesis import Controller, baseline, synthesize
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'geograsp.analysis' has no attribute {name!r}")
-
+__getattr__ = lazy_names(__name__, _LAZY)
 
 __all__ = [
     "Classification",

@@ -9,21 +9,16 @@ design and simulate one scene, as the ``simulate`` command) and :func:`format_ru
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-_LAZY = {
-    "Run": "geograsp.pipeline.run",
-    "run_scene": "geograsp.pipeline.run",
-    "format_run": "geograsp.pipeline.run",
-    "Simulation": "geograsp.pipeline.simulate",
-    "simulate_linear": "geograsp.pipeline.simulate",
-    "simulate_nonlinear": "geograsp.pipeline.simulate",
-    "write_recording": "geograsp.pipeline.record",
-    "run_batch": "geograsp.pipeline.batch",
-    "load_spec": "geograsp.pipeline.batch",
-    "Estimation": "geograsp.pipeline.estimation",
-    "object_position_error": "geograsp.pipeline.estimation",
+from geograsp._lazy import lazy_names
+
+_LAZY = {  # module: the names it hands out here
+    "geograsp.pipeline.run": ("Run", "run_scene", "format_run"),
+    "geograsp.pipeline.simulate": ("Simulation", "simulate_linear", "simulate_nonlinear"),
+    "geograsp.pipeline.record": ("write_recording",),
+    "geograsp.pipeline.batch": ("run_batch", "load_spec"),
+    "geograsp.pipeline.estimation": ("Estimation", "object_position_error"),
 }
 
 if TYPE_CHECKING:
@@ -34,11 +29,7 @@ if TYPE_CHECKING:
     from geograsp.pipeline.simulate import Simulation, simulate_linear, simulate_nonlinear
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'geograsp.pipeline' has no attribute {name!r}")
-
+__getattr__ = lazy_names(__name__, _LAZY)
 
 __all__ = [
     "Estimation",
