@@ -41,12 +41,18 @@ class InputError(GeograspError, ValueError):
         super().__init__(f"{field}: got {shown}, expected {expected}")
 
 
+def kind_of(value: object) -> Described:
+    """``a list``, ``an int``: what a value is, for an error's "got …"."""
+    name = type(value).__name__
+    return described(f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}")
+
+
 def expect(value: object, kind: type | tuple[type, ...], field: str, expected: str) -> None:
     """Raise :class:`InputError` naming ``field`` unless ``value`` is a ``kind``: an entry
     point's check of what it was handed (an argument in the wrong place otherwise fails deep
     inside as an AttributeError)."""
     if not isinstance(value, kind):
-        raise InputError(field, described(f"a {type(value).__name__}"), expected)
+        raise InputError(field, kind_of(value), expected)
 
 
 def positive_number(value: object, field: str, expected: str = "a positive finite number") -> float:
@@ -56,7 +62,7 @@ def positive_number(value: object, field: str, expected: str = "a positive finit
     import numbers
 
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(field, described(f"a {type(value).__name__}"), expected)
+        raise InputError(field, kind_of(value), expected)
     v = float(value)
     if not (math.isfinite(v) and v > 0):
         raise InputError(field, v, expected)

@@ -71,7 +71,7 @@ def _cases(gm: Any, lin: Any, a: Any, ctrl: Any) -> list[tuple[Callable[[], Any]
         (lambda: simulate_linear(ctrl, gm, duration=None), r"duration: got a NoneType"),
         (lambda: simulate_linear(ctrl, gm, dt="0.01"), r"dt: got a str"),
         (lambda: design_observer(lin, "full"), r"sensors: got 'full', expected a set other"),
-        (lambda: design_observer(lin, 3), r"sensors: got a int"),
+        (lambda: design_observer(lin, 3), r"sensors: got an int"),
         (lambda: build_model(str(PLANAR)), r"scene: got a str, expected a Scene"),
         (lambda: load_scene({"robot": {}}), r"path: got a dict, expected a scene file's path"),
         (lambda: gm.linearize(geometric="yes"), r"geometric: got a str, expected True or False"),

@@ -132,7 +132,7 @@ def analyze(
         damping=damp,
         actuated=actuated,
         theorem1=t1_holds,
-        model=lin.fingerprint,
+        model_fingerprint=lin.fingerprint,
     )
     return _verified(replace(a, checks=self_checks(lin, a)))
 

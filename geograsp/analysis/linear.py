@@ -25,7 +25,7 @@ import numpy as np
 
 from geograsp._arrays import norm2
 from geograsp.analysis.design_coordinates import DesignCoordinates, design_coordinates
-from geograsp.errors import InputError, described, positive_number
+from geograsp.errors import InputError, described, kind_of, positive_number
 
 Array = np.ndarray
 
@@ -365,7 +365,7 @@ def checked_rows(rows: object, t: int, field: str) -> list[int]:
 
     expected = f"positive row counts summing to t = {t}"
     if isinstance(rows, (str, bytes)) or not isinstance(rows, (list, tuple, np.ndarray)):
-        shown = rows if isinstance(rows, str) else described(f"a {type(rows).__name__}")
+        shown = rows if isinstance(rows, str) else kind_of(rows)
         raise InputError(field, shown, expected)
     items = list(rows)
     whole = all(isinstance(r, numbers.Integral) and not isinstance(r, bool) for r in items)

@@ -68,7 +68,7 @@ class GraspAnalysis:
     """Theorem 1's subspace is controlled invariant on the model's own ``A``
     (:func:`~geograsp.analysis.decoupling.theorem1_invariance`: tested on models with
     geometric-stiffness terms, which H2 does not see, where its other hypotheses hold)."""
-    model: str = field(default="", repr=False, compare=False)
+    model_fingerprint: str = field(default="", repr=False, compare=False)
     """The :attr:`~geograsp.analysis.linear.LinearModel.fingerprint` of the model analysed
     ("" when unknown): a design is refused on another model (:meth:`require_model`)."""
 
@@ -88,7 +88,7 @@ class GraspAnalysis:
     def require_model(self, lin: LinearModel) -> GraspAnalysis:
         """This analysis when it is of ``lin``, else :class:`InputError` (a design on another
         model, e.g. the geometric linearization, failed deep inside, or silently held)."""
-        if self.model and self.model != lin.fingerprint:
+        if self.model_fingerprint and self.model_fingerprint != lin.fingerprint:
             raise InputError(
                 "analysis",
                 described("an analysis of another linear model"),
@@ -122,7 +122,7 @@ class GraspAnalysis:
         """The analysis is of ``lin`` and its invariants hold on it again (:func:`self_checks`:
         the bases' residuals and orthonormality, the dimension identities), as
         :meth:`Controller.check` re-checks a design."""
-        ours = not self.model or self.model == lin.fingerprint
+        ours = self.model_fingerprint in ("", lin.fingerprint)
         return ours and all(c.ok for c in self_checks(lin, self))
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import SceneError, described, warn
+from geograsp.errors import SceneError, described, kind_of, warn
 from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import (
     CONTACT_MODELS,
@@ -202,7 +202,7 @@ def load_scene(path: str | Path) -> Scene:
         SceneError: missing or unreadable file, YAML syntax error, or any invalid field.
     """
     if not isinstance(path, str | Path):
-        what = described(f"a {type(path).__name__}")
+        what = kind_of(path)
         raise SceneError("path", what, "a scene file's path (parse_scene takes a mapping)")
     p = Path(path)
     text, data = read_yaml_file(p, "scene", "scene file", MAX_SCENE_BYTES)

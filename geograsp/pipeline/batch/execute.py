@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from geograsp.errors import InputError, described, expect
+from geograsp.errors import InputError, expect, kind_of
 from geograsp.pipeline._paths import remove_stale_temporaries, writable_dir
 from geograsp.pipeline.batch.evaluate import Part, _warm, _write_robot_asset, run_part
 from geograsp.pipeline.batch.generate import _check_generator
@@ -89,7 +89,7 @@ def run_batch(
     record_dir = None if record_dir is None else Path(record_dir)
     for name, v in (("workers", workers), ("limit", limit)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, numbers.Integral)):
-            raise InputError(name, described(f"a {type(v).__name__}"), "a whole number ≥ 1")
+            raise InputError(name, kind_of(v), "a whole number ≥ 1")
     if workers < 1:
         raise InputError("workers", workers, "a whole number ≥ 1")
     cores = available_cores()
