@@ -257,3 +257,23 @@ def test_a_preload_outside_a_cone_is_said_so_not_up_to_0_n() -> None:
     edge = Squeeze(z, 0.0, 0.0, 1.0, np.ones(3), 0.0, 1, "solved").summary(["a", "arm"])
     # on the boundary, no squeeze along d keeps it inside (it read "up to 0 N" here too)
     assert "leaves arm's friction cone at once" in edge and "up to 0 N" not in edge
+
+
+def test_the_batch_squeeze_without_the_polish_has_the_same_margins() -> None:
+    """The batch skips the squeeze's last program (the smallest forces that keep the optimal
+    margin): its columns, the optimal margin and the largest squeeze along the default
+    direction, are the same to the program's accuracy (1e-6), on the 12-contact hands."""
+    for name in ("allegro_cylinder", "hand20_cylinder"):
+        gm = build_model(load_scene(ROOT / f"urdf/scenes/{name}.yaml"))
+        lin = gm.linearize()
+        a = analyze(lin)
+        full, quick = grasp_squeeze(gm, lin, a), grasp_squeeze(gm, lin, a, polish=False)
+        assert full.status == quick.status == "solved"
+        assert quick.margin_relative == pytest.approx(full.margin_relative, abs=1e-6)
+        assert quick.max_along_reference == pytest.approx(full.max_along_reference, rel=1e-12)
+        # both references are reachable internal forces within the magnitude bound
+        w = gm.row_weights()
+        for e in (full.reference, quick.reference):
+            assert np.linalg.norm(w * e) <= full.magnitude * (1 + 1e-6)
+            W = a.internal.basis
+            assert np.linalg.norm(e - W @ (W.T @ e)) <= 1e-9 * np.linalg.norm(e)

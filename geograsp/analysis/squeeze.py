@@ -154,11 +154,19 @@ DEFAULT_BOUND = 1.0
 
 
 def grasp_squeeze(
-    gm: GraspModel, lin: LinearModel, a: GraspAnalysis, bound: float = DEFAULT_BOUND
+    gm: GraspModel,
+    lin: LinearModel,
+    a: GraspAnalysis,
+    bound: float = DEFAULT_BOUND,
+    polish: bool = True,
 ) -> Squeeze:
     """The squeeze of a grasp model: ``R_ti`` from its analysis, the default direction of
     ``simulate`` (:func:`reference_direction`, the steepest joint closing), ``‖diag(w) e*‖ ≤
-    bound`` [N] (``w``: :meth:`GraspModel.row_weights`, moments over the stated length)."""
+    bound`` [N] (``w``: :meth:`GraspModel.row_weights`, moments over the stated length).
+    Without ``polish`` the reference is the last Dinkelbach step's, not the smallest forces
+    that keep its margin (one program less: a third of the squeeze's time on the 12-contact
+    grasps; the margin and ``max_along_reference`` are the same to 1e-6, the reference vector
+    differs by up to ~1 %): what a batch's columns need."""
     expect(gm, GraspModel, "gm", "a GraspModel (build_model)")
     expect(a, GraspAnalysis, "a", "the GraspAnalysis of lin (analyze(lin))")
     checked_analysis(lin, a)  # lin a LinearModel, a its analysis
@@ -172,7 +180,7 @@ def grasp_squeeze(
         return optimal_squeeze(W, gm.t_o, gm.cones(), np.zeros(gm.t), bound, weights=w)
     C = squeeze_reach(lin, W, a.internal.P_NG)  # the direction and the deflection bound's
     d = W @ reference_direction(lin, W, gm.inward(), C, w)
-    return optimal_squeeze(W, gm.t_o, gm.cones(), d, bound, C, w)
+    return optimal_squeeze(W, gm.t_o, gm.cones(), d, bound, C, w, polish)
 
 
 def optimal_squeeze(
@@ -183,12 +191,13 @@ def optimal_squeeze(
     magnitude: float,
     reach: Array | None = None,
     weights: Array | None = None,
+    polish: bool = True,
 ) -> Squeeze:
     """The squeeze of a grasp with reachable internal forces ``im W`` (``W`` t × k orthonormal),
     preload ``t_o``, friction limits ``cones``, default direction ``direction`` (unit, t rows,
     in ``im W``), magnitude bound ``magnitude`` [N] on ``‖diag(w) e‖`` (``weights`` ``w``:
     moments over a stated length; None: ``‖e‖``) and, when ``reach`` (``C``, k × k) is given,
-    the deflection bound (module docstring)."""
+    the deflection bound (module docstring); ``polish``: see :func:`grasp_squeeze`."""
     fr = cones.frictional
     rel0 = cones.margins(t_o)[1][cones.contact[fr]]
     pre = float(np.min(rel0)) if rel0.size else math.nan
@@ -207,6 +216,7 @@ def optimal_squeeze(
             y_max=magnitude if weights is None else None,
             balls=balls,
             rho0=pre if math.isfinite(pre) else 0.0,
+            polish=polish,
         )
         if magnitude > 0
         else None

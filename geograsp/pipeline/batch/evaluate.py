@@ -75,7 +75,7 @@ def evaluate(
         t0 = time.perf_counter()
         sizes = [c.rows for c in gm.contacts]
         a = analyze(lin, sizes, repair=True)
-        sq = grasp_squeeze(gm, lin, a)
+        sq = grasp_squeeze(gm, lin, a, polish=False)  # its columns: the margins only
         times["analysis"] = time.perf_counter() - t0
         cl = a.classification
         f = gm.forces
