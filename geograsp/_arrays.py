@@ -10,6 +10,18 @@ import numpy as np
 Array = np.ndarray
 
 
+def symmetric(M: Array) -> bool:
+    """``M = Mᵀ`` to 1e-9 of its norm: the symmetry every input matrix is checked for."""
+    return bool(np.linalg.norm(M - M.T) <= 1e-9 * max(float(np.linalg.norm(M)), 1e-300))
+
+
+def semidefinite(eigenvalues: Array) -> bool:
+    """The eigenvalues of a symmetric matrix are ``≥ 0`` up to rounding (down to −1e-12 of the
+    largest magnitude): a positive semidefinite matrix, as a damping must be."""
+    ev = np.asarray(eigenvalues)
+    return bool(ev.min(initial=0.0) >= -1e-12 * float(np.abs(ev).max(initial=0.0)))
+
+
 def block_diag(blocks: Sequence[Array]) -> Array:
     """Block-diagonal matrix of square or rectangular blocks (scipy's costs 10× more at these
     sizes: it goes through the array-API layer)."""

@@ -44,10 +44,13 @@ from geograsp.analysis.structure import (
     object_motion_output,
     proportional_damping,
 )
-from geograsp.errors import InputError, SolverError, expect
+from geograsp.errors import InputError, SolverError, expect, positive_number
 from geograsp.threads import single_threaded
 
 Array = np.ndarray
+
+
+RTOL_RANGE = "a relative rank tolerance in (0, 1e-3]"
 
 
 @single_threaded
@@ -71,8 +74,8 @@ def analyze(
     """
     expect(lin, LinearModel, "lin", "a LinearModel (gm.linearize())")
     sizes = lin.blocks if sizes is None else checked_rows(sizes, lin.t, "sizes")
-    if not (isinstance(rtol, float | int) and 0 < rtol <= 1e-3):
-        raise InputError("rtol", rtol, "a relative rank tolerance in (0, 1e-3]")
+    if positive_number(rtol, "rtol", RTOL_RANGE) > 1e-3:
+        raise InputError("rtol", rtol, RTOL_RANGE)
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
     metric = UnitScales.of(lin.J, lin.G, lin.prismatic, lin.B_in, lin.length)  # free of units

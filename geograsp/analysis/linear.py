@@ -23,7 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
-from geograsp._arrays import norm2
+from geograsp._arrays import norm2, semidefinite, symmetric
 from geograsp.analysis.design_coordinates import DesignCoordinates, design_coordinates
 from geograsp.errors import InputError, described, kind_of, positive_number
 
@@ -263,13 +263,12 @@ class LinearModel(GraspDimensions):
         Mom = _mat(Mo, "Mo", (d, d))
         # values that overflow in these products are reported below, not warned about
         with np.errstate(over="ignore", invalid="ignore"):
-            for name, M in (("K", Km), ("Mh", Mhm), ("Mo", Mom)):
-                if M.size and np.linalg.norm(M - M.T) > 1e-9 * max(
-                    float(np.linalg.norm(M)), 1e-300
-                ):
+            for name, M in (("K", Km), ("B", Bm), ("Mh", Mhm), ("Mo", Mom)):
+                if not symmetric(M):
                     raise InputError(
                         name, described("a non-symmetric matrix"), "a symmetric matrix"
                     )
+            for name, M in (("K", Km), ("Mh", Mhm), ("Mo", Mom)):
                 if M.size and not _positive_definite((M + M.T) / 2):
                     raise InputError(
                         name,
@@ -278,10 +277,8 @@ class LinearModel(GraspDimensions):
                         ),
                         "a positive definite matrix",
                     )
-            ev = np.linalg.eigvalsh((Bm + Bm.T) / 2) if Bm.size else np.zeros(1)
-            if np.linalg.norm(Bm - Bm.T) > 1e-9 * max(float(np.linalg.norm(Bm)), 1e-300) or (
-                ev.min() < -1e-12 * np.abs(ev).max()
-            ):
+            ev = np.linalg.eigvalsh((Bm + Bm.T) / 2) if Bm.size else np.zeros(0)
+            if not semidefinite(ev):
                 raise InputError(
                     "B", described(f"a matrix with smallest eigenvalue {ev.min():.3g}"),
                     "a symmetric positive semidefinite damping (dissipating)",
@@ -364,7 +361,7 @@ def checked_rows(rows: object, t: int, field: str) -> list[int]:
     import numbers
 
     expected = f"positive row counts summing to t = {t}"
-    if isinstance(rows, (str, bytes)) or not isinstance(rows, (list, tuple, np.ndarray)):
+    if not isinstance(rows, list | tuple | np.ndarray):
         shown = rows if isinstance(rows, str) else kind_of(rows)
         raise InputError(field, shown, expected)
     items = list(rows)

@@ -85,10 +85,14 @@ class GraspAnalysis:
             f"{self.by_H2}, by V* {self.by_Vstar}; format_analysis(a) for the report)"
         )
 
+    def of_model(self, lin: LinearModel) -> bool:
+        """This is an analysis of ``lin`` (or of an unrecorded model)."""
+        return self.model_fingerprint in ("", lin.fingerprint)
+
     def require_model(self, lin: LinearModel) -> GraspAnalysis:
         """This analysis when it is of ``lin``, else :class:`InputError` (a design on another
         model, e.g. the geometric linearization, failed deep inside, or silently held)."""
-        if self.model_fingerprint and self.model_fingerprint != lin.fingerprint:
+        if not self.of_model(lin):
             raise InputError(
                 "analysis",
                 described("an analysis of another linear model"),
@@ -122,8 +126,7 @@ class GraspAnalysis:
         """The analysis is of ``lin`` and its invariants hold on it again (:func:`self_checks`:
         the bases' residuals and orthonormality, the dimension identities), as
         :meth:`Controller.check` re-checks a design."""
-        ours = self.model_fingerprint in ("", lin.fingerprint)
-        return ours and all(c.ok for c in self_checks(lin, self))
+        return self.of_model(lin) and all(c.ok for c in self_checks(lin, self))
 
 
 def self_checks(

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from geograsp._arrays import semidefinite, symmetric
 from geograsp.errors import InputError, SceneError, described
 
 Array = np.ndarray
@@ -196,11 +197,10 @@ def _matrix(v: Any, fld: str, n: int) -> np.ndarray:
 def _spd(M: np.ndarray, fld: str, semi: bool = False) -> np.ndarray:
     """``M`` when it is symmetric (to 1e-9 of its norm) and positive definite, or with
     ``semi`` positive semidefinite: eigenvalues down to −1e-12 of the largest, rounding."""
-    if np.linalg.norm(M - M.T) > 1e-9 * max(float(np.linalg.norm(M)), 1e-300):
+    if not symmetric(M):
         raise SceneError(fld, M.tolist(), "a symmetric matrix")
     ev = np.linalg.eigvalsh(M)
-    floor = -1e-12 * float(np.abs(ev).max(initial=0.0)) if semi else 0.0
-    if ev.min() < floor or (not semi and ev.min() <= 0):
+    if not (semidefinite(ev) if semi else ev.min() > 0):
         what = "semidefinite" if semi else "definite"
         raise SceneError(
             fld, M.tolist(), f"a positive {what} matrix (min eigenvalue {ev.min():.3g})"

@@ -18,6 +18,7 @@ from geograsp.model.actuation import ActuationSpec
 from geograsp.model.fields import (
     CONTACT_MODELS,
     MAX_SCENE_BYTES,
+    MAX_YAML_DEPTH,
     SHAPES,
     _Node,
     _number,
@@ -246,7 +247,7 @@ def _plain(value: Any, depth: int = 0) -> Any:
     and strings (deeper than a scene can be, left as it is for the checks to refuse)."""
     import os
 
-    if depth > 60:
+    if depth > MAX_YAML_DEPTH:
         return value
     if isinstance(value, dict):
         return {k: _plain(v, depth + 1) for k, v in value.items()}

@@ -40,7 +40,7 @@ def reference(ctrl: Controller, gm: GraspModel, value: float | Array) -> Array:
     if isinstance(value, np.ndarray):  # a 0-d array: its number
         value = value.item()
     if (
-        isinstance(value, bool | str | np.bool_)
+        isinstance(value, bool)
         or not isinstance(value, numbers.Real)
         or not in_magnitude(float(value))
     ):

@@ -110,11 +110,10 @@ def _masked(error: str) -> tuple[str, list[str] | None]:
     return listed, (values if aligned else None)
 
 
-def _shown(errors: list[str]) -> str:
-    """The cause of a group of failures (one :func:`failure_cause`) as the summary prints it:
-    each number that is the same in every failure written out, one that varies as its range
-    (``moves freely in 1–3 direction(s)``), ``#`` where they are not comparable."""
-    masked = [_masked(e) for e in errors]
+def _shown(masked: list[tuple[str, list[str] | None]]) -> str:
+    """The cause of a group of failures (their :func:`_masked` forms, one cause) as the summary
+    prints it: each number that is the same in every failure written out, one that varies as
+    its range (``moves freely in 1–3 direction(s)``), ``#`` where they are not comparable."""
     text = masked[0][0]
     columns = [v for _, v in masked]
     if any(v is None for v in columns):
@@ -122,7 +121,7 @@ def _shown(errors: list[str]) -> str:
     parts = text.split(_SLOT)
     out = [parts[0]]
     for j, rest in enumerate(parts[1:]):  # (a cut text has fewer slots than numbers)
-        got = [v[j] for v in columns if v is not None]
+        got = [v[j] for v in columns if v is not None]  # (all are: checked above)
         if len(set(got)) == 1:
             fill = got[0]
         else:
@@ -146,12 +145,12 @@ def summarize(
     ``rows`` (a resumed run's earlier rows kept their own, perhaps other, stages), else over
     all rows."""
     ok = [r for r in rows if r.get("status") == "ok"]
-    groups: dict[str, list[str]] = {}
+    groups: dict[str, list[tuple[str, list[str] | None]]] = {}
     for r in rows:
         if r.get("status") == "failed":
-            e = str(r.get("error"))
-            groups.setdefault(failure_cause(e), []).append(e)
-    causes = {_shown(errs): len(errs) for errs in groups.values()}
+            m = _masked(str(r.get("error")))  # once: the cause (its key) and its numbers
+            groups.setdefault(m[0].replace(_SLOT, "#"), []).append(m)
+    causes = {_shown(ms): len(ms) for ms in groups.values()}
     timed = [r for r in rows if this_run is None or r.get("grasp_id") in this_run] or rows
     means = {
         s: float(np.mean([r.get(f"t_{s}") or 0.0 for r in timed])) if timed else 0.0 for s in STAGES

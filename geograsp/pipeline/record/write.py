@@ -65,11 +65,11 @@ def write_recording(
 
     expect(gm, GraspModel, "gm", "a GraspModel (build_model)")
     expect(analysis, GraspAnalysis, "analysis", "a GraspAnalysis (analyze(gm.linearize()))")
-    for name, r in (runs or {}).items():
+    runs = dict(runs or {})
+    for name, r in runs.items():
         expect(r, Run, f"runs[{name!r}]", "a Run (geograsp.pipeline.run.run_scene)")
     if Path(path).suffix != ".rrd":
         raise InputError("path", str(path), "a recording path ending in .rrd")
-    runs = dict(runs or {})
     names = list(runs) or [analysis_name]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -147,10 +147,8 @@ def write_recording(
                     rr.Tensor(r.controller.F, dim_names=["joint", "state"]),
                     static=True,
                 )
-        except (SystemExit, KeyboardInterrupt):
-            raise  # stopped: what was logged is kept, with its footer
-        except BaseException:
-            keep = False  # failed: a file already at ``path`` must not become a partial one
+        except Exception:  # failed (not stopped: SIGTERM's SystemExit and Ctrl-C keep it)
+            keep = False  # a file already at ``path`` must not become a partial one
             raise
         finally:
             rec.disconnect()
