@@ -16,6 +16,7 @@ import pytest
 
 from geograsp.errors import InputError
 from geograsp.pipeline.batch import (
+    Penetration,
     failure_cause,
     finished_ids,
     load_spec,
@@ -67,7 +68,11 @@ def test_failing_grasps_are_rows_and_summary_counts(tmp_path: Path) -> None:
           - {ROOT / "urdf/scenes/panda_embrace.yaml"}
     """)
     )
-    rows, summary = run_batch(load_spec(spec_file), tmp_path / "r.parquet", quiet=True)
+    result = run_batch(load_spec(spec_file), tmp_path / "r.parquet", quiet=True)
+    rows, summary = result  # it unpacks as the pair it was
+    assert rows is result.rows and summary is result.summary
+    assert result.table == tmp_path / "r.parquet" and result.table.is_file()
+    assert result.histograms == tmp_path / "r.png" and result.histograms.is_file()
     status = [r["status"] for r in rows]
     assert status == ["ok", "failed", "ok"]
     assert "contacts[1].link: got 'link9'" in rows[1]["error"]
@@ -365,7 +370,7 @@ def test_columns_and_simulation(tmp_path: Path) -> None:
     assert summary.outcomes is not None and sum(summary.outcomes.values()) == len(rows)
     assert "in force closure" in summary.format() and "simulated: " in summary.format()
     pens = sorted(x["penetration_max"] for x in rows)
-    assert summary.penetration == (float(np.median(pens)), pens[-1])
+    assert summary.penetration == Penetration(float(np.median(pens)), pens[-1])
     assert f"deepest {pens[-1] * 1e3:.2f} mm" in summary.format()
     for x in rows:
         assert x["outcome"] in ("held", "slipped", "separated", "diverged")

@@ -182,7 +182,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     from geograsp.pipeline.batch.execute import available_cores
 
     spec = load_spec(args.spec)
-    _, summary = run_batch(
+    result = run_batch(
         spec,
         Path(args.out),
         workers=args.workers if args.workers is not None else available_cores(),
@@ -192,8 +192,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         limit=args.limit,
         quiet=bool(os.environ.get("CI")),
     )
-    print(summary.format())
-    print(f"table: {args.out}; histograms: {Path(args.out).with_suffix('.png')}")
+    print(result.summary.format())
+    print(f"table: {result.table}; histograms: {result.histograms}")
     if args.record:
         print(f"recordings: {args.record} (grasp_NNNNNN.rrd a grasp; docs/recordings.md)")
     return 0

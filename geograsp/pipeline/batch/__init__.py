@@ -46,18 +46,26 @@ fingerprint), ``execute`` (local pool or Dask, resumption), ``summary`` (summary
 from __future__ import annotations
 
 from geograsp.pipeline.batch.evaluate import STAGES, Part, evaluate, run_chunk, run_part
-from geograsp.pipeline.batch.execute import run_batch
+from geograsp.pipeline.batch.execute import BatchResult, run_batch
 from geograsp.pipeline.batch.generate import generate
 from geograsp.pipeline.batch.spec import MAX_COUNT, MAX_SPEC_BYTES, BatchSpec, load_spec
 from geograsp.pipeline.batch.store import finished_ids, parts_dir
-from geograsp.pipeline.batch.summary import Summary, failure_cause, histograms, summarize
+from geograsp.pipeline.batch.summary import (
+    Penetration,
+    Summary,
+    failure_cause,
+    histograms,
+    summarize,
+)
 
 __all__ = [
     "MAX_COUNT",
     "MAX_SPEC_BYTES",
     "STAGES",
+    "BatchResult",
     "BatchSpec",
     "Part",
+    "Penetration",
     "Summary",
     "evaluate",
     "failure_cause",

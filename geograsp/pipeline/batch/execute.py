@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,24 @@ from geograsp.pipeline.batch.store import _assemble, _atomic_write_bytes, finish
 from geograsp.pipeline.batch.summary import Summary, histograms, summarize
 
 Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What :func:`run_batch` returns: the whole table's rows (this run's and those resumed
+    from earlier runs, one dict a grasp, keyed by the columns of ``docs/batch.md``), its
+    summary, and the files written: the Parquet ``table`` and the ``histograms`` PNG beside it
+    (both None when there are no rows).
+
+    It unpacks as ``rows, summary = run_batch(...)``, the pair it used to be."""
+
+    rows: list[dict[str, Any]]
+    summary: Summary
+    table: Path | None
+    histograms: Path | None
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter((self.rows, self.summary))
 
 
 def available_cores() -> int:
@@ -75,8 +94,9 @@ def run_batch(
     chunk_size: int | None = None,
     quiet: bool = False,
     on_chunk: Callable[[int], None] | None = None,
-) -> tuple[list[dict[str, Any]], Summary]:
-    """Run (or resume) a batch; returns the full table's rows and its summary.
+) -> BatchResult:
+    """Run (or resume) a batch: the table's rows, its summary and the files written
+    (:class:`BatchResult`).
 
     Args:
         workers: local worker processes (1: in this process).
@@ -147,9 +167,8 @@ def run_batch(
     all_rows = _assemble(out, spec.run_fingerprint(simulate))
     rate = len(todo) / elapsed if elapsed > 0 and todo else 0.0
     summary = summarize(all_rows, rate, evaluated=len(todo), this_run=set(todo))
-    if all_rows:
-        histograms(all_rows, out.with_suffix(".png"))
-    return all_rows, summary
+    png = histograms(all_rows, out.with_suffix(".png")) if all_rows else None
+    return BatchResult(all_rows, summary, out if all_rows else None, png)
 
 
 def _execute(

@@ -14,6 +14,15 @@ Array = np.ndarray
 
 
 @dataclass(frozen=True)
+class Penetration:
+    """How deep the robot's geometry reaches into the object at the grasps' poses: the median
+    and the largest of the ok grasps' ``penetration_max`` [m]."""
+
+    median: float
+    deepest: float
+
+
+@dataclass(frozen=True)
 class Summary:
     """Counts over the results table."""
 
@@ -37,7 +46,7 @@ class Summary:
     outcomes: dict[str, int] | None = None
     """Simulated grasps by outcome (held, slipped, separated, diverged); None without
     simulation."""
-    penetration: tuple[float, float] | None = None
+    penetration: Penetration | None = None
     """Median and largest ``penetration_max`` of the ok grasps [m] (how deep the robot's
     geometry reaches into the object); None when no grasp has contacts from geometry."""
 
@@ -61,11 +70,11 @@ class Summary:
             f"{speed}; mean per stage [ms]: {stages}",
         ]
         if self.penetration is not None:
-            med, top = self.penetration
+            p = self.penetration
             lines.insert(
                 1,
                 f"robot geometry inside the object (penetration_max of the ok grasps): median "
-                f"{med * 1e3:.2f} mm, deepest {top * 1e3:.2f} mm",
+                f"{p.median * 1e3:.2f} mm, deepest {p.deepest * 1e3:.2f} mm",
             )
         if self.outcomes:
             told = ", ".join(f"{n} {k}" for k, n in self.outcomes.items())
@@ -172,10 +181,10 @@ def summarize(
     )
 
 
-def _penetration(ok: list[dict[str, Any]]) -> tuple[float, float] | None:
+def _penetration(ok: list[dict[str, Any]]) -> Penetration | None:
     """Median and largest ``penetration_max`` over the rows that have one [m]."""
     got = [float(r["penetration_max"]) for r in ok if r.get("penetration_max") is not None]
-    return (float(np.median(got)), max(got)) if got else None
+    return Penetration(float(np.median(got)), max(got)) if got else None
 
 
 def _outcomes(ok: list[dict[str, Any]]) -> dict[str, int] | None:
