@@ -223,6 +223,12 @@ def test_the_packages_offer_the_names_a_script_needs_loaded_on_first_use() -> No
     from geograsp.pipeline.run import run_scene as r
 
     assert (ga.synthesize, ga.design_observer, gp.run_scene, gp.write_recording) == (s, d, r, w)
+    # analyze is the function, not its module of the same name, however it was imported
+    from geograsp.analysis import analyze
+    from geograsp.analysis.analyze import analyze as a
+
+    assert analyze is a and ga.analyze is a and callable(ga.analyze)
+    assert sys.modules["geograsp.analysis.analyze"].analyze is a
     assert set(ga.__all__) >= {"synthesize", "baseline", "GraspAnalysis", "sensor_model"}
     with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
         gp.nothing  # noqa: B018

@@ -1,15 +1,20 @@
 """Analysis stage: linearized model, structure, internal forces, rigid-body motions, H1/H2,
 decoupling subspaces, repair, the squeeze, synthesis and observers.
 
-Besides the names below, the design's are here, loaded on first use: :func:`synthesize`,
-:func:`baseline` and :class:`Controller`; :class:`GraspAnalysis`, :func:`format_analysis` and
-:func:`analysis_to_json` (:func:`geograsp.analysis.analyze.analyze` itself is in its module,
-which has the same name); :func:`grasp_squeeze`; :func:`sensor_model`, :func:`detectability`,
+:func:`analyze` is here, the function (imported with the package, so that its module, which
+has the same name, never takes its place as the package's attribute). Besides the names below,
+the design's are here, loaded on first use: :func:`synthesize`, :func:`baseline` and
+:class:`Controller`; :class:`GraspAnalysis`, :func:`format_analysis` and
+:func:`analysis_to_json`; :func:`grasp_squeeze`; :func:`sensor_model`, :func:`detectability`,
 :func:`design_observer` and :func:`with_controller`."""
 
 from typing import TYPE_CHECKING
 
 from geograsp._lazy import lazy_names
+
+# (first: the from-import binds the package's ``analyze`` to the function after the import of
+# its module had bound it to the module, and later imports of the module leave it so)
+from geograsp.analysis.analyze import analyze
 from geograsp.analysis.decoupling import VstarTest, theorem1_subspace, vstar_test
 from geograsp.analysis.linear import LinearModel
 from geograsp.analysis.structure import (
@@ -54,6 +59,7 @@ __all__ = [
     "RigidBody",
     "VstarTest",
     "analysis_to_json",
+    "analyze",
     "baseline",
     "classify",
     "design_observer",
