@@ -93,7 +93,7 @@ def baseline(
                 f"{best.spectral_abscissa():.4g} s⁻¹): the paper's baseline cannot hold "
                 "this grasp"
                 + (
-                    "; the decoupled controller (--controller decoupled) may"
+                    "; the decoupled controller (synthesize; --controller decoupled) may"
                     if a.solvable
                     else " (and the analysis finds no route for the decoupled controller)"
                 )

@@ -257,7 +257,8 @@ def synthesize(
             )
     else:
         hint = (
-            "; --repair applies the nearest admissible stiffness, with which it is"
+            "; synthesize(allow_repair=True) (the command line's --repair) applies the nearest "
+            "admissible stiffness, with which it is"
             if not allow_repair and _repair_decouples(lin, a, sizes)
             else ""
         )

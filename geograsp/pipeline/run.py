@@ -108,7 +108,7 @@ def run_scene(
             # yes" of a grasp this design (the nonlinear plant's default) refuses
             raise type(e)(
                 f"{e} (designed on the model with the preload's geometric-stiffness terms; "
-                "analyze reads the model without them unless given --geometric)"
+                "analyze reads the model without them unless given geometric=True, --geometric)"
             ) from None
     else:
         if poles is not None:
@@ -164,8 +164,8 @@ def _estimation(
             if given:
                 raise InputError(
                     flag,
-                    described("a full-state run (--sensors full), which needs no estimate"),
-                    "a sensor set other than full: --sensors joints, joints+forces or "
+                    described("a full-state run (sensors full), which needs no estimate"),
+                    "a sensor set other than full (sensors, --sensors): joints, joints+forces or "
                     "joints+object_pose",
                 )
         return None
@@ -288,7 +288,7 @@ def _divergence_cause(run: Run, at: float) -> str:
         )
     return (
         "the squeeze is too large for the design at the equilibrium on this plant: try a "
-        "smaller --reference"
+        "smaller reference (--reference)"
     )
 
 
