@@ -32,6 +32,8 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
         # been asked whether it meant the flag it typed)
         (["schema", "scen"], "did you mean 'scene'?"),
         (["demo", "--poles=-3,-2"], "(--poles is an option of 'simulate')"),
+        # echoed as typed (it read '--poles=-1', the form the parser had been handed)
+        (["demo", "--poles", "-1"], "arguments: --poles -1 (--poles is an option of 'simul"),
     ],
 )
 def test_misspelt_words_get_a_suggestion(

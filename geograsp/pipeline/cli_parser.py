@@ -13,6 +13,9 @@ SENSOR_SETS = ("full", "joints", "joints+forces", "joints+object_pose")
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse's own convention)
+        if message.startswith("unrecognized arguments: "):  # as typed, not as joined
+            words = message.removeprefix("unrecognized arguments: ").split(" ")
+            message = "unrecognized arguments: " + " ".join(_JOINED.get(w, w) for w in words)
         self.exit(2, f"geograsp: error: {_field_form(message)}{_suggestion(message)}\n")
 
 
@@ -294,11 +297,16 @@ _LIST_FLAGS = (
 (``-1e-1``: only plain ``-1`` and ``-0.5`` are)."""
 
 
+_JOINED: dict[str, str] = {}
+"""The words :func:`_joined_lists` joined, as the user typed them."""
+
+
 def _joined_lists(argv: list[str]) -> list[str]:
     """``--poles -1,-2`` as ``--poles=-1,-2`` and ``--reference -1e-1`` as
     ``--reference=-1e-1``: argparse takes a value starting with ``-`` for a flag unless it is one
     plain number. An abbreviation argparse accepts (``--ref -1e-1``) is joined alike and left
-    to argparse to resolve (or to refuse as ambiguous)."""
+    to argparse to resolve (or to refuse as ambiguous). The joined words are remembered
+    (``_JOINED``), so that a flag refused as another subcommand's is echoed as typed."""
     out: list[str] = []
     i = 0
     while i < len(argv):
@@ -308,6 +316,7 @@ def _joined_lists(argv: list[str]) -> list[str]:
             nxt = argv[i + 1]
             if nxt[1:2].isdigit() or nxt[1:2] == ".":
                 out.append(f"{a}={nxt}")
+                _JOINED[out[-1]] = f"{a} {nxt}"
                 i += 2
                 continue
         out.append(a)
