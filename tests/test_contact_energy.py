@@ -363,3 +363,27 @@ def test_a_damped_coupled_contact_inside_its_cone_sticks() -> None:
     out, state, slip = law.limit(t, el, None, DT)
     assert state[0] == STICK and slip is None
     np.testing.assert_array_equal(out[:4], t[:4])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_robot_of_identity_inertia_moves_by_the_applied_forces_alone(seed: int) -> None:
+    """``inertia: identity`` (the paper's planar pinch): the robot's mass matrix is the constant
+    ``I``, so ``d/dt ½ vᵀ M v = vᵀ M v̇`` equals the power of the applied forces ``vᵀ Q``
+    (no Christoffel terms; the object's own, a rigid body in its axes, do no work). The URDF
+    links' Coriolis terms had been applied to it: 1 W from nowhere at v = (1, 0.5)."""
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    gm = build_model(parse_scene(_yaml(path), path))
+    pl = build_plant(gm)
+    rng = np.random.default_rng(seed)
+    x = pl.integrate(pl.x0, 1e-3 * rng.standard_normal(pl.nv))
+    v = rng.standard_normal(pl.nv)
+    acc = pl.acceleration(x, v, pl.tau_o)
+    Q, _ = pl.generalized_force(x, v, pl.tau_o)
+    power = float(v @ Q)
+    assert abs(float(v @ pl.mass_matrix(x) @ acc) - power) <= 1e-12 * max(1.0, abs(power))
+
+
+def _yaml(path: Path) -> Any:
+    import yaml
+
+    return yaml.safe_load(path.read_text())

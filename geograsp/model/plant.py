@@ -239,6 +239,19 @@ class GraspPlant:
             M[: self.nv_r, : self.nv_r] = np.eye(self.nv_r)
         return M
 
+    def bias(self, x: Array, v: Array) -> Array:
+        """``c(x, v) = C(x, v) v`` [N·m, N]: the Coriolis and centrifugal forces of
+        :meth:`mass_matrix` (the combined model's gravity is zero; gravity is in ``Q``). With
+        ``inertia: identity`` the robot's block is the constant ``I``, whose Christoffel terms
+        vanish: its rows are zero (the URDF's links' terms there had put a constant mass
+        matrix's robot in motion with energy from nowhere, 1 W on the planar pinch)."""
+        import pinocchio as pin
+
+        c = np.array(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))
+        if self.grasp.scene.robot.inertia == "identity":
+            c[: self.nv_r] = 0.0
+        return c
+
     def step_dynamics(
         self, x: Array, v: Array, tau: Array, wrench: Array | None = None
     ) -> tuple[Array, Array]:
@@ -262,8 +275,7 @@ class GraspPlant:
 
         Q, cf = self._generalized_force(x, v, tau, wrench, slip, dt)
         if self.grasp.scene.robot.inertia == "identity":  # the robot's inertia overridden
-            c = np.asarray(pin.rnea(self._model, self._data, x, v, np.zeros(self.nv)))
-            return np.linalg.solve(self.mass_matrix(x), Q - c), cf
+            return np.linalg.solve(self.mass_matrix(x), Q - self.bias(x, v)), cf
         # the articulated-body algorithm: M⁻¹ (Q − c) in one O(n) pass (the combined model's
         # gravity is zero; gravity is in Q)
         return np.asarray(pin.aba(self._model, self._data, x, v, Q)), cf

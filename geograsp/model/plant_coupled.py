@@ -82,13 +82,12 @@ class CoupledPlant:
     ) -> tuple[Array, ContactForces]:
         """``(ξ̈, contact law)`` at ``(x, ξ̇)`` under actuator forces ``u`` (m); ``dt`` [s]
         the step the slip offsets are for."""
-        import pinocchio as pin
 
         b = self.base
         Tb = self.Tbar
         vf = Tb @ v
         Q, cf = b._generalized_force(x, vf, np.zeros(b.nv_r), wrench, slip, dt)
-        c = np.asarray(pin.rnea(b._model, b._data, x, vf, np.zeros(b.nv)))
+        c = b.bias(x, vf)
         M = b.mass_matrix(x)
         Mx = Tb.T @ M @ Tb
         Qx = Tb.T @ (Q - c)
