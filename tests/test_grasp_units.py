@@ -308,3 +308,82 @@ def test_the_stiffness_repair_is_the_same_grasp_in_millimetres() -> None:
     np.testing.assert_allclose(mm.K, Dt[:, None] * si.K / Dc[None, :], rtol=1e-12)
     back = r_mm.K / Dt[:, None] * Dc[None, :]
     np.testing.assert_allclose(back, r_si.K, atol=1e-6 * np.abs(r_si.K).max())
+
+
+def test_no_feedback_verdict_is_the_same_in_any_time_unit() -> None:
+    """The PBH test behind "no feedback stabilizes the grasp" on a fuzzed Allegro grasp
+    (tests/fuzz_analysis.py seed 176) in s, 0.1 s and ms: the same verdict, no mode called
+    unmovable, and the V* route's design stable in each. The inputs of the design coordinates
+    are unit-free while ``Â`` is in 1/s, so against ``[Â − λI, B̂]`` the distance of a slow
+    mode grew with the time unit (7e-11 in ks, 2.4e-9 in s: "unmovable", refused; 1e-6 in
+    ms); ``B̂`` is now taken at the size of ``Â`` (1e-3 in every unit). Before, 10 of the 300
+    fuzzed grasps had changed verdict between s and ms; 1 does now (seed 84, which also
+    changes between m and mm)."""
+    from fuzz_analysis import random_scene
+
+    from geograsp.model import parse_scene
+
+    data, path = random_scene(176)
+    gm = build_model(parse_scene(data, path))
+    si = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    verdicts = []
+    for tau in (1.0, 10.0, 1e3):
+        lin = rescaled(si, gm, 1.0, tau)
+        a = analyze(lin, sizes)
+        verdicts.append((a.by_H2, a.by_Vstar, a.vstar.unmovable.size))
+        ctrl = synthesize(lin, a, sizes=sizes)
+        assert ctrl.route == "vstar" and ctrl.check()
+    assert verdicts == [(False, True, 0)] * 3, verdicts
+
+
+def test_a_lighter_fully_actuated_robot_keeps_its_v_star_verdict() -> None:
+    """The Panda embrace with the arm's inertia 1e-6 of its own: a fully actuated robot's mass
+    matrix is a feedback and input transformation away, so V* and what the inputs reach do not
+    change. It had called four modes at 0 unmovable and refused the V* route (then repaired
+    the stiffness); the test now measures the same distances as for the real arm."""
+    gm = build_model(load_scene(ROOT / "urdf/scenes/panda_embrace.yaml"))
+    L0 = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    L1 = LinearModel.from_matrices(
+        J=L0.J,
+        G=L0.G,
+        K=L0.K,
+        B=L0.B,
+        Mh=L0.Mh * 1e-6,
+        Mo=L0.Mo,
+        prismatic=L0.prismatic,
+        length=L0.length,
+        contact_rows=L0.contact_rows,
+    )
+    a0, a1 = analyze(L0, sizes), analyze(L1, sizes)
+    assert a0.by_Vstar and a1.by_Vstar and not a1.vstar.unmovable.size
+    assert synthesize(L1, a1, sizes=sizes).route == "vstar"
+
+
+def test_a_controllers_invariance_residual_does_not_depend_on_the_time_unit() -> None:
+    """One controller of the Panda embrace, its gain perturbed off S (a residual of 5e-9 in
+    seconds, below the 1e-8 of ``Controller.check``), written in ms and in ks: the same closed
+    loop, so the same residual (to 1 %: the residual is itself 5e-9 of the loop). In the
+    model's coordinates, whose ``‖A‖`` mixes 1/s² and 1/s blocks, it had read 3e-5 in ms
+    (failing the check) and 4e-12 in ks."""
+    from geograsp.analysis.controller import invariance_residual
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/panda_embrace.yaml"))
+    si = gm.linearize()
+    sizes = [c.rows for c in gm.contacts]
+    ctrl = synthesize(si, analyze(si, sizes), sizes=sizes)
+    m = si.nv + si.d
+    dF = np.random.default_rng(0).standard_normal(ctrl.F.shape)
+    F = ctrl.F + 5e-9 / invariance_residual(si, ctrl.F + dF, ctrl.S) * dF
+    r_si = invariance_residual(si, F, ctrl.S)
+    assert 1e-9 < r_si < 1e-8
+    for tau in (1e3, 1e-3):  # times in ms, ks: velocities over tau, torques over tau²
+        lin = rescaled(si, gm, 1.0, tau)
+        Dx = np.concatenate([np.ones(m), np.full(m, 1 / tau)])
+        F_t = F / Dx[None, :] / tau**2
+        S_t = np.linalg.qr(Dx[:, None] * ctrl.S)[0]
+        loop = np.sort_complex(np.linalg.eigvals(lin.A + lin.B_tau @ F_t) * tau)
+        same = np.sort_complex(np.linalg.eigvals(si.A + si.B_tau @ F))
+        assert np.abs(loop - same).max() <= 1e-9 * np.abs(same).max()
+        assert invariance_residual(lin, F_t, S_t) == pytest.approx(r_si, rel=1e-2)

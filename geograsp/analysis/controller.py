@@ -35,7 +35,8 @@ class Controller:
             subspace and its reachable subspace (None for the baseline).
         eigenvalues: spectrum of the augmented closed loop ``[[A + B F, B K_z], [−T, 0]]``.
         fixed: eigenvalues no feedback of this structure could move.
-        invariance_residual: ``‖(I − P_S)(A + B_τ F) S‖ / ‖A‖`` (None for the baseline).
+        invariance_residual: ``‖(I − P_S)(A + B_τ F) S‖ / ‖A‖`` in the unit-free design
+            coordinates (:func:`invariance_residual`; None for the baseline).
         rank_condition: ``E_ti R_S = im E_ti`` (None for the baseline).
         spectrum_error: largest relative miss of a requested eigenvalue.
         note: why the route differs from what the analysis' verdicts suggest (None when it
@@ -134,8 +135,13 @@ def _loop_eigenvalues(lin: LinearModel, F: Array, K_z: Array, T: Array) -> Array
 
 
 def invariance_residual(lin: LinearModel, F: Array, S: Array) -> float:
-    """``‖(I − P_S)(A + B_τ F) S‖₂ / ‖A‖₂`` (S orthonormalized): 0 when F keeps S invariant."""
-    return ss.invariance_residual(lin.A + lin.B_tau @ F, S, lin.norm_A)
+    """``‖(I − P_Ŝ)(Â + B̂ F̂) Ŝ‖₂ / ‖Â‖₂`` in the design coordinates (``Â + B̂ F̂ = D⁻¹ (A +
+    B_τ F) D``, ``Ŝ`` the orthonormalized ``D⁻¹ S``): 0 when F keeps S invariant. Unit-free:
+    in the model's coordinates, whose ``‖A‖`` mixes 1/s² and 1/s blocks, the same controller
+    of the same loop read 5e-9 in seconds and 3e-5 in milliseconds."""
+    dc = lin.design
+    A_cl = (lin.A + lin.B_tau @ F) * (1.0 / dc.D)[:, None] * dc.D[None, :]
+    return ss.invariance_residual(A_cl, dc.subspace(S), dc.norm_A)
 
 
 def _tracked_basis(a: GraspAnalysis) -> Array:

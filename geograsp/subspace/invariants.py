@@ -306,6 +306,12 @@ def _unmovable(
     gain of 1e8 of the plant's own is as good as none."""
     if ev is None:  # ``ev``: the eigenvalues of ``a`` when the caller has them
         ev = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
+    # ``b`` at the size of ``a``: the test is then the same in any time unit and input scale
+    # ((a, b) → (τ a, b) scales the whole matrix; the design coordinates' unit-norm inputs had
+    # made the distance grow with the time unit: a grasp written in seconds refused as
+    # "unmovable" where in tenths of a second it got a stable design)
+    nb = _norm2(b) if b.size else 0.0
+    b = b * (_norm2(a) / nb) if nb > 0 and a.size else b
     scale = _norm2(np.hstack([a, b])) or 1.0
     lam, dist = [], []
     tested: dict[complex, float] = {}  # one PBH test per distinct value (a hand's six zeros)
