@@ -387,3 +387,35 @@ def test_a_controllers_invariance_residual_does_not_depend_on_the_time_unit() ->
         same = np.sort_complex(np.linalg.eigvals(si.A + si.B_tau @ F))
         assert np.abs(loop - same).max() <= 1e-9 * np.abs(same).max()
         assert invariance_residual(lin, F_t, S_t) == pytest.approx(r_si, rel=1e-2)
+
+
+@pytest.mark.parametrize("ell", [1e-3, 1e6])
+def test_moment_rows_are_found_through_rounding_in_g(ell: float) -> None:
+    """The Baxter hug in km and in µm with its torsion rows' force part in G at 1e-16 of
+    ``max |G|`` instead of exactly zero (a change of G of 7e-17): the same two moment rows, the
+    same classification and H2 verdict as the exact G. Found by exact zeros, they had been
+    missed and the analysis raised 'ambiguous rank of J'."""
+    from geograsp.analysis.ranks import UnitScales
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/baxter_hug.yaml"))
+    sizes = [c.rows for c in gm.contacts]
+    L = rescaled(gm.linearize(), gm, ell, 1.0)
+    torsion = np.array([bool(np.allclose(r[:3], 0.0)) for c in gm.contacts for r in c.directions])
+    G = L.G.copy()
+    G[:3, torsion] += 1e-16 * np.abs(G).max()
+    Ln = LinearModel.from_matrices(
+        J=L.J,
+        G=G,
+        K=L.K,
+        B=L.B,
+        Mh=L.Mh,
+        Mo=L.Mo,
+        prismatic=L.prismatic,
+        length=L.length,
+        contact_rows=L.contact_rows,
+    )
+    exact = UnitScales.of(L.J, L.G, L.prismatic, length=L.length)
+    near = UnitScales.of(Ln.J, Ln.G, Ln.prismatic, length=Ln.length)
+    assert np.array_equal(exact.c, near.c) and int((near.c != 1).sum()) == 2
+    a0, a1 = analyze(L, sizes), analyze(Ln, sizes)
+    assert a0.classification == a1.classification and a0.by_H2 == a1.by_H2

@@ -100,7 +100,12 @@ class UnitScales:
         when the model states it)."""
         d = G.shape[0]
         n_tr = 3 if d == 6 else min(2, d)
-        moment = ~np.any(G[:n_tr] != 0, axis=0) & np.any(G[n_tr:] != 0, axis=0)
+        # a moment row's column has no force part: to rounding of the force rows' own size
+        # (each a unit direction), not exactly (1e-16 of |G| there, as a rotated frame or a
+        # user's own G carries, had turned the scaling off and a grasp in µm 'ambiguous')
+        f_part = np.linalg.norm(G[:n_tr], axis=0)
+        top = float(f_part.max(initial=0.0))
+        moment = (f_part <= 1e-9 * top) & np.any(G[n_tr:] != 0, axis=0)
         ell = length if length is not None else 0.0
         if not (np.isfinite(ell) and ell > 0):
             revolute = np.ones(J.shape[1], dtype=bool) if prismatic is None else ~prismatic
