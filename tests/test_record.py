@@ -441,7 +441,7 @@ def test_blueprint_fits_the_content(paper_recording) -> None:  # type: ignore[no
     keys = {n: list(run_series(gm, r)) for n, r in runs.items()}
     views = _views(blueprint(list(runs), [""] * 2, runs, keys))
     plots = {str(v.name): str(v.origin) for v in views if isinstance(v, rrb.TimeSeriesView)}
-    assert "‖e_uc‖ object rigid-body displacement [m, rad]" in plots
+    assert "‖e_uc‖ object motion along Γ_uc, E_uc x [m, rad]" in plots
     assert "‖e_ti‖ internal force [N]" in plots
     assert {"/series/object_translation", "/series/object_rotation"} <= set(plots.values())
     assert "/series/baseline/tau" in plots.values()
@@ -494,3 +494,21 @@ def test_batch_grasp_files_carry_parameters_and_scene(tmp_path: Path) -> None:
     report = _text(grasp, "/report")
     assert "## Generated grasp" in report and "| radius |" in report
     assert re.search(r"\| radius \| [0-9.e-]+ \| m \|", report)  # units beside the values
+
+
+def test_the_plot_window_shows_the_objects_drift_to_its_end() -> None:
+    """The paper's baseline on the linear plant: ‖e_ti‖ settles at 1.1 s but the object's drift
+    along Γ_uc peaks near 3.7 s and settles later; the plots' default window reaches past
+    where ‖e_uc‖ last leaves a 5 % band of its peak around its final value (it had ended at
+    1.5 × ‖e_ti‖'s settling time, 1.7 s, showing half the rise and neither peak nor plateau)."""
+    from geograsp.pipeline.record.blueprint import time_window
+    from geograsp.pipeline.run import run_scene
+
+    run = run_scene(ROOT / "urdf/scenes/planar_squeeze.yaml", controller="baseline")
+    s = run.simulation
+    e = np.asarray(s.e_uc_norm)
+    peak = float(s.time[int(np.argmax(e))])
+    late = np.nonzero(np.abs(e - e[-1]) > 0.05 * e.max())[0]
+    assert s.metrics.settling_time < 1.5 and peak > 3.0
+    w = time_window([run])
+    assert w is None or w >= max(peak, float(s.time[late[-1]]))

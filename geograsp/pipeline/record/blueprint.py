@@ -39,21 +39,53 @@ def camera(points: Array) -> Camera:
 
 
 def time_window(runs: Sequence[Run]) -> float | None:
-    """The end [s] of the plots' default window: 1.5 × the slowest settling time, at least a
-    tenth of the run (the run's end if one never settled, its stop if it diverged), None if
-    that is the whole run."""
+    """The end [s] of the plots' default window: 1.5 × the latest time a run's shown signals
+    settle (``‖e_ti‖``'s settling time, and where ``‖e_uc‖`` and the object's translation and
+    rotation last leave a 5 % band of their peak around their final value: the object's drift
+    along Γ_uc can outlast the squeeze's transient), at least a tenth of the run (the run's end
+    if one never settled, its stop if it diverged), None if that is the whole run."""
     ends = []
     for r in runs:
-        m, T = r.simulation.metrics, float(r.simulation.time[-1])
+        s = r.simulation
+        m, T = s.metrics, float(s.time[-1])
         if m.diverged_at is not None:
             ends.append(min(1.2 * m.diverged_at + 0.05, T))
         elif math.isfinite(m.settling_time):
-            ends.append(min(max(1.5 * m.settling_time, 0.1 * T), T))
+            slow = max([m.settling_time, *(_settled(s.time, y) for y in _object_signals(s))])
+            ends.append(min(max(1.5 * slow, 0.1 * T), T))
         else:
             ends.append(T)
     end = max(ends, default=None)
     T = max((float(r.simulation.time[-1]) for r in runs), default=0.0)
     return None if end is None or end >= T else end
+
+
+def _top(time: Array, y: Array, window: float | None) -> float:
+    """The largest finite value of ``y`` up to ``window`` [s] (the whole run: None)."""
+    y = np.asarray(y, dtype=float)
+    if window is not None:
+        y = y[np.asarray(time) <= window]
+    return float(np.nanmax(y, initial=0.0)) if np.isfinite(y).any() else 0.0
+
+
+def _object_signals(s: Any) -> list[Array]:
+    """``‖e_uc‖`` and the object's translation and rotation along a run (those it has)."""
+    out = [np.asarray(s.e_uc_norm)]
+    d = s.object_displacement
+    if d.shape[0] == len(s.time):
+        out += [d[:, 0], d[:, 1]]
+    return out
+
+
+def _settled(time: Array, y: Array, band: float = 0.05) -> float:
+    """The last time [s] ``y`` is farther than ``band`` of its peak from its final value (0
+    when it never is, or when it stays at rounding level, below 1e-9 of its unit)."""
+    y = np.asarray(y, dtype=float)
+    top = float(np.max(np.abs(y), initial=0.0))
+    if not (y.size and np.isfinite(top)) or top <= 1e-9:
+        return 0.0
+    out = np.nonzero(np.abs(y - y[-1]) > band * top)[0]
+    return float(time[out[-1]]) if out.size else 0.0
 
 
 def _plot(
@@ -80,7 +112,7 @@ def _run_tab(name: str, keys: Sequence[str], window: float | None) -> Any:
     titles = {
         "normal_forces": "normal force by contact [N]",
         "friction_margin": "friction margin mu f_n - |f_t| by contact [N]",
-        "tau": "joint torque by joint [N m]",
+        "tau": "joint torque by joint [N m; N for a prismatic joint]",
         "contact_state": "contact state (0 stick, 1 slip, 2 separated)",
         "object_estimate": "object position deviation, true and estimated [m]",
     }
@@ -127,13 +159,14 @@ def blueprint(
     else:
         w = time_window(list(runs.values()))
         sims = [r.simulation for r in runs.values()]
-        top_ti = max(float(np.nanmax(s.e_ti_norm, initial=0.0)) for s in sims)
-        top_uc = max(float(np.nanmax(s.e_uc_norm, initial=0.0)) for s in sims)
+        # the y ranges fit what the window shows (a late divergence had squashed it)
+        top_ti = max(_top(s.time, s.e_ti_norm, w) for s in sims)
+        top_uc = max(_top(s.time, s.e_uc_norm, w) for s in sims)
         keys = run_keys or {}
         right = rrb.Vertical(
             _plot("‖e_ti‖ internal force [N]", "/series/e_ti_norm", w, E_TI_ZERO, top_ti),
             _plot(
-                "‖e_uc‖ object rigid-body displacement [m, rad]",
+                "‖e_uc‖ object motion along Γ_uc, E_uc x [m, rad]",
                 "/series/e_uc_norm",
                 w,
                 E_UC_ZERO,
