@@ -274,3 +274,21 @@ def test_a_grasp_without_coordinated_motion_says_there_is_no_leakage_to_measure(
     assert "object leakage: none to measure (Γ_uc = 0" in out and "max ‖e_uc‖" not in out
     assert main(["simulate", PLANAR, "--duration", "0.1"]) == 0
     assert "object leakage: max ‖e_uc‖ = " in capsys.readouterr().out
+
+
+def test_an_observer_runs_default_recording_keeps_the_full_state_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--record`` without a path names the file by controller, plant and, for a run on an
+    observer's estimate, the sensor set: the observer run had replaced the full-state run's
+    ``recordings/planar_squeeze_decoupled_linear.rrd`` without a word."""
+    monkeypatch.chdir(tmp_path)
+    scene = str(Path(PLANAR).resolve())
+    assert main(["simulate", scene, "--duration", "0.2", "--record"]) == 0
+    observed = ["--sensors", "joints+forces", "--estimate-error", "0.1"]
+    assert main(["simulate", scene, "--duration", "0.2", *observed, "--record"]) == 0
+    got = sorted(p.name for p in (tmp_path / "recordings").iterdir())
+    assert got == [
+        "planar_squeeze_decoupled_linear.rrd",
+        "planar_squeeze_decoupled_linear_joints+forces.rrd",
+    ]

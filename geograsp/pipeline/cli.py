@@ -123,6 +123,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from geograsp.pipeline.run import format_run, run_scene, run_to_json
 
     tag = f"{args.controller}_{args.plant}"
+    if args.sensors not in (None, "full"):  # an observer run keeps the full-state one's file
+        tag += f"_{args.sensors}"
     record = None if args.record is None else _record_path(args.record, args.scene, tag)
     run = run_scene(
         args.scene,

@@ -116,7 +116,8 @@ def _output_args(p: argparse.ArgumentParser) -> None:
         const="",
         default=None,
         metavar="PATH",
-        help="write a Rerun recording (default recordings/<scene>_<what>.rrd)",
+        help="write a Rerun recording (default recordings/<scene>_<what>.rrd: analysis, or "
+        "<controller>_<plant>[_<sensors>])",
     )
 
 
