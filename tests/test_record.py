@@ -512,3 +512,23 @@ def test_the_plot_window_shows_the_objects_drift_to_its_end() -> None:
     assert s.metrics.settling_time < 1.5 and peak > 3.0
     w = time_window([run])
     assert w is None or w >= max(peak, float(s.time[late[-1]]))
+
+
+def test_gamma_uc_arrows_show_a_rotation_as_its_axis() -> None:
+    """Γ_uc's arrows, derived by hand: the Panda embrace's column (0, 0, −0.144, 0, 0.990, 0)
+    is mostly a rotation about y, so at an object size of 0.1 m (0.0990 m of motion at the
+    edge against 0.144 m of translation) it draws a translation arrow along −z of share
+    0.144/0.175 and an axis along +y of share 0.099/0.175, the two summing past the single
+    full-length −z arrow it had drawn ("the object can drop"); a pure planar rotation draws only
+    its axis, along z; a column's share under 5 % is left out."""
+    from geograsp.pipeline.record.write import gamma_arrows
+
+    col = np.array([[0.0, 0.0, -0.144, 0.0, 0.990, 0.0]]).T
+    vecs, labels, _ = gamma_arrows(col, 6, 0.1)
+    total = np.hypot(0.144, 0.1 * 0.990)
+    assert labels == ["Gamma_uc", "Gamma_uc axis"]
+    np.testing.assert_allclose(vecs[0], [0, 0, -0.144 / total * 0.06], atol=1e-15)
+    np.testing.assert_allclose(vecs[1], [0, 0.1 * 0.990 / total * 0.06, 0], atol=1e-15)
+    vecs, labels, _ = gamma_arrows(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.01]]).T, 3, 0.2)
+    assert labels == ["Gamma_uc,1 axis", "Gamma_uc,2"]  # column 2 turns 0.2 %: no axis
+    np.testing.assert_allclose(vecs[0], [0, 0, 0.12])

@@ -186,24 +186,54 @@ def _log_run(
         columns=rr.Transform3D.columns(translation=pos, quaternion=quat),
     )
     rec.log(f"{base}/object/shape", _object_shape(gm), static=True)
-    Guc = analysis.rigid.Gamma_uc
-    if Guc.shape[1]:
-        lin = Guc[:3] if gm.d == 6 else np.vstack([Guc[:2], np.zeros((1, Guc.shape[1]))])
-        vecs = (lin / np.maximum(np.linalg.norm(lin, axis=0), 1e-12)).T * size * 0.6
+    vecs, labels, colors = gamma_arrows(analysis.rigid.Gamma_uc, gm.d, size)
+    if len(vecs):
         rec.log(
             f"{base}/object/gamma_uc",
-            rr.Arrows3D(
-                origins=np.zeros_like(vecs),
-                vectors=vecs,
-                colors=[[240, 200, 0]],
-                labels=["Gamma_uc"] * len(vecs),
-            ),
+            rr.Arrows3D(origins=np.zeros_like(vecs), vectors=vecs, colors=colors, labels=labels),
             static=True,
         )
     t_rows = gm.t_o[None, :] if run is None else run.simulation.contact_forces
     # ``time`` is already sampled at max_rate: take the force rows at the same instants
     idx = np.arange(0, len(t_rows), _sample_step(run.simulation.time, max_rate)) if run else [0]
     log_contacts(rec, gm, analysis, base, name, time, q, t_rows[idx], scale, size)
+
+
+GAMMA_TRANSLATION = (240, 200, 0)
+GAMMA_ROTATION = (240, 120, 0)
+
+
+def gamma_arrows(Guc: Array, d: int, size: float) -> tuple[Array, list[str], list[Any]]:
+    """Arrows of the object's uncontrollable motions, one or two a column ``k`` of Γ_uc
+    (``[v; ω]``, object axes): its translation ``v`` (yellow, ``Gamma_uc,k``) and its rotation
+    axis ``ω`` scaled by the object's ``size`` [m] (orange, ``Gamma_uc,k axis``: the
+    displacement of a point ``size`` from the axis), each as long as its share of the column's
+    ``‖[v; ω size]‖``, the whole column 0.6 ``size``; a share below 5 % is not drawn (a
+    rotation drawn as a full translation arrow had read as "the object can drop")."""
+    k = Guc.shape[1]
+    if not k:
+        return np.zeros((0, 3)), [], []
+    if d == 6:
+        v, w = Guc[:3], Guc[3:]
+    else:  # planar: (x, y, θ about z)
+        v = np.vstack([Guc[:2], np.zeros((1, k))])
+        w = np.vstack([np.zeros((2, k)), Guc[2:3]])
+    total = np.sqrt(np.sum(v**2, axis=0) + size**2 * np.sum(w**2, axis=0))
+    vecs, labels, colors = [], [], []
+    for j in range(k):
+        if not total[j] > 0:
+            continue
+        name = f"Gamma_uc,{j + 1}" if k > 1 else "Gamma_uc"
+        for part, scale, label, color in (
+            (v[:, j], 1.0, name, GAMMA_TRANSLATION),
+            (w[:, j], size, f"{name} axis", GAMMA_ROTATION),
+        ):
+            share = scale * float(np.linalg.norm(part)) / total[j]
+            if share >= 0.05:
+                vecs.append(part / np.linalg.norm(part) * share * 0.6 * size)
+                labels.append(label)
+                colors.append(color)
+    return np.array(vecs).reshape(-1, 3), labels, colors
 
 
 def _plain(v: Any) -> Any:
