@@ -532,3 +532,28 @@ def test_gamma_uc_arrows_show_a_rotation_as_its_axis() -> None:
     vecs, labels, _ = gamma_arrows(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.01]]).T, 3, 0.2)
     assert labels == ["Gamma_uc,1 axis", "Gamma_uc,2"]  # column 2 turns 0.2 %: no axis
     np.testing.assert_allclose(vecs[0], [0, 0, 0.12])
+
+
+def test_force_arrows_end_at_their_contact_points(paper_recording) -> None:  # type: ignore[no-untyped-def]
+    """A contact force on the object is drawn pressing into it: each arrow's tip (origin plus
+    vector) is its contact point at every animation step (drawn from the point, the arrows ran
+    into the object and its shape hid them)."""
+    path, _ = paper_recording
+    t_p, points = _positions(path, "/world/baseline/contacts/points", "Points3D:positions")
+    for entity in ("/world/baseline/contacts/force", "/world/baseline/internal_forces/dir_0"):
+        t_o, origins = _positions(path, entity, "Arrows3D:origins")
+        t_v, vectors = _positions(path, entity, "Arrows3D:vectors")
+        assert np.array_equal(t_o, t_p) and np.array_equal(t_v, t_p)
+        tips = np.array(origins) + np.array(vectors)
+        assert np.max(np.abs(np.array(vectors))) > 1e-3
+        np.testing.assert_allclose(tips, np.array(points), rtol=0, atol=1e-6)  # float32
+
+
+def test_a_grasp_without_preload_or_squeeze_draws_a_newton_at_the_usual_scale() -> None:
+    """The reference force of a file with neither preload nor squeeze (the paper's analysis
+    recording) is the default 1 N squeeze, not 1e-6 N (its report had said 5e6 m a newton)."""
+    from geograsp.pipeline.record.contacts import reference_force
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
+    assert not np.any(gm.t_o)
+    assert reference_force(gm, []) == 1.0 and reference_force(gm, [0.5]) == 0.5

@@ -79,9 +79,11 @@ def world_forces(gm: GraspModel, t_rows: Array) -> Array:
 
 
 def reference_force(gm: GraspModel, squeezes: list[float]) -> float:
-    """The file's reference force [N]: the largest preload row or squeeze asked for."""
+    """The file's reference force [N]: the largest preload row or squeeze asked for, 1 N (the
+    default squeeze) when there are none (a zero preload had set 1e-6 N: 5e6 m a newton)."""
     f = [float(np.max(np.abs(gm.t_o), initial=0.0))] + [abs(s) for s in squeezes]
-    return max(max(f), 1e-6)
+    top = max(f)
+    return top if top > 0 and np.isfinite(top) else 1.0
 
 
 def force_scale(f_ref: float, t_rows: Array, size: float) -> float:
@@ -158,9 +160,9 @@ def log_contacts(
     for k in range(min(3, W.shape[1])):
         d = np.repeat(world_forces(gm, W[:, k][None, :]), T, axis=0)
         turned.append((f"internal_forces/dir_{k}", d, size * 0.3, [0, 200, 220]))
+    # forces on the object end at its contact point (tail outside): drawn from the point they
+    # ran into the object, hidden by its shape
     for ent, vec, s, col in turned:
-        v = (poses.turn @ vec[..., None])[..., 0] * s
+        v = ((poses.turn @ vec[..., None])[..., 0] * s).reshape(-1, 3)
         rec.log(f"{base}/{ent}", rr.Arrows3D.from_fields(colors=[col]), static=True)
-        _columns(
-            rec, f"{base}/{ent}", time, rr.Arrows3D, every, origins=flat, vectors=v.reshape(-1, 3)
-        )
+        _columns(rec, f"{base}/{ent}", time, rr.Arrows3D, every, origins=flat - v, vectors=v)
