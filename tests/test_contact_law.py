@@ -190,3 +190,32 @@ def test_the_smallest_margin_is_where_it_is_first_reached() -> None:
     assert (m.friction_margin_min_contact, m.friction_margin_min_time) == (1, 0.1)
     assert m.friction_margin_min_relative == -3e-16 and m.first_loss is not None
     assert (m.first_loss.contact, m.first_loss.time) == (1, 0.1)
+
+
+@pytest.mark.parametrize("model", ["frictionless", "hard_finger"])
+def test_a_contact_lifting_off_faster_than_it_relaxes_is_apart(model: str) -> None:
+    """A pinch whose object moves away from contact 0 at 0.02 m/s: the contact still
+    penetrates (its elastic normal force is the preload) but its damper pulls the normal force
+    below zero, so it carries nothing and is counted separated, frictionless or not (it had
+    been counted slipping with friction, so a pure lift-off read "slipped", and sticking
+    without, while it carried no force); contact 1, pressed harder, sticks."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/planar_squeeze.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["squeeze"] = 1.0
+    for c, n in zip(data["contacts"], ([1.0, 0, 0], [-1.0, 0, 0]), strict=True):
+        del c["axes"]
+        c.update(normal=n, model=model, damping=0.1)
+        c["stiffness"] = [1000.0] if model == "frictionless" else [100.0, 1000.0]
+        if model != "frictionless":
+            c["friction"] = 0.5
+    gm = build_model(parse_scene(data, path))
+    pl = build_plant(gm)
+    v = np.zeros(pl.nv)
+    v[pl.nv_r] = 0.02  # the object along +x, away from contact 0
+    law = pl.contact_law(pl.x0, v, None, 1e-3)
+    rows0 = law.t[: gm.contacts[0].rows]
+    assert gm.t_o[gm.contacts[0].roles.normal] > 0  # penetrating at the pose
+    assert np.all(rows0 == 0.0) and law.state[0] == SEPARATED
+    assert law.state[1] == STICK

@@ -9,9 +9,11 @@ with a normal:
 * **separated** when the elastic normal force :math:`t_{o,n} + (K (r - s))_n \le 0` (with the
   friction springs unloaded, for a stiffness that couples them to the normal): all its rows
   carry zero, and its anchors move so that its friction springs carry nothing (contact made
-  again starts unloaded: no memory of the motion while apart);
+  again starts unloaded: no memory of the motion while apart); also, **lifting off**, when the
+  contact still penetrates but the limited rows carry nothing (the damper pulled the normal
+  force to zero; its friction rows are returned as a slip's, here with ``α = 0``);
 * **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2} /
-  (\mu f_n) > 1` (or the damper pulls the normal force to zero): the friction rows are scaled
+  (\mu f_n) > 1`: the friction rows are scaled
   onto the limit surface and the anchors move (the return mapping of elastic–plastic friction
   with the damper on the elastic rate, :meth:`ContactLaw.limit`; it never creates energy);
 * **sticking** otherwise, the trial force unchanged.
@@ -208,8 +210,10 @@ class ContactLaw:
                     moved = True
                 continue
             N = float(t[c.normal])
-            if not F.size:  # frictionless: pressing, or nothing (no tension)
+            if not F.size:  # frictionless: pressing, or nothing (no tension: lifting off)
                 out[c.normal] = max(N, 0.0)
+                if N <= 0.0:
+                    state[c.index] = SEPARATED
                 continue
             tF = t[F]
             a = float(np.linalg.norm(c.weight * tF))
@@ -229,7 +233,10 @@ class ContactLaw:
             out[c.normal] = max(N - (1.0 - alpha) * cpl, 0.0)
             new[F] += (1.0 - alpha) * g
             moved = True
-            state[c.index] = SLIP
+            # lifting off when the limited contact carries nothing (the damper pulled its
+            # normal force to zero while it still penetrates): counted as apart, not as a
+            # slip (a pure lift-off had read "slipped")
+            state[c.index] = SLIP if out[c.normal] > 0.0 else SEPARATED
         return out, state, new if moved else None
 
 
