@@ -95,7 +95,11 @@ def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
     μ = 0.8) loaded by pure torsion m = frac · μ_t f_n: it sticks below μ_t f_n with m
     unchanged and slips above it with m brought exactly to μ_t f_n (the elliptic surface
     λ = √(‖f_t‖² + (μ m / μ_t)²) / (μ f_n) at f_t = 0); with a tangential load as well it slips
-    where the ellipse says, f_t and m scaled by the same 1/λ."""
+    where the ellipse says, onto the ellipse, with the anchors moving along its normal
+    (maximal dissipation: ``Δs ∥ W² t_F``, ``W = diag(1, 1, μ/μ_t)``) and the spring carrying
+    the rest (``t_F = t_F^tr − K_FF Δs``). With the torsional stiffness ``k_θ`` unlike ``k_t
+    (μ_t/μ)²`` that is not the radial scaling by 1/λ, which had moved the anchors along
+    ``(f_t/k_t, m/k_θ)``, 43 times off the ellipse's normal on this contact."""
     import yaml
 
     path = ROOT / "urdf/scenes/baxter_hug.yaml"
@@ -122,14 +126,30 @@ def test_torsion_limit_reached_at_the_stated_value(frac: float) -> None:
     else:
         assert state[0] == SLIP and out[tor] == pytest.approx(-mu_t * fn, rel=1e-12)
     assert np.all(state[1:] == STICK)  # the others keep the preload, inside their cones
-    # tangential a μ f_n and torsion a μ_t f_n: λ = a √2, both scaled by 1/λ above 1
+    # tangential a μ f_n and torsion a μ_t f_n: λ = a √2
     mu = c.friction
-    for a in (0.7, 0.75):  # λ = 0.990 sticks, 1.061 slips
+    F = [ta, tb, tor]
+    K_FF = gm.K[np.ix_(F, F)]
+    w2 = np.array([1.0, 1.0, (mu / mu_t) ** 2])
+    for a in (0.7, 0.75, 1.5):  # λ = 0.990 sticks, 1.061 and 2.12 slip
         t[ta], t[tb], t[tor] = a * mu * fn, 0.0, a * mu_t * fn
-        out, state, _ = law.limit(t, t, None)
+        out, state, slip = law.limit(t, t, None)
         lam = a * np.sqrt(2.0)
         assert state[0] == (SLIP if lam > 1 else STICK)
-        np.testing.assert_allclose(out[[ta, tor]], t[[ta, tor]] / max(lam, 1.0), rtol=1e-12)
+        if lam <= 1:
+            np.testing.assert_array_equal(out[F], t[F])
+            continue
+        assert slip is not None and out[n] == pytest.approx(fn, rel=1e-12)
+        # on the ellipse, the spring carrying the rest, the slip along the ellipse's normal
+        on = np.sqrt(out[ta] ** 2 + out[tb] ** 2 + (mu * out[tor] / mu_t) ** 2)
+        assert on == pytest.approx(mu * fn, rel=1e-12)
+        np.testing.assert_allclose(t[F] - K_FF @ slip[F], out[F], atol=1e-12 * fn)
+        normal = w2 * out[F]
+        ds = slip[F]
+        assert ds @ normal > 0
+        np.testing.assert_allclose(
+            ds / np.linalg.norm(ds), normal / np.linalg.norm(normal), atol=1e-9
+        )
 
 
 def test_compiled_contact_kinematics_equal_pinocchio_frame_jacobians() -> None:
@@ -219,3 +239,39 @@ def test_a_contact_lifting_off_faster_than_it_relaxes_is_apart(model: str) -> No
     assert gm.t_o[gm.contacts[0].roles.normal] > 0  # penetrating at the pose
     assert np.all(rows0 == 0.0) and law.state[0] == SEPARATED
     assert law.state[1] == STICK
+
+
+def test_friction_opposes_the_slip_with_unlike_tangential_stiffnesses() -> None:
+    """A hard finger of the Baxter hug with tangential stiffnesses 3000 and 1000 N/m, its link
+    dragged steadily along (1, 1)/√2: at every slipping step the anchors move along the
+    friction force (Coulomb's maximal dissipation: it opposes the relative slip), and once the
+    slide is steady the force is along the drag, on the cone. The radial scaling of the trial
+    force had left it along K e, atan(3) − 45° = 26.6° off."""
+    import yaml
+
+    path = ROOT / "urdf/scenes/baxter_hug.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["contacts"][1]["stiffness"] = [3000.0, 1000.0, 8000.0]
+    gm = build_model(parse_scene(data, path))
+    law = build_plant(gm).law
+    c = gm.contacts[1]
+    rows = law.contact_rows[1]
+    ta, tb = (rows[j] for j in c.roles.tangents)
+    n = rows[c.roles.normal]
+    e = np.array([1.0, 1.0]) / np.sqrt(2.0)
+    r, s = np.zeros(gm.t), np.zeros(gm.t)
+    for _ in range(6000):  # 0.1 mm a step: 0.6 m, the springs' 60 mm many times over
+        r[[ta, tb]] += 1e-4 * e
+        el = gm.t_o + gm.K @ (r - s)
+        out, state, new = law.limit(el, el, s)
+        if new is not None and state[1] == SLIP:
+            ds, f = (new - s)[[ta, tb]], out[[ta, tb]]
+            assert abs(ds[0] * f[1] - ds[1] * f[0]) <= 1e-9 * np.linalg.norm(ds) * np.linalg.norm(f)
+            assert ds @ f > 0
+        if new is not None:
+            s = new
+    assert state[1] == SLIP
+    f = out[[ta, tb]]
+    assert np.linalg.norm(f) == pytest.approx(c.friction * out[n], rel=1e-12)
+    # (the approach to the steady direction is geometric, 1e-3 off after 0.3 m, 3e-6 at 0.6)
+    np.testing.assert_allclose(f / np.linalg.norm(f), e, atol=1e-4)

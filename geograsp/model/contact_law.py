@@ -13,9 +13,10 @@ with a normal:
   contact still penetrates but the limited rows carry nothing (the damper pulled the normal
   force to zero; its friction rows are returned as a slip's, here with ``α = 0``);
 * **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2} /
-  (\mu f_n) > 1`: the friction rows are scaled
-  onto the limit surface and the anchors move (the return mapping of elastic–plastic friction
-  with the damper on the elastic rate, :meth:`ContactLaw.limit`; it never creates energy);
+  (\mu f_n) > 1`: the friction rows are returned
+  onto the limit surface, the anchors moving along its normal (the return mapping of
+  elastic–plastic friction with the damper on the elastic rate, :func:`_slip`; it never
+  creates energy);
 * **sticking** otherwise, the trial force unchanged.
 
 The next step starts from the moved anchors.
@@ -26,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 
 from geograsp.model.cones import Cones
 from geograsp.model.geometry import Contact
@@ -173,21 +175,18 @@ class ContactLaw:
         offsets (None when no contact slipped or separated).
 
         A slipping contact's friction rows ``F`` (tangents, torsion, rolling moments) are
-        scaled by ``α`` onto the limit surface and its anchors move by
-        :math:`\Delta s_F = (1 - α)\,C_{FF}^{-1} t_F` with :math:`C = K + B/\Delta t`, so
-        that the spring–damper pair between the anchor and the link carries exactly the limited
-        force, :math:`α t_F = t_F - C_{FF} \Delta s_F` (the damper acts on the elastic rate
-        :math:`\dot r - \dot s`). The slip then dissipates :math:`(αt_F)^T \Delta s_F =
-        α(1-α)\, t_F^T C_{FF}^{-1} t_F \ge 0`. A stiffness that couples the normal row to
-        ``F`` moves the normal force by :math:`-(1-α) c` with :math:`c = C_{nF} C_{FF}^{-1}
-        t_F`; ``α`` puts the limited force on the surface at that normal force,
-        :math:`α \|t_F\|_w = μ (t_n - (1-α) c)` (no root in (0, 1): the slip unloads the
-        contact, ``α = 0``). A contact is separated when its normal force with the friction
-        springs unloaded, :math:`el_n - K_{nF} K_{FF}^{-1} el_F` (the elastic one on a
-        diagonal stiffness), is not positive (in the all-sticking test too); its anchors then
-        move so that its friction springs carry nothing, and the same pose stays apart. A
-        pressing contact inside its cone whose elastic normal force alone is in tension
-        sticks."""
+        returned onto the limit surface with its anchors moving along the surface's normal
+        (:func:`_slip`: Coulomb's maximal dissipation, the spring–damper pair between the
+        anchor and the link, :math:`C = K + B/\Delta t`, carrying exactly the limited force,
+        the damper on the elastic rate :math:`\dot r - \dot s`); it dissipates. A stiffness
+        that couples the normal row to ``F`` moves the normal force with the slip, and the
+        limited force lies on the surface at the normal force it ends with (where none would
+        be left, the slip unloads the contact). A contact is separated when its normal force
+        with the friction springs unloaded, :math:`el_n - K_{nF} K_{FF}^{-1} el_F` (the elastic
+        one on a diagonal stiffness), is not positive (in the all-sticking test too); its
+        anchors then move so that its friction springs carry nothing, and the same pose stays
+        apart. A pressing contact inside its cone whose elastic normal force alone is in
+        tension sticks."""
         cn = self.cones
         state = np.zeros(len(self.contact_rows), dtype=np.int8)
         fn, ft2 = cn.squared_parts(t)
@@ -220,24 +219,63 @@ class ContactLaw:
             if N > 0.0 and a <= ON_LIMIT * c.mu * N:
                 continue  # pressing and inside (its elastic normal alone is not): it sticks
             C = c.K if dt is None else c.K + c.B / dt
-            g = np.linalg.solve(C[1:, 1:], tF)
-            cpl = float(C[0, 1:] @ g)
-            # α ‖t_F‖_w = μ (N − (1 − α) cpl): outside the surface at α = 1, inside at α = 0
-            # when the full slip leaves the contact pressing (N > cpl), so a root in (0, 1);
-            # otherwise the slip unloads it completely
-            den = a - c.mu * cpl
-            alpha = 0.0
-            if N - cpl > 0.0 and den > 0.0:
-                alpha = min(max(c.mu * (N - cpl) / den, 0.0), 1.0)
-            out[F] = alpha * tF
-            out[c.normal] = max(N - (1.0 - alpha) * cpl, 0.0)
-            new[F] += (1.0 - alpha) * g
+            limited, normal, ds = _slip(C, c.weight, c.mu, N, tF)
+            out[F] = limited
+            out[c.normal] = normal
+            new[F] += ds
             moved = True
             # lifting off when the limited contact carries nothing (the damper pulled its
             # normal force to zero while it still penetrates): counted as apart, not as a
             # slip (a pure lift-off had read "slipped")
             state[c.index] = SLIP if out[c.normal] > 0.0 else SEPARATED
         return out, state, new if moved else None
+
+
+def _slip(C: Array, w: Array, mu: float, N: float, tF: Array) -> tuple[Array, float, Array]:
+    r"""The return mapping of one slipping contact: its friction rows, normal force and anchor
+    move ``(t_F, t_n, Δs_F)`` from the trial ``(t_F^{tr}, N)`` with ``C`` (``K + B/Δt``, rows
+    ``[normal, F]``), limit-surface weights ``w`` (``‖diag(w) t_F‖ ≤ μ t_n``).
+
+    The slip follows the limit surface's normal (Coulomb's maximal dissipation: on a circular
+    cone the friction force opposes the slip), :math:`\Delta s_F = λ W^2 t_F`, ``W =
+    diag(w)``, and the spring–damper carries the rest, :math:`t_F = t_F^{tr} - C_{FF}\Delta
+    s_F`, :math:`t_n = N - C_{nF}\Delta s_F` (the normal row is not a slip direction). With
+    :math:`S = W C_{FF} W = V Λ V^T`, :math:`u = W t_F = V (I + λΛ)^{-1} b`,
+    :math:`b = V^T W t_F^{tr}`, and :math:`t_n = N - λ\, a^T (I + λΛ)^{-1} b`,
+    :math:`a = V^T W C_{Fn}`: ``λ ≥ 0`` is the root of :math:`h(λ) = \|u\| - μ t_n`, positive
+    at 0 (outside) and :math:`-μ(N - C_{nF}C_{FF}^{-1}t_F^{tr})` at infinity; where that is
+    not negative the slip unloads the contact (``t = 0``, :math:`\Delta s_F = C_{FF}^{-1}
+    t_F^{tr}`). The slider dissipates :math:`t_F^T\Delta s_F = λ\|u\|^2 \ge 0`. Where
+    :math:`C_{FF}W^2` is a multiple of the identity (isotropic friction springs on hard
+    fingers) this is the radial scaling :math:`t_F = α t_F^{tr}`; otherwise the radial scaling
+    had put the friction force 27° off the slip (tangential stiffnesses 3000 and 1000 N/m)."""
+    Cff, Cfn = C[1:, 1:], C[1:, 0]
+    g = np.linalg.solve(Cff, tF)  # the full unloading
+    lam_s, V = np.linalg.eigh(w[:, None] * Cff * w[None, :])
+    b = V.T @ (w * tF)
+    a = V.T @ (w * Cfn)
+    unloaded = N - float(Cfn @ g)
+
+    def h(lam: float) -> float:
+        d = 1.0 / (1.0 + lam * lam_s)
+        return float(np.linalg.norm(d * b)) - mu * (N - lam * float(a @ (d * b)))
+
+    if not unloaded > 0.0:
+        return np.zeros_like(tF), 0.0, g
+    hi = 1.0 / float(lam_s.max())
+    while h(hi) > 0.0:  # h(∞) < 0: a root above, found by doubling
+        hi *= 2.0
+    lam = float(brentq(h, 0.0, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps))
+    for _ in range(8):  # on or just inside the surface, so the same pose then sticks
+        if h(lam) <= 0.0:
+            break
+        lam *= 1.0 + 4 * np.finfo(float).eps
+    d = 1.0 / (1.0 + lam * lam_s)
+    limited = V @ (d * b) / w  # t_F = W⁻¹ u
+    # the anchor move from the spring–damper's own balance (a solve, as the pose's next
+    # evaluation multiplies it back): t_F^tr − C_FF Δs = t_F to rounding
+    ds = np.linalg.solve(Cff, tF - limited)
+    return limited, max(N - float(Cfn @ ds), 0.0), ds
 
 
 __all__ = ["SEPARATED", "SLIP", "STICK", "ContactForces", "ContactLaw"]
