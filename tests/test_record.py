@@ -557,3 +557,23 @@ def test_a_grasp_without_preload_or_squeeze_draws_a_newton_at_the_usual_scale() 
     gm = build_model(load_scene(ROOT / "urdf/scenes/planar_squeeze.yaml"))
     assert not np.any(gm.t_o)
     assert reference_force(gm, []) == 1.0 and reference_force(gm, [0.5]) == 0.5
+
+
+def test_the_recordings_report_states_the_grasp_forces_and_units_by_joint() -> None:
+    """The report of a recording opens its analysis with ``analyze``'s grasp-force line (force
+    closure, the preload's friction margin), says "none to measure" where Γ_uc = 0 (as the
+    run's report does, not "numerically zero"), and gives a generated grasp's joint angles the
+    unit of their joint (it had said "rad (m for a prismatic joint)" on the Allegro, which has
+    none)."""
+    from geograsp.model.report import format_grasp_forces
+    from geograsp.pipeline.record.report import report
+
+    gm = build_model(load_scene(ROOT / "urdf/scenes/allegro_cylinder.yaml"))
+    run = run_scene(gm, "decoupled", "linear", duration=0.2)
+    assert not run.analysis.rigid.Gamma_uc.shape[1]
+    text = report(
+        "t", run.analysis, {"decoupled": run}, {"decoupled": 0.01}, {"q_joint_1.0": 0.2}, gm
+    )
+    assert format_grasp_forces(gm) in text
+    assert "none to measure (Gamma_uc = 0)" in text and "numerically zero" not in text
+    assert "| q_joint_1.0 | 0.2 | rad |" in text

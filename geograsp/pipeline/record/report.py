@@ -39,11 +39,12 @@ def verdict_row(name: str, run: Run) -> list[str]:
     else:
         ok = math.isfinite(m.tracking_error) and m.tracking_error <= SETTLED
         reached = f"{'yes' if ok else 'no'} (error {m.tracking_error:.1e})"
-    euc = (
-        f"{m.e_uc_max:.1e} (numerically zero, < {E_UC_ZERO:g})"
-        if m.e_uc_max < E_UC_ZERO
-        else f"{m.e_uc_max:.3g}"
-    )
+    if not run.analysis.rigid.Gamma_uc.shape[1]:
+        euc = "none to measure (Gamma_uc = 0)"  # as the run's report says
+    elif m.e_uc_max < E_UC_ZERO:
+        euc = f"{m.e_uc_max:.1e} (numerically zero, < {E_UC_ZERO:g})"
+    else:
+        euc = f"{m.e_uc_max:.3g}"
     ref = "-" if run.reference is None else f"{run.reference:+.3g} N"
     if run.squeeze is not None:
         ref += " (auto)"
@@ -85,8 +86,11 @@ def report(
     runs: dict[str, Run],
     scales: dict[str, float],
     parameters: dict[str, Any] | None = None,
+    gm: GraspModel | None = None,
 ) -> str:
-    """The report (markdown; the caller transliterates it to ASCII)."""
+    """The report (markdown; the caller transliterates it to ASCII). With the grasp model
+    ``gm`` the analysis opens with the grasp-force line of ``analyze`` (force closure and the
+    preload's friction margins) and the generated grasp's joint angles get their units."""
     lines = [f"# geograsp: {title}", ""]
     if runs:
         lines += ["## Verdict", "", *verdict_table(runs), ""]
@@ -99,9 +103,15 @@ def report(
         ]
     if parameters:
         lines += ["## Generated grasp", "", "| parameter | value | unit |", "| --- | --- | --- |"]
-        lines += [f"| {k} | {_value(v)} | {_unit(k)} |" for k, v in parameters.items()]
+        lengths = set() if gm is None else _prismatic_joints(gm)
+        lines += [f"| {k} | {_value(v)} | {_unit(k, lengths)} |" for k, v in parameters.items()]
         lines += [""]
-    lines += ["## Analysis", "", "```", format_analysis(analysis), "```", ""]
+    text = format_analysis(analysis)
+    if gm is not None:
+        from geograsp.model.report import format_grasp_forces
+
+        text = format_grasp_forces(gm) + "\n" + text
+    lines += ["## Analysis", "", "```", text, "```", ""]
     for name, r in runs.items():
         lines += [f"## {name}", "", "```", format_run(r), "```", ""]
     lines += [
@@ -109,22 +119,38 @@ def report(
         "",
         "- contact points (run colour), contact frames (x red, y green, z = normal blue), all "
         "moving with their links",
-        "- force arrows (contact force blue, internal part magenta), one scale a run: "
+        "- force arrows on the object, each ending at its contact point (contact force blue, "
+        "internal part magenta), one scale a run: "
         + ", ".join(f"{n} {s:.3g} m per N" for n, s in scales.items()),
-        "- Gamma_uc: the coordinated rigid-body object motion, translational part (yellow)",
+        "- Gamma_uc: the coordinated rigid-body object motions, per column its translation "
+        "(yellow) and its rotation axis (orange), each as long as its share of the motion",
         "- reachable internal-force directions: up to three basis vectors (cyan)",
     ]
     return "\n".join(lines)
 
 
-def _unit(key: str) -> str:
-    """The unit of a generated grasp's parameter (``docs/batch.md``'s columns)."""
+def _prismatic_joints(gm: GraspModel) -> set[str]:
+    """The names of the robot's joints whose coordinates are lengths."""
+    robot = gm.robot
+    joints = robot._model.joints
+    return {
+        name
+        for name, (jid, _, _) in robot.joint_index.items()
+        if joints[jid].nv and robot.prismatic[joints[jid].idx_v]
+    }
+
+
+def _unit(key: str, lengths: set[str] | None = None) -> str:
+    """The unit of a generated grasp's parameter (``docs/batch.md``'s columns); ``lengths``:
+    the joints whose coordinate is a length (None: unknown)."""
     if key in ("radius", "length", "approach_offset") or key.startswith(("size_", "pos_")):
         return "m"
     if key.startswith("rpy_"):
         return "rad"
     if key.startswith("q_"):
-        return "rad (m for a prismatic joint)"
+        if lengths is None:
+            return "rad (m for a prismatic joint)"
+        return "m" if key.removeprefix("q_") in lengths else "rad"
     return {"mass": "kg", "density": "kg/m³"}.get(key, "")
 
 

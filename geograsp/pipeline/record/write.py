@@ -129,7 +129,7 @@ def write_recording(
             rec.log(
                 "/report",
                 rr.TextDocument(
-                    ascii_text(report(title, analysis, runs, scales, parameters)),
+                    ascii_text(report(title, analysis, runs, scales, parameters, gm)),
                     media_type=rr.MediaType.MARKDOWN,
                 ),
                 static=True,
