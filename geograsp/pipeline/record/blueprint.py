@@ -89,11 +89,18 @@ def _settled(time: Array, y: Array, band: float = 0.05) -> float:
 
 
 def _plot(
-    name: str, origin: str, window: float | None, floor: float | None = None, top: float = 0.0
+    name: str,
+    origin: str,
+    window: float | None,
+    floor: float | None = None,
+    top: float = 0.0,
+    legend: bool = True,
 ) -> Any:
     import rerun.blueprint as rrb
 
     kw: dict[str, Any] = {}
+    if not legend:
+        kw["plot_legend"] = rrb.PlotLegend(visible=False)
     if window is not None:
         kw["axis_x"] = rrb.TimeAxis(
             view_range=rrb.TimeRange(
@@ -106,7 +113,14 @@ def _plot(
     return rrb.TimeSeriesView(name=name, origin=origin, **kw)
 
 
-def _run_tab(name: str, keys: Sequence[str], window: float | None) -> Any:
+def _run_tab(
+    name: str, keys: Sequence[str], window: float | None, counts: dict[str, int] | None = None
+) -> Any:
+    """One run's tab: its per-contact and per-joint plots in a grid of two columns (stacked in
+    one, five plots had got 30–50 pixels each on a 900-pixel screen), each plot's legend shown
+    only for up to :data:`LEGEND_MAX` lines (a crowded legend hid the data and showed two of
+    twelve names; the lines keep one colour a contact or joint across the plots, and hovering
+    names them). ``counts``: the number of lines of each plot."""
     import rerun.blueprint as rrb
 
     titles = {
@@ -116,12 +130,22 @@ def _run_tab(name: str, keys: Sequence[str], window: float | None) -> Any:
         "contact_state": "contact state (0 stick, 1 slip, 2 separated)",
         "object_estimate": "object position deviation, true and estimated [m]",
     }
+    counts = counts or {}
     views = [
-        _plot(f"{name}: {title}", f"/series/{name}/{k}", window)
+        _plot(
+            f"{name}: {title}",
+            f"/series/{name}/{k}",
+            window,
+            legend=counts.get(k, 0) <= LEGEND_MAX,
+        )
         for k, title in titles.items()
         if k in keys
     ]
-    return rrb.Vertical(*views, name=name)
+    return rrb.Grid(*views, grid_columns=2 if len(views) > 2 else 1, name=name)
+
+
+LEGEND_MAX = 6
+"""A plot with more lines than this hides its legend."""
 
 
 def blueprint(
@@ -130,10 +154,12 @@ def blueprint(
     runs: dict[str, Run] | None = None,
     run_keys: dict[str, Sequence[str]] | None = None,
     eye: Camera | None = None,
+    counts: dict[str, dict[str, int]] | None = None,
 ) -> Any:
     """The layout (see the module docstring). ``names``: the subtrees; ``robot_names``: the
     URDF robot name of each (empty: no visuals, collision geometry shown); ``runs``: the
-    simulations (none: an analysis file); ``run_keys``: the per-run series logged."""
+    simulations (none: an analysis file); ``run_keys``: the per-run series logged;
+    ``counts``: per run, the lines of each of them."""
     import rerun.blueprint as rrb
 
     runs = runs or {}
@@ -166,7 +192,12 @@ def blueprint(
         right = rrb.Vertical(
             _plot("‖e_ti‖ internal force [N]", "/series/e_ti_norm", w, E_TI_ZERO, top_ti),
             _plot(
-                "‖e_uc‖ object motion along Γ_uc, E_uc x [m, rad]",
+                "‖e_uc‖ object motion along Γ_uc, E_uc x [m, rad]"
+                + (
+                    ""
+                    if any(r.analysis.rigid.Gamma_uc.shape[1] for r in runs.values())
+                    else " (Γ_uc = 0: none to measure)"
+                ),
                 "/series/e_uc_norm",
                 w,
                 E_UC_ZERO,
@@ -176,7 +207,11 @@ def blueprint(
                 _plot("object translation [m]", "/series/object_translation", w),
                 _plot("object rotation [rad]", "/series/object_rotation", w),
             ),
-            rrb.Tabs(*docs[:1], *(_run_tab(n, keys.get(n, ()), w) for n in runs), *docs[1:]),
+            rrb.Tabs(
+                *docs[:1],
+                *(_run_tab(n, keys.get(n, ()), w, (counts or {}).get(n)) for n in runs),
+                *docs[1:],
+            ),
             row_shares=[2, 2, 2, 5],
         )
     # the viewer's side panels start collapsed (a click opens them): on a laptop screen they

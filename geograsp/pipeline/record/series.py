@@ -89,7 +89,7 @@ def run_series(gm: GraspModel, run: Run) -> dict[str, tuple[Array, list[str]]]:
     }
     if s.friction_margin.shape[1:] == (len(names),):
         out["friction_margin"] = (s.friction_margin[:, normal], [names[i] for i in normal])
-    if s.contact_state.shape[1:] == (len(names),):
+    if s.contact_state.shape[1:] == (len(names),) and normal:  # bonded springs: no states
         out["contact_state"] = (s.contact_state.astype(float), names)
     out["e_ti"] = (s.y, [f"y{k}" for k in range(s.y.shape[1])])
     if s.estimate.size:  # an observer: the object's position, as it was and as it was estimated
@@ -103,6 +103,33 @@ def run_series(gm: GraspModel, run: Run) -> dict[str, tuple[Array, list[str]]]:
             [f"true {a}" for a in axes] + [f"estimated {a}" for a in axes],
         )
     return {k: v for k, v in out.items() if v[0].ndim == 2 and v[0].shape[1]}
+
+
+PALETTE = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+    (174, 199, 232),
+    (255, 187, 120),
+)
+"""Line colours of the per-run plots (matplotlib's tab10 and two of tab20's light ones)."""
+
+
+def line_color(name: str, column: int) -> tuple[int, int, int]:
+    """The colour of a per-run plot's line: a contact's (``c<i> …``) by its index, so that a
+    contact has one colour in every plot (the viewer's own choice had given one contact
+    three), else the column's."""
+    import re
+
+    m = re.match(r"c(\d+) ", name)
+    return PALETTE[(int(m.group(1)) if m else column) % len(PALETTE)]
 
 
 SHARED = {
@@ -151,7 +178,11 @@ def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
     for n, s in zip(names, sims, strict=True):
         t_n = [rr.TimeColumn("sim_time", duration=s.time)]
         for key, (vals, cols) in run_series(gm, runs[n]).items():
-            rec.log(f"/series/{n}/{key}", rr.SeriesLines(names=cols), static=True)
+            rec.log(
+                f"/series/{n}/{key}",
+                rr.SeriesLines(names=cols, colors=[line_color(c, k) for k, c in enumerate(cols)]),
+                static=True,
+            )
             rec.send_columns(
                 f"/series/{n}/{key}", indexes=t_n, columns=rr.Scalars.columns(scalars=vals)
             )

@@ -90,8 +90,10 @@ def write_recording(
             offsets = [np.array([0.0, k * spacing, 0.0]) for k in range(len(names))]
             pts = _frame_points(gm)
             eye = camera(np.concatenate([pts + o for o in offsets]))
-            keys: dict[str, Sequence[str]] = {n: list(run_series(gm, r)) for n, r in runs.items()}
-            bp = blueprint(names, robot_names, runs, keys, eye)
+            series = {n: run_series(gm, r) for n, r in runs.items()}
+            keys: dict[str, Sequence[str]] = {n: list(v) for n, v in series.items()}
+            counts = {n: {k: len(c) for k, (_, c) in v.items()} for n, v in series.items()}
+            bp = blueprint(names, robot_names, runs, keys, eye, counts)
             rec.save(str(tmp), default_blueprint=bp)
             rec.send_recording_name(ascii_text(title))
             if parameters:
