@@ -241,8 +241,9 @@ def _screenshot(args: argparse.Namespace) -> int:
     at = "" if shot.time is None else f" at sim_time {shot.time:.3g} s"
     if args.time is not None and shot.time != args.time:  # clamped (or no timeline at all)
         lo, hi = shot.time_range or (0.0, 0.0)
+        span = f"{lo:.3g} to {hi:.3g} s" if hi > lo else f"one instant, {lo:.3g} s"
         at += (
-            f" (--time {args.time:g} is outside the recording's {lo:.3g} to {hi:.3g} s)"
+            f" (--time {args.time:g} is outside the recording's {span})"
             if shot.time_range is not None
             else f" (--time {args.time:g}: the recording has no sim_time timeline)"
         )

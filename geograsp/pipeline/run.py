@@ -261,7 +261,7 @@ def format_run(run: Run) -> str:
         lines.insert(
             3,
             f"  DIVERGED at t = {m.diverged_at:.3g} s: a configuration deviation passed "
-            f"{DIVERGED:.3g} rad (or m), and the run stopped there (the figures below are up "
+            f"{DIVERGED:.3g} rad (or m), and the run stopped there (the numbers below are up "
             f"to then); {_divergence_cause(run, m.diverged_at)}",
         )
     return "\n".join(lines)

@@ -98,9 +98,11 @@ def _plot(
 ) -> Any:
     import rerun.blueprint as rrb
 
-    kw: dict[str, Any] = {}
-    if not legend:
-        kw["plot_legend"] = rrb.PlotLegend(visible=False)
+    # the legend in the top right corner: the transients are on the left (the default corner
+    # had covered the first seconds of the demo's five runs)
+    kw: dict[str, Any] = {
+        "plot_legend": rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=legend)
+    }
     if window is not None:
         kw["axis_x"] = rrb.TimeAxis(
             view_range=rrb.TimeRange(

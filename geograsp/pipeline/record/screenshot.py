@@ -100,11 +100,15 @@ def _loaded(client: Any, timeout: float) -> Any:
 
 
 def _sim_time_range(state: Any) -> tuple[float, float] | None:
-    for rec in state.recordings:
-        for tl in rec.timelines:
-            if tl.name == "sim_time" and tl.start is not None and tl.end is not None:
-                return tl.start / 1e9, tl.end / 1e9
-    return None
+    """The ``sim_time`` range [s] over every open recording (the first one's alone had clamped
+    a simulation's time to an analysis file's single instant: "outside 0 to 0 s")."""
+    spans = [
+        (tl.start / 1e9, tl.end / 1e9)
+        for rec in state.recordings
+        for tl in rec.timelines
+        if tl.name == "sim_time" and tl.start is not None and tl.end is not None
+    ]
+    return (min(a for a, _ in spans), max(b for _, b in spans)) if spans else None
 
 
 def screenshot(
