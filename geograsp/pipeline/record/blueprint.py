@@ -28,13 +28,15 @@ class Camera:
     target: Array
 
 
-def camera(points: Array) -> Camera:
+def camera(points: Array, row: bool = False) -> Camera:
     """An eye in front of (+x), left of and above the box of ``points`` (k × 3) [m], far enough
-    to see all of it at the viewer's default field of view."""
+    to see all of it at the viewer's default field of view; for a ``row`` of runs side by side
+    along y, square to the row (from the left it had seen the demo's five runs recede
+    diagonally, each a few tens of pixels)."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     target = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.1)
-    direction = np.array([1.0, -0.5, 0.6])
+    direction = np.array([1.0, 0.0, 0.7]) if row else np.array([1.0, -0.5, 0.6])
     return Camera(target + direction / np.linalg.norm(direction) * 2.3 * radius, target)
 
 
@@ -191,8 +193,11 @@ def blueprint(
         top_ti = max(_top(s.time, s.e_ti_norm, w) for s in sims)
         top_uc = max(_top(s.time, s.e_uc_norm, w) for s in sims)
         keys = run_keys or {}
+        # legends of at most three runs: a plot this short shows three lines of one (the
+        # demo's five had shown three); beyond, the verdict table names each run's colour
+        legend = len(runs) <= 3
         right = rrb.Vertical(
-            _plot("‖e_ti‖ internal force [N]", "/series/e_ti_norm", w, E_TI_ZERO, top_ti),
+            _plot("‖e_ti‖ internal force [N]", "/series/e_ti_norm", w, E_TI_ZERO, top_ti, legend),
             _plot(
                 "‖e_uc‖ object motion along Γ_uc, E_uc x [m, rad]"
                 + (
@@ -204,10 +209,11 @@ def blueprint(
                 w,
                 E_UC_ZERO,
                 top_uc,
+                legend,
             ),
             rrb.Horizontal(
-                _plot("object translation [m]", "/series/object_translation", w),
-                _plot("object rotation [rad]", "/series/object_rotation", w),
+                _plot("object translation [m]", "/series/object_translation", w, legend=legend),
+                _plot("object rotation [rad]", "/series/object_rotation", w, legend=legend),
             ),
             rrb.Tabs(
                 *docs[:1],

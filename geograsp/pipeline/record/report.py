@@ -31,8 +31,9 @@ def _colour_name(rgb: list[int]) -> str:
 
 
 def verdict_row(name: str, run: Run) -> list[str]:
-    """Run, plant, outcome, squeeze reached, max ‖e_uc‖, object displacement, route, reference,
-    colour: the cells of one run's verdict."""
+    """Run, colour, plant, outcome, squeeze reached, max ‖e_uc‖, object displacement, route,
+    reference: the cells of one run's verdict (the colour second: the half-width panel cuts
+    the last columns, and with more than three runs the plots' legends are hidden)."""
     s, m = run.simulation, run.simulation.metrics
     if m.diverged_at is not None:
         reached = f"no (diverged at {m.diverged_at:.3g} s)"
@@ -50,6 +51,7 @@ def verdict_row(name: str, run: Run) -> list[str]:
         ref += " (auto)"
     return [
         name,
+        _colour_name(RUN_COLORS.get(name, OTHER_COLOR)),
         s.plant,
         m.outcome,
         reached,
@@ -57,7 +59,6 @@ def verdict_row(name: str, run: Run) -> list[str]:
         f"{m.object_translation_max:.3g} m, {m.object_rotation_max:.3g} rad",
         run.controller.route,
         ref,
-        _colour_name(RUN_COLORS.get(name, OTHER_COLOR)),
     ]
 
 
@@ -67,6 +68,7 @@ def verdict_table(runs: dict[str, Run]) -> list[str]:
         return []
     head = [
         "run",
+        "colour",
         "plant",
         "outcome",
         "squeeze reached",
@@ -74,7 +76,6 @@ def verdict_table(runs: dict[str, Run]) -> list[str]:
         "object displacement (max)",
         "route",
         "reference",
-        "colour",
     ]
     rows = [head, ["---"] * len(head)] + [verdict_row(n, r) for n, r in runs.items()]
     return ["| " + " | ".join(r) + " |" for r in rows]

@@ -86,10 +86,12 @@ def write_recording(
             # written under a temporary name and renamed once complete (footer included): a
             # SIGKILL leaves no partial file under the final name ("Missing RRD footer")
             size = _scene_size(gm)
-            spacing = 3.0 * size + 0.3
-            offsets = [np.array([0.0, k * spacing, 0.0]) for k in range(len(names))]
             pts = _frame_points(gm)
-            eye = camera(np.concatenate([pts + o for o in offsets]))
+            # runs side by side along y, a quarter of what the camera frames apart (3 × the
+            # contacts' span + 0.3 m had left the demo's five planar runs a few tens of pixels)
+            spacing = 1.25 * max(float(np.ptp(pts[:, 1])), size)
+            offsets = [np.array([0.0, k * spacing, 0.0]) for k in range(len(names))]
+            eye = camera(np.concatenate([pts + o for o in offsets]), row=len(offsets) > 1)
             series = {n: run_series(gm, r) for n, r in runs.items()}
             keys: dict[str, Sequence[str]] = {n: list(v) for n, v in series.items()}
             counts = {n: {k: len(c) for k, (_, c) in v.items()} for n, v in series.items()}
