@@ -71,7 +71,7 @@ def test_batch_histograms_label_both_axes(tmp_path: Path) -> None:
             "status": "ok",
             "dim_ker_JT": k % 3,
             "dim_internal_forces": 4,
-            "dim_coordinated": 0,
+            "dim_coordinated": 1,
             "n_contacts": 5 + k % 2,
             "H2_residual": 1e-9 * k,
             "spectral_abscissa": -3.0 - k,
@@ -92,3 +92,34 @@ def test_batch_histograms_label_both_axes(tmp_path: Path) -> None:
     assert len(drawn) >= 9
     for ax in drawn:
         assert ax.get_xlabel() and ax.get_ylabel() == "grasps", ax.get_title()
+
+
+def test_batch_histograms_leave_out_the_leak_of_grasps_with_nothing_to_leak(
+    tmp_path: Path,
+) -> None:
+    """Grasps with Γ_uc = 0 have no e_uc (its maximum is 0 by construction): the e_uc panel
+    leaves them out and says how many, instead of drawing them in the "numerically zero" bin
+    beside decoupled runs (a diverged grasp with Γ_uc = 0 had read as perfect decoupling)."""
+    from matplotlib.figure import Figure
+
+    from geograsp.pipeline.batch import summary
+
+    rows = [
+        {"status": "ok", "dim_coordinated": k % 2, "e_uc_max": 0.0 if k % 2 == 0 else 1e-3}
+        for k in range(6)
+    ]
+    saved: list[Figure] = []
+    real = Figure.savefig
+    Figure.savefig = lambda self, *a, **k: saved.append(self) or real(self, *a, **k)  # type: ignore[method-assign]
+    try:
+        summary.histograms(rows, tmp_path / "h.png", "spec.yaml")
+    finally:
+        Figure.savefig = real  # type: ignore[method-assign]
+    fig = saved[0]
+    assert fig.texts[0].get_text().startswith("spec.yaml: 6 grasps")
+    (ax,) = [a for a in fig.axes if a.get_title().startswith("max ‖e_uc‖")]
+    assert "3 grasps with Γ_uc = 0 left out" in ax.get_title()
+    (stairs,) = ax.patches  # one StepPatch: the counts a bin
+    counts, edges = stairs.get_data()[:2]
+    assert counts.sum() == 3  # the three at 1e-3, none at the numerical zero
+    assert counts[edges[:-1] < -8.0].sum() == 0

@@ -167,7 +167,8 @@ def run_batch(
     all_rows = _assemble(out, spec.run_fingerprint(simulate))
     rate = len(todo) / elapsed if elapsed > 0 and todo else 0.0
     summary = summarize(all_rows, rate, evaluated=len(todo), this_run=set(todo))
-    png = histograms(all_rows, out.with_suffix(".png")) if all_rows else None
+    spec_name = spec.path.name if spec.path is not None else None
+    png = histograms(all_rows, out.with_suffix(".png"), spec_name) if all_rows else None
     return BatchResult(all_rows, summary, out if all_rows else None, png)
 
 

@@ -196,8 +196,9 @@ def _outcomes(ok: list[dict[str, Any]]) -> dict[str, int] | None:
     return {k: got.count(k) for k in order if k in got}
 
 
-def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
-    """PNG of histograms of the structure and the controller figures.
+def histograms(rows: list[dict[str, Any]], path: Path, name: str | None = None) -> Path:
+    """PNG of histograms of the structure and the controller figures (``name``: the spec's,
+    in the title).
 
     Drawn with matplotlib's object API (no pyplot import) and one ``stairs`` artist per panel
     instead of a patch per bin: a third of the time, which matters at the end of a short batch.
@@ -243,6 +244,17 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
     axes = fig.subplots(3, 4)
     for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
         vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
+        if k == "e_uc_max":  # where Γ_uc = 0 there is nothing to leak: not a perfect 1e-9
+            none = [r for r in rows if r.get(k) is not None and r.get("dim_coordinated") == 0]
+            vals = [
+                r[k]
+                for r in rows
+                if r.get(k) is not None
+                and r.get("status") == "ok"
+                and r.get("dim_coordinated") != 0
+            ]
+            if none:
+                title += f"\n({len(none)} grasps with Γ_uc = 0 left out)"
         if k == "outcome" and vals:  # categorical: one bar per outcome
             counts_by = _outcomes([r for r in rows if r.get("status") == "ok"]) or {}
             ax.bar(list(counts_by), list(counts_by.values()), color="#4477aa")
@@ -268,8 +280,8 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
             ax.stairs(counts, edges, fill=True, color="#4477aa")
             ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of grasps
             ax.set_ylabel("grasps")
-            if whole:
-                ax.set_xlim(x.min() - 1.5, x.max() + 1.5)
+            if whole:  # (dimensions and counts: from 0 at the least, not −1)
+                ax.set_xlim(max(x.min() - 1.5, -0.5), x.max() + 1.5)
                 ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
         else:
             why = "no values"
@@ -283,12 +295,14 @@ def histograms(rows: list[dict[str, Any]], path: Path) -> Path:
             ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
             ax.set_xticks([])
             ax.set_yticks([])
+        if k == "spectral_abscissa" and any(r.get("plant") == "nonlinear" for r in rows):
+            title += "\n(designed with geometric stiffness, for the nonlinear plant)"
         ax.set_title(title)
         if vals:
             ax.set_xlabel(xlabels[k])
         ax.grid(alpha=0.3)
     n_ok = sum(1 for r in rows if r.get("status") == "ok")
-    fig.suptitle(f"{len(rows)} grasps ({n_ok} ok)")
+    fig.suptitle(f"{name + ': ' if name else ''}{len(rows)} grasps ({n_ok} ok)")
     fig.subplots_adjust(left=0.04, right=0.99, bottom=0.05, top=0.93, wspace=0.25, hspace=0.4)
     fig.savefig(path)
     return path
