@@ -312,12 +312,13 @@ def test_the_stiffness_repair_is_the_same_grasp_in_millimetres() -> None:
 
 def test_no_feedback_verdict_is_the_same_in_any_time_unit() -> None:
     """The PBH test behind "no feedback stabilizes the grasp" on a fuzzed Allegro grasp
-    (tests/fuzz_analysis.py seed 176) in s, 0.1 s and ms: the same verdict, no mode called
-    unmovable, and the V* route's design stable in each. The inputs of the design coordinates
-    are unit-free while ``Â`` is in 1/s, so against ``[Â − λI, B̂]`` the distance of a slow
-    mode grew with the time unit (7e-11 in ks, 2.4e-9 in s: "unmovable", refused; 1e-6 in
-    ms); ``B̂`` is now taken at the size of ``Â`` (1e-3 in every unit). Before, 10 of the 300
-    fuzzed grasps had changed verdict between s and ms; 1 does now (seed 84, which also
+    (tests/fuzz_analysis.py seed 176) in ks, s, 0.1 s and ms: the same verdict, no mode called
+    unmovable, and the V* route's design stable, with the same spectrum, in each. The inputs
+    of the design coordinates are unit-free while ``Â`` is in 1/s, so against ``[Â − λI, B̂]``
+    the distance of a slow mode grew with the time unit (7e-11 in ks, 2.4e-9 in s: "unmovable",
+    refused; 1e-6 in ms); ``B̂`` is now taken at the size of ``Â`` (1e-3 in every unit). Before,
+    10 of the 300 fuzzed grasps had changed verdict between s and ms; 1 does now (seed 84, which
+    also
     changes between m and mm)."""
     from fuzz_analysis import random_scene
 
@@ -327,14 +328,19 @@ def test_no_feedback_verdict_is_the_same_in_any_time_unit() -> None:
     gm = build_model(parse_scene(data, path))
     si = gm.linearize()
     sizes = [c.rows for c in gm.contacts]
-    verdicts = []
-    for tau in (1.0, 10.0, 1e3):
+    verdicts, abscissae = [], []
+    for tau in (1e-3, 1.0, 10.0, 1e3):
         lin = rescaled(si, gm, 1.0, tau)
         a = analyze(lin, sizes)
         verdicts.append((a.by_H2, a.by_Vstar, a.vstar.unmovable.size))
         ctrl = synthesize(lin, a, sizes=sizes)
         assert ctrl.route == "vstar" and ctrl.check()
-    assert verdicts == [(False, True, 0)] * 3, verdicts
+        abscissae.append(ctrl.spectral_abscissa() * tau)  # [1/s]
+    assert verdicts == [(False, True, 0)] * 4, verdicts
+    # the same loop in every unit (the LQR's Riccati equation solved in the loop's own time
+    # unit: in the model's, the margin search had met other margins, −4.9 s⁻¹ in seconds
+    # against −78.9 in tenths of a second and none at all in ks)
+    np.testing.assert_allclose(abscissae, abscissae[0], rtol=1e-6)
 
 
 def test_a_lighter_fully_actuated_robot_keeps_its_v_star_verdict() -> None:

@@ -303,8 +303,18 @@ def _lqr_balanced(
     ab: Array, bn: Array, rho: float, scale: float, alpha: float
 ) -> tuple[Array, Closed]:
     """The LQR gain ``G_b`` of the shifted balanced problem (``Q = I``, ``R = ρ I``) and its
-    closed loop ``ab + bn G_b`` (stable): doubling, else the Schur method, else scipy."""
+    closed loop ``ab + bn G_b`` (stable): doubling, else the Schur method, else scipy.
+
+    The Riccati equation is solved in the time unit ``1/scale`` (``scale`` [1/s] the loop's
+    time scale ω plus the shift): ``A' = ab/s``, ``B' = bn/s``, cost ``s (Q, R)`` in that unit,
+    so that ``A'``, ``B' R⁻¹ B'ᵀ`` and ``Q = I`` and so its solution ``X = s P`` are the same in
+    any time unit; the gain and the loop are the same as the problem's own. Solved in the
+    model's unit, the Hamiltonian's blocks had spread with the time unit (``A ~ s``,
+    ``B R⁻¹ Bᵀ ~ s²``, ``Q ~ 1``) and the same grasp's margin search found other margins in
+    seconds than in tenths of a second (−4.9 against −78.9 s⁻¹ on a fuzzed Allegro grasp)."""
     n = ab.shape[0]
+    s = scale if scale > 0 and np.isfinite(scale) else 1.0
+    a1, b1 = ab / s, bn / s
     R = rho * np.eye(bn.shape[1])
     Q = np.eye(n)
     # overflow on the way to an unstabilizable pair's failure is expected and checked for
@@ -312,26 +322,29 @@ def _lqr_balanced(
         warnings.simplefilter("ignore", sla.LinAlgWarning)
         # γ = 0.3 ω: the fewest doubling steps over the shipped scenes and batch families (8
         # on the Allegro grasps against 10 at γ = ω)
-        got = _care_sda(ab, bn @ bn.T / rho, Q, 0.3 * scale)
+        got = _care_sda(a1, b1 @ b1.T / rho, Q, 0.3)
         if got is None:
-            got = _care(ab, bn, Q, R)
+            got = _care(a1, b1, Q, R)
         if got is None:
-            try:
-                P = sla.solve_continuous_are(ab, bn, Q, R)
-                acl = ab - bn @ (bn.T @ P) / rho
-                ev = np.linalg.eigvals(acl)
-            except (np.linalg.LinAlgError, ValueError) as e:
-                raise SolverError(
-                    f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({e})"
-                ) from None
-            if not (np.all(np.isfinite(ev)) and np.all(ev.real < 0)):  # scipy does not check
-                raise SolverError(
-                    f"lqr: the pair is not stabilizable with margin {alpha:.3g} (the Riccati "
-                    "solution does not stabilize it)"
-                )
-            return -(bn.T @ P) / rho, Closed(acl, ev)
-        P, closed = got
-    return -(bn.T @ P) / rho, closed
+            # scipy's QZ solver, last: in the normalized unit, then in the model's (where both
+            # others failed the problem is at the edge of what double precision solves, and
+            # which scaling its rounding favours varies; the model's had met a margin of 2 on
+            # a slow mode reached through 1e-8 that the normalized one does not)
+            why = "the Riccati solution does not stabilize it"
+            for unit in (s, 1.0):
+                try:
+                    X = sla.solve_continuous_are(ab / unit, bn / unit, Q, R) * (s / unit)
+                    acl = ab - bn @ (bn.T @ X) / (rho * s)
+                    ev = np.linalg.eigvals(acl)
+                except (np.linalg.LinAlgError, ValueError) as e:
+                    why = str(e)
+                    continue
+                if np.all(np.isfinite(ev)) and np.all(ev.real < 0):  # scipy does not check
+                    return -(bn.T @ X) / (rho * s), Closed(acl, ev)
+            raise SolverError(f"lqr: the pair is not stabilizable with margin {alpha:.3g} ({why})")
+        X, closed = got
+    known = None if closed.known is None else closed.known * s
+    return -(bn.T @ X) / (rho * s), Closed(closed.A * s, known)
 
 
 @single_threaded
