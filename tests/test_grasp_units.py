@@ -318,8 +318,7 @@ def test_no_feedback_verdict_is_the_same_in_any_time_unit() -> None:
     the distance of a slow mode grew with the time unit (7e-11 in ks, 2.4e-9 in s: "unmovable",
     refused; 1e-6 in ms); ``B̂`` is now taken at the size of ``Â`` (1e-3 in every unit). Before,
     10 of the 300 fuzzed grasps had changed verdict between s and ms; 1 does now (seed 84, which
-    also
-    changes between m and mm)."""
+    also changes between m and mm)."""
     from fuzz_analysis import random_scene
 
     from geograsp.model import parse_scene
