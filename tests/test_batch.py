@@ -69,8 +69,9 @@ def test_failing_grasps_are_rows_and_summary_counts(tmp_path: Path) -> None:
     """)
     )
     result = run_batch(load_spec(spec_file), tmp_path / "r.parquet", quiet=True)
-    rows, summary = result  # it unpacks as the pair it was
+    rows, summary = result  # it unpacks and indexes as the pair it was
     assert rows is result.rows and summary is result.summary
+    assert len(result) == 2 and result[0] is rows and result[1] is summary
     assert result.table == tmp_path / "r.parquet" and result.table.is_file()
     assert result.histograms == tmp_path / "r.png" and result.histograms.is_file()
     status = [r["status"] for r in rows]

@@ -767,3 +767,13 @@ def test_the_controlled_invariance_residual_measures_what_the_friend_checks() ->
     v = np.array([[1.0], [eps], [0.0]]) / np.sqrt(1 + eps**2)
     res = ss.controlled_invariance_residual(A, B, v)
     assert res == pytest.approx(eps / 3, rel=1e-6)
+
+
+def test_unmovable_modes_of_a_zero_matrix_are_those_no_input_reaches() -> None:
+    """``A = 0`` with inputs on every state: nothing is unmovable (the inputs taken at the size
+    of ``A``, zero, had made every eigenvalue read as unmovable); with one state unreached its
+    zero eigenvalue is (listed with its multiplicity, 2)."""
+    assert ss.unmovable_unstable(np.zeros((2, 2)), np.eye(2)).size == 0
+    assert ss.unmovable_unstable(np.zeros((1, 1)), np.ones((1, 1))).size == 0
+    got = ss.unmovable_unstable(np.zeros((2, 2)), np.array([[1.0], [0.0]]))
+    assert got.size == 2 and np.all(got == 0)

@@ -242,9 +242,10 @@ def _slip(C: Array, w: Array, mu: float, N: float, tF: Array) -> tuple[Array, fl
     s_F`, :math:`t_n = N - C_{nF}\Delta s_F` (the normal row is not a slip direction). With
     :math:`S = W C_{FF} W = V Λ V^T`, :math:`u = W t_F = V (I + λΛ)^{-1} b`,
     :math:`b = V^T W t_F^{tr}`, and :math:`t_n = N - λ\, a^T (I + λΛ)^{-1} b`,
-    :math:`a = V^T W C_{Fn}`: ``λ ≥ 0`` is the root of :math:`h(λ) = \|u\| - μ t_n`, positive
-    at 0 (outside) and :math:`-μ(N - C_{nF}C_{FF}^{-1}t_F^{tr})` at infinity; where that is
-    not negative the slip unloads the contact (``t = 0``, :math:`\Delta s_F = C_{FF}^{-1}
+    :math:`a = V^T W C_{Fn}`: ``λ ≥ 0`` is the first root of :math:`h(λ) = \|u\| - μ t_n`,
+    positive at 0 (outside) and :math:`-μ(N - C_{nF}C_{FF}^{-1}t_F^{tr})` at infinity (with a
+    coupling, not monotone: a root is looked for even where that is not negative); without
+    one the slip unloads the contact (``t = 0``, :math:`\Delta s_F = C_{FF}^{-1}
     t_F^{tr}`). The slider dissipates :math:`t_F^T\Delta s_F = λ\|u\|^2 \ge 0`. Where
     :math:`C_{FF}W^2` is a multiple of the identity (isotropic friction springs on hard
     fingers) this is the radial scaling :math:`t_F = α t_F^{tr}`; otherwise the radial scaling
@@ -256,26 +257,44 @@ def _slip(C: Array, w: Array, mu: float, N: float, tF: Array) -> tuple[Array, fl
     a = V.T @ (w * Cfn)
     unloaded = N - float(Cfn @ g)
 
+    # the surface aimed at 1e-13 inside: the next step recomputes this force from the moved
+    # anchors, t_o + K (r − s), to ~1e-13 (a coupled stiffness's solve), and a force just
+    # outside would read as slipping again at a pose that sticks
+    inside = 1.0 - 1e-13
+
     def h(lam: float) -> float:
         d = 1.0 / (1.0 + lam * lam_s)
-        return float(np.linalg.norm(d * b)) - mu * (N - lam * float(a @ (d * b)))
+        return float(np.linalg.norm(d * b)) - inside * mu * (N - lam * float(a @ (d * b)))
 
-    if not unloaded > 0.0:
+    unit = 1.0 / float(lam_s.max())
+    lo, hi = 0.0, None
+    if unloaded > 0.0:  # h(∞) < 0: a root above, found by doubling
+        hi = unit
+        while h(hi) > 0.0:
+            hi *= 2.0
+    elif np.any(Cfn):
+        # a stiffness coupling the normal to the friction rows: h need not be monotone, and a
+        # slip that would end unloaded can cross the surface while still pressing (the first
+        # crossing is the answer); looked for over twelve decades of λ
+        for x in unit * np.logspace(-6, 6, 49):
+            if h(x) <= 0.0:
+                hi = float(x)
+                break
+            lo = float(x)
+    if hi is None:  # the slip unloads the contact
         return np.zeros_like(tF), 0.0, g
-    hi = 1.0 / float(lam_s.max())
-    while h(hi) > 0.0:  # h(∞) < 0: a root above, found by doubling
-        hi *= 2.0
-    lam = float(brentq(h, 0.0, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps))
-    for _ in range(8):  # on or just inside the surface, so the same pose then sticks
-        if h(lam) <= 0.0:
+    lam = float(brentq(h, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps))
+    for _ in range(16):  # on or just inside the surface, as returned, so the pose then sticks
+        d = 1.0 / (1.0 + lam * lam_s)
+        limited = V @ (d * b) / w  # t_F = W⁻¹ u
+        # the anchor move from the spring–damper's own balance (a solve, as the pose's next
+        # evaluation multiplies it back): t_F^tr − C_FF Δs = t_F to rounding
+        ds = np.linalg.solve(Cff, tF - limited)
+        normal = max(N - float(Cfn @ ds), 0.0)
+        if float(np.linalg.norm(w * limited)) <= inside * mu * normal:
             break
-        lam *= 1.0 + 4 * np.finfo(float).eps
-    d = 1.0 / (1.0 + lam * lam_s)
-    limited = V @ (d * b) / w  # t_F = W⁻¹ u
-    # the anchor move from the spring–damper's own balance (a solve, as the pose's next
-    # evaluation multiplies it back): t_F^tr − C_FF Δs = t_F to rounding
-    ds = np.linalg.solve(Cff, tF - limited)
-    return limited, max(N - float(Cfn @ ds), 0.0), ds
+        lam *= 1.0 + 16 * np.finfo(float).eps
+    return limited, normal, ds
 
 
 __all__ = ["SEPARATED", "SLIP", "STICK", "ContactForces", "ContactLaw"]

@@ -309,6 +309,7 @@ def _joined_lists(argv: list[str]) -> list[str]:
     to argparse to resolve (or to refuse as ambiguous). The joined words are remembered
     (``_JOINED``), so that a flag refused as another subcommand's is echoed as typed."""
     out: list[str] = []
+    _JOINED.clear()  # this call's words only
     i = 0
     while i < len(argv):
         a = argv[i]

@@ -108,7 +108,8 @@ def run_scene(
             # yes" of a grasp this design (the nonlinear plant's default) refuses
             raise type(e)(
                 f"{e} (designed on the model with the preload's geometric-stiffness terms; "
-                "analyze reads the model without them unless given geometric=True, --geometric)"
+                "analyze reads the model without them unless it is given "
+                "gm.linearize(geometric=True), --geometric on the command line)"
             ) from None
     else:
         if poles is not None:

@@ -294,7 +294,8 @@ def _unmovable(
     structural: bool = False,
 ) -> tuple[Array, Array]:
     """Eigenvalues ``λ`` of ``a`` with ``Re λ ≥ below`` that no input moves to ``rtol``: the PBH
-    distance ``σ_min([a − λI, b]) / ‖[a b]‖₂ ≤ rtol``, and those distances. The LQR margin
+    distance ``σ_min([a − λI, βb]) / ‖[a βb]‖₂ ≤ rtol`` (``β = ‖a‖/‖b‖``), and those
+    distances. The LQR margin
     search bounds its margin by them, and names them, where the Krylov rank decision of
     :func:`_controllable_split` saw the whole space as reachable: with one input the later
     Krylov directions shrink like the powers of ``a``, so a mode unreachable to round-off and
@@ -310,8 +311,8 @@ def _unmovable(
     # ((a, b) → (τ a, b) scales the whole matrix; the design coordinates' unit-norm inputs had
     # made the distance grow with the time unit: a grasp written in seconds refused as
     # "unmovable" where in tenths of a second it got a stable design)
-    nb = _norm2(b) if b.size else 0.0
-    b = b * (_norm2(a) / nb) if nb > 0 and a.size else b
+    nb, na = (_norm2(b) if b.size else 0.0), (_norm2(a) if a.size else 0.0)
+    b = b * (na / nb) if nb > 0 and na > 0 else b  # (A = 0: the inputs as they are)
     scale = _norm2(np.hstack([a, b])) or 1.0
     lam, dist = [], []
     tested: dict[complex, float] = {}  # one PBH test per distinct value (a hand's six zeros)

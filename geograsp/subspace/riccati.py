@@ -144,7 +144,7 @@ def lqr(
             if not blocking.size:
                 return float("inf"), ""
             cap = float(-blocking.real.max())
-            note = f" (PBH distance {float(dist.max()):.1g} of ‖[A B]‖ or less)"
+            note = f" (PBH distance {float(dist.max()):.1g} of ‖[A βB]‖ or less, β = ‖A‖/‖B‖)"
         what = f"the eigenvalue(s) {format_eigs(blocking)} cannot be moved by the inputs{note}"
         if not cap > STAB_RTOL * _norm2(ab0):
             # no margin by the rank decision; a nearly unreachable mode may still be moved

@@ -44,6 +44,13 @@ class BatchResult:
     def __iter__(self) -> Iterator[Any]:
         return iter((self.rows, self.summary))
 
+    def __len__(self) -> int:
+        return 2
+
+    def __getitem__(self, k: int) -> Any:
+        """``result[0]``, ``result[1]``: the rows and the summary, as the pair indexed."""
+        return (self.rows, self.summary)[k]
+
 
 def available_cores() -> int:
     """The cores this process may run on (its CPU affinity, e.g. a container's limit)."""

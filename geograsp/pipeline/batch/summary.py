@@ -245,7 +245,13 @@ def histograms(rows: list[dict[str, Any]], path: Path, name: str | None = None) 
     for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
         vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
         if k == "e_uc_max":  # where Γ_uc = 0 there is nothing to leak: not a perfect 1e-9
-            none = [r for r in rows if r.get(k) is not None and r.get("dim_coordinated") == 0]
+            none = [
+                r
+                for r in rows
+                if r.get(k) is not None
+                and r.get("status") == "ok"
+                and r.get("dim_coordinated") == 0
+            ]
             vals = [
                 r[k]
                 for r in rows
@@ -296,7 +302,7 @@ def histograms(rows: list[dict[str, Any]], path: Path, name: str | None = None) 
             ax.set_xticks([])
             ax.set_yticks([])
         if k == "spectral_abscissa" and any(r.get("plant") == "nonlinear" for r in rows):
-            title += "\n(designed with geometric stiffness, for the nonlinear plant)"
+            title += "\n(designed with geometric stiffness)"
         ax.set_title(title)
         if vals:
             ax.set_xlabel(xlabels[k])
