@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -123,3 +124,34 @@ def test_batch_histograms_leave_out_the_leak_of_grasps_with_nothing_to_leak(
     counts, edges = stairs.get_data()[:2]
     assert counts.sum() == 3  # the three at 1e-3, none at the numerical zero
     assert counts[edges[:-1] < -8.0].sum() == 0
+
+
+def test_the_observer_figure_shows_the_full_state_runs_object_beside_the_estimate(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The paper case, full state against a Kalman estimate: the full-state panel draws the
+    object's true position deviation (the state it measured, equal to the observer run's true
+    one here) instead of an empty axis, on the estimate panel's scale."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from geograsp.model import build_model, load_scene
+    from geograsp.pipeline.run import comparison_figure, run_scene
+
+    gm = build_model(load_scene(ROOT / "urdf" / "scenes" / "planar_squeeze.yaml"))
+    full = run_scene(gm, "decoupled", "linear", duration=3.0)
+    seen = run_scene(
+        gm, "decoupled", "linear", duration=3.0, sensors="joints+forces", estimate_error=0.1
+    )
+    figs: list[Any] = []
+    real_close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig=None: figs.append(fig) or real_close(fig))
+    comparison_figure([full, seen], tmp_path / "o.png", "test")
+    (fig,) = figs
+    left, right = [ax for ax in fig.axes if ax.get_title().startswith("object position")]
+    assert left.get_title() == "object position deviation (measured)"
+    assert [ln.get_label() for ln in left.get_lines()] == ["true x (measured)", "true y (measured)"]
+    np.testing.assert_array_equal(left.get_lines()[0].get_ydata(), full.simulation.u[:, 0])
+    assert left.get_ylim() == right.get_ylim()

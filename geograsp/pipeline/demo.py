@@ -61,7 +61,7 @@ def run_demo(out: Path, record: Path | None = None) -> str:
             [runs["decoupled", "linear"], observed],
             out / "paper_observer.png",
             "Paper case, linear: full state (left) vs a Kalman estimate (joints + forces, "
-            "object 0.1 off)",
+            "the object's position estimate 0.1 m off at the start)",
         ),
     ]
     from geograsp.pipeline.record import write_recording

@@ -81,12 +81,21 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
         if observed:
             ax = axes[2, j]
             _estimate_panel(ax, run)
-            ax.set_title("object position deviation: true and estimated")
+            ax.set_title(
+                "object position deviation: true and estimated"
+                if run.simulation.estimate.size
+                else "object position deviation (measured)"
+            )
             ax.set_xlabel("time [s]")
             ax.set_ylabel("[m]")
-            if run.simulation.estimate.size:
+            if ax.get_lines():
                 ax.legend(loc="best")
             ax.grid(alpha=0.3)
+    if observed:  # one scale for the position panels, true beside estimated
+        lo2 = min(a.get_ylim()[0] for a in axes[2])
+        hi2 = max(a.get_ylim()[1] for a in axes[2])
+        for a in axes[2]:
+            a.set_ylim(lo2, hi2)
     # one scale for the e_uc panels, so round-off does not look like motion beside a drift
     lo = min(a.get_ylim()[0] for a in axes[1])
     hi = max(a.get_ylim()[1] for a in axes[1])
@@ -106,14 +115,19 @@ def comparison_figure(runs: list[Run], path: Path, title: str) -> Path:
 
 def _estimate_panel(ax: Any, run: Run) -> None:
     """The object's position deviation [m], true (solid) and as the observer estimated it
-    (dashed), per axis; or a note that the controller measured the whole state."""
+    (dashed), per axis; for a full-state run on the linear plant the true one alone (what the
+    controller measured), else a note that it measured the whole state."""
     s = run.simulation
+    k = 2 if run.model.d == 3 else 3
     if not s.estimate.size:
-        ax.text(0.5, 0.5, "full state measured (no observer)", transform=ax.transAxes,
-                ha="center", va="center")  # fmt: skip
+        if s.plant != "linear":  # the configuration, not a deviation: nothing to compare
+            ax.text(0.5, 0.5, "full state measured (no observer)", transform=ax.transAxes,
+                    ha="center", va="center")  # fmt: skip
+            return
+        for i, a in enumerate("xyz"[:k]):  # the true deviation, measured: the estimate's peer
+            ax.plot(s.time, s.u[:, i], lw=1.4, label=f"true {a} (measured)")
         return
     nv = s.estimate.shape[1] // 2 - run.model.d
-    k = 2 if run.model.d == 3 else 3
     est = s.estimate[:, nv : nv + k]
     true = est + s.estimation_error[:, nv : nv + k]
     for i, a in enumerate("xyz"[:k]):
