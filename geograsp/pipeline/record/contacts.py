@@ -78,6 +78,10 @@ def world_forces(gm: GraspModel, t_rows: Array) -> Array:
     return out
 
 
+LABEL_LINKS = 6
+"""Contact labels name their link up to this many contacts, beyond which they are ``c<i>``."""
+
+
 def reference_force(gm: GraspModel, squeezes: list[float]) -> float:
     """The file's reference force [N]: the largest preload row or squeeze asked for, 1 N (the
     default squeeze) when there are none (a zero preload had set 1e-6 N: 5e6 m a newton)."""
@@ -130,7 +134,12 @@ def log_contacts(
         f"{base}/contacts/points",
         rr.Points3D.from_fields(
             radii=size * 0.02,
-            labels=[ascii_text(f"c{i} {c.link}") for i, c in enumerate(gm.contacts)],
+            # the link's name only up to LABEL_LINKS contacts: twelve long labels on a hand
+            # covered each other (the run tab's plot lines name every contact's link)
+            labels=[
+                ascii_text(f"c{i} {c.link}" if nc <= LABEL_LINKS else f"c{i}")
+                for i, c in enumerate(gm.contacts)
+            ],
             colors=[RUN_COLORS.get(run_name, OTHER_COLOR)],
         ),
         static=True,
