@@ -103,12 +103,15 @@ def write_recording(
                     "grasp", rr.AnyValues(**{k: _plain(v) for k, v in parameters.items()})
                 )
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            # pale and thin: at a hand's palm, bright axes read as a contact frame (labels there
+            # only added to the contacts' crowd)
             rec.log(
                 "/world/axes",
                 rr.Arrows3D(
                     origins=np.zeros((3, 3)),
                     vectors=np.eye(3) * size / 2,
-                    colors=[[255, 0, 0], [0, 200, 0], [0, 0, 255]],
+                    colors=[[200, 120, 120], [120, 190, 120], [120, 120, 210]],
+                    radii=size * 0.004,
                 ),
                 static=True,
             )
