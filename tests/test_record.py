@@ -577,3 +577,16 @@ def test_the_recordings_report_states_the_grasp_forces_and_units_by_joint() -> N
     assert format_grasp_forces(gm) in text
     assert "none to measure (Gamma_uc = 0)" in text and "numerically zero" not in text
     assert "| q_joint_1.0 | 0.2 | rad |" in text
+
+
+def test_the_plot_window_of_a_lost_grasp_is_around_the_loss() -> None:
+    """The Panda's soft roll under the baseline on the nonlinear plant slips at 0.48 s and
+    diverges at 3.3 s: the plots open past the slip (the roll that lost the grasp) and well
+    before the divergence, whose values had squeezed the roll into the first pixels."""
+    from geograsp.pipeline.record.blueprint import time_window
+
+    run = run_scene(ROOT / "urdf/scenes/panda_soft_roll.yaml", "baseline", "nonlinear")
+    m = run.simulation.metrics
+    assert m.first_loss is not None and m.diverged_at is not None
+    w = time_window([run])
+    assert w is not None and m.first_loss.time + 0.3 <= w < 0.5 * m.diverged_at

@@ -45,21 +45,30 @@ def time_window(runs: Sequence[Run]) -> float | None:
     settle (``‖e_ti‖``'s settling time, and where ``‖e_uc‖`` and the object's translation and
     rotation last leave a 5 % band of their peak around their final value: the object's drift
     along Γ_uc can outlast the squeeze's transient), at least a tenth of the run (the run's end
-    if one never settled, its stop if it diverged), None if that is the whole run."""
+    if one never settled, its stop if it diverged); for a run that lost the grasp, three times
+    the time of the first loss (at least 0.3 s past it); None if that is the whole run."""
     ends = []
     for r in runs:
         s = r.simulation
         m, T = s.metrics, float(s.time[-1])
-        if m.diverged_at is not None:
+        if m.first_loss is not None and m.outcome != "held":  # around the loss of grasp
+            # (the first slip or separation and what follows it; a divergence seconds later
+            # had squeezed the roll that lost the grasp into the first pixels)
+            t_loss = m.first_loss.time
+            around = max(3.0 * t_loss, t_loss + 0.3)
+            if m.diverged_at is not None:
+                around = min(around, 1.2 * m.diverged_at + 0.05)
+            ends.append(min(around, T))
+        elif m.diverged_at is not None:
             ends.append(min(1.2 * m.diverged_at + 0.05, T))
         elif math.isfinite(m.settling_time):
             slow = max([m.settling_time, *(_settled(s.time, y) for y in _object_signals(s))])
             ends.append(min(max(1.5 * slow, 0.1 * T), T))
         else:
             ends.append(T)
-    end = max(ends, default=None)
+    last = max(ends, default=None)
     T = max((float(r.simulation.time[-1]) for r in runs), default=0.0)
-    return None if end is None or end >= T else end
+    return None if last is None or last >= T else last
 
 
 def _top(time: Array, y: Array, window: float | None) -> float:
