@@ -526,7 +526,7 @@ def test_gamma_uc_arrows_show_a_rotation_as_its_axis() -> None:
     col = np.array([[0.0, 0.0, -0.144, 0.0, 0.990, 0.0]]).T
     vecs, labels, _ = gamma_arrows(col, 6, 0.1)
     total = np.hypot(0.144, 0.1 * 0.990)
-    assert labels == ["Gamma_uc", "Gamma_uc axis"]
+    assert labels == ["Gamma_uc", ""]  # one label a column
     np.testing.assert_allclose(vecs[0], [0, 0, -0.144 / total * 0.06], atol=1e-15)
     np.testing.assert_allclose(vecs[1], [0, 0.1 * 0.990 / total * 0.06, 0], atol=1e-15)
     vecs, labels, _ = gamma_arrows(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.01]]).T, 3, 0.2)

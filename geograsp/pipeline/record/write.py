@@ -216,7 +216,8 @@ def gamma_arrows(Guc: Array, d: int, size: float) -> tuple[Array, list[str], lis
     axis ``ω`` scaled by the object's ``size`` [m] (orange, ``Gamma_uc,k axis``: the
     displacement of a point ``size`` from the axis), each as long as its share of the column's
     ``‖[v; ω size]‖``, the whole column 0.6 ``size``; a share below 5 % is not drawn (a
-    rotation drawn as a full translation arrow had read as "the object can drop")."""
+    rotation drawn as a full translation arrow had read as "the object can drop"). One label a
+    column, on its translation where it has one (eight labels crowded the Panda's roll)."""
     k = Guc.shape[1]
     if not k:
         return np.zeros((0, 3)), [], []
@@ -231,6 +232,7 @@ def gamma_arrows(Guc: Array, d: int, size: float) -> tuple[Array, list[str], lis
         if not total[j] > 0:
             continue
         name = f"Gamma_uc,{j + 1}" if k > 1 else "Gamma_uc"
+        labelled = False  # one label a column: on its translation, else on its axis
         for part, scale, label, color in (
             (v[:, j], 1.0, name, GAMMA_TRANSLATION),
             (w[:, j], size, f"{name} axis", GAMMA_ROTATION),
@@ -238,8 +240,9 @@ def gamma_arrows(Guc: Array, d: int, size: float) -> tuple[Array, list[str], lis
             share = scale * float(np.linalg.norm(part)) / total[j]
             if share >= 0.05:
                 vecs.append(part / np.linalg.norm(part) * share * 0.6 * size)
-                labels.append(label)
+                labels.append("" if labelled else label)
                 colors.append(color)
+                labelled = True
     return np.array(vecs).reshape(-1, 3), labels, colors
 
 
