@@ -590,3 +590,17 @@ def test_the_plot_window_of_a_lost_grasp_is_around_the_loss() -> None:
     assert m.first_loss is not None and m.diverged_at is not None
     w = time_window([run])
     assert w is not None and m.first_loss.time + 0.3 <= w < 0.5 * m.diverged_at
+
+
+def test_a_lost_grasp_is_marked_where_it_was_lost(tmp_path: Path) -> None:
+    """The soft roll's baseline: one marker on the ‖e_uc‖ plot at the first slip (its time
+    and the run's ‖e_uc‖ there), named by contact and state in the plot's legend."""
+    run = run_scene(ROOT / "urdf/scenes/panda_soft_roll.yaml", "baseline", "nonlinear")
+    loss = run.simulation.metrics.first_loss
+    assert loss is not None
+    path = write_recording(tmp_path / "r.rrd", run.model, run.analysis, {"baseline": run})
+    t, v = scalar_series(path, "/series/e_uc_norm/first_loss_baseline")
+    s = run.simulation
+    k = int(np.searchsorted(s.time, loss.time))
+    assert t.tolist() == [pytest.approx(loss.time, abs=1e-9)]
+    assert v.ravel().tolist() == [pytest.approx(float(s.e_uc_norm[k]), rel=1e-12)]

@@ -149,6 +149,38 @@ def _shared_values(s: Any, key: str) -> Array:
     return d[:, col] if d.shape[0] == len(s.time) else np.zeros(len(s.time))
 
 
+def _log_losses(rec: Any, runs: dict[str, Run]) -> None:
+    """A marker on the ‖e_uc‖ and ‖e_ti‖ plots where each run first stopped being held
+    (``/series/<key>/first_loss_<run>``, one point at the first slip or separation, named
+    after its contact and state)."""
+    import rerun as rr
+
+    for n, r in runs.items():
+        s, m = r.simulation, r.simulation.metrics
+        loss = m.first_loss
+        if loss is None or m.outcome == "held":
+            continue
+        k = int(np.searchsorted(s.time, loss.time))
+        k = min(k, len(s.time) - 1)
+        name = ascii_text(f"{n}: c{loss.contact} {loss.link} {loss.state}")
+        for key in ("e_uc_norm", "e_ti_norm"):
+            path = f"/series/{key}/first_loss_{n}"
+            rec.log(
+                path,
+                rr.SeriesPoints(
+                    names=name,
+                    colors=RUN_COLORS.get(n, OTHER_COLOR),
+                    markers="cross",
+                    marker_sizes=6.0,
+                ),
+                static=True,
+            )
+            value = float(np.asarray(getattr(s, key))[k])
+            rec.set_time("sim_time", duration=float(s.time[k]))
+            rec.log(path, rr.Scalars(value if np.isfinite(value) else 0.0))
+    rec.reset_time()
+
+
 def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
     """``/series/<key>`` (one named column a run, see :data:`SHARED`) and
     ``/series/<run>/<key>`` (see :func:`run_series`), timeline ``sim_time``."""
@@ -175,6 +207,7 @@ def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
                     indexes=[rr.TimeColumn("sim_time", duration=s.time)],
                     columns=rr.Scalars.columns(scalars=_shared_values(s, key)),
                 )
+    _log_losses(rec, runs)
     for n, s in zip(names, sims, strict=True):
         t_n = [rr.TimeColumn("sim_time", duration=s.time)]
         for key, (vals, cols) in run_series(gm, runs[n]).items():
