@@ -11,7 +11,7 @@ with a normal:
   carry zero, and its anchors move so that its friction springs carry nothing (contact made
   again starts unloaded: no memory of the motion while apart); also, **lifting off**, when the
   contact still penetrates but the limited rows carry nothing (the damper pulled the normal
-  force to zero; its friction rows are returned as a slip's, here with ``α = 0``);
+  force to zero; its friction rows are returned as a slip's that unloads it, :func:`_slip`);
 * **slipping** when :math:`\lambda = \sqrt{\|f_t\|^2 + (\mu m/\mu_t)^2 + \|\mu m_r/\rho\|^2} /
   (\mu f_n) > 1`: the friction rows are returned
   onto the limit surface, the anchors moving along its normal (the return mapping of

@@ -245,22 +245,10 @@ def histograms(rows: list[dict[str, Any]], path: Path, name: str | None = None) 
     for ax, (k, title) in zip(axes.ravel(), keys, strict=True):
         vals = [r[k] for r in rows if r.get(k) is not None and r.get("status") == "ok"]
         if k == "e_uc_max":  # where Γ_uc = 0 there is nothing to leak: not a perfect 1e-9
-            none = [
-                r
-                for r in rows
-                if r.get(k) is not None
-                and r.get("status") == "ok"
-                and r.get("dim_coordinated") == 0
-            ]
-            vals = [
-                r[k]
-                for r in rows
-                if r.get(k) is not None
-                and r.get("status") == "ok"
-                and r.get("dim_coordinated") != 0
-            ]
-            if none:
-                title += f"\n({len(none)} grasps with Γ_uc = 0 left out)"
+            have = [r for r in rows if r.get(k) is not None and r.get("status") == "ok"]
+            vals = [r[k] for r in have if r.get("dim_coordinated") != 0]
+            if len(vals) < len(have):
+                title += f"\n({len(have) - len(vals)} grasps with Γ_uc = 0 left out)"
         if k == "outcome" and vals:  # categorical: one bar per outcome
             counts_by = _outcomes([r for r in rows if r.get("status") == "ok"]) or {}
             ax.bar(list(counts_by), list(counts_by.values()), color="#4477aa")

@@ -181,9 +181,15 @@ def _log_losses(rec: Any, runs: dict[str, Run]) -> None:
     rec.reset_time()
 
 
-def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
+def _log_series(
+    rec: Any,
+    gm: GraspModel,
+    runs: dict[str, Run],
+    series: dict[str, dict[str, tuple[Array, list[str]]]] | None = None,
+) -> None:
     """``/series/<key>`` (one named column a run, see :data:`SHARED`) and
-    ``/series/<run>/<key>`` (see :func:`run_series`), timeline ``sim_time``."""
+    ``/series/<run>/<key>`` (see :func:`run_series`; ``series``: each run's, when the caller
+    has them), timeline ``sim_time``."""
     import rerun as rr
 
     if not runs:
@@ -210,7 +216,8 @@ def _log_series(rec: Any, gm: GraspModel, runs: dict[str, Run]) -> None:
     _log_losses(rec, runs)
     for n, s in zip(names, sims, strict=True):
         t_n = [rr.TimeColumn("sim_time", duration=s.time)]
-        for key, (vals, cols) in run_series(gm, runs[n]).items():
+        own = series[n] if series is not None else run_series(gm, runs[n])
+        for key, (vals, cols) in own.items():
             rec.log(
                 f"/series/{n}/{key}",
                 rr.SeriesLines(names=cols, colors=[line_color(c, k) for k, c in enumerate(cols)]),

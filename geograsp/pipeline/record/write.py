@@ -132,7 +132,7 @@ def write_recording(
                     scales[name],
                     max_rate,
                 )
-            _log_series(rec, gm, runs)
+            _log_series(rec, gm, runs, series)  # the per-run series the layout was sized by
             rec.log(
                 "/report",
                 rr.TextDocument(
