@@ -80,12 +80,11 @@ def _top(time: Array, y: Array, window: float | None) -> float:
 
 
 def _object_signals(s: Any) -> list[Array]:
-    """``‖e_uc‖`` and the object's translation and rotation along a run (those it has)."""
-    out = [np.asarray(s.e_uc_norm)]
-    d = s.object_displacement
-    if d.shape[0] == len(s.time):
-        out += [d[:, 0], d[:, 1]]
-    return out
+    """``‖e_uc‖`` and the object's translation and rotation along a run, as the shared plots
+    draw them (:func:`~geograsp.pipeline.record.series._shared_values`)."""
+    from geograsp.pipeline.record.series import _shared_values
+
+    return [_shared_values(s, k) for k in ("e_uc_norm", "object_translation", "object_rotation")]
 
 
 def _settled(time: Array, y: Array, band: float = 0.05) -> float:
